@@ -4,5 +4,7 @@
 //! `docs/architecture.md` for the data flow.
 
 pub mod diag;
+pub mod engine;
+pub mod lexicon;
 pub mod pose;
 pub mod skeleton;

@@ -1,0 +1,224 @@
+//! Key postures on a timeline: what the sampling pass interpolates between.
+
+use glam::{Quat, Vec3};
+
+use crate::pose::Pose;
+
+/// How a segment's parameter runs from 0 to 1 (pipeline.md §6.2: easing changes frame
+/// times for rotation interpolation).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+pub enum Ease {
+    Linear,
+    /// Slow in, slow out (no velocity jump at keys).
+    #[default]
+    InOutSine,
+    /// Fast start, decelerating.
+    OutQuad,
+    /// Overshoots the key slightly, then settles (powerful strokes).
+    OutBack,
+}
+
+/// Overshoot of [`Ease::OutBack`] (the usual Penner constant scaled down so that the
+/// overshoot stays a small fraction of the segment).
+const BACK_OVERSHOOT: f32 = 0.2 * 1.70158;
+
+impl Ease {
+    /// The eased parameter for `s` in [0, 1]; 0 ↦ 0 and 1 ↦ 1 for every curve.
+    #[inline]
+    pub fn apply(self, s: f32) -> f32 {
+        match self {
+            Ease::Linear => s,
+            Ease::InOutSine => 0.5 - 0.5 * (std::f32::consts::PI * s).cos(),
+            Ease::OutQuad => s * (2.0 - s),
+            Ease::OutBack => {
+                let u = s - 1.0;
+                1.0 + u * u * ((BACK_OVERSHOOT + 1.0) * u + BACK_OVERSHOOT)
+            }
+        }
+    }
+}
+
+/// A sequence of full-body key postures with their times (seconds from the clip start).
+///
+/// Rotations are stored key-major (`rotations[k * joints + j]`) so that passing a key
+/// copies one contiguous posture into the hot segment buffers.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Clip {
+    joints: usize,
+    times: Vec<f32>,
+    rotations: Vec<Quat>,
+    roots: Vec<Vec3>,
+    /// Ease of the segment that ends at key k (index 0 unused).
+    ease: Vec<Ease>,
+}
+
+/// Why a clip could not be built.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ClipError {
+    #[error("a clip needs at least one key posture")]
+    Empty,
+    #[error("key {0} has the wrong joint count")]
+    JointCount(usize),
+    #[error("key times must be finite and non-decreasing (key {0})")]
+    Times(usize),
+    #[error("key {0} holds a non-finite rotation or root")]
+    NotFinite(usize),
+}
+
+impl Clip {
+    /// Builds a clip from key postures `(time, pose, ease into this key)`.
+    pub fn new(joints: usize, keys: &[(f32, &Pose, Ease)]) -> Result<Clip, ClipError> {
+        if keys.is_empty() {
+            return Err(ClipError::Empty);
+        }
+        let mut clip = Clip {
+            joints,
+            times: Vec::with_capacity(keys.len()),
+            rotations: Vec::with_capacity(keys.len() * joints),
+            roots: Vec::with_capacity(keys.len()),
+            ease: Vec::with_capacity(keys.len()),
+        };
+        let mut last = f32::NEG_INFINITY;
+        for (k, (t, pose, ease)) in keys.iter().enumerate() {
+            if pose.local.len() != joints {
+                return Err(ClipError::JointCount(k));
+            }
+            if !t.is_finite() || *t < last {
+                return Err(ClipError::Times(k));
+            }
+            if !pose.root.is_finite() || pose.local.iter().any(|q| !q.is_finite()) {
+                return Err(ClipError::NotFinite(k));
+            }
+            last = *t;
+            clip.times.push(*t);
+            clip.rotations
+                .extend(pose.local.iter().map(|q| q.normalize()));
+            clip.roots.push(pose.root);
+            clip.ease.push(*ease);
+        }
+        Ok(clip)
+    }
+
+    /// A clip that holds one posture forever.
+    pub fn hold(pose: &Pose) -> Clip {
+        Clip::new(pose.local.len(), &[(0.0, pose, Ease::Linear)]).expect("one finite key")
+    }
+
+    pub fn joints(&self) -> usize {
+        self.joints
+    }
+
+    pub fn keys(&self) -> usize {
+        self.times.len()
+    }
+
+    pub fn times(&self) -> &[f32] {
+        &self.times
+    }
+
+    /// Time of the last key.
+    pub fn duration(&self) -> f32 {
+        self.times[self.times.len() - 1]
+    }
+
+    /// The rotations of key `k`.
+    pub fn posture(&self, k: usize) -> &[Quat] {
+        &self.rotations[k * self.joints..(k + 1) * self.joints]
+    }
+
+    pub fn root(&self, k: usize) -> Vec3 {
+        self.roots[k]
+    }
+
+    /// Moves `cursor` (the key that starts the current segment) forward past every key
+    /// at or before `time`, and returns the eased parameter within the segment.
+    ///
+    /// Amortised O(1) per frame: playback only moves forward, so the cursor never
+    /// searches from the start (performance.md, technique 3). Returns whether the
+    /// cursor moved, so the caller refreshes its hot segment copy only then.
+    #[inline]
+    pub fn advance(&self, cursor: &mut usize, time: f32) -> (f32, bool) {
+        let last = self.times.len() - 1;
+        let start = *cursor;
+        while *cursor < last && self.times[*cursor + 1] <= time {
+            *cursor += 1;
+        }
+        let k = *cursor;
+        let alpha = if k == last {
+            0.0
+        } else {
+            let (t0, t1) = (self.times[k], self.times[k + 1]);
+            let s = ((time - t0) / (t1 - t0)).clamp(0.0, 1.0);
+            self.ease[k + 1].apply(s)
+        };
+        (alpha, *cursor != start)
+    }
+
+    /// The key that ends the segment starting at `cursor` (itself at the last key).
+    #[inline]
+    pub fn next(&self, cursor: usize) -> usize {
+        (cursor + 1).min(self.times.len() - 1)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn eases_pin_their_ends_and_back_overshoots() {
+        for e in [Ease::Linear, Ease::InOutSine, Ease::OutQuad, Ease::OutBack] {
+            assert!(e.apply(0.0).abs() < 1e-6, "{e:?}");
+            assert!((e.apply(1.0) - 1.0).abs() < 1e-6, "{e:?}");
+        }
+        let peak = (0..100)
+            .map(|i| Ease::OutBack.apply(i as f32 / 100.0))
+            .fold(0.0, f32::max);
+        assert!(peak > 1.0 && peak < 1.1, "{peak}");
+        // Sine in-out has zero slope at both ends.
+        let h = 1e-3;
+        assert!(Ease::InOutSine.apply(h) / h < 0.01);
+    }
+
+    #[test]
+    fn cursor_moves_forward_only_and_reports_changes() {
+        let pose = Pose {
+            local: vec![Quat::IDENTITY; 2],
+            root: Vec3::ZERO,
+        };
+        let keys = [
+            (0.0, &pose, Ease::Linear),
+            (1.0, &pose, Ease::Linear),
+            (3.0, &pose, Ease::Linear),
+        ];
+        let clip = Clip::new(2, &keys).unwrap();
+        let mut c = 0;
+        assert_eq!(clip.advance(&mut c, 0.5), (0.5, false));
+        let (a, moved) = clip.advance(&mut c, 2.0);
+        assert!(moved && c == 1 && (a - 0.5).abs() < 1e-6);
+        assert_eq!(clip.advance(&mut c, 10.0), (0.0, true));
+        assert_eq!(c, 2);
+        assert_eq!(clip.next(c), 2);
+    }
+
+    #[test]
+    fn rejects_bad_keys() {
+        let pose = Pose {
+            local: vec![Quat::IDENTITY; 2],
+            root: Vec3::ZERO,
+        };
+        let mut nan = pose.clone();
+        nan.root.x = f32::NAN;
+        assert_eq!(Clip::new(2, &[]), Err(ClipError::Empty));
+        assert_eq!(
+            Clip::new(3, &[(0.0, &pose, Ease::Linear)]),
+            Err(ClipError::JointCount(0))
+        );
+        let back = [(1.0, &pose, Ease::Linear), (0.5, &pose, Ease::Linear)];
+        assert_eq!(Clip::new(2, &back), Err(ClipError::Times(1)));
+        assert_eq!(
+            Clip::new(2, &[(0.0, &nan, Ease::Linear)]),
+            Err(ClipError::NotFinite(0))
+        );
+    }
+}

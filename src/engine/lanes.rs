@@ -1,0 +1,237 @@
+//! Struct-of-arrays lanes: the same joint of [`LANES`] agents side by side, so that one
+//! SIMD instruction serves eight agents (performance.md, technique 1).
+//!
+//! Lanes run across agents rather than across joints because agents of a crowd share the
+//! skeleton: the rest offset of joint j is one broadcast value for the whole pack, and FK
+//! walks the parent order once for eight agents. Plain `[f32; 8]` loops are written so that
+//! the compiler vectorises them on stable Rust (SSE2 by default, AVX2 with
+//! `-C target-cpu=native`); `benches/sample_fk.rs` checks the effect against the scalar path.
+
+use bytemuck::{Pod, Zeroable};
+use glam::{Quat, Vec3};
+
+/// Agents per pack.
+pub const LANES: usize = 8;
+
+/// Eight scalars, one per agent of a pack.
+pub type Lane = [f32; LANES];
+
+/// One quaternion per lane.
+#[derive(Clone, Copy, Debug, PartialEq, Pod, Zeroable)]
+#[repr(C, align(32))]
+pub struct QuatLanes {
+    pub x: Lane,
+    pub y: Lane,
+    pub z: Lane,
+    pub w: Lane,
+}
+
+/// One vector per lane.
+#[derive(Clone, Copy, Debug, PartialEq, Pod, Zeroable)]
+#[repr(C, align(32))]
+pub struct Vec3Lanes {
+    pub x: Lane,
+    pub y: Lane,
+    pub z: Lane,
+}
+
+impl QuatLanes {
+    pub const IDENTITY: QuatLanes = QuatLanes {
+        x: [0.0; LANES],
+        y: [0.0; LANES],
+        z: [0.0; LANES],
+        w: [1.0; LANES],
+    };
+
+    pub fn get(&self, lane: usize) -> Quat {
+        Quat::from_xyzw(self.x[lane], self.y[lane], self.z[lane], self.w[lane])
+    }
+
+    pub fn set(&mut self, lane: usize, q: Quat) {
+        self.x[lane] = q.x;
+        self.y[lane] = q.y;
+        self.z[lane] = q.z;
+        self.w[lane] = q.w;
+    }
+}
+
+impl Vec3Lanes {
+    pub const ZERO: Vec3Lanes = Vec3Lanes {
+        x: [0.0; LANES],
+        y: [0.0; LANES],
+        z: [0.0; LANES],
+    };
+
+    pub fn get(&self, lane: usize) -> Vec3 {
+        Vec3::new(self.x[lane], self.y[lane], self.z[lane])
+    }
+
+    pub fn set(&mut self, lane: usize, v: Vec3) {
+        self.x[lane] = v.x;
+        self.y[lane] = v.y;
+        self.z[lane] = v.z;
+    }
+}
+
+/// Parameter correction that turns nlerp into a close approximation of slerp.
+///
+/// nlerp moves too fast near the ends and too slowly in the middle of an arc; bending `t`
+/// by a cubic whose gain depends on the cosine `d` between the quaternions cancels most
+/// of that. The polynomial coefficients are the least-squares fit published by
+/// A. Kapoulkine ("Approximating slerp", 2015). The worst error against exact slerp is
+/// measured in the tests (well under 0.1°) and needs no trigonometry, so it vectorises.
+#[inline(always)]
+fn corrected_t(t: f32, d: f32) -> f32 {
+    let a = 1.0904 + d * (-3.2452 + d * (3.55645 - d * 1.43519));
+    let b = 0.848_013 + d * (-1.06021 + d * 0.215_638);
+    let c = t - 0.5;
+    let k = a * c * c + b;
+    t + t * c * (t - 1.0) * k
+}
+
+/// `out = slerp(a, b, t)` per lane (shortest arc), approximated as documented on
+/// [`corrected_t`]; results are unit quaternions.
+#[inline(always)]
+pub fn slerp(a: &QuatLanes, b: &QuatLanes, t: &Lane, out: &mut QuatLanes) {
+    for i in 0..LANES {
+        let dot = a.x[i] * b.x[i] + a.y[i] * b.y[i] + a.z[i] * b.z[i] + a.w[i] * b.w[i];
+        let sign = 1.0f32.copysign(dot);
+        let ct = corrected_t(t[i], dot.abs());
+        let (wa, wb) = (1.0 - ct, ct * sign);
+        let x = a.x[i] * wa + b.x[i] * wb;
+        let y = a.y[i] * wa + b.y[i] * wb;
+        let z = a.z[i] * wa + b.z[i] * wb;
+        let w = a.w[i] * wa + b.w[i] * wb;
+        let inv = 1.0 / (x * x + y * y + z * z + w * w).sqrt();
+        out.x[i] = x * inv;
+        out.y[i] = y * inv;
+        out.z[i] = z * inv;
+        out.w[i] = w * inv;
+    }
+}
+
+/// `out = a + (b − a)·t` per lane.
+#[inline(always)]
+pub fn lerp(a: &Vec3Lanes, b: &Vec3Lanes, t: &Lane, out: &mut Vec3Lanes) {
+    for i in 0..LANES {
+        out.x[i] = a.x[i] + (b.x[i] - a.x[i]) * t[i];
+        out.y[i] = a.y[i] + (b.y[i] - a.y[i]) * t[i];
+        out.z[i] = a.z[i] + (b.z[i] - a.z[i]) * t[i];
+    }
+}
+
+/// One FK step for a pack: child world rotation `pr·local` and position `pp + pr·offset`,
+/// with the rest offset shared by every lane.
+#[inline(always)]
+pub fn fk_step(
+    pr: &QuatLanes,
+    pp: &Vec3Lanes,
+    local: &QuatLanes,
+    offset: Vec3,
+    rot: &mut QuatLanes,
+    pos: &mut Vec3Lanes,
+) {
+    for i in 0..LANES {
+        let (qx, qy, qz, qw) = (pr.x[i], pr.y[i], pr.z[i], pr.w[i]);
+        let (lx, ly, lz, lw) = (local.x[i], local.y[i], local.z[i], local.w[i]);
+        rot.w[i] = qw * lw - qx * lx - qy * ly - qz * lz;
+        rot.x[i] = qw * lx + qx * lw + qy * lz - qz * ly;
+        rot.y[i] = qw * ly - qx * lz + qy * lw + qz * lx;
+        rot.z[i] = qw * lz + qx * ly - qy * lx + qz * lw;
+        // v' = v + w·t + u×t with t = 2·(u×v), u the vector part.
+        let (vx, vy, vz) = (offset.x, offset.y, offset.z);
+        let tx = 2.0 * (qy * vz - qz * vy);
+        let ty = 2.0 * (qz * vx - qx * vz);
+        let tz = 2.0 * (qx * vy - qy * vx);
+        pos.x[i] = pp.x[i] + vx + qw * tx + (qy * tz - qz * ty);
+        pos.y[i] = pp.y[i] + vy + qw * ty + (qz * tx - qx * tz);
+        pos.z[i] = pp.z[i] + vz + qw * tz + (qx * ty - qy * tx);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A deterministic stream of unit quaternions covering all angles.
+    fn quats(n: usize) -> Vec<Quat> {
+        let mut s = 0x9e37_79b9_u32;
+        let mut next = move || {
+            s ^= s << 13;
+            s ^= s >> 17;
+            s ^= s << 5;
+            (s as f32 / u32::MAX as f32) * 2.0 - 1.0
+        };
+        (0..n)
+            .map(|_| Quat::from_xyzw(next(), next(), next(), next()).normalize())
+            .collect()
+    }
+
+    /// Exact slerp in f64, the reference.
+    fn slerp_f64(a: Quat, b: Quat, t: f64) -> glam::DQuat {
+        let a = a.as_dquat();
+        let mut b = b.as_dquat();
+        if a.dot(b) < 0.0 {
+            b = -b;
+        }
+        let d = a.dot(b).clamp(-1.0, 1.0);
+        let theta = d.acos();
+        if theta < 1e-9 {
+            return a;
+        }
+        let s = theta.sin();
+        a * (((1.0 - t) * theta).sin() / s) + b * ((t * theta).sin() / s)
+    }
+
+    #[test]
+    fn approximate_slerp_within_a_tenth_of_a_degree() {
+        let qs = quats(4096);
+        let mut worst = 0.0f64;
+        for pair in qs.chunks(2 * LANES) {
+            let (mut a, mut b, mut out) = (
+                QuatLanes::IDENTITY,
+                QuatLanes::IDENTITY,
+                QuatLanes::IDENTITY,
+            );
+            for l in 0..LANES {
+                a.set(l, pair[l]);
+                b.set(l, pair[LANES + l]);
+            }
+            for step in 0..=16 {
+                let t = step as f32 / 16.0;
+                slerp(&a, &b, &[t; LANES], &mut out);
+                for l in 0..LANES {
+                    let exact = slerp_f64(a.get(l), b.get(l), t as f64);
+                    let got = out.get(l).as_dquat();
+                    let angle = 2.0 * got.dot(exact).abs().min(1.0).acos();
+                    worst = worst.max(angle.to_degrees());
+                }
+            }
+        }
+        assert!(worst < 0.1, "worst slerp error {worst}°");
+    }
+
+    #[test]
+    fn fk_step_matches_glam() {
+        let qs = quats(3 * LANES);
+        let (mut pr, mut local, mut rot) = (
+            QuatLanes::IDENTITY,
+            QuatLanes::IDENTITY,
+            QuatLanes::IDENTITY,
+        );
+        let (mut pp, mut pos) = (Vec3Lanes::ZERO, Vec3Lanes::ZERO);
+        let offset = Vec3::new(0.1, -0.3, 0.05);
+        for l in 0..LANES {
+            pr.set(l, qs[l]);
+            local.set(l, qs[LANES + l]);
+            pp.set(l, Vec3::splat(l as f32));
+        }
+        fk_step(&pr, &pp, &local, offset, &mut rot, &mut pos);
+        for l in 0..LANES {
+            let r = qs[l] * qs[LANES + l];
+            assert!(rot.get(l).dot(r).abs() > 1.0 - 1e-6);
+            let p = Vec3::splat(l as f32) + qs[l] * offset;
+            assert!(pos.get(l).distance(p) < 1e-6);
+        }
+    }
+}

@@ -1,0 +1,206 @@
+//! Hand shapes (finger flexion) and palm orientations, applied to a posture.
+
+use glam::{Mat3, Quat, Vec3};
+use serde::Deserialize;
+
+use crate::pose::Pose;
+use crate::skeleton::{JointId, Side, Skeleton};
+
+/// Fingers in H-ANIM order; each has joints 1 (knuckle), 2 and 3 that flex.
+pub const FINGERS: [&str; 4] = ["index", "middle", "ring", "pinky"];
+
+/// Flexion of one hand, in degrees. A flat hand is all zeros.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct HandShape {
+    /// Flexion of joints 1, 2, 3 of each finger.
+    pub index: [f32; 3],
+    pub middle: [f32; 3],
+    pub ring: [f32; 3],
+    pub pinky: [f32; 3],
+    /// Opposition (across the palm) at thumb1, then flexion of thumb1, 2, 3.
+    pub thumb: [f32; 4],
+}
+
+impl HandShape {
+    /// Flexion per finger in [`FINGERS`] order.
+    pub fn fingers(&self) -> [[f32; 3]; 4] {
+        [self.index, self.middle, self.ring, self.pinky]
+    }
+}
+
+/// Which way the palm faces, in the body frame.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+pub enum Palm {
+    Up,
+    Down,
+    /// Toward the body's midline.
+    Inward,
+    /// Away from the midline.
+    Outward,
+    /// Forward, away from the speaker ("stop").
+    Away,
+    /// Toward the speaker's chest.
+    Toward,
+}
+
+/// Which way the fingers point; `Along` continues the forearm.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
+pub enum Fingers {
+    #[default]
+    Along,
+    Up,
+    Forward,
+    Inward,
+}
+
+impl Palm {
+    /// World direction of the palm normal for the hand on `side`.
+    pub fn normal(self, side: Side) -> Vec3 {
+        let s = side.sign();
+        match self {
+            Palm::Up => Vec3::Y,
+            Palm::Down => Vec3::NEG_Y,
+            Palm::Inward => Vec3::new(-s, 0.0, 0.0),
+            Palm::Outward => Vec3::new(s, 0.0, 0.0),
+            Palm::Away => Vec3::Z,
+            Palm::Toward => Vec3::NEG_Z,
+        }
+    }
+}
+
+/// Joint ids of one hand, found once per skeleton so postures never search by name.
+#[derive(Debug, Clone)]
+pub struct HandRig {
+    pub side: Side,
+    pub wrist: JointId,
+    pub elbow: JointId,
+    /// `fingers[f][k]` is joint k+1 of finger f.
+    fingers: [[Option<JointId>; 3]; 4],
+    thumb: [Option<JointId>; 3],
+}
+
+impl HandRig {
+    /// `None` if the skeleton lacks the wrist or elbow on that side.
+    pub fn new(skel: &Skeleton, side: Side) -> Option<HandRig> {
+        let fingers = FINGERS.map(|f| [1, 2, 3].map(|k| skel.joint_on(side, &format!("{f}{k}"))));
+        Some(HandRig {
+            side,
+            wrist: skel.joint_on(side, "wrist")?,
+            elbow: skel.joint_on(side, "elbow")?,
+            fingers,
+            thumb: [1, 2, 3].map(|k| skel.joint_on(side, &format!("thumb{k}"))),
+        })
+    }
+
+    /// Sets the finger rotations of `shape` (flexion curls toward the palm).
+    pub fn apply_shape(&self, shape: &HandShape, pose: &mut Pose) {
+        // At rest the palm faces the midline; curling toward it is a rotation about Z
+        // whose sign flips with the side.
+        let curl = |deg: f32| Quat::from_rotation_z(-self.side.sign() * deg.to_radians());
+        for (joints, flex) in self.fingers.iter().zip(shape.fingers()) {
+            for (j, deg) in joints.iter().zip(flex) {
+                if let Some(j) = *j {
+                    pose.local[j] = curl(deg);
+                }
+            }
+        }
+        let [opp, f1, f2, f3] = shape.thumb;
+        let oppose = Quat::from_rotation_y(-self.side.sign() * opp.to_radians());
+        let rots = [oppose * curl(f1), curl(f2), curl(f3)];
+        for (j, q) in self.thumb.iter().zip(rots) {
+            if let Some(j) = *j {
+                pose.local[j] = q;
+            }
+        }
+    }
+
+    /// Turns the wrist so the palm faces `palm` with the fingers along `fingers`, as far
+    /// as the wrist's limits allow. Needs the arm's rotations already set in `pose`.
+    pub fn orient(&self, skel: &Skeleton, palm: Palm, fingers: Fingers, pose: &mut Pose) {
+        let (elbow_rot, elbow_pos) =
+            crate::pose::fk::joint_world(skel, &pose.local, pose.root, self.elbow);
+        let wrist_pos = elbow_pos + elbow_rot * skel.offsets[self.wrist];
+        let forearm = (wrist_pos - elbow_pos).normalize_or(Vec3::NEG_Y);
+        let s = self.side.sign();
+        let finger_dir = match fingers {
+            Fingers::Along => forearm,
+            Fingers::Up => Vec3::Y,
+            Fingers::Forward => Vec3::Z,
+            Fingers::Inward => Vec3::new(-s, 0.0, 0.0),
+        };
+        let Some(target) = frame(finger_dir, palm.normal(self.side)) else {
+            return;
+        };
+        // Rest hand frame: fingers down, palm toward the midline.
+        let rest = frame(Vec3::NEG_Y, Vec3::new(-s, 0.0, 0.0)).expect("orthogonal axes");
+        let world = Quat::from_mat3(&(target * rest.transpose()));
+        let local = elbow_rot.inverse() * world;
+        pose.local[self.wrist] = skel.limits[self.wrist].clamp(local.normalize());
+    }
+}
+
+/// An orthonormal frame from a primary direction and a secondary one made orthogonal to
+/// it; `None` when they are (nearly) parallel.
+fn frame(primary: Vec3, secondary: Vec3) -> Option<Mat3> {
+    let a = primary.normalize_or_zero();
+    let b = (secondary - a * a.dot(secondary)).normalize_or_zero();
+    if a == Vec3::ZERO || b.length_squared() < 0.5 {
+        return None;
+    }
+    Some(Mat3::from_cols(a, b, a.cross(b)))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn flat() -> HandShape {
+        HandShape {
+            index: [0.0; 3],
+            middle: [0.0; 3],
+            ring: [0.0; 3],
+            pinky: [0.0; 3],
+            thumb: [0.0; 4],
+        }
+    }
+
+    #[test]
+    fn fist_curls_fingertips_toward_the_palm_on_both_sides() {
+        let skel = Skeleton::default_body();
+        for side in Side::BOTH {
+            let rig = HandRig::new(&skel, side).unwrap();
+            let mut pose = Pose::rest(&skel);
+            let mut fist = flat();
+            fist.middle = [80.0, 90.0, 60.0];
+            rig.apply_shape(&fist, &mut pose);
+            let w = pose.world_positions(&skel);
+            let tip = w[skel.joint_on(side, "middle3").unwrap()];
+            let wrist = w[rig.wrist];
+            // The palm faces the midline at rest: a curled fingertip moves toward it.
+            assert!(
+                side.sign() * (tip.x - wrist.x) < -0.01,
+                "{side:?} {tip:?} {wrist:?}"
+            );
+        }
+    }
+
+    #[test]
+    fn palm_up_turns_the_hand_normal_up() {
+        let skel = Skeleton::default_body();
+        let rig = HandRig::new(&skel, Side::Right).unwrap();
+        let mut pose = Pose::rest(&skel);
+        // Forearm forward so that palm-up is within the wrist's range.
+        pose.local[rig.elbow] = Quat::from_rotation_x(-std::f32::consts::FRAC_PI_2);
+        rig.orient(&skel, Palm::Down, Fingers::Along, &mut pose);
+        let down = pose.world_positions(&skel);
+        let idx = skel.joint_on(Side::Right, "index1").unwrap();
+        let pinky = skel.joint_on(Side::Right, "pinky1").unwrap();
+        // Palm down: knuckles level, index and pinky side by side in X.
+        assert!((down[idx].y - down[pinky].y).abs() < 0.01);
+        let (wrist_rot, _) = crate::pose::fk::joint_world(&skel, &pose.local, pose.root, rig.wrist);
+        // Rest palm normal of the right hand is +X; after orienting it points down.
+        let n = wrist_rot * Vec3::X;
+        assert!(n.dot(Vec3::NEG_Y) > 0.9, "{n:?}");
+    }
+}

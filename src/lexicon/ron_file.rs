@@ -1,0 +1,151 @@
+//! Loading and checking lexicon RON files.
+
+use std::collections::HashMap;
+use std::path::Path;
+
+use serde::Deserialize;
+
+use super::{Axis, Gesture, HandKey, HandShape, HeadGesture, Lexicon};
+use crate::diag::{from_ron, InputError};
+
+/// Largest flexion or rotation accepted, degrees.
+const MAX_DEGREES: f32 = 180.0;
+/// Sector coordinates beyond this many arm lengths are surely a typo.
+const MAX_ARM_LENGTHS: f32 = 3.0;
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct LexiconFile {
+    name: String,
+    shapes: HashMap<String, HandShape>,
+    gestures: Vec<Gesture>,
+    heads: Vec<HeadGesture>,
+}
+
+/// Reads a lexicon RON file.
+pub fn load(path: &Path) -> Result<Lexicon, InputError> {
+    let origin = path.display().to_string();
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| InputError::at(&origin, 1, 1, format!("cannot read: {e}")))?;
+    from_ron_str(&text, &origin)
+}
+
+/// Parses and checks a lexicon: names unique, shapes defined, sectors on their axes,
+/// numbers finite and in range.
+pub fn from_ron_str(text: &str, origin: &str) -> Result<Lexicon, InputError> {
+    let file: LexiconFile = from_ron(text, origin)?;
+    let fail = |token: &str, msg: String| InputError::near(origin, text, token, msg);
+    for (name, shape) in &file.shapes {
+        let fingers = shape.fingers();
+        let mut all = fingers.iter().flatten().chain(&shape.thumb);
+        if all.any(|d| !d.is_finite() || d.abs() > MAX_DEGREES) {
+            return Err(fail(
+                &format!("\"{name}\""),
+                format!("hand shape `{name}`: angles must be finite and within ±{MAX_DEGREES}°"),
+            ));
+        }
+    }
+    let mut gestures = HashMap::new();
+    for g in file.gestures {
+        let token = format!("\"{}\"", g.lexeme);
+        for key in [&g.stroke_start, &g.stroke_end] {
+            check_key(key, &file.shapes)
+                .map_err(|m| fail(&token, format!("gesture `{}`: {m}", g.lexeme)))?;
+        }
+        let upper = g.lexeme.to_ascii_uppercase();
+        if gestures.insert(upper, g).is_some() {
+            return Err(fail(&token, format!("duplicate gesture lexeme {token}")));
+        }
+    }
+    let mut heads = HashMap::new();
+    for h in file.heads {
+        let token = format!("\"{}\"", h.lexeme);
+        let (t, v, r) = h.rotation;
+        let finite = [t, v, r].iter().chain(&h.pattern).all(|x| x.is_finite());
+        if !finite || [t, v, r].iter().any(|a| a.abs() > MAX_DEGREES) || h.pattern.is_empty() {
+            return Err(fail(&token, format!("head `{}`: rotation must be finite within ±{MAX_DEGREES}° and the pattern non-empty", h.lexeme)));
+        }
+        if h.pattern.iter().any(|p| p.abs() > 1.0) {
+            return Err(fail(
+                &token,
+                format!("head `{}`: pattern values lie in [-1, 1]", h.lexeme),
+            ));
+        }
+        if heads.insert(h.lexeme.to_ascii_uppercase(), h).is_some() {
+            return Err(fail(&token, format!("duplicate head lexeme {token}")));
+        }
+    }
+    Ok(Lexicon {
+        name: file.name,
+        shapes: file.shapes,
+        gestures,
+        heads,
+    })
+}
+
+fn check_key(key: &HandKey, shapes: &HashMap<String, HandShape>) -> Result<(), String> {
+    if !shapes.contains_key(&key.shape) {
+        return Err(format!("unknown hand shape `{}`", key.shape));
+    }
+    let (x, y, z) = key.position;
+    for (c, axis) in [(x, Axis::X), (y, Axis::Y), (z, Axis::Z)] {
+        if c.axis().is_some_and(|a| a != axis) {
+            return Err(format!("sector {c:?} does not belong on the {axis:?} axis"));
+        }
+        let v = c.value();
+        if !v.is_finite() || v.abs() > MAX_ARM_LENGTHS {
+            return Err(format!(
+                "position {v} must be finite within ±{MAX_ARM_LENGTHS} arm lengths"
+            ));
+        }
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::lexicon::GestureClass;
+
+    const BUILTIN: &str = include_str!("../../data/lexicon/default.ron");
+
+    #[test]
+    fn builtin_lexicon_covers_the_required_gestures() {
+        let lex = from_ron_str(BUILTIN, "default.ron").unwrap();
+        assert!(lex.gestures().count() >= 12);
+        for lexeme in ["BEAT", "POINT", "beat"] {
+            assert!(lex.gesture(lexeme).is_some(), "{lexeme}");
+        }
+        for class in [
+            GestureClass::Beat,
+            GestureClass::Deictic,
+            GestureClass::Iconic,
+            GestureClass::Emblem,
+            GestureClass::Rest,
+        ] {
+            assert!(lex.gestures().any(|g| g.class == class), "no {class:?}");
+        }
+        for head in ["NOD", "SHAKE", "TILT"] {
+            assert!(lex.head(head).is_some(), "{head}");
+        }
+    }
+
+    #[test]
+    fn bad_lexicons_are_located() {
+        let wrong_axis = BUILTIN.replacen("(XC, YCC", "(YCC, YCC", 1);
+        let e = from_ron_str(&wrong_axis, "lex.ron").unwrap_err();
+        assert!(e.message.contains("axis"), "{e}");
+        assert!(e.line > 1);
+        let unknown_shape = BUILTIN.replacen("shape: \"open\"", "shape: \"nope\"", 1);
+        assert!(from_ron_str(&unknown_shape, "lex.ron")
+            .unwrap_err()
+            .message
+            .contains("nope"));
+        let nan = BUILTIN.replacen("Value(0.4)", "Value(NaN)", 1);
+        assert!(from_ron_str(&nan, "lex.ron").is_err());
+        let syntax =
+            from_ron_str("(name: \"x\",\n shapes: {}, gestures: [ (", "s.ron").unwrap_err();
+        assert_eq!(syntax.origin, "s.ron");
+        assert_eq!(syntax.line, 2);
+    }
+}
