@@ -1,1 +1,63 @@
-fn main() {}
+//! Sample + FK per frame over 1, 256 and 4096 agents: the SoA engine (all threads and one
+//! thread) against the scalar per-agent reference, in one group, as agent-frames/s.
+
+use std::sync::Arc;
+
+use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
+
+use gestus::engine::scalar::ScalarAgent;
+use gestus::engine::{Clip, Ease, Engine};
+use gestus::realize::{realize, Assets};
+
+const DT: f32 = 1.0 / 60.0;
+
+/// The demo's key postures, the realistic workload.
+fn demo_clip(assets: &Assets) -> Arc<Clip> {
+    let doc = gestus::bml::parse(include_str!("../data/bml/demo.xml"), "demo.xml").unwrap();
+    let r = realize(&doc, assets, 25.0).unwrap();
+    let keys: Vec<_> = r
+        .postures
+        .keys
+        .iter()
+        .map(|(t, p)| (*t, p, Ease::InOutSine))
+        .collect();
+    Arc::new(Clip::new(assets.skeleton.len(), &keys).unwrap())
+}
+
+fn sample_fk(c: &mut Criterion) {
+    let assets = Assets::builtin();
+    let skel = Arc::clone(&assets.skeleton);
+    let clip = demo_clip(&assets);
+    let one_thread = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap();
+    let mut group = c.benchmark_group("sample_fk");
+    for n in [1usize, 256, 4096] {
+        group.throughput(Throughput::Elements(n as u64));
+        let mut engine = Engine::new(Arc::clone(&skel));
+        let mut scalar = Vec::with_capacity(n);
+        for i in 0..n {
+            // Spread the agents over the clip so they pass keys at different frames.
+            let a = engine.add_agent(Arc::clone(&clip));
+            let offset = (i as f32 * 0.37) % clip.duration().max(1.0);
+            engine.seek(a, offset);
+            let mut s = ScalarAgent::new(&skel, Arc::clone(&clip));
+            s.step(&skel, offset);
+            scalar.push(s);
+        }
+        group.bench_with_input(BenchmarkId::new("soa", n), &n, |b, _| {
+            b.iter(|| engine.step(DT))
+        });
+        group.bench_with_input(BenchmarkId::new("soa_1thread", n), &n, |b, _| {
+            one_thread.install(|| b.iter(|| engine.step(DT)))
+        });
+        group.bench_with_input(BenchmarkId::new("scalar", n), &n, |b, _| {
+            b.iter(|| scalar.iter_mut().for_each(|a| a.step(&skel, DT)))
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, sample_fk);
+criterion_main!(benches);

@@ -5,6 +5,10 @@
 
 pub mod diag;
 pub mod engine;
+pub mod export;
+pub mod gather;
 pub mod lexicon;
+pub mod plan;
 pub mod pose;
+pub mod realize;
 pub mod skeleton;

@@ -7,6 +7,9 @@
 //! the compiler vectorises them on stable Rust (SSE2 by default, AVX2 with
 //! `-C target-cpu=native`); `benches/sample_fk.rs` checks the effect against the scalar path.
 
+// Indexing every component array by the lane number is the SoA idiom that vectorises.
+#![allow(clippy::needless_range_loop)]
+
 use bytemuck::{Pod, Zeroable};
 use glam::{Quat, Vec3};
 

@@ -10,6 +10,7 @@
 
 mod clip;
 pub mod lanes;
+mod record;
 pub mod scalar;
 
 use std::sync::Arc;
@@ -19,6 +20,7 @@ use rayon::prelude::*;
 
 pub use clip::{Clip, ClipError, Ease};
 pub use lanes::{Lane, QuatLanes, Vec3Lanes, LANES};
+pub use record::Recording;
 
 use crate::skeleton::Skeleton;
 
@@ -185,12 +187,17 @@ impl Engine {
         self.restart(agent);
     }
 
-    /// Rewinds an agent to its clip's start and refreshes its pack's outputs.
     fn restart(&mut self, id: AgentId) {
+        self.seek(id, 0.0);
+    }
+
+    /// Jumps an agent to `time` in its clip and refreshes its pack's outputs (a search
+    /// from the clip start: for setup, not for frames).
+    pub fn seek(&mut self, id: AgentId, time: f32) {
         let agent = &mut self.agents[id];
         agent.cursor = 0;
-        agent.time = 0.0;
-        let (alpha, _) = agent.clip.advance(&mut agent.cursor, 0.0);
+        agent.time = time;
+        let (alpha, _) = agent.clip.advance(&mut agent.cursor, time);
         let pack = &mut self.packs[id / LANES];
         pack.load_segment(id % LANES, agent);
         pack.alpha[id % LANES] = alpha;
@@ -208,6 +215,20 @@ impl Engine {
                 sample_pack(pack, agents, dt);
                 fk_pack(pack, skel);
             });
+    }
+
+    /// Runs `frames` frames: calls `each` with the engine, then steps by `dt`.
+    ///
+    /// The loop runs on a rayon worker, so each frame's parallel passes go through that
+    /// worker's own job deque; calling [`Engine::step`] from a thread outside the pool
+    /// instead injects jobs into rayon's global queue, which allocates now and then.
+    pub fn play(&mut self, frames: usize, dt: f32, mut each: impl FnMut(&Engine) + Send) {
+        rayon::scope(|_| {
+            for _ in 0..frames {
+                each(self);
+                self.step(dt);
+            }
+        });
     }
 
     /// Seconds into the agent's clip.

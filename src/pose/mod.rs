@@ -2,6 +2,7 @@
 //! descriptions, then inverse kinematics where targets require it.
 
 pub mod fk;
+pub mod keypose;
 
 use glam::{Quat, Vec3};
 

@@ -1,0 +1,59 @@
+//! Subcommands. Each prints text by default and one JSON document with `--json`;
+//! diagnostics go to stderr. Errors return exit status 1 (clap's usage errors: 2).
+
+mod realize;
+mod schedule;
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result};
+use clap::{Parser, Subcommand};
+
+use gestus::bml;
+
+#[derive(Parser, Debug)]
+#[command(name = "gestus", version, about = "Expressive body animation from BML")]
+pub struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Realize the built-in demo scene into DIR (BVH, BAP, JSON).
+    Demo {
+        #[arg(long, default_value = "out")]
+        out: PathBuf,
+    },
+    /// Realize a BML file (or `-` for stdin) into the outputs named with -o.
+    Realize(realize::RealizeArgs),
+    /// Parse and schedule a BML file without animating.
+    Schedule {
+        input: String,
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+pub fn run(cli: Cli) -> Result<()> {
+    match cli.command {
+        Command::Demo { out } => realize::demo(&out),
+        Command::Realize(args) => realize::run(&args),
+        Command::Schedule { input, json } => schedule::run(&input, json),
+    }
+}
+
+/// Reads BML from a file or stdin (`-`) and parses it; returns the origin name too.
+fn read_bml(input: &str) -> Result<(String, bml::Document)> {
+    let (origin, text) = if input == "-" {
+        let mut text = String::new();
+        std::io::Read::read_to_string(&mut std::io::stdin(), &mut text).context("reading stdin")?;
+        ("<stdin>".to_owned(), text)
+    } else {
+        let text = std::fs::read_to_string(Path::new(input))
+            .with_context(|| format!("{input}: cannot read"))?;
+        (input.to_owned(), text)
+    };
+    let doc = bml::parse(&text, &origin)?;
+    Ok((origin, doc))
+}

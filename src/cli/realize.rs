@@ -1,0 +1,147 @@
+//! `gestus realize` and `gestus demo`.
+
+use std::fs::File;
+use std::io::BufWriter;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use anyhow::{bail, Context, Result};
+use clap::Args;
+use serde_json::json;
+
+use gestus::export::{self, Format};
+use gestus::gather::GatherConfig;
+use gestus::realize::{realize, Assets, Realization};
+use gestus::{bml, lexicon, skeleton};
+
+/// The demo scene, compiled in.
+const DEMO_BML: &str = include_str!("../../data/bml/demo.xml");
+
+#[derive(Args, Debug)]
+pub struct RealizeArgs {
+    /// BML file, or `-` for stdin.
+    input: String,
+    /// Output file; the format follows the extension (.bvh, .bap, .json). Repeatable.
+    #[arg(short = 'o', long = "output")]
+    outputs: Vec<PathBuf>,
+    /// Frames per second.
+    #[arg(long, default_value_t = 25.0)]
+    fps: f32,
+    /// Skeleton: gestus RON (.ron) or Greta XML (.xml).
+    #[arg(long)]
+    skeleton: Option<PathBuf>,
+    /// Gesture lexicon (RON).
+    #[arg(long)]
+    lexicon: Option<PathBuf>,
+    /// Gathering config (RON, see data/config/gathering.ron).
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// Print the run summary as JSON.
+    #[arg(long)]
+    json: bool,
+}
+
+pub fn run(args: &RealizeArgs) -> Result<()> {
+    let (_, doc) = super::read_bml(&args.input)?;
+    let assets = assets(args)?;
+    let r = realize(&doc, &assets, args.fps)?;
+    let name = Path::new(&args.input)
+        .file_stem()
+        .and_then(|s| s.to_str())
+        .unwrap_or("gestus");
+    for out in &args.outputs {
+        write_output(out, name, &assets, &r)?;
+    }
+    report(&r, &args.outputs, args.json)
+}
+
+pub fn demo(dir: &Path) -> Result<()> {
+    let doc = bml::parse(DEMO_BML, "<builtin demo.xml>")?;
+    let assets = Assets::builtin();
+    let r = realize(&doc, &assets, 25.0)?;
+    std::fs::create_dir_all(dir).with_context(|| format!("{}: cannot create", dir.display()))?;
+    let outputs: Vec<PathBuf> = ["bvh", "bap", "json"]
+        .iter()
+        .map(|ext| dir.join(format!("demo.{ext}")))
+        .collect();
+    for out in &outputs {
+        write_output(out, "demo", &assets, &r)?;
+    }
+    report(&r, &outputs, false)
+}
+
+fn assets(args: &RealizeArgs) -> Result<Assets> {
+    let mut assets = Assets::builtin();
+    if let Some(path) = &args.skeleton {
+        let skel = match path.extension().and_then(|e| e.to_str()) {
+            Some("xml") => {
+                let text = std::fs::read_to_string(path)
+                    .with_context(|| format!("{}: cannot read", path.display()))?;
+                skeleton::from_greta_xml(&text, &path.display().to_string())?
+            }
+            _ => skeleton::load(path)?,
+        };
+        assets.skeleton = Arc::new(skel);
+    }
+    if let Some(path) = &args.lexicon {
+        assets.lexicon = lexicon::load(path)?;
+    }
+    if let Some(path) = &args.config {
+        assets.gathering = GatherConfig::load(path)?;
+    }
+    Ok(assets)
+}
+
+fn write_output(path: &Path, name: &str, assets: &Assets, r: &Realization) -> Result<()> {
+    let Some(format) = Format::of(path) else {
+        bail!(
+            "{}: unknown output format (use .bvh, .bap or .json)",
+            path.display()
+        );
+    };
+    let file = File::create(path).with_context(|| format!("{}: cannot create", path.display()))?;
+    let mut w = BufWriter::new(file);
+    let skel = &assets.skeleton;
+    match format {
+        Format::Bvh => export::bvh::write(&mut w, skel, &r.recording),
+        Format::Bap => export::bap::write(&mut w, name, skel, &r.recording),
+        Format::Json => export::json::write(&mut w, skel, &r.recording, &r.feedback()),
+    }
+    .and_then(|()| std::io::Write::flush(&mut w))
+    .with_context(|| format!("{}: cannot write", path.display()))
+}
+
+fn report(r: &Realization, outputs: &[PathBuf], as_json: bool) -> Result<()> {
+    let warnings: Vec<_> = r
+        .feedback()
+        .into_iter()
+        .filter(|f| f.kind == bml::FeedbackKind::Warning)
+        .collect();
+    let names: Vec<String> = outputs.iter().map(|p| p.display().to_string()).collect();
+    if as_json {
+        let summary = json!({
+            "frames": r.recording.frames(),
+            "duration": r.duration(),
+            "outputs": names,
+            "warnings": warnings,
+        });
+        println!("{summary}");
+        return Ok(());
+    }
+    for w in &warnings {
+        eprintln!("warning: {}", serde_json::to_string(w)?);
+    }
+    println!(
+        "{} frames, {:.2} s at {} fps; {} keyframes ({} IK solves, {} parts slerped)",
+        r.recording.frames(),
+        r.duration(),
+        r.recording.fps,
+        r.postures.keys.len(),
+        r.postures.ik_solves,
+        r.postures.slerp_filled
+    );
+    for n in &names {
+        println!("wrote {n}");
+    }
+    Ok(())
+}

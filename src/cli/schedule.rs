@@ -1,0 +1,34 @@
+//! `gestus schedule`: the resolved sync times of every behaviour.
+
+use anyhow::Result;
+
+use gestus::bml;
+
+pub fn run(input: &str, json: bool) -> Result<()> {
+    let (_, doc) = super::read_bml(input)?;
+    let schedule = bml::schedule(&doc, &bml::DefaultTiming, &bml::ScheduleConfig::default());
+    if json {
+        println!("{}", serde_json::to_string(&schedule)?);
+        return Ok(());
+    }
+    for block in &schedule.blocks {
+        println!(
+            "block {} {:.3}..{:.3} s {:?}",
+            block.id, block.start, block.end, block.status
+        );
+    }
+    for b in &schedule.behaviours {
+        let syncs: Vec<String> = b.syncs.iter().map(|(n, t)| format!("{n}={t:.3}")).collect();
+        println!(
+            "  {}:{} {} {}",
+            b.block,
+            b.id,
+            b.kind.element_name(),
+            syncs.join(" ")
+        );
+    }
+    for fb in &schedule.feedback {
+        eprintln!("{}", serde_json::to_string(fb)?);
+    }
+    Ok(())
+}

@@ -1,0 +1,28 @@
+//! Exporters: they only read a [`Recording`](crate::engine::Recording) and its skeleton.
+
+pub mod bap;
+pub mod bvh;
+pub mod json;
+
+use std::path::Path;
+
+/// Output formats, chosen by file extension.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Format {
+    Bvh,
+    Bap,
+    Json,
+}
+
+impl Format {
+    /// The format of a path by its extension (case-insensitive).
+    pub fn of(path: &Path) -> Option<Format> {
+        let ext = path.extension()?.to_str()?.to_ascii_lowercase();
+        match ext.as_str() {
+            "bvh" => Some(Format::Bvh),
+            "bap" => Some(Format::Bap),
+            "json" => Some(Format::Json),
+            _ => None,
+        }
+    }
+}

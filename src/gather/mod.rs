@@ -1,0 +1,200 @@
+//! Gathering (paper §3.3): the per-part key tracks become one time-ordered list of
+//! full-body keyframes.
+//!
+//! - **complex**: every keyframe gets every moving part; a part without a key at that
+//!   time is interpolated between its previous and next keys (in target space, so the
+//!   posture stage solves it like any key);
+//! - **lazy**: a keyframe gets the parts that have a key there, plus missing parts whose
+//!   priority reaches the threshold; the others are left to the posture stage, which
+//!   slerps their joints between their own solved keyframes (no IK: less work).
+
+mod config;
+
+pub use config::{GatherConfig, Mode};
+
+use crate::bml::Expressivity;
+use crate::plan::{BodyPart, MotionPlan, PartValue};
+
+/// What a keyframe holds for one part.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Fill {
+    /// The part has its own key here.
+    Key(PartValue),
+    /// Interpolated between the part's keys `a` and `b` at fraction `s` (complex, or lazy
+    /// for important parts).
+    Between { a: PartValue, b: PartValue, s: f32 },
+}
+
+/// One part of one keyframe.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Slot {
+    pub fill: Fill,
+    pub expressivity: Expressivity,
+}
+
+/// A full-body keyframe: a time and what each part does then (`None`: see module doc).
+#[derive(Debug, Clone, PartialEq)]
+pub struct KeyFrame {
+    pub time: f32,
+    pub parts: [Option<Slot>; 3],
+}
+
+/// Keyframes plus how much filling work gathering did.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Gathered {
+    pub frames: Vec<KeyFrame>,
+    /// Part slots holding their own key.
+    pub keys: usize,
+    /// Part slots filled by interpolation.
+    pub filled: usize,
+    /// Part slots left empty for the posture stage to slerp.
+    pub deferred: usize,
+}
+
+/// Merges the plan's tracks into keyframes as `cfg` says.
+pub fn gather(plan: &MotionPlan, cfg: &GatherConfig) -> Gathered {
+    let mut events: Vec<(f32, BodyPart, usize)> = BodyPart::ALL
+        .iter()
+        .flat_map(|&p| (0..plan.track(p).len()).map(move |i| (plan.track(p)[i].time, p, i)))
+        .collect();
+    events.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+
+    let mut out = Gathered::default();
+    let mut i = 0;
+    while i < events.len() {
+        let time = events[i].0;
+        let mut own: [Option<usize>; 3] = [None; 3];
+        // Keys closer than the merge window fall into one keyframe; a part keyed twice
+        // inside it keeps its later key.
+        while i < events.len() && events[i].0 - time <= cfg.merge_window {
+            own[events[i].1.index()] = Some(events[i].2);
+            i += 1;
+        }
+        let parts = BodyPart::ALL.map(|part| {
+            let track = plan.track(part);
+            if let Some(k) = own[part.index()] {
+                out.keys += 1;
+                return Some(Slot {
+                    fill: Fill::Key(track[k].value.clone()),
+                    expressivity: track[k].expressivity,
+                });
+            }
+            if track.is_empty() {
+                return None;
+            }
+            if cfg.mode == Mode::Lazy && cfg.priority(part) < cfg.threshold {
+                out.deferred += 1;
+                return None;
+            }
+            out.filled += 1;
+            Some(interpolate(track, time))
+        });
+        out.frames.push(KeyFrame { time, parts });
+    }
+    out
+}
+
+/// A part's value at `time` between its keys (held before the first and after the last).
+fn interpolate(track: &[crate::plan::PartKey], time: f32) -> Slot {
+    let next = track.partition_point(|k| k.time <= time);
+    let slot = |k: &crate::plan::PartKey| Slot {
+        fill: Fill::Key(k.value.clone()),
+        expressivity: k.expressivity,
+    };
+    match (next.checked_sub(1).map(|p| &track[p]), track.get(next)) {
+        (Some(a), Some(b)) => {
+            let s = ((time - a.time) / (b.time - a.time).max(f32::EPSILON)).clamp(0.0, 1.0);
+            Slot {
+                fill: Fill::Between {
+                    a: a.value.clone(),
+                    b: b.value.clone(),
+                    s,
+                },
+                expressivity: a.expressivity,
+            }
+        }
+        (Some(a), None) => slot(a),
+        (None, Some(b)) => slot(b),
+        (None, None) => unreachable!("interpolate is only called on non-empty tracks"),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::plan::PartKey;
+    use glam::Vec3;
+
+    fn head_key(time: f32, tilt: f32) -> PartKey {
+        PartKey {
+            time,
+            value: PartValue::Head(Vec3::new(tilt, 0.0, 0.0)),
+            expressivity: Expressivity::default(),
+        }
+    }
+
+    fn arm_key(time: f32) -> PartKey {
+        PartKey {
+            time,
+            value: PartValue::Arm(crate::plan::ArmTarget::Rest),
+            expressivity: Expressivity::default(),
+        }
+    }
+
+    fn plan() -> MotionPlan {
+        let mut p = MotionPlan::default();
+        p.tracks[BodyPart::Head.index()] =
+            vec![head_key(0.0, 0.0), head_key(1.0, 1.0), head_key(2.0, 0.0)];
+        p.tracks[BodyPart::RightArm.index()] = vec![arm_key(0.5), arm_key(0.52), arm_key(1.5)];
+        p
+    }
+
+    #[test]
+    fn complex_fills_every_moving_part_and_merges_close_keys() {
+        let cfg = GatherConfig {
+            mode: Mode::Complex,
+            ..GatherConfig::default()
+        };
+        let g = gather(&plan(), &cfg);
+        let times: Vec<f32> = g.frames.iter().map(|f| f.time).collect();
+        assert_eq!(times, [0.0, 0.5, 1.0, 1.5, 2.0]);
+        // The left arm never moves: never filled.
+        assert!(g
+            .frames
+            .iter()
+            .all(|f| f.parts[BodyPart::LeftArm.index()].is_none()));
+        let head = g.frames[1].parts[BodyPart::Head.index()].as_ref().unwrap();
+        match &head.fill {
+            Fill::Between { s, .. } => assert!((s - 0.5).abs() < 1e-6),
+            other => panic!("{other:?}"),
+        }
+        // 0.5 and 0.52 share a keyframe: five keys, five fills.
+        assert_eq!(g.keys, 5);
+        assert_eq!(g.filled, 5);
+    }
+
+    #[test]
+    fn lazy_defers_low_priority_parts_and_priorities_decide_which() {
+        let mut cfg = GatherConfig {
+            mode: Mode::Lazy,
+            ..GatherConfig::default()
+        };
+        cfg.priorities.insert(BodyPart::Head, 0.1);
+        cfg.priorities.insert(BodyPart::RightArm, 0.9);
+        let lazy = gather(&plan(), &cfg);
+        let complex = GatherConfig {
+            mode: Mode::Complex,
+            ..cfg.clone()
+        };
+        assert!(lazy.filled < gather(&plan(), &complex).filled);
+        assert!(lazy.deferred > 0);
+        // The head is not filled where it has no key; the arm is.
+        assert!(lazy.frames[1].parts[BodyPart::Head.index()].is_none());
+        assert!(lazy.frames[2].parts[BodyPart::RightArm.index()].is_some());
+        cfg.priorities.insert(BodyPart::Head, 0.9);
+        cfg.priorities.insert(BodyPart::RightArm, 0.1);
+        let swapped = gather(&plan(), &cfg);
+        assert!(swapped.frames[1].parts[BodyPart::Head.index()].is_some());
+        assert!(swapped.frames[2].parts[BodyPart::RightArm.index()].is_none());
+    }
+}

@@ -1,0 +1,106 @@
+//! Gestures: lexicon hand keys placed in the gesture space at the gesture's sync points.
+
+use glam::Vec3;
+
+use super::{splice, ArmTarget, BodyPart, HandTarget, MotionPlan, PartKey, PartValue};
+use crate::bml::{Expressivity, GestureSpec, HandMode, ScheduledBehaviour};
+use crate::lexicon::{GestureSpace, HandKey, Lexicon};
+use crate::skeleton::Side;
+
+/// Spatial extent (SPC ∈ [−1, 1]) scales sector coordinates (pipeline.md §3, Greta's
+/// factors): wider for X, less for Y, least for Z.
+pub fn spatial_scale(arm_lengths: Vec3, spc: f32) -> Vec3 {
+    let (kx, ky) = if spc > 0.0 { (1.3, 0.6) } else { (0.7, 0.25) };
+    arm_lengths * Vec3::new(1.0 + spc * kx, 1.0 + spc * ky, 1.0 + 0.25 * spc)
+}
+
+fn sides(mode: Option<HandMode>, default: &'static [Side]) -> &'static [Side] {
+    match mode {
+        Some(HandMode::LeftHand) => &[Side::Left],
+        Some(HandMode::RightHand) => &[Side::Right],
+        Some(HandMode::BothHands) => &Side::BOTH,
+        None => default,
+    }
+}
+
+pub(super) fn gesture(
+    plan: &mut MotionPlan,
+    b: &ScheduledBehaviour,
+    spec: &GestureSpec,
+    lexicon: &Lexicon,
+    space: &GestureSpace,
+) -> Result<(), String> {
+    let lex = lexicon.gesture(&spec.lexeme).ok_or_else(|| {
+        format!(
+            "gesture lexeme `{}` is not in lexicon `{}`",
+            spec.lexeme, lexicon.name
+        )
+    })?;
+    let sync = |name: &str| b.sync(name).map(|t| t as f32);
+    let names = [
+        "start",
+        "ready",
+        "strokeStart",
+        "stroke",
+        "strokeEnd",
+        "relax",
+        "end",
+    ];
+    let mut t = [0.0f32; 7];
+    for (slot, name) in t.iter_mut().zip(names) {
+        *slot = sync(name).ok_or_else(|| format!("gesture lacks sync point {name}"))?;
+    }
+    let [start, ready, stroke_start, stroke, stroke_end, relax, end] = t;
+    let e = b.expressivity;
+    for &side in sides(spec.mode, lex.hands.sides()) {
+        let target = |key: &HandKey| hand_target(key, side, e, space);
+        let (a, z) = (target(&lex.stroke_start), target(&lex.stroke_end));
+        let key = |time: f32, value: ArmTarget| PartKey {
+            time,
+            value: PartValue::Arm(value),
+            expressivity: e,
+        };
+        let mut keys = vec![key(ready, a.clone()), key(stroke_start, a.clone())];
+        // Repeated strokes go back and forth between the two hand keys.
+        let reps = spec.repetition.max(1);
+        let strokes = 2 * reps - 1;
+        for i in 1..=strokes {
+            let time = stroke_start + (stroke - stroke_start) * i as f32 / strokes as f32;
+            keys.push(key(time, if i % 2 == 1 { z.clone() } else { a.clone() }));
+        }
+        keys.push(key(stroke_end, z.clone()));
+        keys.push(key(relax, z));
+        keys.push(key(end, ArmTarget::Rest));
+        keys.retain(|k| k.time >= start);
+        let track = &mut plan.tracks[BodyPart::arm(side).index()];
+        splice(track, start, keys, PartValue::Arm(ArmTarget::Rest));
+    }
+    Ok(())
+}
+
+fn hand_target(key: &HandKey, side: Side, e: Expressivity, space: &GestureSpace) -> ArmTarget {
+    let scaled = spatial_scale(key.arm_lengths(), e.spc);
+    ArmTarget::Hand(HandTarget {
+        wrist: space.world(side, scaled),
+        shape: key.shape.clone(),
+        palm: key.palm,
+        fingers: key.fingers,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn spatial_widens_monotonically() {
+        let p = Vec3::new(0.5, 0.6, 0.65);
+        let mut last = 0.0;
+        for i in -10..=10 {
+            let w = spatial_scale(p, i as f32 / 10.0);
+            assert!(w.x > last, "SPC {i}");
+            last = w.x;
+        }
+        assert_eq!(spatial_scale(p, 0.0), p);
+    }
+}

@@ -1,0 +1,202 @@
+//! The `gestus` binary as scripts drive it: files written, JSON contracts, exit codes.
+
+use std::path::Path;
+use std::process::{Command, Output, Stdio};
+
+fn gestus(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_gestus"))
+        .args(args)
+        .output()
+        .expect("runs")
+}
+
+fn gestus_stdin(args: &[&str], input: &str) -> Output {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_gestus"))
+        .args(args)
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("runs");
+    std::io::Write::write_all(child.stdin.as_mut().unwrap(), input.as_bytes()).unwrap();
+    child.wait_with_output().unwrap()
+}
+
+fn temp_dir(name: &str) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("gestus-cli-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+#[test]
+fn demo_writes_every_format_with_consistent_frames() {
+    let dir = temp_dir("demo");
+    let out = gestus(&["demo", "--out", dir.to_str().unwrap()]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    for ext in ["bvh", "bap", "json"] {
+        let p = dir.join(format!("demo.{ext}"));
+        assert!(
+            p.metadata().map(|m| m.len() > 1000).unwrap_or(false),
+            "{} missing or tiny",
+            p.display()
+        );
+    }
+    let doc: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.join("demo.json")).unwrap()).unwrap();
+    let joints = doc["joints"].as_array().unwrap().len();
+    assert!(joints >= 50, "{joints} joints");
+    let frames = doc["frames"].as_array().unwrap();
+    let fps = doc["fps"].as_f64().unwrap();
+    let duration = frames.last().unwrap()["t"].as_f64().unwrap();
+    assert!(((duration * fps).round() as usize + 1).abs_diff(frames.len()) <= 1);
+    // Several gestures: the right wrist leaves its rest position by more than 30 cm.
+    let rw = doc["joints"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .position(|j| j == "r_wrist")
+        .unwrap();
+    let y = |f: &serde_json::Value| f["world"][rw][1].as_f64().unwrap();
+    let rest = y(&frames[0]);
+    assert!(frames.iter().any(|f| y(f) - rest > 0.3));
+    let bvh = std::fs::read_to_string(dir.join("demo.bvh")).unwrap();
+    assert!(bvh.contains(&format!("Frames: {}", frames.len())));
+    let bap = std::fs::read_to_string(dir.join("demo.bap")).unwrap();
+    assert!(bap.starts_with(&format!("2.1 demo 25 {}", frames.len())));
+}
+
+#[test]
+fn realize_from_stdin_prints_the_json_summary() {
+    let bml = r#"<bml xmlns="http://www.bml-initiative.org/bml/bml-1.0" id="b1">
+        <gesture id="g1" lexeme="BEAT" start="0.5" end="2"/>
+        <head id="h1" lexeme="NOD" start="g1:start" end="g1:end"/>
+    </bml>"#;
+    let dir = temp_dir("stdin");
+    let bvh = dir.join("x.bvh");
+    let out = gestus_stdin(
+        &[
+            "realize",
+            "-",
+            "-o",
+            bvh.to_str().unwrap(),
+            "--fps",
+            "30",
+            "--json",
+        ],
+        bml,
+    );
+    assert!(out.status.success(), "{}", stderr(&out));
+    let summary: serde_json::Value =
+        serde_json::from_slice(&out.stdout).expect("one JSON document");
+    assert_eq!(summary["frames"], 61);
+    assert!((summary["duration"].as_f64().unwrap() - 2.0).abs() < 1e-6);
+    assert_eq!(summary["outputs"][0], bvh.to_str().unwrap());
+    assert!(summary["warnings"].as_array().unwrap().is_empty());
+    assert!(Path::new(&bvh).exists());
+}
+
+#[test]
+fn schedule_json_resolves_references() {
+    let bml = r#"<bml xmlns="http://www.bml-initiative.org/bml/bml-1.0" id="bml1">
+        <head id="h1" lexeme="NOD" start="h2:start-2"/>
+        <head id="h2" lexeme="NOD" start="3"/>
+    </bml>"#;
+    let out = gestus_stdin(&["schedule", "-", "--json"], bml);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let s: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(s["blocks"][0]["id"], "bml1");
+    let h1 = s["behaviours"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|b| b["id"] == "h1")
+        .unwrap();
+    assert_eq!(h1["type"], "head");
+    assert!((h1["syncs"]["start"].as_f64().unwrap() - 1.0).abs() < 1e-9);
+}
+
+#[test]
+fn bad_bml_fails_with_line_and_column_not_a_panic() {
+    let out = gestus_stdin(
+        &["realize", "-"],
+        "<bml id=\"b\">\n  <gesture id=\"g\" lexeme=\"BEAT\">\n</bml>",
+    );
+    assert_eq!(out.status.code(), Some(1), "{}", stderr(&out));
+    let msg = stderr(&out);
+    assert!(msg.contains("<stdin>:3:"), "{msg}");
+    assert!(!msg.contains("panicked"), "{msg}");
+}
+
+#[test]
+fn bad_ron_fails_with_line_and_column() {
+    let dir = temp_dir("ron");
+    let bad = dir.join("bad.ron");
+    std::fs::write(&bad, "(\n  mode: Lazy,\n  merge_window: oops,\n)").unwrap();
+    let bml = dir.join("in.xml");
+    std::fs::write(&bml, r#"<bml id="b"><gesture id="g" lexeme="BEAT"/></bml>"#).unwrap();
+    let out = gestus(&[
+        "realize",
+        bml.to_str().unwrap(),
+        "--config",
+        bad.to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(
+        stderr(&out).contains(&format!("{}:3:", bad.display())),
+        "{}",
+        stderr(&out)
+    );
+
+    let skel = dir.join("skel.ron");
+    std::fs::write(&skel, "(name: \"x\", stature: 1.7, joints: [\n (name: \"a\", position: (0, 1, 0)),\n (name: \"b\", parent: Some(\"zz\"), position: (0, 0, 0)),\n])").unwrap();
+    let out = gestus(&[
+        "realize",
+        bml.to_str().unwrap(),
+        "--skeleton",
+        skel.to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(
+        stderr(&out).contains(&format!("{}:3:", skel.display())),
+        "{}",
+        stderr(&out)
+    );
+}
+
+#[test]
+fn usage_errors_exit_2_and_unknown_formats_exit_1() {
+    assert_eq!(gestus(&["realize"]).status.code(), Some(2));
+    assert_eq!(gestus(&["frobnicate"]).status.code(), Some(2));
+    let dir = temp_dir("fmt");
+    let bml = dir.join("in.xml");
+    std::fs::write(&bml, r#"<bml id="b"><gesture id="g" lexeme="BEAT"/></bml>"#).unwrap();
+    let out = gestus(&[
+        "realize",
+        bml.to_str().unwrap(),
+        "-o",
+        dir.join("x.mp4").to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(stderr(&out).contains("unknown output format"));
+    let out = gestus(&["realize", dir.join("missing.xml").to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(1));
+}
+
+#[test]
+fn unknown_lexemes_warn_and_the_rest_plays() {
+    let bml = r#"<bml xmlns="http://www.bml-initiative.org/bml/bml-1.0" id="b1">
+        <gesture id="g1" lexeme="NO_SUCH_GESTURE" start="0"/>
+        <gesture id="g2" lexeme="POINT" start="0.5"/>
+    </bml>"#;
+    let out = gestus_stdin(&["realize", "-", "--json"], bml);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let s: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let warnings = s["warnings"].as_array().unwrap();
+    assert!(warnings.iter().any(|w| w["id"] == "b1:g1"), "{warnings:?}");
+    assert!(s["frames"].as_u64().unwrap() > 10);
+}

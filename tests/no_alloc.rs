@@ -1,0 +1,63 @@
+//! Per-frame passes allocate nothing: a counting global allocator over many engine steps.
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Arc;
+
+use gestus::engine::{Clip, Ease, Engine};
+use gestus::pose::Pose;
+use gestus::skeleton::Skeleton;
+
+struct Counting;
+
+static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+#[test]
+fn engine_steps_do_not_allocate() {
+    let skel = Arc::new(Skeleton::default_body());
+    let mut poses = Vec::new();
+    for k in 0..5 {
+        let mut p = Pose::rest(&skel);
+        for (j, q) in p.local.iter_mut().enumerate() {
+            *q = glam::Quat::from_rotation_x(0.01 * (j + k) as f32);
+        }
+        poses.push(p);
+    }
+    let keys: Vec<_> = poses
+        .iter()
+        .enumerate()
+        .map(|(k, p)| (k as f32 * 0.25, p, Ease::InOutSine))
+        .collect();
+    let clip = Arc::new(Clip::new(skel.len(), &keys).unwrap());
+    let mut engine = Engine::new(Arc::clone(&skel));
+    for _ in 0..37 {
+        engine.add_agent(Arc::clone(&clip));
+    }
+    // Warm up: the rayon pool starts and its threads allocate once.
+    engine.play(10, 1.0 / 60.0, |_| {});
+    let mut counts = Vec::with_capacity(200);
+    // Two seconds of frames: every agent passes every key. Counted between frames, inside
+    // the loop, so that entering the pool once is not charged to the frames.
+    engine.play(120, 1.0 / 60.0, |_| {
+        counts.push(ALLOCATIONS.load(Ordering::SeqCst))
+    });
+    let during = counts.last().unwrap() - counts[0];
+    assert_eq!(during, 0, "119 engine steps allocated {during} times");
+}
