@@ -1,1 +1,2 @@
 //! gestus
+pub mod bml;

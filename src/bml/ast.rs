@@ -1,0 +1,397 @@
+//! Typed BML: documents, blocks, behaviours with their attributes, constraints.
+
+use super::feedback::Feedback;
+use super::time::TimeRef;
+use super::SourcePos;
+
+/// Declares an enum of BML attribute values with its textual form (matched without case,
+/// since dialects differ in case).
+macro_rules! bml_enum {
+    ($(#[$doc:meta])* $name:ident { $($variant:ident = $text:literal),+ $(,)? }) => {
+        $(#[$doc])*
+        #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+        pub enum $name { $($variant),+ }
+
+        impl $name {
+            /// All values, in declaration order.
+            pub const ALL: &'static [$name] = &[$($name::$variant),+];
+
+            /// Parses the BML spelling (case-insensitive).
+            pub fn from_bml(text: &str) -> Option<Self> {
+                Self::ALL.iter().copied().find(|v| v.as_str().eq_ignore_ascii_case(text.trim()))
+            }
+
+            /// The BML spelling.
+            pub fn as_str(self) -> &'static str {
+                match self { $($name::$variant => $text),+ }
+            }
+        }
+
+        impl serde::Serialize for $name {
+            fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+                s.serialize_str(self.as_str())
+            }
+        }
+    };
+}
+
+bml_enum! {
+    /// How a block combines with what is already scheduled (Greta's `blend` is MERGE).
+    Composition { Merge = "MERGE", Append = "APPEND", Replace = "REPLACE" }
+}
+
+#[allow(clippy::derivable_impls)] // the enum comes from `bml_enum!`
+impl Default for Composition {
+    fn default() -> Self {
+        Composition::Merge
+    }
+}
+
+bml_enum! {
+    /// Which hands a gesture or pointing uses.
+    HandMode { LeftHand = "LEFT_HAND", RightHand = "RIGHT_HAND", BothHands = "BOTH_HANDS" }
+}
+
+bml_enum! {
+    /// Which part of the body a gaze turns.
+    GazeInfluence {
+        Eyes = "EYES", Head = "HEAD", Neck = "NECK", Shoulder = "SHOULDER",
+        Waist = "WAIST", Whole = "WHOLE",
+    }
+}
+
+bml_enum! {
+    /// Direction of a gaze offset from its target.
+    OffsetDirection {
+        Right = "RIGHT", Left = "LEFT", Up = "UP", Down = "DOWN",
+        UpRight = "UPRIGHT", UpLeft = "UPLEFT", DownLeft = "DOWNLEFT", DownRight = "DOWNRIGHT",
+        Polar = "POLAR",
+    }
+}
+
+bml_enum! {
+    /// Global body stance of a posture.
+    Stance { Sitting = "SITTING", Crouching = "CROUCHING", Standing = "STANDING", Lying = "LYING" }
+}
+
+bml_enum! {
+    /// Which side of the face a FACS action unit acts on.
+    FaceSide { Left = "LEFT", Right = "RIGHT", Both = "BOTH" }
+}
+
+bml_enum! {
+    /// The BML variant a block is written in; decides which extra names are known.
+    Dialect { Bml1 = "BML1", Greta = "GRETA", SmartBody = "SMARTBODY" }
+}
+
+/// A parsed BML text: its blocks in order, and warnings that belong to no block.
+#[derive(Clone, Debug, Default)]
+pub struct Document {
+    pub blocks: Vec<Block>,
+    /// Document-level warnings (e.g. a block without id); block warnings are in [`Block::warnings`].
+    pub warnings: Vec<Feedback>,
+}
+
+impl Document {
+    /// Every parse warning: the document's, then each block's, in source order.
+    pub fn all_warnings(&self) -> impl Iterator<Item = &Feedback> {
+        self.warnings
+            .iter()
+            .chain(self.blocks.iter().flat_map(|b| b.warnings.iter()))
+    }
+}
+
+/// One `<bml>` block.
+#[derive(Clone, Debug)]
+pub struct Block {
+    pub id: String,
+    /// `characterId` (BML 1.0) or `character` (Greta): the agent this block drives.
+    pub character: Option<String>,
+    pub composition: Composition,
+    pub dialect: Dialect,
+    pub behaviours: Vec<Behaviour>,
+    pub constraints: Vec<Constraint>,
+    /// Behaviours that could not be created at parse time; a required one fails the block.
+    pub dropped: Vec<Dropped>,
+    /// Parse warnings for this block (ids are `block:behaviour`).
+    pub warnings: Vec<Feedback>,
+    pub pos: SourcePos,
+}
+
+/// A behaviour rejected at parse time (kept so that the scheduler can fail the block
+/// when it was required, and drop behaviours that refer to it).
+#[derive(Clone, Debug)]
+pub struct Dropped {
+    pub id: String,
+    pub required: bool,
+}
+
+/// One behaviour with its timing as written.
+#[derive(Clone, Debug)]
+pub struct Behaviour {
+    pub id: String,
+    pub kind: BehaviourKind,
+    /// Inside `<required>`: if it cannot be scheduled, the block fails.
+    pub required: bool,
+    pub expressivity: Expressivity,
+    /// Greta `<intensity>` (1 when absent).
+    pub intensity: f32,
+    /// Greta `<reference>` (`category=lexeme`): the lexicon key the planner looked up.
+    pub reference: Option<String>,
+    /// Sync-point attributes (`start="..."`, `stroke="beh:sync+0.2"`), in source order.
+    pub syncs: Vec<SyncSpec>,
+    pub pos: SourcePos,
+}
+
+impl Behaviour {
+    /// The sync points of this behaviour in their required order; speech markers sit
+    /// between `start` and `end`.
+    pub fn sync_points(&self) -> impl Iterator<Item = &str> + '_ {
+        let names = self.kind.sync_names();
+        let markers: &[SpeechMarker] = match &self.kind {
+            BehaviourKind::Speech(s) => &s.markers,
+            _ => &[],
+        };
+        names[..1]
+            .iter()
+            .copied()
+            .chain(markers.iter().map(|m| m.id.as_str()))
+            .chain(names[1..].iter().copied())
+    }
+
+    /// Index of a sync point by name, in [`Behaviour::sync_points`] order.
+    pub fn sync_index(&self, name: &str) -> Option<usize> {
+        self.sync_points().position(|n| n == name)
+    }
+}
+
+/// A sync-point attribute: `sync` is at `time`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SyncSpec {
+    pub sync: String,
+    pub time: TimeRef,
+    pub pos: SourcePos,
+}
+
+/// `<synchronize>` is equality; `<before ref>` / `<after ref>` put their syncs before/after `ref`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ConstraintKind {
+    Synchronize,
+    Before,
+    After,
+}
+
+/// One `<synchronize>`, `<before>` or `<after>` inside a `<constraint>`.
+#[derive(Clone, Debug)]
+pub struct Constraint {
+    /// `block:constraintId` style id for warnings (the `<constraint id>`, or a generated one).
+    pub id: String,
+    pub kind: ConstraintKind,
+    /// The `ref` of before/after (`None` for synchronize).
+    pub reference: Option<TimeRef>,
+    pub syncs: Vec<(TimeRef, SourcePos)>,
+    pub required: bool,
+    pub pos: SourcePos,
+}
+
+/// The seven expressivity parameters (Greta `<SPC.value>` …), each finite in [-1, 1];
+/// 0 is neutral.
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
+pub struct Expressivity {
+    pub spc: f32,
+    pub tmp: f32,
+    pub fld: f32,
+    pub pwr: f32,
+    pub rep: f32,
+    pub opn: f32,
+    pub ten: f32,
+}
+
+impl Expressivity {
+    /// Whether all parameters are neutral.
+    pub fn is_neutral(&self) -> bool {
+        *self == Expressivity::default()
+    }
+}
+
+/// What a behaviour does, with its element-specific attributes.
+#[derive(Clone, Debug, PartialEq)]
+pub enum BehaviourKind {
+    Gesture(GestureSpec),
+    Pointing(PointingSpec),
+    Head(HeadSpec),
+    HeadDirectionShift {
+        target: Option<String>,
+    },
+    Gaze(GazeSpec),
+    GazeShift(GazeSpec),
+    Posture(PostureSpec),
+    PostureShift(PostureSpec),
+    Locomotion {
+        target: String,
+        manner: Option<String>,
+    },
+    FaceLexeme(FaceSpec),
+    FaceFacs {
+        au: u32,
+        amount: f32,
+        side: FaceSide,
+    },
+    FaceShift(FaceSpec),
+    Speech(SpeechSpec),
+    Wait,
+    /// Greta `torso` / `greta:torso`.
+    Torso(TorsoSpec),
+    /// Greta `shoulder`.
+    Shoulder(TorsoSpec),
+}
+
+/// Sync points of gestures, pointing, heads and Greta torso/shoulder movements.
+const GESTURE_SYNCS: &[&str] = &[
+    "start",
+    "ready",
+    "strokeStart",
+    "stroke",
+    "strokeEnd",
+    "relax",
+    "end",
+];
+const HOLD_SYNCS: &[&str] = &["start", "ready", "relax", "end"];
+const FACE_SYNCS: &[&str] = &["start", "attackPeak", "relax", "end"];
+const SHIFT_SYNCS: &[&str] = &["start", "end"];
+
+impl BehaviourKind {
+    /// The BML element name (also the `type` in schedule JSON).
+    pub fn element_name(&self) -> &'static str {
+        match self {
+            BehaviourKind::Gesture(_) => "gesture",
+            BehaviourKind::Pointing(_) => "pointing",
+            BehaviourKind::Head(_) => "head",
+            BehaviourKind::HeadDirectionShift { .. } => "headDirectionShift",
+            BehaviourKind::Gaze(_) => "gaze",
+            BehaviourKind::GazeShift(_) => "gazeShift",
+            BehaviourKind::Posture(_) => "posture",
+            BehaviourKind::PostureShift(_) => "postureShift",
+            BehaviourKind::Locomotion { .. } => "locomotion",
+            BehaviourKind::FaceLexeme(_) => "faceLexeme",
+            BehaviourKind::FaceFacs { .. } => "faceFacs",
+            BehaviourKind::FaceShift(_) => "faceShift",
+            BehaviourKind::Speech(_) => "speech",
+            BehaviourKind::Wait => "wait",
+            BehaviourKind::Torso(_) => "torso",
+            BehaviourKind::Shoulder(_) => "shoulder",
+        }
+    }
+
+    /// The standard sync points of this kind in order (speech markers come on top, see
+    /// [`Behaviour::sync_points`]).
+    pub fn sync_names(&self) -> &'static [&'static str] {
+        match self {
+            BehaviourKind::Gesture(_)
+            | BehaviourKind::Pointing(_)
+            | BehaviourKind::Head(_)
+            | BehaviourKind::Torso(_)
+            | BehaviourKind::Shoulder(_) => GESTURE_SYNCS,
+            BehaviourKind::Gaze(_) | BehaviourKind::Posture(_) => HOLD_SYNCS,
+            BehaviourKind::FaceLexeme(_) | BehaviourKind::FaceFacs { .. } => FACE_SYNCS,
+            BehaviourKind::HeadDirectionShift { .. }
+            | BehaviourKind::GazeShift(_)
+            | BehaviourKind::PostureShift(_)
+            | BehaviourKind::Locomotion { .. }
+            | BehaviourKind::FaceShift(_)
+            | BehaviourKind::Speech(_)
+            | BehaviourKind::Wait => SHIFT_SYNCS,
+        }
+    }
+
+    /// The lexeme, for kinds that name one.
+    pub fn lexeme(&self) -> Option<&str> {
+        match self {
+            BehaviourKind::Gesture(g) => Some(&g.lexeme),
+            BehaviourKind::Head(h) => Some(&h.lexeme),
+            BehaviourKind::FaceLexeme(f) | BehaviourKind::FaceShift(f) => Some(&f.lexeme),
+            BehaviourKind::Torso(t) | BehaviourKind::Shoulder(t) => Some(&t.lexeme),
+            _ => None,
+        }
+    }
+
+    /// Whether the engine animates this kind (others are scheduled and reported only).
+    pub fn is_animated(&self) -> bool {
+        !matches!(
+            self,
+            BehaviourKind::Locomotion { .. }
+                | BehaviourKind::FaceLexeme(_)
+                | BehaviourKind::FaceFacs { .. }
+                | BehaviourKind::FaceShift(_)
+                | BehaviourKind::Speech(_)
+                | BehaviourKind::Wait
+        )
+    }
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct GestureSpec {
+    pub lexeme: String,
+    /// `None`: the lexicon's default hands.
+    pub mode: Option<HandMode>,
+    pub repetition: u32,
+    pub target: Option<String>,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct PointingSpec {
+    pub target: String,
+    pub mode: Option<HandMode>,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct HeadSpec {
+    /// NOD, SHAKE, TILT … or a lexicon name (Greta `Down_Aside_Right`).
+    pub lexeme: String,
+    /// Scale of the movement, 0..=1 (default 0.5 as in BML 1.0).
+    pub amount: f32,
+    pub repetition: u32,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct GazeSpec {
+    pub target: Option<String>,
+    pub influence: Option<GazeInfluence>,
+    /// Degrees away from the target (BML 1.0 unit).
+    pub offset_angle: f32,
+    pub offset_direction: Option<OffsetDirection>,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct PostureSpec {
+    pub stance: Option<Stance>,
+    /// `<pose part lexeme>` pairs.
+    pub poses: Vec<(String, String)>,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct FaceSpec {
+    pub lexeme: String,
+    pub amount: f32,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct TorsoSpec {
+    pub lexeme: String,
+}
+
+/// Speech: plain text with marker positions (BML `<sync id>`, Greta `<tm id>`, SSML `<mark name>`).
+#[derive(Clone, Debug, PartialEq)]
+pub struct SpeechSpec {
+    pub text: String,
+    pub markers: Vec<SpeechMarker>,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct SpeechMarker {
+    pub id: String,
+    /// Byte offset of the marker in [`SpeechSpec::text`].
+    pub offset: usize,
+    /// Explicit time from speech start (`<sync time>` / `<tm time>`): wins over the estimate.
+    pub time: Option<f64>,
+}

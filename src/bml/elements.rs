@@ -1,0 +1,474 @@
+//! Reads one behaviour element into a [`Behaviour`]: its id, sync-point attributes,
+//! element-specific attributes and children, and Greta's expressivity description.
+
+use super::ast::*;
+use super::dialect;
+use super::feedback::WarningType;
+use super::limits::MAX_SPEECH_MARKERS;
+use super::parse::BlockCtx;
+use super::time::{canonical_sync_name, parse_seconds, TimeRef};
+use roxmltree::Node;
+
+/// Most repetitions of a gesture or head movement.
+const MAX_REPETITION: u32 = 100;
+
+/// The attributes of one element, each marked once read, so that the rest can be
+/// reported as unsupported.
+struct Attrs<'n> {
+    list: Vec<(roxmltree::Attribute<'n, 'n>, bool)>,
+}
+
+impl<'n> Attrs<'n> {
+    fn take(&mut self, name: &str) -> Option<(&'n str, usize)> {
+        let (a, used) = self
+            .list
+            .iter_mut()
+            .find(|(a, _)| a.namespace().is_none() && a.name() == name)?;
+        *used = true;
+        Some((a.value(), a.range().start))
+    }
+}
+
+/// Reads a behaviour element. `None`: not a behaviour (warned); `Err`: a behaviour that
+/// cannot be created (warned).
+pub(super) fn read_behaviour(
+    cx: &mut BlockCtx,
+    node: Node,
+    required: bool,
+) -> Option<Result<Behaviour, Dropped>> {
+    let name = node.tag_name().name();
+    if !cx.is_own(node) {
+        cx.unknown_element(node, None);
+        return None;
+    }
+    let at = node.range().start;
+    let id = node
+        .attribute("id")
+        .map(str::trim)
+        .filter(|s| !s.is_empty())
+        .map(str::to_string);
+    let mut attrs = Attrs {
+        list: node.attributes().map(|a| (a, false)).collect(),
+    };
+    attrs.take("id");
+    let label = id.clone().unwrap_or_else(|| name.to_string());
+    let mut r = Reader {
+        cx,
+        id: &label,
+        ok: true,
+    };
+    let Some(kind) = r.kind(name, node, &mut attrs) else {
+        r.cx.unknown_element(node, None);
+        return None;
+    };
+    let Some(id) = id else {
+        r.cx.warn(
+            WarningType::ParsingFailure,
+            None,
+            format!("<{name}> without id ignored"),
+            at,
+        );
+        return None;
+    };
+    let mut behaviour = Behaviour {
+        id: id.clone(),
+        kind,
+        required,
+        expressivity: Expressivity::default(),
+        intensity: 1.0,
+        reference: None,
+        syncs: Vec::new(),
+        pos: (r.cx.pos)(at),
+    };
+    r.read_syncs(&mut behaviour, &mut attrs);
+    for child in node.children().filter(Node::is_element) {
+        if child.tag_name().name() == "description" {
+            r.read_description(&mut behaviour, child);
+        }
+    }
+    for (a, used) in &attrs.list {
+        let known =
+            a.namespace().is_none() && dialect::known_behaviour_attribute(r.cx.dialect, a.name());
+        if !used && !known {
+            r.cx.warn(
+                WarningType::CustomAttributeNotSupported,
+                Some(&id),
+                format!("attribute '{}' not supported on <{name}>", a.name()),
+                a.range().start,
+            );
+        }
+    }
+    if r.ok
+        && matches!(
+            behaviour.kind,
+            BehaviourKind::Locomotion { .. }
+                | BehaviourKind::FaceLexeme(_)
+                | BehaviourKind::FaceFacs { .. }
+                | BehaviourKind::FaceShift(_)
+        )
+    {
+        r.cx.warn(
+            WarningType::BehaviorTypeNotSupported,
+            Some(&id),
+            format!("<{name}> is scheduled but not animated"),
+            at,
+        );
+    }
+    Some(if r.ok {
+        Ok(behaviour)
+    } else {
+        Err(Dropped { id, required })
+    })
+}
+
+/// Reads the parts of one behaviour, remembering whether it can be created.
+struct Reader<'c, 'p> {
+    cx: &'c mut BlockCtx<'p>,
+    id: &'c str,
+    ok: bool,
+}
+
+impl Reader<'_, '_> {
+    fn warn(&mut self, ty: WarningType, text: String, at: usize) {
+        self.cx.warn(ty, Some(self.id), text, at);
+    }
+
+    /// A required attribute; its absence means the behaviour cannot be created.
+    fn required(&mut self, attrs: &mut Attrs, names: &[&str], node: Node) -> String {
+        if let Some((v, _)) = names.iter().find_map(|n| attrs.take(n)) {
+            return v.to_string();
+        }
+        self.ok = false;
+        let text = format!(
+            "<{}> needs attribute '{}'",
+            node.tag_name().name(),
+            names[0]
+        );
+        self.warn(WarningType::CannotCreateBehavior, text, node.range().start);
+        String::new()
+    }
+
+    /// An enumerated attribute; an unknown value is warned about and ignored.
+    fn enumerated<T>(
+        &mut self,
+        attrs: &mut Attrs,
+        name: &str,
+        parse: fn(&str) -> Option<T>,
+    ) -> Option<T> {
+        let (v, at) = attrs.take(name)?;
+        let parsed = parse(v);
+        if parsed.is_none() {
+            self.warn(
+                WarningType::ParsingFailure,
+                format!("{name}='{v}' is not a known value; ignored"),
+                at,
+            );
+        }
+        parsed
+    }
+
+    /// A number in `[lo, hi]`, clamped with a warning; non-numbers give `default`.
+    fn number(&mut self, attrs: &mut Attrs, name: &str, default: f32, lo: f32, hi: f32) -> f32 {
+        match attrs.take(name) {
+            Some((v, at)) => self.checked_number(v, name, default, lo, hi, at),
+            None => default,
+        }
+    }
+
+    fn checked_number(
+        &mut self,
+        v: &str,
+        name: &str,
+        default: f32,
+        lo: f32,
+        hi: f32,
+        at: usize,
+    ) -> f32 {
+        match parse_seconds(v) {
+            Ok(x) if (f64::from(lo)..=f64::from(hi)).contains(&x) => x as f32,
+            Ok(x) => {
+                let c = (x as f32).clamp(lo, hi);
+                self.warn(
+                    WarningType::ParsingFailure,
+                    format!("{name}={v} outside [{lo}, {hi}], clamped to {c}"),
+                    at,
+                );
+                c
+            }
+            Err(e) => {
+                self.warn(
+                    WarningType::ParsingFailure,
+                    format!("{name}: {e}; {default} used"),
+                    at,
+                );
+                default
+            }
+        }
+    }
+
+    fn repetition(&mut self, attrs: &mut Attrs, names: &[&str]) -> u32 {
+        match names.iter().find_map(|n| attrs.take(n)) {
+            Some((v, at)) => self
+                .checked_number(v, "repetition", 1.0, 1.0, MAX_REPETITION as f32, at)
+                .round() as u32,
+            None => 1,
+        }
+    }
+
+    fn gaze(&mut self, attrs: &mut Attrs) -> GazeSpec {
+        GazeSpec {
+            target: attrs.take("target").map(|(v, _)| v.to_string()),
+            influence: self.enumerated(attrs, "influence", GazeInfluence::from_bml),
+            offset_angle: self.number(attrs, "offsetAngle", 0.0, -360.0, 360.0),
+            offset_direction: self.enumerated(attrs, "offsetDirection", OffsetDirection::from_bml),
+        }
+    }
+
+    fn kind(&mut self, name: &str, node: Node, attrs: &mut Attrs) -> Option<BehaviourKind> {
+        // Greta and SmartBody may name the lexeme `type` (SmartBody `<head type="NOD">`) or `name`.
+        let lexeme_names: &[&str] = if self.cx.dialect == Dialect::Bml1 {
+            &["lexeme"]
+        } else {
+            &["lexeme", "type", "name"]
+        };
+        let dialect_only = matches!(name, "face" | "torso" | "shoulder");
+        if dialect_only && self.cx.dialect == Dialect::Bml1 {
+            return None;
+        }
+        Some(match name {
+            "gesture" => BehaviourKind::Gesture(GestureSpec {
+                lexeme: self.required(attrs, lexeme_names, node),
+                mode: self.enumerated(attrs, "mode", HandMode::from_bml),
+                repetition: self.repetition(attrs, &["repetition", "repeats"]),
+                target: attrs.take("target").map(|(v, _)| v.to_string()),
+            }),
+            "pointing" => BehaviourKind::Pointing(PointingSpec {
+                target: self.required(attrs, &["target"], node),
+                mode: self.enumerated(attrs, "mode", HandMode::from_bml),
+            }),
+            "head" => BehaviourKind::Head(HeadSpec {
+                lexeme: self.required(attrs, lexeme_names, node),
+                amount: self.number(attrs, "amount", 0.5, -1.0, 1.0),
+                repetition: self.repetition(attrs, &["repetition", "repeats"]),
+            }),
+            "headDirectionShift" => BehaviourKind::HeadDirectionShift {
+                target: attrs.take("target").map(|(v, _)| v.to_string()),
+            },
+            "gaze" => BehaviourKind::Gaze(self.gaze(attrs)),
+            "gazeShift" => BehaviourKind::GazeShift(self.gaze(attrs)),
+            "posture" => BehaviourKind::Posture(self.posture(node)),
+            "postureShift" => BehaviourKind::PostureShift(self.posture(node)),
+            "locomotion" => BehaviourKind::Locomotion {
+                target: self.required(attrs, &["target"], node),
+                manner: attrs.take("manner").map(|(v, _)| v.to_string()),
+            },
+            "faceLexeme" | "faceShift" => {
+                let spec = FaceSpec {
+                    lexeme: self.required(attrs, &["lexeme"], node),
+                    amount: self.number(attrs, "amount", 0.5, -1.0, 1.0),
+                };
+                if name == "faceLexeme" {
+                    BehaviourKind::FaceLexeme(spec)
+                } else {
+                    BehaviourKind::FaceShift(spec)
+                }
+            }
+            "faceFacs" => BehaviourKind::FaceFacs {
+                au: self.number(attrs, "au", 0.0, 0.0, 100.0) as u32,
+                amount: self.number(attrs, "amount", 0.5, -1.0, 1.0),
+                side: self
+                    .enumerated(attrs, "side", FaceSide::from_bml)
+                    .unwrap_or(FaceSide::Both),
+            },
+            // Greta: <face amount><lexeme lexeme="joy"/></face>.
+            "face" => {
+                let amount = self.number(attrs, "amount", 1.0, -1.0, 1.0);
+                let lexeme = node
+                    .children()
+                    .find(|c| c.tag_name().name() == "lexeme")
+                    .and_then(|c| c.attribute("lexeme"))
+                    .map(str::to_string);
+                let lexeme = match lexeme {
+                    Some(l) => l,
+                    None => self.required(attrs, &["lexeme"], node),
+                };
+                BehaviourKind::FaceLexeme(FaceSpec { lexeme, amount })
+            }
+            "speech" => BehaviourKind::Speech(self.speech(node)),
+            "wait" => BehaviourKind::Wait,
+            "torso" => BehaviourKind::Torso(TorsoSpec {
+                lexeme: self.required(attrs, lexeme_names, node),
+            }),
+            "shoulder" => BehaviourKind::Shoulder(TorsoSpec {
+                lexeme: self.required(attrs, lexeme_names, node),
+            }),
+            _ => return None,
+        })
+    }
+
+    fn posture(&mut self, node: Node) -> PostureSpec {
+        let mut spec = PostureSpec {
+            stance: None,
+            poses: Vec::new(),
+        };
+        for c in node.children().filter(Node::is_element) {
+            match c.tag_name().name() {
+                "stance" => {
+                    spec.stance = c.attribute("type").and_then(Stance::from_bml);
+                    if spec.stance.is_none() {
+                        self.warn(
+                            WarningType::ParsingFailure,
+                            "<stance> needs a type SITTING|CROUCHING|STANDING|LYING".into(),
+                            c.range().start,
+                        );
+                    }
+                }
+                "pose" => match (c.attribute("part"), c.attribute("lexeme")) {
+                    (Some(p), Some(l)) => spec.poses.push((p.to_string(), l.to_string())),
+                    _ => self.warn(
+                        WarningType::ParsingFailure,
+                        "<pose> needs part and lexeme".into(),
+                        c.range().start,
+                    ),
+                },
+                "description" => {}
+                _ => self.cx.unknown_element(c, Some(self.id)),
+            }
+        }
+        spec
+    }
+
+    /// Collects speech text and markers in document order (BML `<text>`/`<sync>`, Greta
+    /// text with `<tm>`, SSML `<mark>`), collapsing whitespace.
+    fn speech(&mut self, node: Node) -> SpeechSpec {
+        let mut spec = SpeechSpec {
+            text: String::new(),
+            markers: Vec::new(),
+        };
+        self.speech_content(node, &mut spec);
+        spec
+    }
+
+    fn speech_content(&mut self, node: Node, spec: &mut SpeechSpec) {
+        for c in node.children() {
+            if c.is_text() {
+                for word in c.text().unwrap_or("").split_whitespace() {
+                    if !spec.text.is_empty() {
+                        spec.text.push(' ');
+                    }
+                    spec.text.push_str(word);
+                }
+                continue;
+            }
+            if !c.is_element() {
+                continue;
+            }
+            match c.tag_name().name() {
+                "text" => self.speech_content(c, spec),
+                "sync" | "tm" | "mark" => self.marker(c, spec),
+                n if dialect::is_speech_annotation(n) => {}
+                _ => self.cx.unknown_element(c, Some(self.id)),
+            }
+        }
+    }
+
+    fn marker(&mut self, c: Node, spec: &mut SpeechSpec) {
+        let at = c.range().start;
+        let id = c
+            .attribute(if c.tag_name().name() == "mark" {
+                "name"
+            } else {
+                "id"
+            })
+            .map(str::trim);
+        let Some(id) = id.filter(|i| !i.is_empty()) else {
+            return self.warn(
+                WarningType::ParsingFailure,
+                "speech marker without id ignored".into(),
+                at,
+            );
+        };
+        if matches!(id, "start" | "end") || spec.markers.iter().any(|m| m.id == id) {
+            return self.warn(
+                WarningType::ParsingFailure,
+                format!("speech marker '{id}' duplicates a sync point; ignored"),
+                at,
+            );
+        }
+        if spec.markers.len() >= MAX_SPEECH_MARKERS {
+            return self.warn(
+                WarningType::ParsingFailure,
+                format!("more than {MAX_SPEECH_MARKERS} markers; '{id}' ignored"),
+                at,
+            );
+        }
+        let time = match c.attribute("time").map(parse_seconds) {
+            Some(Ok(t)) if t >= 0.0 => Some(t),
+            Some(_) => {
+                self.warn(
+                    WarningType::ParsingFailure,
+                    format!("marker '{id}': time must be a number >= 0; estimated instead"),
+                    at,
+                );
+                None
+            }
+            None => None,
+        };
+        spec.markers.push(SpeechMarker {
+            id: id.to_string(),
+            offset: spec.text.len(),
+            time,
+        });
+    }
+
+    /// Sync-point attributes (BML names, or SmartBody's `stroke_start`).
+    fn read_syncs(&mut self, b: &mut Behaviour, attrs: &mut Attrs) {
+        let names = b.kind.sync_names();
+        for (a, used) in attrs.list.iter_mut() {
+            let sync = canonical_sync_name(a.name());
+            if *used || a.namespace().is_some() || !names.contains(&sync) {
+                continue;
+            }
+            *used = true;
+            match TimeRef::parse(a.value()) {
+                Ok(time) => b.syncs.push(SyncSpec {
+                    sync: sync.to_string(),
+                    time,
+                    pos: (self.cx.pos)(a.range().start),
+                }),
+                Err(e) => {
+                    self.ok = false;
+                    self.cx.warn(
+                        WarningType::ParsingFailure,
+                        Some(self.id),
+                        format!("{sync}: {e}; behaviour ignored"),
+                        a.range().start,
+                    );
+                }
+            }
+        }
+    }
+
+    /// Greta `<description type="gretabml">`: expressivity, intensity, lexicon reference.
+    /// Other description types are ignored, as BML 1.0 allows.
+    fn read_description(&mut self, b: &mut Behaviour, node: Node) {
+        if node.attribute("type") != Some("gretabml") {
+            return;
+        }
+        for c in node.children().filter(Node::is_element) {
+            let name = c.tag_name().name();
+            let text = c.text().unwrap_or("").trim();
+            let at = c.range().start;
+            if name == "reference" {
+                b.reference = Some(text.to_string());
+            } else if name == "intensity" {
+                b.intensity = self.checked_number(text, name, 1.0, 0.0, 10.0, at);
+            } else if let Some((_, field)) = dialect::EXPRESSIVITY_FIELDS
+                .iter()
+                .find(|(n, _)| *n == name)
+            {
+                *field(&mut b.expressivity) = self.checked_number(text, name, 0.0, -1.0, 1.0, at);
+            }
+        }
+    }
+}

@@ -1,0 +1,56 @@
+//! BML front end: parse BML 1.0 (and the Greta and SmartBody dialects) into typed
+//! behaviours, solve their sync constraints into absolute times, and report feedback.
+//!
+//! The flow is `parse` (text → [`Document`]) → [`schedule`] (document → [`Schedule`]), or,
+//! for an engine that receives blocks while it plays, a [`Realizer`] that takes blocks over
+//! time (`submit`), composes them (MERGE / APPEND / REPLACE), interrupts them, and emits
+//! playback feedback (`advance`).
+
+mod ast;
+mod dialect;
+mod elements;
+mod feedback;
+pub mod limits;
+mod parse;
+mod realizer;
+mod schedule;
+mod solve;
+mod speech;
+mod time;
+mod timing;
+
+pub use ast::*;
+pub use feedback::{feedback_xml, Feedback, FeedbackKind, WarningType};
+pub use parse::parse;
+pub use realizer::{Interruption, Realizer, Submitted};
+pub use schedule::{
+    schedule, BlockStatus, Schedule, ScheduleConfig, ScheduledBehaviour, ScheduledBlock,
+};
+pub use speech::{speech_timeline, SpeechTimeline};
+pub use time::{SyncRef, TimeRef};
+pub use timing::{DefaultTiming, PhaseDurations, TimingModel};
+
+use std::fmt;
+
+/// A 1-based line and column in the source text.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, PartialOrd, Ord, serde::Serialize)]
+pub struct SourcePos {
+    pub line: u32,
+    pub column: u32,
+}
+
+impl fmt::Display for SourcePos {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}:{}", self.line, self.column)
+    }
+}
+
+/// A document that cannot be read at all (malformed XML, over a limit, no block).
+/// Problems inside a block are warnings ([`Feedback`]), not errors.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[error("{origin}:{pos}: {message}")]
+pub struct BmlError {
+    pub origin: String,
+    pub pos: SourcePos,
+    pub message: String,
+}

@@ -1,0 +1,551 @@
+//! XML text → [`Document`]: finds the `<bml>` blocks, reads block attributes,
+//! `<required>` and `<constraint>`; behaviour elements are read by `elements`.
+
+use super::ast::{Block, Constraint, ConstraintKind, Dialect, Document, Dropped};
+use super::dialect;
+use super::elements;
+use super::feedback::{Feedback, WarningType};
+use super::limits::{
+    MAX_BEHAVIOURS_PER_BLOCK, MAX_BLOCKS, MAX_CONSTRAINTS_PER_BLOCK, MAX_DOCUMENT_BYTES,
+    MAX_NESTING_DEPTH, MAX_XML_NODES,
+};
+use super::time::TimeRef;
+use super::{BmlError, SourcePos};
+use roxmltree::{Node, ParsingOptions};
+use std::collections::HashSet;
+
+/// The synthetic root that lets a text hold several top-level blocks and declares
+/// namespace prefixes a sender forgot to declare (names with such a prefix land in a private
+/// namespace, so they are reported as custom attributes or elements).
+const WRAPPER: &str = "gestus-document";
+/// Most undeclared namespace prefixes we declare on the sender's behalf.
+const MAX_UNDECLARED_PREFIXES: usize = 16;
+
+/// Parses BML text. `origin` names the source (a file name) in errors. The text may hold
+/// several `<bml>` blocks, one after another or inside any wrapper (SmartBody `<act>`).
+pub fn parse(text: &str, origin: &str) -> Result<Document, BmlError> {
+    let error = |pos: SourcePos, message: String| BmlError {
+        origin: origin.to_string(),
+        pos,
+        message,
+    };
+    if text.len() > MAX_DOCUMENT_BYTES {
+        return Err(error(
+            SourcePos { line: 1, column: 1 },
+            format!(
+                "document of {} bytes exceeds the limit of {MAX_DOCUMENT_BYTES}",
+                text.len()
+            ),
+        ));
+    }
+    if let Some(at) = find_dtd(text) {
+        return Err(error(
+            pos_of_byte(text, at),
+            "DTDs and entity declarations are not accepted".into(),
+        ));
+    }
+    let body = blank_xml_declaration(text);
+    let mut prefixes: Vec<String> = Vec::new();
+    loop {
+        let mut head = format!("<{WRAPPER}");
+        for p in &prefixes {
+            head.push_str(&format!(" xmlns:{p}=\"urn:gestus:undeclared:{p}\""));
+        }
+        head.push('>');
+        let wrapped = format!("{head}{body}</{WRAPPER}>");
+        let shift = head.len() as u32;
+        let opts = ParsingOptions {
+            allow_dtd: false,
+            nodes_limit: MAX_XML_NODES,
+            ..Default::default()
+        };
+        match roxmltree::Document::parse_with_options(&wrapped, opts) {
+            Ok(doc) => return read_document(&doc, shift).map_err(|(p, m)| error(p, m)),
+            Err(roxmltree::Error::UnknownNamespace(prefix, _))
+                if prefixes.len() < MAX_UNDECLARED_PREFIXES && !prefixes.contains(&prefix) =>
+            {
+                prefixes.push(prefix);
+            }
+            Err(e) => {
+                let p = e.pos();
+                let pos = unshift(
+                    SourcePos {
+                        line: p.row,
+                        column: p.col,
+                    },
+                    shift,
+                );
+                let message = match e {
+                    roxmltree::Error::UnknownToken(_) | roxmltree::Error::UnexpectedEndOfStream => {
+                        "malformed XML".to_string()
+                    }
+                    roxmltree::Error::NodesLimitReached => {
+                        format!("more than {MAX_XML_NODES} XML nodes")
+                    }
+                    other => format!("malformed XML: {other}"),
+                };
+                return Err(error(pos, message));
+            }
+        }
+    }
+}
+
+/// Byte offset of a DOCTYPE or ENTITY declaration, if any.
+fn find_dtd(text: &str) -> Option<usize> {
+    let upper = text.as_bytes();
+    (0..upper.len()).find(|&i| {
+        upper[i] == b'<'
+            && upper.get(i + 1) == Some(&b'!')
+            && [b"DOCTYPE".as_slice(), b"ENTITY".as_slice()]
+                .iter()
+                .any(|k| {
+                    upper
+                        .get(i + 2..i + 2 + k.len())
+                        .is_some_and(|s| s.eq_ignore_ascii_case(k))
+                })
+    })
+}
+
+/// Replaces a leading `<?xml …?>` by spaces (keeping positions) so the text can be wrapped.
+fn blank_xml_declaration(text: &str) -> String {
+    let trimmed = text.trim_start_matches('\u{feff}');
+    let lead = text.len() - trimmed.len();
+    if trimmed.starts_with("<?xml") {
+        if let Some(end) = trimmed.find("?>") {
+            let blank: String = trimmed[..end + 2]
+                .chars()
+                .map(|c| if c == '\n' { '\n' } else { ' ' })
+                .collect();
+            return format!("{}{blank}{}", " ".repeat(lead.min(1)), &trimmed[end + 2..]);
+        }
+    }
+    trimmed.to_string()
+}
+
+fn pos_of_byte(text: &str, at: usize) -> SourcePos {
+    let before = &text[..at];
+    let line = before.matches('\n').count() as u32 + 1;
+    let column = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) as u32 + 1;
+    SourcePos { line, column }
+}
+
+/// Maps a position in the wrapped text back to the sender's text.
+fn unshift(p: SourcePos, shift: u32) -> SourcePos {
+    if p.line == 1 {
+        SourcePos {
+            line: 1,
+            column: p.column.saturating_sub(shift).max(1),
+        }
+    } else {
+        p
+    }
+}
+
+type ReadError = (SourcePos, String);
+
+fn read_document(doc: &roxmltree::Document, shift: u32) -> Result<Document, ReadError> {
+    let pos = |n: usize| {
+        let p = doc.text_pos_at(n);
+        unshift(
+            SourcePos {
+                line: p.row,
+                column: p.col,
+            },
+            shift,
+        )
+    };
+    check_depth(doc).map_err(|n| {
+        (
+            pos(n.range().start),
+            format!("elements nested deeper than {MAX_NESTING_DEPTH}"),
+        )
+    })?;
+    let mut out = Document::default();
+    let blocks: Vec<Node> = doc
+        .descendants()
+        .filter(|n| n.is_element() && n.tag_name().name() == "bml")
+        .filter(|n| !n.ancestors().skip(1).any(|a| a.tag_name().name() == "bml"))
+        .collect();
+    if blocks.is_empty() {
+        return Err((SourcePos { line: 1, column: 1 }, "no <bml> block".into()));
+    }
+    if blocks.len() > MAX_BLOCKS {
+        return Err((
+            pos(blocks[MAX_BLOCKS].range().start),
+            format!("more than {MAX_BLOCKS} blocks"),
+        ));
+    }
+    let mut seen = HashSet::new();
+    for (index, node) in blocks.iter().enumerate() {
+        let in_act = node.ancestors().any(|a| a.tag_name().name() == "act");
+        let dialect = dialect::detect(node.tag_name().namespace(), in_act);
+        let at = pos(node.range().start);
+        let id = match node
+            .attribute("id")
+            .map(str::trim)
+            .filter(|s| !s.is_empty())
+        {
+            Some(id) if seen.contains(id) => {
+                out.warnings.push(Feedback::warning(
+                    WarningType::ParsingFailure,
+                    id,
+                    format!("block id '{id}' is used by an earlier block; block ignored"),
+                    at,
+                ));
+                continue;
+            }
+            Some(id) => id.to_string(),
+            // BML 1.0 requires the id; Greta's planner sometimes leaves it out.
+            None if dialect != Dialect::Bml1 => {
+                let id = format!("bml{}", index + 1);
+                out.warnings.push(Feedback::warning(
+                    WarningType::ParsingFailure,
+                    id.clone(),
+                    format!("block without id, named '{id}'"),
+                    at,
+                ));
+                id
+            }
+            None => {
+                out.warnings.push(Feedback::warning(
+                    WarningType::ParsingFailure,
+                    "",
+                    "block without id: block ignored",
+                    at,
+                ));
+                continue;
+            }
+        };
+        seen.insert(id.clone());
+        let mut cx = BlockCtx {
+            id,
+            dialect,
+            block_ns: node.tag_name().namespace(),
+            warnings: Vec::new(),
+            pos: &pos,
+            ids: HashSet::new(),
+        };
+        out.blocks.push(cx.read_block(*node));
+    }
+    Ok(out)
+}
+
+/// The first element nested deeper than the limit, if any.
+fn check_depth<'a, 'i>(doc: &'a roxmltree::Document<'i>) -> Result<(), Node<'a, 'i>> {
+    let mut depth = vec![0usize; doc.descendants().count() + 1];
+    for n in doc.descendants() {
+        let d = n.parent().map_or(0, |p| depth[p.id().get_usize()] + 1);
+        depth[n.id().get_usize()] = d;
+        if n.is_element() && d > MAX_NESTING_DEPTH + 1 {
+            return Err(n);
+        }
+    }
+    Ok(())
+}
+
+/// State while reading one block: its id and dialect, and the warnings so far.
+pub(super) struct BlockCtx<'p> {
+    pub id: String,
+    pub dialect: Dialect,
+    pub block_ns: Option<&'p str>,
+    pub warnings: Vec<Feedback>,
+    pub pos: &'p dyn Fn(usize) -> SourcePos,
+    /// Behaviour ids used so far in this block.
+    ids: HashSet<String>,
+}
+
+impl BlockCtx<'_> {
+    /// Warns about `sub` (a behaviour id, or `None` for the block itself).
+    pub fn warn(&mut self, ty: WarningType, sub: Option<&str>, text: impl Into<String>, at: usize) {
+        let id = match sub {
+            Some(s) => format!("{}:{s}", self.id),
+            None => self.id.clone(),
+        };
+        self.warnings
+            .push(Feedback::warning(ty, id, text, (self.pos)(at)));
+    }
+
+    /// Whether `node` belongs to this block's dialect (otherwise it is a custom extension).
+    pub fn is_own(&self, node: Node) -> bool {
+        dialect::is_own_namespace(self.dialect, self.block_ns, node.tag_name().namespace())
+    }
+
+    /// Warns about an element this block cannot use.
+    pub fn unknown_element(&mut self, node: Node, sub: Option<&str>) {
+        let name = node.tag_name().name();
+        let (ty, what) = if self.is_own(node) {
+            (WarningType::ParsingFailure, "unknown element")
+        } else {
+            (
+                WarningType::CustomBehaviourNotSupported,
+                "custom element not supported",
+            )
+        };
+        self.warn(
+            ty,
+            sub,
+            format!("{what} <{name}> ignored"),
+            node.range().start,
+        );
+    }
+
+    fn read_block(&mut self, node: Node) -> Block {
+        let mut block = Block {
+            id: self.id.clone(),
+            character: None,
+            composition: Default::default(),
+            dialect: self.dialect,
+            behaviours: Vec::new(),
+            constraints: Vec::new(),
+            dropped: Vec::new(),
+            warnings: Vec::new(),
+            pos: (self.pos)(node.range().start),
+        };
+        for a in node.attributes() {
+            match (a.namespace(), a.name()) {
+                (None, "id") => {}
+                (None, "characterId") | (None, "character") => {
+                    block.character = Some(a.value().to_string())
+                }
+                (None, "composition") => match dialect::composition(a.value()) {
+                    Some(c) => block.composition = c,
+                    None => self.warn(
+                        WarningType::ParsingFailure,
+                        None,
+                        format!("composition '{}' unknown, MERGE used", a.value()),
+                        a.range().start,
+                    ),
+                },
+                (None, name) if dialect::known_block_attribute(self.dialect, name) => {}
+                (_, name) => self.warn(
+                    WarningType::CustomAttributeNotSupported,
+                    None,
+                    format!("attribute '{name}' not supported"),
+                    a.range().start,
+                ),
+            }
+        }
+        self.read_children(node, false, &mut block);
+        block.warnings = std::mem::take(&mut self.warnings);
+        block
+    }
+
+    /// Reads behaviours, `<required>` and `<constraint>` children of `node`.
+    fn read_children(&mut self, node: Node, required: bool, block: &mut Block) {
+        for child in node.children().filter(Node::is_element) {
+            let name = child.tag_name().name();
+            if self.is_own(child) && name == "required" {
+                self.read_children(child, true, block);
+            } else if self.is_own(child) && name == "constraint" {
+                self.read_constraint(child, required, block);
+            } else if let Some(result) = elements::read_behaviour(self, child, required) {
+                if block.behaviours.len() + block.dropped.len() >= MAX_BEHAVIOURS_PER_BLOCK {
+                    self.warn(
+                        WarningType::CannotCreateBehavior,
+                        None,
+                        format!("more than {MAX_BEHAVIOURS_PER_BLOCK} behaviours: rest ignored"),
+                        child.range().start,
+                    );
+                    return;
+                }
+                let id = match &result {
+                    Ok(b) => b.id.clone(),
+                    Err(d) => d.id.clone(),
+                };
+                let unique = unique_id(&id, &self.ids);
+                self.ids.insert(unique.clone());
+                if unique != id {
+                    self.warn(
+                        WarningType::ParsingFailure,
+                        Some(&id),
+                        format!("duplicate behaviour id '{id}', this one renamed '{unique}'"),
+                        child.range().start,
+                    );
+                }
+                match result {
+                    Ok(mut b) => {
+                        b.id = unique;
+                        block.behaviours.push(b);
+                    }
+                    Err(Dropped { required, .. }) => block.dropped.push(Dropped {
+                        id: unique,
+                        required,
+                    }),
+                }
+            }
+        }
+    }
+
+    fn read_constraint(&mut self, node: Node, required: bool, block: &mut Block) {
+        let base = node.attribute("id").map(str::to_string);
+        for (i, child) in node.children().filter(Node::is_element).enumerate() {
+            let kind = match child.tag_name().name() {
+                "synchronize" => ConstraintKind::Synchronize,
+                "before" => ConstraintKind::Before,
+                "after" => ConstraintKind::After,
+                _ => {
+                    self.unknown_element(child, base.as_deref());
+                    continue;
+                }
+            };
+            if block.constraints.len() >= MAX_CONSTRAINTS_PER_BLOCK {
+                self.warn(
+                    WarningType::ParsingFailure,
+                    None,
+                    format!("more than {MAX_CONSTRAINTS_PER_BLOCK} constraints: rest ignored"),
+                    child.range().start,
+                );
+                return;
+            }
+            let id = match &base {
+                Some(b) => format!("{b}.{}", i + 1),
+                None => format!("constraint{}", block.constraints.len() + 1),
+            };
+            let reference = match child.attribute_node("ref") {
+                Some(a) => match TimeRef::parse(a.value()) {
+                    Ok(t) => Some(t),
+                    Err(e) => {
+                        self.warn(
+                            WarningType::ParsingFailure,
+                            Some(&id),
+                            format!("ref: {e}; constraint ignored"),
+                            a.range().start,
+                        );
+                        continue;
+                    }
+                },
+                None => None,
+            };
+            if kind != ConstraintKind::Synchronize && reference.is_none() {
+                self.warn(
+                    WarningType::ParsingFailure,
+                    Some(&id),
+                    "before/after without ref: ignored",
+                    child.range().start,
+                );
+                continue;
+            }
+            let mut syncs = Vec::new();
+            for s in child.children().filter(Node::is_element) {
+                match (s.tag_name().name(), s.attribute_node("ref")) {
+                    ("sync", Some(a)) => match TimeRef::parse(a.value()) {
+                        Ok(t) => syncs.push((t, (self.pos)(a.range().start))),
+                        Err(e) => self.warn(
+                            WarningType::ParsingFailure,
+                            Some(&id),
+                            format!("sync ref: {e}; ignored"),
+                            a.range().start,
+                        ),
+                    },
+                    ("sync", None) => self.warn(
+                        WarningType::ParsingFailure,
+                        Some(&id),
+                        "<sync> without ref ignored",
+                        s.range().start,
+                    ),
+                    _ => self.unknown_element(s, Some(&id)),
+                }
+            }
+            block.constraints.push(Constraint {
+                id,
+                kind,
+                reference,
+                syncs,
+                required,
+                pos: (self.pos)(child.range().start),
+            });
+        }
+    }
+}
+
+/// `id`, or `id#2`, `id#3`… if `taken` already holds it.
+fn unique_id(id: &str, taken: &HashSet<String>) -> String {
+    if !taken.contains(id) {
+        return id.to_string();
+    }
+    (2..)
+        .map(|n| format!("{id}#{n}"))
+        .find(|c| !taken.contains(c))
+        .unwrap_or_default()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn several_blocks_and_wrappers_are_found() {
+        let doc = parse(
+            "<?xml version=\"1.0\"?>\n<bml id=\"a\"/>\n<act><bml id=\"b\"><head id=\"h\" type=\"NOD\"/></bml></act>",
+            "t",
+        )
+        .unwrap();
+        let ids: Vec<_> = doc.blocks.iter().map(|b| b.id.as_str()).collect();
+        assert_eq!(ids, ["a", "b"]);
+        assert_eq!(doc.blocks[1].dialect, Dialect::SmartBody);
+    }
+
+    #[test]
+    fn errors_name_origin_line_and_column() {
+        let e = parse("<bml id=\"a\">\n  <head id=\"h\">\n</bml>", "f.xml").unwrap_err();
+        assert_eq!(e.origin, "f.xml");
+        assert_eq!(e.pos.line, 3);
+        assert!(e.to_string().starts_with("f.xml:3:"), "{e}");
+        let e = parse("<bml id=\"a\"></x>", "f").unwrap_err();
+        assert_eq!(
+            e.pos,
+            SourcePos {
+                line: 1,
+                column: 13
+            }
+        );
+    }
+
+    #[test]
+    fn dtds_entities_and_deep_nesting_are_rejected() {
+        let dtd = "<?xml version=\"1.0\"?>\n<!DOCTYPE bml [<!ENTITY a \"aaaa\">]>\n<bml id=\"x\">&a;</bml>";
+        assert_eq!(parse(dtd, "d").unwrap_err().pos.line, 2);
+        let deep = format!("{}<bml id=\"x\"/>{}", "<a>".repeat(200), "</a>".repeat(200));
+        assert!(parse(&deep, "d").unwrap_err().message.contains("nested"));
+        assert!(parse("<x/>", "d").unwrap_err().message.contains("no <bml>"));
+        let big = format!("<bml id=\"x\">{}</bml>", " ".repeat(MAX_DOCUMENT_BYTES));
+        assert!(parse(&big, "d").unwrap_err().message.contains("limit"));
+    }
+
+    #[test]
+    fn undeclared_prefixes_give_custom_attribute_warnings() {
+        let doc = parse(
+            "<bml id=\"a\"><head id=\"h\" lexeme=\"NOD\" u:x=\"1\"/></bml>",
+            "t",
+        )
+        .unwrap();
+        assert_eq!(doc.blocks[0].behaviours.len(), 1);
+        assert!(doc.blocks[0]
+            .warnings
+            .iter()
+            .any(|w| w.warning == Some(WarningType::CustomAttributeNotSupported)));
+        assert!(doc.warnings.is_empty());
+    }
+
+    #[test]
+    fn duplicate_and_missing_ids() {
+        let doc = parse(
+            "<bml id=\"a\"><head id=\"h\" lexeme=\"NOD\"/><head id=\"h\" lexeme=\"SHAKE\"/></bml><bml id=\"a\"/>",
+            "t",
+        )
+        .unwrap();
+        let ids: Vec<_> = doc.blocks[0]
+            .behaviours
+            .iter()
+            .map(|b| b.id.as_str())
+            .collect();
+        assert_eq!(ids, ["h", "h#2"]);
+        assert_eq!(doc.blocks.len(), 1);
+        let bml1 = parse(
+            "<bml xmlns=\"http://www.bml-initiative.org/bml/bml-1.0\"/>",
+            "t",
+        )
+        .unwrap();
+        assert!(bml1.blocks.is_empty() && bml1.warnings.len() == 1);
+    }
+}

@@ -1,0 +1,300 @@
+//! The stateful scheduler of a running engine: blocks arrive at any time and are composed
+//! with what is scheduled (MERGE, APPEND, REPLACE), can be interrupted, and produce
+//! progress feedback as playback passes their sync points.
+
+use super::ast::{Block, Composition};
+use super::feedback::{Feedback, WarningType};
+use super::limits::MAX_LIVE_BLOCKS;
+use super::schedule::{BlockStatus, Schedule, ScheduleConfig, ScheduledBehaviour, ScheduledBlock};
+use super::solve::solve_block;
+use super::timing::TimingModel;
+
+/// What submitting a block did.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Submitted {
+    pub block: ScheduledBlock,
+    /// Blocks a REPLACE stopped at the submit time: the engine retracts their behaviours.
+    pub interrupted: Vec<Interruption>,
+    /// Warnings (parse and scheduling) and the prediction for this block.
+    pub feedback: Vec<Feedback>,
+}
+
+/// A block stopped at `at`: the behaviours that were playing or pending must retract to rest.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Interruption {
+    pub block: String,
+    pub at: f64,
+    pub behaviours: Vec<String>,
+}
+
+/// A progress event of one block.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Event {
+    Start,
+    Sync { behaviour: usize, sync: usize },
+    End,
+}
+
+struct LiveBlock {
+    scheduled: ScheduledBlock,
+    behaviours: Vec<ScheduledBehaviour>,
+    /// Progress events sorted by time; `events[..cursor]` have been reported.
+    events: Vec<(f64, Event)>,
+    cursor: usize,
+}
+
+impl LiveBlock {
+    fn feedback(&self, e: Event, time: f64) -> Feedback {
+        let b = &self.scheduled;
+        let fb = match e {
+            Event::Start => Feedback::block_progress(&b.id, "start", time, b.start),
+            Event::End => Feedback::block_progress(&b.id, "end", time, b.start),
+            Event::Sync { behaviour, sync } => {
+                let beh = &self.behaviours[behaviour];
+                Feedback::sync_point(&b.id, &beh.id, &beh.syncs[sync].0, time, b.start)
+            }
+        };
+        fb.for_character(b.character.as_deref())
+    }
+
+    fn finished(&self) -> bool {
+        self.cursor == self.events.len()
+    }
+}
+
+/// Schedules blocks as they arrive and tracks their playback. Times are global seconds
+/// on the engine's clock.
+pub struct Realizer<T: TimingModel> {
+    timing: T,
+    cfg: ScheduleConfig,
+    blocks: Vec<LiveBlock>,
+}
+
+impl<T: TimingModel> Realizer<T> {
+    pub fn new(timing: T, cfg: ScheduleConfig) -> Self {
+        Realizer {
+            timing,
+            cfg,
+            blocks: Vec::new(),
+        }
+    }
+
+    /// When everything scheduled so far has ended (0 when nothing is).
+    pub fn scheduled_end(&self) -> f64 {
+        self.blocks
+            .iter()
+            .map(|b| b.scheduled.end)
+            .fold(0.0, f64::max)
+    }
+
+    /// When the blocks of `character` scheduled so far end (APPEND starts there).
+    fn character_end(&self, character: Option<&str>) -> f64 {
+        self.blocks
+            .iter()
+            .filter(|b| b.scheduled.character.as_deref() == character)
+            .map(|b| b.scheduled.end)
+            .fold(f64::NEG_INFINITY, f64::max)
+    }
+
+    /// Schedules `block`, arriving at global time `now`. Only this block is solved; what
+    /// already plays keeps its times, except what a REPLACE interrupts.
+    pub fn submit(&mut self, block: &Block, now: f64) -> Submitted {
+        let now = if now.is_finite() { now } else { 0.0 };
+        let mut feedback = block.warnings.clone();
+        let character = block.character.as_deref();
+        let busy = self
+            .blocks
+            .iter()
+            .any(|b| b.scheduled.id == block.id && b.scheduled.end > now);
+        let solution = solve_block(block, &self.timing, self.cfg.words_per_minute());
+        feedback.extend(solution.warnings);
+        let mut interrupted = Vec::new();
+        let start = match block.composition {
+            Composition::Merge => now,
+            Composition::Append => self.character_end(character).max(now),
+            Composition::Replace => {
+                if !busy && solution.failed.is_none() {
+                    let running: Vec<String> = self
+                        .blocks
+                        .iter()
+                        .filter(|b| {
+                            b.scheduled.character.as_deref() == character && b.scheduled.end > now
+                        })
+                        .map(|b| b.scheduled.id.clone())
+                        .collect();
+                    interrupted.extend(running.iter().filter_map(|id| self.interrupt(id, now)));
+                }
+                now
+            }
+        };
+        let failed = busy || solution.failed.is_some();
+        if busy {
+            feedback.push(Feedback::warning(
+                WarningType::ParsingFailure,
+                block.id.clone(),
+                format!("block id '{}' is still scheduled; block ignored", block.id),
+                block.pos,
+            ));
+        }
+        let mut behaviours = Vec::new();
+        if !failed {
+            for (b, times) in block.behaviours.iter().zip(&solution.times) {
+                let Some(times) = times else { continue };
+                behaviours.push(ScheduledBehaviour {
+                    block: block.id.clone(),
+                    id: b.id.clone(),
+                    kind: b.kind.clone(),
+                    expressivity: b.expressivity,
+                    intensity: b.intensity,
+                    reference: b.reference.clone(),
+                    syncs: b
+                        .sync_points()
+                        .zip(times)
+                        .map(|(n, &t)| (n.to_string(), start + t))
+                        .collect(),
+                    interrupted_at: None,
+                });
+            }
+        }
+        let end = behaviours
+            .iter()
+            .map(ScheduledBehaviour::end)
+            .fold(start, f64::max);
+        let scheduled = ScheduledBlock {
+            id: block.id.clone(),
+            start,
+            end,
+            status: if failed {
+                BlockStatus::Failed
+            } else {
+                BlockStatus::Ok
+            },
+            character: block.character.clone(),
+            interrupted_at: None,
+        };
+        let mut events = Vec::new();
+        if !failed {
+            feedback.push(Feedback::prediction(&block.id, start, end).for_character(character));
+            events.push((start, Event::Start));
+            for (bi, b) in behaviours.iter().enumerate() {
+                events.extend(b.syncs.iter().enumerate().map(|(si, s)| {
+                    (
+                        s.1,
+                        Event::Sync {
+                            behaviour: bi,
+                            sync: si,
+                        },
+                    )
+                }));
+            }
+            events.push((end, Event::End));
+            // Stable: at equal times the start stays first, the end last.
+            events.sort_by(|a, b| a.0.total_cmp(&b.0));
+        }
+        self.blocks.push(LiveBlock {
+            scheduled: scheduled.clone(),
+            behaviours,
+            events,
+            cursor: 0,
+        });
+        self.forget_old_blocks();
+        Submitted {
+            block: scheduled,
+            interrupted,
+            feedback,
+        }
+    }
+
+    /// Keeps at most [`MAX_LIVE_BLOCKS`], forgetting the oldest finished ones.
+    fn forget_old_blocks(&mut self) {
+        let mut excess = self.blocks.len().saturating_sub(MAX_LIVE_BLOCKS);
+        self.blocks.retain(|b| {
+            let forget = excess > 0 && b.finished();
+            excess -= usize::from(forget);
+            !forget
+        });
+    }
+
+    /// Stops block `id` at `now`. A block not yet started never plays; a playing one ends
+    /// at `now` and its unfinished behaviours are returned for retraction. `None` if no
+    /// such block is scheduled past `now`.
+    pub fn interrupt(&mut self, id: &str, now: f64) -> Option<Interruption> {
+        let live = self.blocks.iter_mut().rev().find(|b| {
+            b.scheduled.id == id && b.scheduled.status == BlockStatus::Ok && b.scheduled.end > now
+        })?;
+        let started = live.scheduled.start <= now;
+        let mut stopped = Vec::new();
+        for b in &mut live.behaviours {
+            if b.end() > now {
+                b.interrupted_at = Some(now);
+                stopped.push(b.id.clone());
+            }
+        }
+        live.scheduled.interrupted_at = Some(now);
+        live.scheduled.end = now.max(live.scheduled.start);
+        // Keep what happened before `now` (reported or not); a started block ends now.
+        let keep = live
+            .events
+            .iter()
+            .take_while(|(t, e)| *t <= now && *e != Event::End)
+            .count();
+        live.events.truncate(keep.max(live.cursor));
+        if started && !live.events.iter().any(|(_, e)| *e == Event::End) {
+            live.events.push((live.scheduled.end, Event::End));
+        }
+        if !started {
+            live.events.clear();
+            live.cursor = 0;
+        }
+        Some(Interruption {
+            block: id.to_string(),
+            at: now,
+            behaviours: stopped,
+        })
+    }
+
+    /// Appends the progress feedback of playback up to `t_now`: every block start, sync
+    /// point and block end at or before `t_now` not reported yet, in time order. Reporting
+    /// each event once (rather than only those in `(t_prev, t_now]`) means nothing is lost
+    /// when a block arrives with sync points already in the past, and nothing repeats.
+    pub fn advance(&mut self, t_prev: f64, t_now: f64, out: &mut Vec<Feedback>) {
+        let _ = t_prev;
+        let first = out.len();
+        for b in &mut self.blocks {
+            while let Some(&(t, e)) = b.events.get(b.cursor).filter(|(t, _)| *t <= t_now) {
+                out.push(b.feedback(e, t));
+                b.cursor += 1;
+            }
+        }
+        out[first..].sort_by(|a, b| a.time.unwrap_or(0.0).total_cmp(&b.time.unwrap_or(0.0)));
+    }
+
+    /// The schedule of every block still known.
+    pub fn schedule(&self) -> Schedule {
+        Schedule {
+            blocks: self.blocks.iter().map(|b| b.scheduled.clone()).collect(),
+            behaviours: self
+                .blocks
+                .iter()
+                .flat_map(|b| b.behaviours.iter().cloned())
+                .collect(),
+            feedback: Vec::new(),
+        }
+    }
+
+    /// The schedule, consuming the realizer.
+    pub fn into_schedule(self) -> Schedule {
+        let mut s = Schedule::default();
+        for b in self.blocks {
+            s.blocks.push(b.scheduled);
+            s.behaviours.extend(b.behaviours);
+        }
+        s
+    }
+}
+
+impl<T: TimingModel + ?Sized> TimingModel for &T {
+    fn phase_durations(&self, behaviour: &super::ast::Behaviour) -> super::timing::PhaseDurations {
+        (**self).phase_durations(behaviour)
+    }
+}

@@ -1,0 +1,172 @@
+//! The schedule: absolute sync times of every behaviour of every block, as
+//! `gestus schedule --json` prints it (`interface.md`).
+
+use super::ast::{BehaviourKind, Document, Expressivity};
+use super::feedback::Feedback;
+use super::realizer::Realizer;
+use super::timing::TimingModel;
+use serde::ser::{SerializeMap, SerializeStruct};
+use serde::{Serialize, Serializer};
+
+/// Speaking rate used when none is configured (a typical conversational rate).
+const DEFAULT_WORDS_PER_MINUTE: f64 = 150.0;
+/// Speaking rates accepted, in words per minute; others are clamped.
+const WORDS_PER_MINUTE_RANGE: (f64, f64) = (30.0, 600.0);
+
+/// Scheduling settings.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ScheduleConfig {
+    /// Speaking rate for speech without a voice (clamped to 30..=600; NaN gives the default 150).
+    pub speech_words_per_minute: f64,
+}
+
+impl Default for ScheduleConfig {
+    fn default() -> Self {
+        ScheduleConfig {
+            speech_words_per_minute: DEFAULT_WORDS_PER_MINUTE,
+        }
+    }
+}
+
+impl ScheduleConfig {
+    /// The speaking rate, made valid.
+    pub fn words_per_minute(&self) -> f64 {
+        let wpm = self.speech_words_per_minute;
+        if wpm.is_finite() {
+            wpm.clamp(WORDS_PER_MINUTE_RANGE.0, WORDS_PER_MINUTE_RANGE.1)
+        } else {
+            DEFAULT_WORDS_PER_MINUTE
+        }
+    }
+}
+
+/// Whether a block plays.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+pub enum BlockStatus {
+    #[serde(rename = "ok")]
+    Ok,
+    /// A `<required>` part could not be scheduled: nothing of the block plays.
+    #[serde(rename = "failed")]
+    Failed,
+}
+
+/// A block placed on the global timeline.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct ScheduledBlock {
+    pub id: String,
+    pub start: f64,
+    pub end: f64,
+    pub status: BlockStatus,
+    #[serde(rename = "characterId", skip_serializing_if = "Option::is_none")]
+    pub character: Option<String>,
+    /// When it was interrupted (its behaviours retract to rest from then on).
+    #[serde(rename = "interrupted", skip_serializing_if = "Option::is_none")]
+    pub interrupted_at: Option<f64>,
+}
+
+/// A behaviour with its sync points at global times, in order.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ScheduledBehaviour {
+    pub block: String,
+    pub id: String,
+    pub kind: BehaviourKind,
+    pub expressivity: Expressivity,
+    /// Greta `<intensity>` (1 when absent).
+    pub intensity: f32,
+    /// Greta lexicon reference (`category=lexeme`).
+    pub reference: Option<String>,
+    /// Sync point names (speech markers by id) and global times, in sync order.
+    pub syncs: Vec<(String, f64)>,
+    /// When its block was interrupted: from then on it retracts to rest.
+    pub interrupted_at: Option<f64>,
+}
+
+impl ScheduledBehaviour {
+    /// The global time of a sync point.
+    pub fn sync(&self, name: &str) -> Option<f64> {
+        self.syncs.iter().find(|(n, _)| n == name).map(|&(_, t)| t)
+    }
+
+    pub fn start(&self) -> f64 {
+        self.syncs.first().map_or(0.0, |s| s.1)
+    }
+
+    pub fn end(&self) -> f64 {
+        self.syncs.last().map_or(0.0, |s| s.1)
+    }
+}
+
+/// Sync points as a JSON object in sync order.
+struct Syncs<'a>(&'a [(String, f64)]);
+
+impl Serialize for Syncs<'_> {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        let mut m = s.serialize_map(Some(self.0.len()))?;
+        for (name, t) in self.0 {
+            m.serialize_entry(name, t)?;
+        }
+        m.end()
+    }
+}
+
+impl Serialize for ScheduledBehaviour {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        let mut st = s.serialize_struct("ScheduledBehaviour", 7)?;
+        st.serialize_field("block", &self.block)?;
+        st.serialize_field("id", &self.id)?;
+        st.serialize_field("type", self.kind.element_name())?;
+        match self.kind.lexeme() {
+            Some(l) => st.serialize_field("lexeme", l)?,
+            None => st.skip_field("lexeme")?,
+        }
+        st.serialize_field("syncs", &Syncs(&self.syncs))?;
+        if self.expressivity.is_neutral() {
+            st.skip_field("expressivity")?;
+        } else {
+            st.serialize_field("expressivity", &self.expressivity)?;
+        }
+        match self.interrupted_at {
+            Some(t) => st.serialize_field("interrupted", &t)?,
+            None => st.skip_field("interrupted")?,
+        }
+        st.end()
+    }
+}
+
+/// Everything scheduled, and the feedback of scheduling and (simulated) playback.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct Schedule {
+    pub blocks: Vec<ScheduledBlock>,
+    pub behaviours: Vec<ScheduledBehaviour>,
+    pub feedback: Vec<Feedback>,
+}
+
+impl Schedule {
+    /// A behaviour by block and behaviour id.
+    pub fn behaviour(&self, block: &str, id: &str) -> Option<&ScheduledBehaviour> {
+        self.behaviours
+            .iter()
+            .find(|b| b.block == block && b.id == id)
+    }
+
+    /// A block by id.
+    pub fn block(&self, id: &str) -> Option<&ScheduledBlock> {
+        self.blocks.iter().find(|b| b.id == id)
+    }
+}
+
+/// Schedules a whole document: its blocks play in order, each submitted when everything
+/// before it has ended (so block 1 starts at 0 and later blocks follow). The feedback holds
+/// every warning and prediction, then the progress feedback of playing it all.
+pub fn schedule(doc: &Document, timing: &dyn TimingModel, cfg: &ScheduleConfig) -> Schedule {
+    let mut realizer = Realizer::new(timing, cfg.clone());
+    let mut feedback: Vec<Feedback> = doc.warnings.clone();
+    for block in &doc.blocks {
+        let now = realizer.scheduled_end();
+        feedback.extend(realizer.submit(block, now).feedback);
+    }
+    realizer.advance(f64::NEG_INFINITY, f64::INFINITY, &mut feedback);
+    let mut out = realizer.into_schedule();
+    out.feedback = feedback;
+    out
+}

@@ -1,0 +1,126 @@
+//! Time values of BML attributes: a number of seconds or `behaviour:sync±offset`.
+
+use super::limits::MAX_TIME;
+
+/// A time as written: absolute seconds from block start, or relative to another sync point.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub enum TimeRef {
+    Absolute(f64),
+    Sync(SyncRef),
+}
+
+/// `behaviour:sync` plus `offset` seconds.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct SyncRef {
+    pub behaviour: String,
+    pub sync: String,
+    pub offset: f64,
+}
+
+/// Parses a number of seconds, rejecting NaN, infinities and magnitudes over [`MAX_TIME`].
+pub fn parse_seconds(text: &str) -> Result<f64, String> {
+    let t = text.trim();
+    // `f64::from_str` accepts "inf" and "NaN"; BML numbers are digits only.
+    let numeric = !t.is_empty()
+        && t.chars()
+            .all(|c| c.is_ascii_digit() || matches!(c, '.' | '-' | '+' | 'e' | 'E'));
+    match t.parse::<f64>() {
+        Ok(v) if numeric && v.is_finite() && v.abs() <= MAX_TIME => Ok(v),
+        Ok(_) if numeric => Err(format!("time {t:?} is out of range (|t| <= {MAX_TIME} s)")),
+        _ => Err(format!("{t:?} is not a number")),
+    }
+}
+
+/// Maps dialect spellings of sync points (SmartBody `stroke_start`) to BML 1.0 names.
+pub fn canonical_sync_name(name: &str) -> &str {
+    match name {
+        "stroke_start" => "strokeStart",
+        "stroke_end" => "strokeEnd",
+        "attack_peak" => "attackPeak",
+        other => other,
+    }
+}
+
+impl TimeRef {
+    /// Parses `1.5`, `beh:sync`, `beh:sync+0.5`, `beh:sync-1`.
+    pub fn parse(text: &str) -> Result<TimeRef, String> {
+        let t = text.trim();
+        let Some((behaviour, rest)) = t.split_once(':') else {
+            return parse_seconds(t).map(TimeRef::Absolute);
+        };
+        if rest.contains(':') {
+            return Err(format!(
+                "{t:?}: a sync reference has one ':' (behaviour:sync±offset)"
+            ));
+        }
+        let (sync, offset) = match rest.rfind(['+', '-']) {
+            Some(i) => (&rest[..i], parse_seconds(&rest[i..])?),
+            None => (rest, 0.0),
+        };
+        let (behaviour, sync) = (behaviour.trim(), sync.trim());
+        if behaviour.is_empty() || sync.is_empty() {
+            return Err(format!("{t:?}: expected behaviour:sync±offset"));
+        }
+        Ok(TimeRef::Sync(SyncRef {
+            behaviour: behaviour.to_string(),
+            sync: canonical_sync_name(sync).to_string(),
+            offset,
+        }))
+    }
+
+    /// The behaviour this time refers to, if relative.
+    pub fn behaviour(&self) -> Option<&str> {
+        match self {
+            TimeRef::Absolute(_) => None,
+            TimeRef::Sync(s) => Some(&s.behaviour),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn sync(b: &str, s: &str, offset: f64) -> TimeRef {
+        TimeRef::Sync(SyncRef {
+            behaviour: b.into(),
+            sync: s.into(),
+            offset,
+        })
+    }
+
+    #[test]
+    fn parses_absolute_and_relative_times() {
+        assert_eq!(TimeRef::parse(" 1.5 "), Ok(TimeRef::Absolute(1.5)));
+        assert_eq!(TimeRef::parse("-0.25"), Ok(TimeRef::Absolute(-0.25)));
+        assert_eq!(
+            TimeRef::parse("nod1:stroke"),
+            Ok(sync("nod1", "stroke", 0.0))
+        );
+        assert_eq!(TimeRef::parse("g1:start-1"), Ok(sync("g1", "start", -1.0)));
+        assert_eq!(TimeRef::parse("s1:tm5+0.5"), Ok(sync("s1", "tm5", 0.5)));
+        assert_eq!(
+            TimeRef::parse("g1:stroke_start"),
+            Ok(sync("g1", "strokeStart", 0.0))
+        );
+    }
+
+    #[test]
+    fn rejects_malformed_and_non_finite_times() {
+        for bad in [
+            "",
+            "nod1:relax:2",
+            "NaN",
+            "inf",
+            "-infinity",
+            "1e400",
+            "1e300",
+            ":stroke",
+            "a:",
+            "x:y+z",
+            "0x10",
+        ] {
+            assert!(TimeRef::parse(bad).is_err(), "{bad:?} accepted");
+        }
+    }
+}

@@ -1,0 +1,117 @@
+//! Default durations of the phases that no constraint fixes.
+
+use super::ast::{Behaviour, BehaviourKind, Expressivity};
+
+/// Durations in seconds between consecutive sync points of a behaviour
+/// (`sync_points().count() - 1` entries; speech is timed by [`crate::bml::speech_timeline`]).
+pub type PhaseDurations = Vec<f64>;
+
+/// Gives the default phase durations of a behaviour. The engine's lexicon implements it
+/// with real distances; [`DefaultTiming`] needs no lexicon.
+pub trait TimingModel {
+    fn phase_durations(&self, behaviour: &Behaviour) -> PhaseDurations;
+}
+
+/// Lexicon-free defaults: Fitts' law with nominal distances for gestures (pipeline.md §1),
+/// fixed phase durations for the other kinds, scaled by temporal extent (TMP).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct DefaultTiming;
+
+/// Nominal wrist travel from rest into gesture space and back, in arm lengths.
+const PREPARATION_DISTANCE: f64 = 1.0;
+/// Nominal wrist travel of one stroke, in arm lengths (a beat-sized movement).
+const STROKE_DISTANCE: f64 = 0.3;
+/// Fitts' law lower bound on distance, in arm lengths (Greta).
+const MIN_DISTANCE: f64 = 0.1;
+/// Stroke hold as a fraction of the stroke movement (Greta).
+const STROKE_HOLD: f64 = 0.5;
+/// Head movement phases (start→ready→strokeStart→stroke→strokeEnd→relax→end), seconds,
+/// for one repetition: a 1 s nod.
+const HEAD_PHASES: [f64; 6] = [0.3, 0.1, 0.1, 0.1, 0.2, 0.2];
+/// start→ready, ready→relax, relax→end of a held gaze or posture (seconds).
+const GAZE_PHASES: [f64; 3] = [0.3, 1.0, 0.3];
+const POSTURE_PHASES: [f64; 3] = [1.0, 2.0, 1.0];
+/// start→attackPeak→relax→end of a facial expression (seconds).
+const FACE_PHASES: [f64; 3] = [0.3, 1.0, 0.3];
+/// start→end of the shift behaviours (seconds).
+const GAZE_SHIFT: f64 = 0.3;
+const HEAD_SHIFT: f64 = 0.4;
+const POSTURE_SHIFT: f64 = 1.0;
+const FACE_SHIFT: f64 = 0.3;
+const LOCOMOTION: f64 = 2.0;
+
+/// Movement time of one phase by Fitts' law (Greta's form): `distance` in arm lengths,
+/// faster with temporal extent `tmp` and power `pwr` (both in [-1, 1]).
+pub fn fitts_movement_time(distance: f64, tmp: f64, pwr: f64) -> f64 {
+    let d = distance.max(MIN_DISTANCE);
+    0.09 + (0.2 + 1.6 * (1.0 - tmp)) * (1.0 - 0.3 * pwr) * 0.3 * (1.0 + d).log2()
+}
+
+/// Phase durations of a gesture: preparation and retraction with halved dynamics, then
+/// `repetition` strokes each followed by a hold of half its movement.
+fn gesture_phases(e: &Expressivity, repetition: u32) -> PhaseDurations {
+    let (tmp, pwr) = (f64::from(e.tmp), f64::from(e.pwr));
+    let transit = fitts_movement_time(PREPARATION_DISTANCE, tmp / 2.0, pwr / 2.0);
+    let stroke = fitts_movement_time(STROKE_DISTANCE, tmp, pwr);
+    let hold = STROKE_HOLD * stroke;
+    let repeats = f64::from(repetition.max(1) - 1) * (stroke + hold);
+    vec![transit, 0.0, stroke, hold + repeats, 0.0, transit]
+}
+
+/// Head-like phases: the stroke phases repeat.
+fn head_phases(repetition: u32) -> PhaseDurations {
+    let mut p = HEAD_PHASES.to_vec();
+    p[3] += f64::from(repetition.max(1) - 1) * (p[2] + p[3]);
+    p
+}
+
+impl TimingModel for DefaultTiming {
+    fn phase_durations(&self, b: &Behaviour) -> PhaseDurations {
+        let phases = match &b.kind {
+            BehaviourKind::Gesture(g) => return gesture_phases(&b.expressivity, g.repetition),
+            BehaviourKind::Pointing(_) => return gesture_phases(&b.expressivity, 1),
+            BehaviourKind::Head(h) => head_phases(h.repetition),
+            BehaviourKind::Torso(_) | BehaviourKind::Shoulder(_) => head_phases(1),
+            BehaviourKind::Gaze(_) => GAZE_PHASES.to_vec(),
+            BehaviourKind::Posture(_) => POSTURE_PHASES.to_vec(),
+            BehaviourKind::FaceLexeme(_) | BehaviourKind::FaceFacs { .. } => FACE_PHASES.to_vec(),
+            BehaviourKind::GazeShift(_) => vec![GAZE_SHIFT],
+            BehaviourKind::HeadDirectionShift { .. } => vec![HEAD_SHIFT],
+            BehaviourKind::PostureShift(_) => vec![POSTURE_SHIFT],
+            BehaviourKind::FaceShift(_) => vec![FACE_SHIFT],
+            BehaviourKind::Locomotion { .. } => vec![LOCOMOTION],
+            BehaviourKind::Speech(_) | BehaviourKind::Wait => vec![0.0],
+        };
+        // Temporal extent speeds up (TMP > 0) or slows down (TMP < 0) every phase.
+        let tempo = 1.0 - 0.5 * f64::from(b.expressivity.tmp);
+        phases.into_iter().map(|d| d * tempo).collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn fitts_is_slower_for_longer_and_faster_for_tmp_and_pwr() {
+        let base = fitts_movement_time(1.0, 0.0, 0.0);
+        assert!((base - (0.09 + 1.8 * 0.3)).abs() < 1e-12);
+        assert!(fitts_movement_time(2.0, 0.0, 0.0) > base);
+        assert!(fitts_movement_time(1.0, 1.0, 0.0) < base);
+        assert!(fitts_movement_time(1.0, 0.0, 1.0) < base);
+        assert_eq!(
+            fitts_movement_time(0.0, 0.0, 0.0),
+            fitts_movement_time(MIN_DISTANCE, 0.0, 0.0)
+        );
+    }
+
+    #[test]
+    fn repetitions_lengthen_the_stroke_phase_only() {
+        let one = gesture_phases(&Expressivity::default(), 1);
+        let three = gesture_phases(&Expressivity::default(), 3);
+        assert_eq!(one.len(), 6);
+        assert!(three[3] > one[3]);
+        assert_eq!((one[0], one[5]), (three[0], three[5]));
+        assert!(head_phases(2)[3] > head_phases(1)[3]);
+    }
+}
