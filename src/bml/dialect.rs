@@ -19,6 +19,7 @@ pub fn detect(namespace: Option<&str>, in_act: bool) -> Dialect {
 /// Whether an element in `namespace` is part of a block of `dialect` whose own namespace
 /// is `block_ns` (anything else is a custom extension).
 pub fn is_own_namespace(dialect: Dialect, block_ns: Option<&str>, namespace: Option<&str>) -> bool {
+    let namespace = namespace.filter(|n| !n.is_empty());
     match dialect {
         Dialect::Bml1 => namespace == Some(BML1_NS),
         // Greta writes `<speech xmlns="">` inside its namespace and `greta:torso` with a

@@ -61,14 +61,28 @@ pub(super) fn read_behaviour(
         r.cx.unknown_element(node, None);
         return None;
     };
-    let Some(id) = id else {
-        r.cx.warn(
-            WarningType::ParsingFailure,
-            None,
-            format!("<{name}> without id ignored"),
-            at,
-        );
-        return None;
+    let id = match id {
+        Some(id) => id,
+        // BML 1.0 requires an id; Greta's planner leaves it out of some gazes.
+        None if r.cx.dialect != Dialect::Bml1 => {
+            let id = format!("{name}{}", r.cx.behaviour_count() + 1);
+            r.cx.warn(
+                WarningType::ParsingFailure,
+                Some(&id),
+                format!("<{name}> without id, named '{id}'"),
+                at,
+            );
+            id
+        }
+        None => {
+            r.cx.warn(
+                WarningType::ParsingFailure,
+                None,
+                format!("<{name}> without id ignored"),
+                at,
+            );
+            return None;
+        }
     };
     let mut behaviour = Behaviour {
         id: id.clone(),

@@ -12,6 +12,7 @@ mod elements;
 mod feedback;
 pub mod limits;
 mod parse;
+mod propagate;
 mod realizer;
 mod schedule;
 mod solve;

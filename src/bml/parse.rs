@@ -265,6 +265,11 @@ impl BlockCtx<'_> {
             .push(Feedback::warning(ty, id, text, (self.pos)(at)));
     }
 
+    /// How many behaviours (created or not) the block has so far.
+    pub fn behaviour_count(&self) -> usize {
+        self.ids.len()
+    }
+
     /// Whether `node` belongs to this block's dialect (otherwise it is a custom extension).
     pub fn is_own(&self, node: Node) -> bool {
         dialect::is_own_namespace(self.dialect, self.block_ns, node.tag_name().namespace())

@@ -257,8 +257,11 @@ impl<T: TimingModel> Realizer<T> {
     /// point and block end at or before `t_now` not reported yet, in time order. Reporting
     /// each event once (rather than only those in `(t_prev, t_now]`) means nothing is lost
     /// when a block arrives with sync points already in the past, and nothing repeats.
+    /// A step backwards in time (`t_now < t_prev`) reports nothing.
     pub fn advance(&mut self, t_prev: f64, t_now: f64, out: &mut Vec<Feedback>) {
-        let _ = t_prev;
+        if t_now < t_prev {
+            return;
+        }
         let first = out.len();
         for b in &mut self.blocks {
             while let Some(&(t, e)) = b.events.get(b.cursor).filter(|(t, _)| *t <= t_now) {

@@ -13,17 +13,18 @@
 
 use super::ast::{Behaviour, BehaviourKind, Block, ConstraintKind};
 use super::feedback::{Feedback, WarningType};
-use super::limits::{MAX_REFERENCE_CHAIN, MAX_TIME};
+use super::limits::MAX_TIME;
+use super::propagate::{Classes, Propagation};
 use super::speech::speech_timeline;
 use super::time::TimeRef;
 use super::timing::TimingModel;
 use super::SourcePos;
-use std::collections::{HashMap, VecDeque};
+use std::collections::HashMap;
 
 /// Times closer than this are equal (seconds).
-const EPS: f64 = 1e-6;
+pub(super) const EPS: f64 = 1e-6;
 /// The block-start point.
-const ZERO: usize = 0;
+pub(super) const ZERO: usize = 0;
 
 /// One block's solution: times per behaviour (`None`: dropped), in `Block::behaviours` order.
 pub(super) struct Solution {
@@ -88,7 +89,7 @@ impl Inequality {
 }
 
 /// Why a solve attempt failed.
-enum Conflict {
+pub(super) enum Conflict {
     Drop {
         behaviour: usize,
         ty: WarningType,
@@ -98,16 +99,16 @@ enum Conflict {
 }
 
 /// The fixed description of one block's timing problem.
-struct Problem<'b> {
-    block: &'b Block,
+pub(super) struct Problem<'b> {
+    pub block: &'b Block,
     /// First point of each behaviour; its points are `first[b]..first[b + 1]`.
-    first: Vec<usize>,
+    pub first: Vec<usize>,
     /// Behaviour of each point (`usize::MAX` for ZERO).
-    owner_of: Vec<usize>,
+    pub owner_of: Vec<usize>,
     /// Default duration of the phase from each point to the next of its behaviour
     /// (speech: the fixed gaps between its markers).
-    phases: Vec<f64>,
-    rigid: Vec<bool>,
+    pub phases: Vec<f64>,
+    pub rigid: Vec<bool>,
     edges: Vec<Edge>,
     inequalities: Vec<Inequality>,
     /// Behaviours that cannot be scheduled whatever the rest does (bad references).
@@ -115,7 +116,7 @@ struct Problem<'b> {
 }
 
 impl Problem<'_> {
-    fn points(&self, b: usize) -> std::ops::Range<usize> {
+    pub fn points(&self, b: usize) -> std::ops::Range<usize> {
         self.first[b]..self.first[b + 1]
     }
 }
@@ -294,56 +295,6 @@ fn default_phases(
     (phases, rigid)
 }
 
-/// Weighted union-find: `t(i) = t(parent) + offset`.
-struct Classes {
-    parent: Vec<usize>,
-    offset: Vec<f64>,
-}
-
-impl Classes {
-    fn new(n: usize) -> Classes {
-        Classes {
-            parent: (0..n).collect(),
-            offset: vec![0.0; n],
-        }
-    }
-
-    /// Root of `i` and `t(i) - t(root)`, compressing the path.
-    fn find(&mut self, i: usize) -> (usize, f64) {
-        let mut root = i;
-        let mut total = 0.0;
-        while self.parent[root] != root {
-            total += self.offset[root];
-            root = self.parent[root];
-        }
-        // Second pass: point every node on the path straight at the root.
-        let mut node = i;
-        let mut remaining = total;
-        while self.parent[node] != root && node != root {
-            let next = self.parent[node];
-            let own = self.offset[node];
-            self.parent[node] = root;
-            self.offset[node] = remaining;
-            remaining -= own;
-            node = next;
-        }
-        (root, total)
-    }
-
-    /// Joins `t(a) = t(b) + delta`; false if the classes already disagree.
-    fn union(&mut self, a: usize, b: usize, delta: f64) -> bool {
-        let (ra, da) = self.find(a);
-        let (rb, db) = self.find(b);
-        if ra == rb {
-            return (da - (db + delta)).abs() <= EPS;
-        }
-        // t(ra) = t(a) - da = t(b) + delta - da = t(rb) + db + delta - da
-        self.parent[ra] = rb;
-        self.offset[ra] = db + delta - da;
-        true
-    }
-}
-
 /// One solve of the block with the behaviours in `active` and the extra equalities.
 fn solve_once(p: &Problem, active: &[bool], extra: &[Edge]) -> Result<Vec<f64>, Conflict> {
     let n_points = p.owner_of.len();
@@ -407,224 +358,6 @@ fn blame(p: &Problem, owner: Owner, point: usize, why: &str) -> Conflict {
                 _ => Conflict::FailBlock(format!("constraint '{}' cannot be met", c.id)),
             }
         }
-    }
-}
-
-/// Gives classes times, behaviour by behaviour, from the timed classes outwards.
-struct Propagation<'a> {
-    p: &'a Problem<'a>,
-    active: &'a [bool],
-    classes: Classes,
-    /// Time of each class root, once known.
-    value: Vec<Option<f64>>,
-    /// Group of each class root: 0 is anchored to block start, others float.
-    group: Vec<usize>,
-    members: HashMap<usize, Vec<usize>>,
-    resolved: Vec<bool>,
-    depth: Vec<usize>,
-    queue: VecDeque<(usize, usize)>,
-}
-
-impl<'a> Propagation<'a> {
-    fn new(p: &'a Problem<'a>, active: &'a [bool], mut classes: Classes) -> Self {
-        let mut members: HashMap<usize, Vec<usize>> = HashMap::new();
-        for b in (0..active.len()).filter(|&b| active[b]) {
-            for i in p.points(b) {
-                let root = classes.find(i).0;
-                let m = members.entry(root).or_default();
-                if m.last() != Some(&b) {
-                    m.push(b);
-                }
-            }
-        }
-        let n = p.owner_of.len();
-        let mut s = Propagation {
-            p,
-            active,
-            classes,
-            value: vec![None; n],
-            group: vec![0; n],
-            members,
-            resolved: vec![false; active.len()],
-            depth: vec![0; active.len()],
-            queue: VecDeque::new(),
-        };
-        let (root, d) = s.classes.find(ZERO);
-        s.set(root, -d, 0, 0);
-        s
-    }
-
-    /// Times class `root` at `v` in `group`, queueing its behaviours (rigid ones first).
-    fn set(&mut self, root: usize, v: f64, group: usize, depth: usize) {
-        self.value[root] = Some(v);
-        self.group[root] = group;
-        for &b in self.members.get(&root).map_or(&[][..], Vec::as_slice) {
-            if !self.resolved[b] {
-                self.depth[b] = depth;
-                if self.p.rigid[b] {
-                    self.queue.push_front((b, group))
-                } else {
-                    self.queue.push_back((b, group))
-                }
-            }
-        }
-    }
-
-    fn time(&mut self, point: usize) -> Option<f64> {
-        let (root, d) = self.classes.find(point);
-        self.value[root].map(|v| v + d)
-    }
-
-    /// The next behaviour to time: a queued one, else the first untimed one, which starts
-    /// a new floating group.
-    fn next_behaviour(
-        &mut self,
-        next_free: &mut usize,
-        groups: &mut usize,
-    ) -> Option<(usize, usize)> {
-        if let Some(next) = self.queue.pop_front() {
-            return Some(next);
-        }
-        while *next_free < self.active.len()
-            && (!self.active[*next_free] || self.resolved[*next_free])
-        {
-            *next_free += 1;
-        }
-        (*next_free < self.active.len()).then(|| {
-            *groups += 1;
-            (*next_free, *groups - 1)
-        })
-    }
-
-    fn run(mut self) -> Result<Vec<f64>, Conflict> {
-        let mut group_of = vec![0usize; self.active.len()];
-        let mut groups = 1;
-        let mut next_free = 0;
-        while let Some((b, group)) = self.next_behaviour(&mut next_free, &mut groups) {
-            if self.resolved[b] {
-                continue;
-            }
-            if self.depth[b] > MAX_REFERENCE_CHAIN {
-                return Err(Conflict::Drop {
-                    behaviour: b,
-                    ty: WarningType::ImpossibleToSchedule,
-                    reason: format!(
-                        "timing depends on a chain of more than {MAX_REFERENCE_CHAIN} behaviours"
-                    ),
-                });
-            }
-            self.resolved[b] = true;
-            group_of[b] = group;
-            self.fill(b, group)?;
-        }
-        // Place each floating group so that its earliest point is at block start.
-        let mut shift = vec![f64::NEG_INFINITY; groups];
-        shift[0] = 0.0;
-        let mut t = vec![0.0; self.p.owner_of.len()];
-        for b in (0..self.active.len()).filter(|&b| self.active[b]) {
-            for i in self.p.points(b) {
-                t[i] = self.time(i).unwrap_or(0.0);
-            }
-            let g = group_of[b];
-            if g > 0 {
-                shift[g] = shift[g].max(-t[self.p.first[b]]);
-            }
-        }
-        for b in (0..self.active.len()).filter(|&b| self.active[b]) {
-            let pts = self.p.points(b);
-            let g = group_of[b];
-            for i in pts.clone() {
-                t[i] += shift[g];
-            }
-            let span = &mut t[pts];
-            if self.p.rigid[b] && span[0] < -EPS {
-                return Err(Conflict::Drop {
-                    behaviour: b,
-                    ty: WarningType::ImpossibleToSchedule,
-                    reason: format!("would have to start {:.3} s before its block", -span[0]),
-                });
-            }
-            if span.windows(2).any(|w| w[1] < w[0] - EPS) {
-                return Err(Conflict::Drop {
-                    behaviour: b,
-                    ty: WarningType::ImpossibleToSchedule,
-                    reason: "its sync points would be out of order".into(),
-                });
-            }
-            // Negative start times clamp to block start (pipeline.md §1).
-            let mut prev = 0.0f64;
-            for v in span.iter_mut() {
-                *v = v.max(prev);
-                prev = *v;
-            }
-        }
-        Ok(t)
-    }
-
-    /// Times every point of behaviour `b` from its timed points and default phases.
-    fn fill(&mut self, b: usize, group: usize) -> Result<(), Conflict> {
-        let pts = self.p.points(b);
-        let phases = &self.p.phases[pts.start..pts.end - 1];
-        let mut t: Vec<Option<f64>> = pts.clone().map(|i| self.time(i)).collect();
-        if t.iter().all(Option::is_none) {
-            t[0] = Some(0.0); // the first behaviour of a floating group
-        }
-        let pinned: Vec<usize> = (0..t.len()).filter(|&k| t[k].is_some()).collect();
-        let out_of_order = || Conflict::Drop {
-            behaviour: b,
-            ty: WarningType::ImpossibleToSchedule,
-            reason: "its sync points would be out of order".into(),
-        };
-        let mut times: Vec<f64> = vec![0.0; t.len()];
-        for w in pinned.windows(2) {
-            let (k0, k1) = (w[0], w[1]);
-            let (t0, t1) = (t[k0].unwrap_or(0.0), t[k1].unwrap_or(0.0));
-            if t1 < t0 - EPS {
-                return Err(out_of_order());
-            }
-            // Stretch or squeeze the default phases between two timed points.
-            let total: f64 = phases[k0..k1].iter().sum();
-            let mut acc = 0.0;
-            for k in k0..=k1 {
-                let frac = if total > 0.0 {
-                    acc / total
-                } else {
-                    (k - k0) as f64 / (k1 - k0) as f64
-                };
-                times[k] = t0 + (t1 - t0) * frac;
-                if k < k1 {
-                    acc += phases[k];
-                }
-            }
-        }
-        let (first, last) = (pinned[0], pinned[pinned.len() - 1]);
-        times[first] = t[first].unwrap_or(0.0);
-        times[last] = t[last].unwrap_or(0.0);
-        for k in (0..first).rev() {
-            times[k] = times[k + 1] - phases[k];
-        }
-        // Anchored to the block: start no earlier than 0, squeezing the phases before.
-        if group == 0 && first > 0 && times[0] < 0.0 && times[first] >= 0.0 {
-            let total: f64 = phases[..first].iter().sum();
-            let mut acc = 0.0;
-            for k in 0..first {
-                times[k] = times[first] * acc / total;
-                acc += phases[k];
-            }
-        }
-        for k in last + 1..times.len() {
-            times[k] = times[k - 1] + phases[k - 1];
-        }
-        let depth = self.depth[b] + 1;
-        for (k, i) in pts.enumerate() {
-            let (root, d) = self.classes.find(i);
-            match self.value[root] {
-                Some(v) if (v + d - times[k]).abs() > EPS => return Err(out_of_order()),
-                Some(_) => {}
-                None => self.set(root, times[k] - d, group, depth),
-            }
-        }
-        Ok(())
     }
 }
 

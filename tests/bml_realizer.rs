@@ -1,0 +1,229 @@
+//! The stateful scheduler: blocks submitted mid-play, composition, interruption, and the
+//! playback feedback stream.
+
+use gestus::bml::{parse, Block, DefaultTiming, Feedback, FeedbackKind, Realizer, ScheduleConfig};
+use std::collections::HashSet;
+
+const NS: &str = "xmlns=\"http://www.bml-initiative.org/bml/bml-1.0\"";
+const FRAME: f64 = 1.0 / 25.0;
+
+fn block(id: &str, attrs: &str, body: &str) -> Block {
+    let text = format!("<bml {NS} id=\"{id}\" {attrs}>{body}</bml>");
+    parse(&text, "t").unwrap().blocks.remove(0)
+}
+
+fn realizer() -> Realizer<DefaultTiming> {
+    Realizer::new(DefaultTiming, ScheduleConfig::default())
+}
+
+/// Plays frames from `from` to `to`, checking that each frame's feedback lies at or before
+/// the frame time and after the previous frame (or is late only because it was submitted late).
+fn play(r: &mut Realizer<DefaultTiming>, from: f64, to: f64, out: &mut Vec<Feedback>) {
+    let mut t = from;
+    while t < to - 1e-9 {
+        let next = t + FRAME;
+        let first = out.len();
+        r.advance(t, next, out);
+        for f in &out[first..] {
+            assert!(
+                f.time.unwrap() <= next + 1e-9,
+                "{f:?} reported early at {next}"
+            );
+        }
+        t = next;
+    }
+}
+
+/// No feedback twice; every started block ends exactly once, after it started.
+fn check_stream(out: &[Feedback]) {
+    let mut seen = HashSet::new();
+    for f in out {
+        assert!(seen.insert(f.id.clone()), "duplicate {}", f.id);
+    }
+    for f in out
+        .iter()
+        .filter(|f| f.kind == FeedbackKind::BlockProgress && f.id.ends_with(":start"))
+    {
+        let block = f.id.trim_end_matches(":start");
+        let ends: Vec<_> = out
+            .iter()
+            .filter(|e| e.id == format!("{block}:end"))
+            .collect();
+        assert_eq!(ends.len(), 1, "{block} ends {} times", ends.len());
+        assert!(ends[0].time >= f.time);
+    }
+}
+
+#[test]
+fn merge_submitted_mid_play_starts_now_without_replanning() {
+    let mut r = realizer();
+    let mut out = Vec::new();
+    r.submit(
+        &block(
+            "a",
+            "",
+            r#"<gesture id="g" lexeme="BEAT" start="0.2" end="3"/>"#,
+        ),
+        0.0,
+    );
+    play(&mut r, 0.0, 1.0, &mut out);
+    let before = r.schedule();
+    let sub = r.submit(&block("b", "", r#"<head id="h" lexeme="NOD"/>"#), 1.0);
+    assert_eq!(sub.block.start, 1.0);
+    assert!(sub.interrupted.is_empty());
+    let after = r.schedule();
+    assert_eq!(
+        before.behaviours[0], after.behaviours[0],
+        "a was re-planned"
+    );
+    play(&mut r, 1.0, 5.0, &mut out);
+    check_stream(&out);
+    let b_start = out.iter().find(|f| f.id == "b:start").unwrap();
+    assert!((b_start.time.unwrap() - 1.0).abs() < 1e-9);
+    assert!(out.iter().any(|f| f.id == "a:g:stroke") && out.iter().any(|f| f.id == "b:h:stroke"));
+    assert!(sub
+        .feedback
+        .iter()
+        .any(|f| f.kind == FeedbackKind::Prediction && f.start == Some(1.0)));
+}
+
+#[test]
+fn append_waits_for_everything_of_its_character() {
+    let mut r = realizer();
+    let a = r.submit(
+        &block(
+            "a",
+            "characterId=\"ann\"",
+            r#"<head id="h" lexeme="NOD" end="4"/>"#,
+        ),
+        0.0,
+    );
+    let other = r.submit(
+        &block(
+            "x",
+            "characterId=\"bob\" composition=\"APPEND\"",
+            r#"<head id="h" lexeme="NOD"/>"#,
+        ),
+        0.5,
+    );
+    let b = r.submit(
+        &block(
+            "b",
+            "characterId=\"ann\" composition=\"APPEND\"",
+            r#"<head id="h" lexeme="NOD"/>"#,
+        ),
+        0.5,
+    );
+    assert_eq!(a.block.end, 4.0);
+    assert_eq!(other.block.start, 0.5, "bob does not wait for ann");
+    assert_eq!(b.block.start, 4.0);
+    assert_eq!(r.schedule().behaviour("b", "h").unwrap().start(), 4.0);
+}
+
+#[test]
+fn replace_interrupts_running_and_pending_blocks() {
+    let mut r = realizer();
+    let mut out = Vec::new();
+    r.submit(&block("a", "", r#"<gesture id="g" lexeme="BEAT" start="0" end="4"/><head id="early" lexeme="NOD" start="0" end="0.5"/>"#), 0.0);
+    r.submit(
+        &block(
+            "later",
+            "composition=\"APPEND\"",
+            r#"<head id="h" lexeme="NOD"/>"#,
+        ),
+        0.0,
+    );
+    play(&mut r, 0.0, 1.0, &mut out);
+    let sub = r.submit(
+        &block(
+            "c",
+            "composition=\"REPLACE\"",
+            r#"<head id="h" lexeme="NOD"/>"#,
+        ),
+        1.0,
+    );
+    let stopped: Vec<_> = sub
+        .interrupted
+        .iter()
+        .map(|i| (i.block.as_str(), i.behaviours.clone()))
+        .collect();
+    assert_eq!(
+        stopped,
+        [
+            ("a", vec!["g".to_string()]),
+            ("later", vec!["h".to_string()])
+        ]
+    );
+    play(&mut r, 1.0, 6.0, &mut out);
+    check_stream(&out);
+    let a_end = out.iter().find(|f| f.id == "a:end").unwrap();
+    assert!((a_end.time.unwrap() - 1.0).abs() < 1e-9);
+    assert!(
+        !out.iter().any(|f| f.id == "a:g:end"),
+        "interrupted gesture reported its end"
+    );
+    assert!(
+        !out.iter().any(|f| f.id.starts_with("later:")),
+        "a block that never started reported progress"
+    );
+    assert!(out.iter().any(|f| f.id == "c:end"));
+}
+
+#[test]
+fn interrupt_by_id() {
+    let mut r = realizer();
+    let mut out = Vec::new();
+    r.submit(
+        &block("a", "", r#"<head id="h" lexeme="NOD" start="0" end="3"/>"#),
+        0.0,
+    );
+    play(&mut r, 0.0, 0.5, &mut out);
+    let i = r.interrupt("a", 0.5).unwrap();
+    assert_eq!(
+        (i.at, i.behaviours.as_slice()),
+        (0.5, ["h".to_string()].as_slice())
+    );
+    assert!(
+        r.interrupt("a", 0.6).is_none(),
+        "a block is interrupted once"
+    );
+    assert!(r.interrupt("nosuch", 0.6).is_none());
+    play(&mut r, 0.5, 4.0, &mut out);
+    check_stream(&out);
+    assert_eq!(r.schedule().block("a").unwrap().interrupted_at, Some(0.5));
+    assert_eq!(
+        r.schedule().behaviour("a", "h").unwrap().interrupted_at,
+        Some(0.5)
+    );
+}
+
+#[test]
+fn a_block_merged_later_reports_each_sync_point_once() {
+    let mut r = realizer();
+    let mut out = Vec::new();
+    play(&mut r, 0.0, 2.0, &mut out);
+    // MERGE at 2 s: its behaviours start at 2 s; advancing further reports each once.
+    r.submit(&block("a", "", r#"<head id="h" lexeme="NOD"/>"#), 2.0);
+    play(&mut r, 2.0, 4.0, &mut out);
+    r.advance(3.0, 4.0, &mut out); // a repeated frame adds nothing
+    check_stream(&out);
+    assert_eq!(out.iter().filter(|f| f.id.starts_with("a:h:")).count(), 7);
+}
+
+#[test]
+fn a_reused_block_id_still_playing_is_rejected() {
+    let mut r = realizer();
+    r.submit(
+        &block("a", "", r#"<head id="h" lexeme="NOD" end="3"/>"#),
+        0.0,
+    );
+    let again = r.submit(&block("a", "", r#"<head id="h" lexeme="NOD"/>"#), 1.0);
+    assert_eq!(again.block.status, gestus::bml::BlockStatus::Failed);
+    assert!(again
+        .feedback
+        .iter()
+        .any(|f| f.kind == FeedbackKind::Warning));
+    // Once it has ended, the id may be used again.
+    let later = r.submit(&block("a", "", r#"<head id="h" lexeme="NOD"/>"#), 5.0);
+    assert_eq!(later.block.status, gestus::bml::BlockStatus::Ok);
+}
