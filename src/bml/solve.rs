@@ -128,7 +128,9 @@ fn resolve(
     t: &TimeRef,
 ) -> Result<(usize, f64), (WarningType, String)> {
     match t {
-        TimeRef::Absolute(v) => Ok((ZERO, *v)),
+        // Negative start times clamp to block start (pipeline.md §1), before solving, so
+        // that what refers to them stays consistent.
+        TimeRef::Absolute(v) => Ok((ZERO, v.max(0.0))),
         TimeRef::Sync(r) => match index.get(&(r.behaviour.as_str(), r.sync.as_str())) {
             Some(&p) => Ok((p, r.offset)),
             None if block.dropped.iter().any(|d| d.id == r.behaviour) => Err((
