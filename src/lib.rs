@@ -1,8 +1,11 @@
 //! gestus: expressive body animation from BML for conversational agents and crowds.
 //!
-//! The modules follow the pipeline of Huang & Pelachaud (IVA 2012); see
-//! `docs/architecture.md` for the data flow.
+//! The modules follow the pipeline of Huang & Pelachaud (IVA 2012), in order: `bml`
+//! (parse, schedule) → `plan` (targeting) → `gather` → `pose` (FK, IK, key postures) →
+//! `engine` (frames) → `export`; `skeleton` and `lexicon` are the data the stages read.
+//! See `docs/architecture.md` for the data flow.
 
+pub mod bml;
 pub mod diag;
 pub mod engine;
 pub mod export;
