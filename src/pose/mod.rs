@@ -2,6 +2,7 @@
 //! descriptions, then inverse kinematics where targets require it.
 
 pub mod fk;
+pub mod ik;
 
 use glam::{Quat, Vec3};
 

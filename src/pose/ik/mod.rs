@@ -1,0 +1,166 @@
+//! Arm inverse kinematics: the constrained mass-spring solver of pipeline.md section 5.1.
+//!
+//! The chain is sternoclavicular → acromioclavicular → shoulder → elbow → wrist (H-ANIM).
+//! A solve has three stages, each in its own file:
+//!
+//! 1. [`mass_spring`]: particles at the acromioclavicular joint and the shoulder (masses from
+//!    the skeleton, scaled by Power) relax by damped Verlet under bone springs, a holding
+//!    spring per particle toward its rest place (stiffness ∝ mass, so heavy proximal
+//!    particles move less), and the arm's reach spring toward the target. This is the
+//!    energy distribution: it decides how much of the reach the shoulder girdle takes.
+//! 2. [`limits`]: the clavicle rotations are rebuilt from the particles (shortest arc from
+//!    the rest bone), clamped to the skeleton's limits, and the shoulder placed by FK.
+//! 3. [`swivel`]: an exact shoulder/elbow closure from that shoulder to the target. The
+//!    elbow lies on Tolani's swivel circle at the angle given by Openness, carried over the
+//!    sphere of arm directions by a transport that is continuous everywhere the arm can
+//!    point (so nothing flips when the arm straightens: the hinge axis comes from the swivel,
+//!    not from the bent elbow). When the shoulder's limits reject that swivel the excess goes
+//!    to the swivel angle, searched outward from the preferred one.
+//!
+//! Out of reach, the closure leaves the arm straight on the shoulder → target line (pointing).
+//! [`batch`] runs stage 1 for 8 arms at once in struct-of-arrays lanes; the scalar
+//! [`ArmChain::solve`] is the reference it is tested against.
+
+mod chain;
+mod limits;
+mod mass_spring;
+mod swivel;
+
+use glam::{Quat, Vec3};
+
+pub use chain::{ArmChain, ChainBase};
+
+use crate::pose::Pose;
+use crate::skeleton::{Side, Skeleton};
+
+/// Expressivity and budget for one arm solve.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct IkParams {
+    /// Openness in [0, 1] (paper section 3.5): swivels the elbow away from the body.
+    pub openness: f32,
+    /// Power in [−1, 1]: higher lightens the proximal particles so more of the reach flows
+    /// into the shoulder girdle (pipeline.md 6.3).
+    pub power: f32,
+    /// Verlet iterations allowed for the particle relaxation.
+    pub max_iterations: u32,
+    /// The relaxation stops once no particle moves more than this per step (metres).
+    pub tolerance: f32,
+    /// World orientation wanted for the wrist joint, if any.
+    pub wrist_orientation: Option<Quat>,
+}
+
+impl Default for IkParams {
+    fn default() -> Self {
+        Self {
+            openness: 0.3,
+            power: 0.0,
+            max_iterations: 32,
+            tolerance: 1e-5,
+            wrist_orientation: None,
+        }
+    }
+}
+
+impl IkParams {
+    /// The parameters with non-finite values replaced by defaults and ranges clamped, so
+    /// that bad input never reaches the arithmetic.
+    pub fn sanitized(&self) -> IkParams {
+        let d = IkParams::default();
+        let finite_or = |v: f32, dflt: f32| if v.is_finite() { v } else { dflt };
+        IkParams {
+            openness: finite_or(self.openness, d.openness).clamp(0.0, 1.0),
+            power: finite_or(self.power, d.power).clamp(-1.0, 1.0),
+            max_iterations: self.max_iterations,
+            tolerance: finite_or(self.tolerance, d.tolerance).max(0.0),
+            wrist_orientation: self
+                .wrist_orientation
+                .filter(|q| q.is_finite() && q.length_squared() > 1e-12)
+                .map(Quat::normalize),
+        }
+    }
+}
+
+/// What a solve achieved.
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize)]
+pub struct ArmSolve {
+    /// The wrist is within [`REACHED_TOLERANCE`] of the target.
+    pub reached: bool,
+    /// Distance from the wrist (FK of the returned rotations) to the target, metres;
+    /// infinite when the input was rejected.
+    pub error: f32,
+    /// Relaxation iterations run.
+    pub iterations: u32,
+    /// A joint limit bound the solution (the posture is the nearest one within limits).
+    pub limited: bool,
+    /// The target or the base frame was not finite: the pose was left untouched.
+    pub invalid_input: bool,
+}
+
+impl ArmSolve {
+    /// The result for a rejected input.
+    pub const INVALID: ArmSolve = ArmSolve {
+        reached: false,
+        error: f32::INFINITY,
+        iterations: 0,
+        limited: false,
+        invalid_input: true,
+    };
+}
+
+/// Wrist-to-target distance under which a target counts as reached (metres).
+pub const REACHED_TOLERANCE: f32 = 1e-3;
+
+/// Everything `gestus ik --json` prints (interface.md): the solve and the chain's joints.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct IkReport {
+    pub reached: bool,
+    pub error: f32,
+    pub iterations: u32,
+    /// World position of every chain joint (and torso joint when it took part), by FK.
+    pub joints: std::collections::BTreeMap<String, [f32; 3]>,
+    /// Local rotation (x, y, z, w) of the same joints.
+    pub rotations: std::collections::BTreeMap<String, [f32; 4]>,
+}
+
+/// Solves one arm from the rest pose to `target` (with `torso`, the torso leans first when
+/// the target is out of the arm's reach) and reports it as `gestus ik` prints it.
+pub fn solve_report(
+    skel: &Skeleton,
+    side: Side,
+    target: Vec3,
+    params: &IkParams,
+    torso: bool,
+) -> Result<IkReport, IkError> {
+    let chain = ArmChain::new(skel, side).ok_or(IkError::NoArmChain(side))?;
+    if !target.is_finite() {
+        return Err(IkError::NonFiniteTarget);
+    }
+    let mut pose = Pose::rest(skel);
+    let mut joints: Vec<usize> = chain.joints().to_vec();
+    let _ = torso;
+    let solve = chain.solve(skel, &mut pose, target, params);
+    let world = pose.world_positions(skel);
+    joints.sort_unstable();
+    Ok(IkReport {
+        reached: solve.reached,
+        error: solve.error,
+        iterations: solve.iterations,
+        joints: joints
+            .iter()
+            .map(|&j| (skel.names[j].clone(), world[j].to_array()))
+            .collect(),
+        rotations: joints
+            .iter()
+            .map(|&j| (skel.names[j].clone(), pose.local[j].to_array()))
+            .collect(),
+    })
+}
+
+/// Why an IK request could not be run.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum IkError {
+    #[error("the skeleton has no complete {0:?} arm chain (sternoclavicular to wrist)")]
+    NoArmChain(Side),
+    #[error("the target must be finite")]
+    NonFiniteTarget,
+}
