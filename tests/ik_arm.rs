@@ -2,7 +2,8 @@
 //!
 //! Reachable targets are made by forward kinematics of random joint angles inside the
 //! skeleton's limits (uniform in each joint's Euler box, kept when the skeleton's own
-//! `contains` accepts them), which guarantees that a solution within limits exists.
+//! `contains` accepts them and they keep 5° from the Euler gimbal lock), which guarantees
+//! that a solution within limits exists.
 
 use gestus::pose::ik::{ArmChain, IkParams};
 use gestus::pose::Pose;
@@ -15,8 +16,13 @@ fn rng(seed: u8) -> TestRng {
     TestRng::from_seed(RngAlgorithm::ChaCha, &[seed; 32])
 }
 
-/// A random rotation inside `limits` (Euler boxes past ±90° in Y alias other angles, so a
-/// draw is kept only when the skeleton's own test accepts it).
+/// Euler Y beyond which a draw is rejected: near ±90° (gimbal lock) the X/Z split of an
+/// XYZ Euler box is arbitrary, so the box itself is ill-defined there.
+const GIMBAL_MARGIN: f32 = 85.0 * std::f32::consts::PI / 180.0;
+
+/// A random rotation inside `limits`: uniform in the Euler box, kept only when the
+/// skeleton's own test accepts it (boxes past ±90° in Y alias other angles) and it is not
+/// within 5° of the gimbal lock.
 fn in_limits(rng: &mut TestRng, lim: &JointLimits) -> Quat {
     loop {
         let e = Vec3::new(
@@ -25,7 +31,7 @@ fn in_limits(rng: &mut TestRng, lim: &JointLimits) -> Quat {
             rng.random_range(lim.min.z..=lim.max.z),
         );
         let q = Quat::from_euler(EulerRot::XYZ, e.x, e.y, e.z);
-        if lim.contains(q, 0.0) {
+        if lim.contains(q, 0.0) && e.y.abs() < GIMBAL_MARGIN {
             return q;
         }
     }

@@ -11,7 +11,7 @@
 //!   or taken from the wrist target, clamped.
 //! - Wrist: its orientation target's twist goes to the elbow first, the rest is clamped.
 
-use glam::{Quat, Vec3};
+use glam::{EulerRot, Quat, Vec3};
 
 use super::chain::{ArmChain, TwoBone, AC, ELBOW, SC, SHOULDER, WRIST};
 use super::swivel::{close, elbow_direction, Closure};
@@ -23,6 +23,8 @@ const LIMIT_SLACK: f32 = 1e-5;
 const SWIVEL_STEP: f32 = 5.0 * std::f32::consts::PI / 180.0;
 /// Steps on each side: the search covers the whole circle.
 const SWIVEL_STEPS: u32 = 36;
+/// Ternary-search steps for a swivel window narrower than a step.
+const SWIVEL_REFINEMENTS: u32 = 24;
 /// Bisections refining the first feasible swivel toward the preferred one (≈ 0.02°).
 const SWIVEL_BISECTIONS: u32 = 8;
 
@@ -60,8 +62,19 @@ pub(super) fn elbow_twist(chain: &ArmChain, q: Quat) -> (Quat, bool) {
     (Quat::from_rotation_y(clamped), clamped != angle)
 }
 
+/// How far `q` lies outside `limits`: the summed excess of its XYZ Euler angles (radians).
+fn violation(limits: &JointLimits, q: Quat) -> f32 {
+    let (x, y, z) = q.to_euler(EulerRot::XYZ);
+    let e = Vec3::new(x, y, z);
+    ((limits.min - e).max(Vec3::ZERO) + (e - limits.max).max(Vec3::ZERO)).element_sum()
+}
+
 /// The arm closed from the shoulder toward `n` at distance `d`, with the swivel as near
 /// `phi` as the shoulder's limits allow. Returns the closure and whether a limit bound.
+///
+/// The swivel circle is scanned outward from `phi` (alternating sides, outward first so
+/// that left and right mirror); the first in-range step is refined by bisection toward
+/// `phi`. When no swivel is in range, the least-violating one (refined) is used and clamped.
 pub(super) fn close_within_limits(
     chain: &ArmChain,
     two: &TwoBone,
@@ -71,23 +84,23 @@ pub(super) fn close_within_limits(
     phi: f32,
 ) -> (Closure, bool) {
     let side = chain.side;
+    let lim = &chain.limits[SHOULDER];
     let at = |phi: f32| close(chain, two, parent, n, d, elbow_direction(n, phi, side));
-    let ok = |c: &Closure| chain.limits[SHOULDER].contains(c.shoulder, LIMIT_SLACK);
     let preferred = at(phi);
-    if ok(&preferred) {
+    if lim.contains(preferred.shoulder, LIMIT_SLACK) {
         return (preferred, false);
     }
-    // Outward first on either side, so that the search is mirror symmetric.
+    let mut least = (violation(lim, preferred.shoulder), phi);
     for k in 1..=SWIVEL_STEPS {
         for dir in [side.sign(), -side.sign()] {
             let hit = phi + dir * k as f32 * SWIVEL_STEP;
             let found = at(hit);
-            if ok(&found) {
+            if lim.contains(found.shoulder, LIMIT_SLACK) {
                 let (mut bad, mut good, mut best) = (hit - dir * SWIVEL_STEP, hit, found);
                 for _ in 0..SWIVEL_BISECTIONS {
                     let mid = 0.5 * (bad + good);
                     let c = at(mid);
-                    if ok(&c) {
+                    if lim.contains(c.shoulder, LIMIT_SLACK) {
                         (good, best) = (mid, c);
                     } else {
                         bad = mid;
@@ -95,13 +108,29 @@ pub(super) fn close_within_limits(
                 }
                 return (best, true);
             }
+            let v = violation(lim, found.shoulder);
+            if v < least.0 {
+                least = (v, hit);
+            }
         }
     }
-    let (shoulder, _) = clamp(&chain.limits[SHOULDER], preferred.shoulder);
+    // In range only in a window narrower than a step (near the Euler gimbal lock): a
+    // ternary search on the violation around the least-violating step.
+    let (mut lo, mut hi) = (least.1 - SWIVEL_STEP, least.1 + SWIVEL_STEP);
+    for _ in 0..SWIVEL_REFINEMENTS {
+        let (a, b) = (lo + (hi - lo) / 3.0, hi - (hi - lo) / 3.0);
+        if violation(lim, at(a).shoulder) < violation(lim, at(b).shoulder) {
+            hi = b;
+        } else {
+            lo = a;
+        }
+    }
+    let closest = at(0.5 * (lo + hi));
+    let (shoulder, _) = clamp(lim, closest.shoulder);
     (
         Closure {
             shoulder,
-            ..preferred
+            ..closest
         },
         true,
     )

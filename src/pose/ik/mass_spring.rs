@@ -172,9 +172,20 @@ impl ArmChain {
             params.max_iterations,
             params.tolerance,
         );
-        let limited;
-        (*rotations, limited) = self.finish(base, &warm, t, &particles, &params);
-        self.outcome(rotations, t, iterations, limited)
+        let (mut best, limited) = self.finish(base, &warm, t, &particles, &params);
+        let mut solve = self.outcome(&best, t, iterations, limited);
+        if !solve.reached && limited {
+            // The shoulder's limits may reject every swivel from where the girdle went;
+            // the girdle at rest is the other candidate (the nearer wrist wins).
+            let rest = [self.rest[AC], self.rest[SHOULDER]];
+            let (other, other_limited) = self.finish(base, &warm, t, &rest, &params);
+            let retry = self.outcome(&other, t, iterations, other_limited);
+            if retry.error < solve.error {
+                (best, solve) = (other, retry);
+            }
+        }
+        *rotations = best;
+        solve
     }
 
     /// The target in the base frame, or `None` if the input is not finite.
