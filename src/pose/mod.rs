@@ -2,7 +2,10 @@
 //! descriptions, then inverse kinematics where targets require it.
 
 pub mod fk;
+pub mod gaze;
+pub mod head;
 pub mod ik;
+pub mod torso;
 
 use glam::{Quat, Vec3};
 

@@ -137,8 +137,19 @@ pub fn solve_report(
     }
     let mut pose = Pose::rest(skel);
     let mut joints: Vec<usize> = chain.joints().to_vec();
-    let _ = torso;
-    let solve = chain.solve(skel, &mut pose, target, params);
+    let solve = if torso {
+        let (l, r) = match side {
+            Side::Left => (Some(target), None),
+            Side::Right => (None, Some(target)),
+        };
+        let body = crate::pose::torso::solve_body(skel, &mut pose, l, r, params);
+        if body.torso_moved {
+            joints.extend(crate::pose::torso::spine_joints(skel));
+        }
+        body.arm(side).unwrap_or(ArmSolve::INVALID)
+    } else {
+        chain.solve(skel, &mut pose, target, params)
+    };
     let world = pose.world_positions(skel);
     joints.sort_unstable();
     Ok(IkReport {
