@@ -3,7 +3,6 @@
 use std::fs::File;
 use std::io::BufWriter;
 use std::path::{Path, PathBuf};
-use std::sync::Arc;
 
 use anyhow::{bail, Context, Result};
 use clap::Args;
@@ -12,7 +11,7 @@ use serde_json::json;
 use gestus::export::{self, Format};
 use gestus::gather::GatherConfig;
 use gestus::realize::{realize, Assets, Realization};
-use gestus::{bml, lexicon, skeleton};
+use gestus::{bml, lexicon};
 
 /// The demo scene, compiled in.
 const DEMO_BML: &str = include_str!("../../data/bml/demo.xml");
@@ -72,16 +71,8 @@ pub fn demo(dir: &Path) -> Result<()> {
 
 fn assets(args: &RealizeArgs) -> Result<Assets> {
     let mut assets = Assets::builtin();
-    if let Some(path) = &args.skeleton {
-        let skel = match path.extension().and_then(|e| e.to_str()) {
-            Some("xml") => {
-                let text = std::fs::read_to_string(path)
-                    .with_context(|| format!("{}: cannot read", path.display()))?;
-                skeleton::from_greta_xml(&text, &path.display().to_string())?
-            }
-            _ => skeleton::load(path)?,
-        };
-        assets.skeleton = Arc::new(skel);
+    if args.skeleton.is_some() {
+        assets.skeleton = super::load_skeleton(args.skeleton.as_deref())?;
     }
     if let Some(path) = &args.lexicon {
         assets.lexicon = lexicon::load(path)?;

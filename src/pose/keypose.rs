@@ -1,7 +1,7 @@
 //! Key postures: each gathered keyframe becomes a full-body [`Pose`] (paper §3.4):
 //! analytic head, mass-spring IK for the arms, hand shapes and palm orientation.
 
-use glam::{EulerRot, Quat, Vec3};
+use glam::{EulerRot, Quat};
 
 use super::ik::{ArmChain, IkParams};
 use super::Pose;
@@ -11,18 +11,6 @@ use crate::lexicon::{HandRig, HandShape, Lexicon};
 use crate::plan::{ArmTarget, BodyPart, PartValue};
 use crate::skeleton::{JointId, Side, Skeleton};
 
-/// Share of a head rotation taken by each cervical joint (Greta's distribution,
-/// pipeline.md §5); the skull base takes the rest.
-const NECK_SHARES: [(&str, f32); 7] = [
-    ("vc7", 0.2),
-    ("vc6", 0.1),
-    ("vc5", 0.1),
-    ("vc4", 0.2),
-    ("vc3", 0.1),
-    ("vc2", 0.1),
-    ("vc1", 0.1),
-];
-
 /// Hand shape an arm at rest takes (falls back to a flat hand).
 const REST_SHAPE: &str = "relaxed";
 
@@ -30,8 +18,6 @@ const REST_SHAPE: &str = "relaxed";
 #[derive(Debug, Clone)]
 pub struct PostureSolver {
     arms: [Option<(ArmChain, HandRig)>; 2],
-    /// (joint, share) of the head rotation, skull base last.
-    neck: Vec<(JointId, f32)>,
     /// Joints each part owns, for slerp filling of deferred parts.
     part_joints: [Vec<JointId>; 3],
 }
@@ -51,14 +37,6 @@ pub struct KeyPostures {
 impl PostureSolver {
     pub fn new(skel: &Skeleton) -> PostureSolver {
         let arm = |side| Some((ArmChain::new(skel, side)?, HandRig::new(skel, side)?));
-        let mut neck: Vec<(JointId, f32)> = NECK_SHARES
-            .iter()
-            .filter_map(|&(name, share)| Some((skel.joint(name)?, share)))
-            .collect();
-        if let Some(skull) = skel.joint("skullbase") {
-            let taken: f32 = neck.iter().map(|n| n.1).sum();
-            neck.push((skull, 1.0 - taken));
-        }
         let side_joints = |side: Side| -> Vec<JointId> {
             (0..skel.len())
                 .filter(|&j| {
@@ -66,10 +44,9 @@ impl PostureSolver {
                 })
                 .collect()
         };
-        let head_joints = neck.iter().map(|n| n.0).collect();
+        let head_joints = super::head::neck(skel).iter().map(|n| n.0).collect();
         PostureSolver {
             arms: [arm(Side::Left), arm(Side::Right)],
-            neck,
             part_joints: [
                 side_joints(Side::Left),
                 side_joints(Side::Right),
@@ -117,7 +94,8 @@ impl PostureSolver {
                     } => a.lerp(*b, *s),
                     _ => return,
                 };
-                self.head(skel, rot, pose);
+                let q = Quat::from_euler(EulerRot::XYZ, rot.x, rot.y, rot.z);
+                super::head::set_head(skel, pose, q);
             }
             BodyPart::LeftArm | BodyPart::RightArm => {
                 let side = if part == BodyPart::LeftArm {
@@ -127,15 +105,6 @@ impl PostureSolver {
                 };
                 self.arm(skel, lexicon, side, slot, pose, out);
             }
-        }
-    }
-
-    /// Spreads (tilt, torsion, roll) over the neck within each joint's limits.
-    fn head(&self, skel: &Skeleton, rot: Vec3, pose: &mut Pose) {
-        for &(j, share) in &self.neck {
-            let r = rot * share;
-            let q = Quat::from_euler(EulerRot::XYZ, r.x, r.y, r.z);
-            pose.local[j] = skel.limits[j].clamp(q);
         }
     }
 

@@ -2,8 +2,11 @@
 //! descriptions, then inverse kinematics where targets require it.
 
 pub mod fk;
+pub mod gaze;
+pub mod head;
 pub mod ik;
 pub mod keypose;
+pub mod torso;
 
 use glam::{Quat, Vec3};
 
