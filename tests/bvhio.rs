@@ -1,0 +1,46 @@
+//! Our BVH as a third-party reader sees it: the Python package `bvhio` rebuilds the world
+//! positions of the demo's JSON frames. Skipped (with a message) without python3 + bvhio;
+//! `.ci/run` installs bvhio so CI runs it.
+
+use std::process::Command;
+
+#[test]
+fn bvhio_reads_the_demo_with_the_json_world_positions() {
+    let probe = Command::new("python3")
+        .args(["-c", "import bvhio"])
+        .output();
+    if !probe.map(|o| o.status.success()).unwrap_or(false) {
+        eprintln!("skipped: python3 with bvhio not available (pip install bvhio)");
+        return;
+    }
+    let dir = std::env::temp_dir().join(format!("gestus-bvhio-{}", std::process::id()));
+    let out = Command::new(env!("CARGO_BIN_EXE_gestus"))
+        .args(["demo", "--out", dir.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let script = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/bvhio_check.py");
+    let check = Command::new("python3")
+        .arg(script)
+        .arg(dir.join("demo.bvh"))
+        .arg(dir.join("demo.json"))
+        .output()
+        .unwrap();
+    assert!(
+        check.status.success(),
+        "{}",
+        String::from_utf8_lossy(&check.stderr)
+    );
+    let worst: f64 = String::from_utf8_lossy(&check.stdout)
+        .trim()
+        .parse()
+        .unwrap();
+    assert!(
+        worst < 1e-4,
+        "bvhio world positions differ from JSON by {worst} m"
+    );
+}
