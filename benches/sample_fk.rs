@@ -6,22 +6,19 @@ use std::sync::Arc;
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 
 use gestus::engine::scalar::ScalarAgent;
-use gestus::engine::{Clip, Ease, Engine};
-use gestus::realize::{realize, Assets};
+use gestus::engine::{Clip, Engine, Kernel};
+use gestus::realize::{Assets, Planner};
 
 const DT: f32 = 1.0 / 60.0;
 
 /// The demo's key postures, the realistic workload.
 fn demo_clip(assets: &Assets) -> Arc<Clip> {
     let doc = gestus::bml::parse(include_str!("../data/bml/demo.xml"), "demo.xml").unwrap();
-    let r = realize(&doc, assets, 25.0).unwrap();
-    let keys: Vec<_> = r
-        .postures
-        .keys
-        .iter()
-        .map(|(t, p)| (*t, p, Ease::InOutSine))
-        .collect();
-    Arc::new(Clip::new(assets.skeleton.len(), &keys).unwrap())
+    Planner::new(assets)
+        .unwrap()
+        .plan(&doc, assets)
+        .unwrap()
+        .clip
 }
 
 fn sample_fk(c: &mut Criterion) {
@@ -52,6 +49,13 @@ fn sample_fk(c: &mut Criterion) {
         group.bench_with_input(BenchmarkId::new("soa_1thread", n), &n, |b, _| {
             one_thread.install(|| b.iter(|| engine.step(DT)))
         });
+        if engine.kernel() != Kernel::Baseline {
+            engine.set_kernel(Kernel::Baseline);
+            group.bench_with_input(BenchmarkId::new("soa_1thread_baseline", n), &n, |b, _| {
+                one_thread.install(|| b.iter(|| engine.step(DT)))
+            });
+            engine.set_kernel(Kernel::detect());
+        }
         group.bench_with_input(BenchmarkId::new("scalar", n), &n, |b, _| {
             b.iter(|| scalar.iter_mut().for_each(|a| a.step(&skel, DT)))
         });

@@ -6,6 +6,7 @@
 //! See `docs/architecture.md` for the data flow.
 
 pub mod bml;
+pub mod crowd;
 pub mod diag;
 pub mod engine;
 pub mod export;
@@ -13,5 +14,6 @@ pub mod gather;
 pub mod lexicon;
 pub mod plan;
 pub mod pose;
+pub mod profile;
 pub mod realize;
 pub mod skeleton;

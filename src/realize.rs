@@ -74,45 +74,88 @@ impl Realization {
     }
 }
 
+/// A document planned into a clip, ready to play.
+#[derive(Debug)]
+pub struct Planned {
+    pub schedule: Schedule,
+    pub plan_warnings: Vec<PlanWarning>,
+    pub gathered: Gathered,
+    pub postures: KeyPostures,
+    pub clip: Arc<Clip>,
+    /// When the document's last block ends (seconds; at least the clip's duration).
+    pub end: f32,
+}
+
+/// The stages from BML to a clip, with their per-skeleton lookups made once: build one
+/// per asset set and plan any number of documents with it.
+#[derive(Debug, Clone)]
+pub struct Planner {
+    space: GestureSpace,
+    solver: PostureSolver,
+}
+
+impl Planner {
+    pub fn new(assets: &Assets) -> Result<Planner, RealizeError> {
+        let skel = &assets.skeleton;
+        let space = GestureSpace::of(skel)
+            .ok_or_else(|| RealizeError::NoGestureSpace(skel.name.clone()))?;
+        Ok(Planner {
+            space,
+            solver: PostureSolver::new(skel),
+        })
+    }
+
+    /// Schedules, targets, gathers and solves the key postures of `doc`.
+    pub fn plan(&self, doc: &Document, assets: &Assets) -> Result<Planned, RealizeError> {
+        let skel = &assets.skeleton;
+        let schedule = bml::schedule(doc, &bml::DefaultTiming, &assets.schedule);
+        let motion = plan::plan(&schedule.behaviours, &assets.lexicon, &self.space);
+        let gathered = gather::gather(&motion, &assets.gathering);
+        let postures = self.solver.solve(skel, &assets.lexicon, &gathered);
+        let rest = crate::pose::Pose::rest(skel);
+        let mut keys: Vec<(f32, &crate::pose::Pose, Ease)> = postures
+            .keys
+            .iter()
+            .map(|(t, p)| (*t, p, Ease::InOutSine))
+            .collect();
+        if keys.is_empty() {
+            keys.push((0.0, &rest, Ease::Linear));
+        }
+        let clip = Arc::new(Clip::new(skel.len(), &keys)?);
+        let end = schedule
+            .blocks
+            .iter()
+            .map(|b| b.end as f32)
+            .fold(clip.duration(), f32::max)
+            .max(0.0);
+        Ok(Planned {
+            schedule,
+            plan_warnings: motion.warnings,
+            gathered,
+            postures,
+            clip,
+            end,
+        })
+    }
+}
+
 /// Realises `doc` at `fps` frames per second.
 pub fn realize(doc: &Document, assets: &Assets, fps: f32) -> Result<Realization, RealizeError> {
     if !(fps.is_finite() && (1.0..=1000.0).contains(&fps)) {
         return Err(RealizeError::Fps(fps));
     }
+    let planned = Planner::new(assets)?.plan(doc, assets)?;
     let skel = &assets.skeleton;
-    let space =
-        GestureSpace::of(skel).ok_or_else(|| RealizeError::NoGestureSpace(skel.name.clone()))?;
-    let schedule = bml::schedule(doc, &bml::DefaultTiming, &assets.schedule);
-    let motion = plan::plan(&schedule.behaviours, &assets.lexicon, &space);
-    let gathered = gather::gather(&motion, &assets.gathering);
-    let postures = PostureSolver::new(skel).solve(skel, &assets.lexicon, &gathered);
-
-    let mut keys: Vec<(f32, &crate::pose::Pose, Ease)> = postures
-        .keys
-        .iter()
-        .map(|(t, p)| (*t, p, Ease::InOutSine))
-        .collect();
-    let rest = crate::pose::Pose::rest(skel);
-    if keys.is_empty() {
-        keys.push((0.0, &rest, Ease::Linear));
-    }
-    let clip = Arc::new(Clip::new(skel.len(), &keys)?);
-    let end = schedule
-        .blocks
-        .iter()
-        .map(|b| b.end as f32)
-        .fold(clip.duration(), f32::max)
-        .max(0.0);
-    let frames = (end * fps).round() as usize + 1;
+    let frames = (planned.end * fps).round() as usize + 1;
     let mut engine = Engine::new(Arc::clone(skel));
-    let agent = engine.add_agent(clip);
+    let agent = engine.add_agent(Arc::clone(&planned.clip));
     let mut recording = Recording::with_capacity(fps, skel.len(), frames);
     engine.play(frames, 1.0 / fps, |e| recording.capture(e, agent));
     Ok(Realization {
-        schedule,
-        plan_warnings: motion.warnings,
-        gathered,
-        postures,
+        schedule: planned.schedule,
+        plan_warnings: planned.plan_warnings,
+        gathered: planned.gathered,
+        postures: planned.postures,
         recording,
     })
 }

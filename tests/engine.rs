@@ -103,3 +103,79 @@ fn agents_hold_the_last_key_after_their_clip_ends() {
         assert!(engine.local_rotation(0, j).dot(*q).abs() > 1.0 - 1e-5);
     }
 }
+
+#[test]
+fn reduced_update_rate_holds_then_catches_up_exactly() {
+    let skel = Arc::new(Skeleton::default_body());
+    let clip = Arc::new(random_clip(&skel, 8, 42));
+    let mut full = Engine::new(Arc::clone(&skel));
+    let mut lod = Engine::new(Arc::clone(&skel));
+    for _ in 0..10 {
+        full.add_agent(Arc::clone(&clip));
+        lod.add_agent(Arc::clone(&clip));
+    }
+    lod.set_interval(1, 3);
+    let wrist = skel.joint("r_wrist").unwrap();
+    let mut updates = 0;
+    for _ in 0..90 {
+        let before = lod.world_position(9, wrist);
+        let f = full.step(1.0 / 60.0);
+        let l = lod.step(1.0 / 60.0);
+        assert_eq!(f.updated, 2);
+        assert!(l.max_held <= 2, "held {} frames", l.max_held);
+        if l.updated == 2 {
+            updates += 1;
+            // Agent 9 lives in pack 1: after an update it is where full rate is.
+            assert!((lod.time(9) - full.time(9)).abs() < 1e-4);
+            assert!(
+                lod.world_position(9, wrist)
+                    .distance(full.world_position(9, wrist))
+                    < 1e-4
+            );
+        } else {
+            assert_eq!(l.held, 1);
+            assert_eq!(
+                lod.world_position(9, wrist),
+                before,
+                "a held pack keeps its pose"
+            );
+        }
+        // Pack 0 is untouched by pack 1's level of detail.
+        assert!(
+            lod.world_position(3, wrist)
+                .distance(full.world_position(3, wrist))
+                < 1e-6
+        );
+    }
+    assert_eq!(updates, 30);
+}
+
+#[test]
+fn every_kernel_computes_the_same_poses() {
+    use gestus::engine::Kernel;
+    let skel = Arc::new(Skeleton::default_body());
+    let mut engines: Vec<Engine> = [Kernel::Baseline, Kernel::detect()]
+        .into_iter()
+        .map(|k| {
+            let mut e = Engine::new(Arc::clone(&skel));
+            for i in 0..11 {
+                e.add_agent(Arc::new(random_clip(&skel, 5, 300 + i)));
+            }
+            e.set_kernel(k);
+            e
+        })
+        .collect();
+    for _ in 0..60 {
+        for e in &mut engines {
+            e.step(1.0 / 30.0);
+        }
+        for a in 0..11 {
+            for j in 0..skel.len() {
+                let d = engines[0]
+                    .world_position(a, j)
+                    .distance(engines[1].world_position(a, j));
+                assert!(d < 1e-5, "kernels differ by {d} m");
+            }
+        }
+    }
+}

@@ -50,13 +50,16 @@ fn engine_steps_do_not_allocate() {
     for _ in 0..37 {
         engine.add_agent(Arc::clone(&clip));
     }
-    // Warm up: the rayon pool starts and its threads allocate once.
+    // Warm up: the rayon pool starts (`play` also sizes every worker's FK scratch).
     engine.play(10, 1.0 / 60.0, |_| {});
     let mut counts = Vec::with_capacity(200);
     // Two seconds of frames: every agent passes every key. Counted between frames, inside
     // the loop, so that entering the pool once is not charged to the frames.
-    engine.play(120, 1.0 / 60.0, |_| {
-        counts.push(ALLOCATIONS.load(Ordering::SeqCst))
+    // The output pass (world positions of every agent) is part of each frame too.
+    let mut world = vec![glam::Vec3::ZERO; engine.agents() * skel.len()];
+    engine.play(120, 1.0 / 60.0, |e| {
+        e.write_world(&mut world);
+        counts.push(ALLOCATIONS.load(Ordering::SeqCst));
     });
     let during = counts.last().unwrap() - counts[0];
     assert_eq!(during, 0, "119 engine steps allocated {during} times");

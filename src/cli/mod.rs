@@ -1,6 +1,7 @@
 //! Subcommands. Each prints text by default and one JSON document with `--json`;
 //! diagnostics go to stderr. Errors return exit status 1 (clap's usage errors: 2).
 
+mod crowd;
 mod ik;
 mod realize;
 mod schedule;
@@ -38,6 +39,8 @@ enum Command {
     },
     /// Solve one arm (optionally with the torso) from rest to a world target.
     Ik(ik::IkArgs),
+    /// Run a crowd of agents fed varied BML blocks, and report frame timings.
+    Crowd(crowd::CrowdArgs),
 }
 
 pub fn run(cli: Cli) -> Result<()> {
@@ -46,6 +49,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Realize(args) => realize::run(&args),
         Command::Schedule { input, json } => schedule::run(&input, json),
         Command::Ik(args) => ik::run(&args),
+        Command::Crowd(args) => crowd::run(&args),
     }
 }
 

@@ -38,6 +38,53 @@ pub struct Vec3Lanes {
     pub z: Lane,
 }
 
+/// One quaternion per lane, components stored as signed 16-bit fixed point.
+///
+/// Key postures are only read (twice per frame: the two ends of the segment), so storing
+/// them at half width halves the largest memory stream of the sample pass; the
+/// quantisation step (1/32767 per component) is far below a hundredth of a degree.
+#[derive(Clone, Copy, Debug, PartialEq, Pod, Zeroable)]
+#[repr(C, align(16))]
+pub struct QuatLanes16 {
+    pub x: [i16; LANES],
+    pub y: [i16; LANES],
+    pub z: [i16; LANES],
+    pub w: [i16; LANES],
+}
+
+/// Fixed-point scale of [`QuatLanes16`].
+const Q16: f32 = 32767.0;
+
+impl QuatLanes16 {
+    pub const IDENTITY: QuatLanes16 = QuatLanes16 {
+        x: [0; LANES],
+        y: [0; LANES],
+        z: [0; LANES],
+        w: [32767; LANES],
+    };
+
+    /// Stores a unit quaternion in `lane`.
+    pub fn set(&mut self, lane: usize, q: Quat) {
+        let fix = |v: f32| (v.clamp(-1.0, 1.0) * Q16).round() as i16;
+        self.x[lane] = fix(q.x);
+        self.y[lane] = fix(q.y);
+        self.z[lane] = fix(q.z);
+        self.w[lane] = fix(q.w);
+    }
+
+    /// The lanes widened to `f32` (not renormalised: slerp normalises its result).
+    #[inline(always)]
+    pub fn widen(&self) -> QuatLanes {
+        let f = |v: &[i16; LANES]| v.map(|c| f32::from(c) * (1.0 / Q16));
+        QuatLanes {
+            x: f(&self.x),
+            y: f(&self.y),
+            z: f(&self.z),
+            w: f(&self.w),
+        }
+    }
+}
+
 impl QuatLanes {
     pub const IDENTITY: QuatLanes = QuatLanes {
         x: [0.0; LANES],

@@ -1,0 +1,168 @@
+//! `gestus crowd`: N agents fed varied BML blocks, as fast as possible, with timings.
+
+use std::path::PathBuf;
+use std::sync::Arc;
+
+use anyhow::{bail, Context, Result};
+use clap::Args;
+use serde_json::json;
+
+use gestus::crowd::{Crowd, CrowdConfig, PASSES};
+use gestus::realize::Assets;
+
+#[derive(Args, Debug)]
+pub struct CrowdArgs {
+    #[arg(long)]
+    agents: usize,
+    /// Simulated seconds.
+    #[arg(long, default_value_t = 10.0)]
+    seconds: f32,
+    #[arg(long, default_value_t = 60.0)]
+    fps: f32,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Per-frame time budget in milliseconds (default: the config's, none built in).
+    #[arg(long)]
+    budget_ms: Option<f32>,
+    /// Crowd config (RON, see data/config/crowd.ron).
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// Check every agent's pose every frame (default: once per simulated second).
+    #[arg(long)]
+    validate: bool,
+    #[arg(long)]
+    json: bool,
+}
+
+/// The `q` quantile of sorted samples.
+fn quantile(sorted: &[f64], q: f64) -> f64 {
+    if sorted.is_empty() {
+        return 0.0;
+    }
+    sorted[((sorted.len() - 1) as f64 * q).round() as usize]
+}
+
+fn ms_summary(mut samples: Vec<f64>) -> serde_json::Value {
+    samples.sort_by(f64::total_cmp);
+    let ms = |q| quantile(&samples, q) * 1e3;
+    json!({"p50": ms(0.5), "p99": ms(0.99), "max": ms(1.0)})
+}
+
+pub fn run(args: &CrowdArgs) -> Result<()> {
+    if args.agents == 0 || args.agents > 1_000_000 {
+        bail!("--agents must lie in 1..=1000000");
+    }
+    if !(args.seconds.is_finite() && args.seconds > 0.0 && args.seconds <= 3600.0) {
+        bail!("--seconds must lie in (0, 3600]");
+    }
+    if !(args.fps.is_finite() && (1.0..=1000.0).contains(&args.fps)) {
+        bail!("--fps must lie in [1, 1000]");
+    }
+    let mut cfg = match &args.config {
+        Some(p) => CrowdConfig::load(p)?,
+        None => CrowdConfig::default(),
+    };
+    if let Some(b) = args.budget_ms {
+        if !(b.is_finite() && b > 0.0) {
+            bail!("--budget-ms must be a positive number");
+        }
+        cfg.budget_ms = Some(b);
+    }
+    let threads = args
+        .threads
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .context("starting worker threads")?;
+    gestus::profile::start();
+
+    // Agents stand in rows receding from the camera: earlier agents matter more.
+    let significance: Vec<f32> = (0..args.agents)
+        .map(|a| 1.0 / (1.0 + a as f32 / 64.0))
+        .collect();
+    let budget_ms = cfg.budget_ms;
+    let mut crowd = Crowd::new(Arc::new(Assets::builtin()), significance, cfg)?;
+    let frames = (args.seconds * args.fps).round().max(1.0) as usize;
+    let dt = 1.0 / args.fps;
+    let bar = indicatif::ProgressBar::new(frames as u64);
+    if args.json || frames < 600 {
+        bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
+    }
+    let every = if args.validate {
+        1
+    } else {
+        args.fps.round().max(1.0) as usize
+    };
+    let (mut frame_s, mut pass_s) = (
+        Vec::with_capacity(frames),
+        vec![Vec::with_capacity(frames); PASSES.len()],
+    );
+    let (mut degraded, mut arrivals, mut invalid, mut validated, mut max_held) =
+        (0usize, 0usize, 0usize, 0usize, 0u32);
+    let (mut updated, mut migrated) = (0usize, 0usize);
+    let wall = std::time::Instant::now();
+    pool.install(|| {
+        crowd.engine().prepare_workers();
+        for f in 0..frames {
+            let r = crowd.frame(dt);
+            frame_s.push(r.frame_s);
+            for (p, s) in pass_s.iter_mut().zip(r.pass_s) {
+                p.push(s);
+            }
+            degraded += r.degraded_agents;
+            arrivals += r.arrivals;
+            max_held = max_held.max(r.engine.max_held);
+            updated += r.engine.updated;
+            migrated += r.engine.migrated;
+            if f % every == 0 {
+                invalid += crowd.invalid_poses();
+                validated += 1;
+            }
+            bar.inc(1);
+        }
+    });
+    bar.finish_and_clear();
+    let wall_s = wall.elapsed().as_secs_f64();
+    let agent_frames = (args.agents * frames) as f64;
+    let busy: f64 = frame_s.iter().sum();
+    let summary = json!({
+        "agents": args.agents,
+        "frames": frames,
+        "threads": threads,
+        "budget_ms": budget_ms,
+        "frame_ms": ms_summary(frame_s),
+        "pass_ms": PASSES.iter().zip(pass_s).map(|(n, s)| (n.to_string(), ms_summary(s))).collect::<serde_json::Map<_, _>>(),
+        "agent_frames_per_s": agent_frames / busy.max(1e-9),
+        "degraded": {"agent_frames": degraded, "fraction": degraded as f64 / agent_frames},
+        "blocks_planned": arrivals,
+        "invalid_poses": invalid,
+        "validated_frames": validated,
+        "max_held_frames": max_held,
+        "pack_affinity": if updated == 0 { 1.0 } else { 1.0 - migrated as f64 / updated as f64 },
+        "wall_s": wall_s,
+    });
+    if args.json {
+        println!("{summary}");
+    } else {
+        let fm = &summary["frame_ms"];
+        println!(
+            "{} agents, {frames} frames on {threads} threads: frame p50 {:.2} ms, p99 {:.2} ms, max {:.2} ms; {:.0} agent-frames/s",
+            args.agents, fm["p50"].as_f64().unwrap_or(0.0), fm["p99"].as_f64().unwrap_or(0.0), fm["max"].as_f64().unwrap_or(0.0), summary["agent_frames_per_s"].as_f64().unwrap_or(0.0)
+        );
+        for n in PASSES {
+            let p = &summary["pass_ms"][n];
+            println!(
+                "  {n:<10} p50 {:>7.3} ms  p99 {:>7.3} ms",
+                p["p50"].as_f64().unwrap_or(0.0),
+                p["p99"].as_f64().unwrap_or(0.0)
+            );
+        }
+        println!(
+            "  {arrivals} blocks planned; degraded {:.2}% of agent-frames; {invalid} invalid poses in {validated} checked frames; longest hold {max_held} frames",
+            100.0 * degraded as f64 / agent_frames
+        );
+    }
+    Ok(())
+}

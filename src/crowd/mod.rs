@@ -1,0 +1,237 @@
+//! Crowds: thousands of agents, each fed a stream of BML blocks, stepped as batched passes
+//! within a per-frame time budget.
+//!
+//! One frame runs four passes, each parallel over its items (rayon):
+//! 1. **ingest**: agents whose block is due get the next block of their stream, parsed;
+//! 2. **plan**: schedule → targeting → gathering → key postures (IK) → clip;
+//! 3. **sample_fk**: the engine's sample + FK pass over all packs ([`Engine::step`]);
+//! 4. **output**: every agent's world joint positions into one buffer for a renderer.
+//!
+//! Passes 3 and 4 allocate nothing. Passes 1 and 2 build new clips, so they allocate,
+//! but only for arriving blocks. Under a budget ([`Budget`]), arrivals beyond the
+//! planning share wait (most significant agents go first) and the least significant
+//! packs update at lower rates.
+
+mod budget;
+pub mod feed;
+
+use std::sync::Arc;
+use std::time::Instant;
+
+use glam::Vec3;
+use rayon::prelude::*;
+
+pub use budget::{Budget, CrowdConfig};
+
+use crate::bml;
+use crate::engine::{Clip, Engine, FrameStats, LANES};
+use crate::pose::Pose;
+use crate::profile::{self, zone};
+use crate::realize::{Assets, Planner, RealizeError};
+
+/// Pass names, in frame order (the keys of the crowd JSON's `pass_ms`).
+pub const PASSES: [&str; 4] = ["ingest", "plan", "sample_fk", "output"];
+
+/// Pause between an agent's blocks, seconds (varied per agent).
+const PAUSE: (f32, f32) = (0.1, 0.8);
+/// Agents start their first block within this many seconds, so arrivals spread out.
+const STAGGER: f32 = 3.0;
+
+/// What one crowd frame did and cost.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct FrameReport {
+    /// Seconds per pass, in [`PASSES`] order.
+    pub pass_s: [f64; 4],
+    pub frame_s: f64,
+    /// Blocks planned this frame, and blocks that wait for a later frame.
+    pub arrivals: usize,
+    pub deferred: usize,
+    /// Agents below full quality this frame (reduced update rate or waiting block).
+    pub degraded_agents: usize,
+    pub engine: FrameStats,
+}
+
+/// A crowd of agents on one skeleton.
+pub struct Crowd {
+    assets: Arc<Assets>,
+    planner: Planner,
+    engine: Engine,
+    budget: Budget,
+    /// Clip time at which each agent's next block arrives.
+    due: Vec<f32>,
+    /// Blocks each agent has received.
+    blocks: Vec<u32>,
+    significance: Vec<f32>,
+    arrivals: Vec<usize>,
+    output: Vec<Vec3>,
+    frame: u32,
+}
+
+/// One parsed and planned arrival.
+struct Arrival {
+    agent: usize,
+    clip: Option<(Arc<Clip>, f32)>,
+}
+
+impl Crowd {
+    /// `agents` agents standing at rest; `significance[a]` ranks agent a for the budget
+    /// (e.g. closeness to the camera); agents of a pack share its level of detail, so
+    /// callers should add agents in significance order.
+    pub fn new(
+        assets: Arc<Assets>,
+        significance: Vec<f32>,
+        cfg: CrowdConfig,
+    ) -> Result<Crowd, RealizeError> {
+        let planner = Planner::new(&assets)?;
+        let skel = Arc::clone(&assets.skeleton);
+        let agents = significance.len();
+        let rest = Arc::new(Clip::hold(&Pose::rest(&skel)));
+        let mut engine = Engine::new(Arc::clone(&skel));
+        for _ in 0..agents {
+            engine.add_agent(Arc::clone(&rest));
+        }
+        let pack_significance: Vec<f32> = significance
+            .chunks(LANES)
+            .map(|c| c.iter().copied().fold(f32::MIN, f32::max))
+            .collect();
+        let due = (0..agents)
+            .map(|a| STAGGER * ((a * 7919) % 1000) as f32 / 1000.0)
+            .collect();
+        Ok(Crowd {
+            planner,
+            budget: Budget::new(cfg, &pack_significance),
+            output: vec![Vec3::ZERO; agents * skel.len()],
+            arrivals: Vec::with_capacity(agents),
+            blocks: vec![0; agents],
+            due,
+            significance,
+            engine,
+            assets,
+            frame: 0,
+        })
+    }
+
+    pub fn engine(&self) -> &Engine {
+        &self.engine
+    }
+
+    pub fn budget(&self) -> &Budget {
+        &self.budget
+    }
+
+    /// World joint positions of every agent after the last frame (`[a * joints + j]`).
+    pub fn output(&self) -> &[Vec3] {
+        &self.output
+    }
+
+    /// Runs one frame of `dt` seconds.
+    pub fn frame(&mut self, dt: f32) -> FrameReport {
+        zone!("crowd frame");
+        let start = Instant::now();
+        let mut report = FrameReport::default();
+
+        // Due agents, most significant first; the budget may let only some plan now.
+        self.arrivals.clear();
+        let engine = &self.engine;
+        self.arrivals
+            .extend((0..self.due.len()).filter(|&a| engine.time(a) + dt >= self.due[a]));
+        let sig = &self.significance;
+        self.arrivals
+            .sort_unstable_by(|&a, &b| sig[b].total_cmp(&sig[a]));
+        let take = self.arrivals.len().min(self.budget.arrival_allowance());
+        report.deferred = self.arrivals.len() - take;
+
+        let t0 = Instant::now();
+        let docs: Vec<(usize, Option<bml::Document>)> = {
+            zone!("ingest");
+            let blocks = &self.blocks;
+            self.arrivals[..take]
+                .par_iter()
+                .map(|&agent| {
+                    let mut text = String::with_capacity(1024);
+                    feed::block(agent, blocks[agent], &mut text);
+                    (agent, bml::parse(&text, "crowd feed").ok())
+                })
+                .collect()
+        };
+        let t1 = Instant::now();
+        let planned: Vec<Arrival> = {
+            zone!("plan");
+            let (planner, assets) = (&self.planner, &*self.assets);
+            docs.into_par_iter()
+                .map(|(agent, doc)| Arrival {
+                    agent,
+                    clip: doc
+                        .and_then(|d| planner.plan(&d, assets).ok())
+                        .map(|p| (p.clip, p.end)),
+                })
+                .collect()
+        };
+        for a in &planned {
+            self.blocks[a.agent] += 1;
+            // A block that failed to plan is skipped: the agent waits for the next one.
+            let pause = PAUSE.0
+                + (PAUSE.1 - PAUSE.0)
+                    * ((a.agent * 31 + self.blocks[a.agent] as usize * 17) % 100) as f32
+                    / 100.0;
+            match &a.clip {
+                Some((clip, end)) => {
+                    self.engine.set_clip(a.agent, Arc::clone(clip));
+                    self.due[a.agent] = end + pause;
+                    profile::message("block start");
+                }
+                None => self.due[a.agent] = self.engine.time(a.agent) + pause,
+            }
+        }
+        report.arrivals = planned.len();
+        let t2 = Instant::now();
+        report.engine = self.engine.step(dt);
+        let t3 = Instant::now();
+        {
+            zone!("output");
+            self.engine.write_world(&mut self.output);
+        }
+        let t4 = Instant::now();
+
+        report.pass_s = [t1 - t0, t2 - t1, t3 - t2, t4 - t3].map(|d| d.as_secs_f64());
+        let rest = (t0 - start).as_secs_f64() + report.pass_s[0] + report.pass_s[3];
+        self.budget.observe(
+            report.pass_s[2],
+            report.engine.updated,
+            report.pass_s[1],
+            report.arrivals,
+            rest,
+        );
+        self.budget.adjust(self.frame, &mut self.engine);
+        self.frame = self.frame.wrapping_add(1);
+        let agents = self.due.len();
+        report.degraded_agents =
+            (self.budget.degraded_packs() * LANES + report.deferred).min(agents);
+        report.frame_s = start.elapsed().as_secs_f64();
+        if let Some(b) = self.budget.config().budget_ms {
+            profile::plot_budget(
+                self.budget.predicted_s() * 1e3 / f64::from(b),
+                report.degraded_agents,
+            );
+        }
+        profile::frame_mark();
+        report
+    }
+
+    /// Agents whose current pose is invalid: a non-finite joint or a bone whose length
+    /// differs from the skeleton's by more than 1e-4 m.
+    pub fn invalid_poses(&self) -> usize {
+        let skel = &self.assets.skeleton;
+        let n = skel.len();
+        self.output
+            .par_chunks(n)
+            .filter(|world| {
+                world.iter().any(|p| !p.is_finite())
+                    || (1..n).any(|j| {
+                        let len = world[j].distance(world[skel.parents[j] as usize]);
+                        (len - skel.offsets[j].length()).abs() > 1e-4
+                    })
+            })
+            .count()
+    }
+}

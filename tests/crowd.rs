@@ -1,0 +1,61 @@
+//! Crowds under budgets: full quality without one, bounded degradation with one.
+
+use std::sync::Arc;
+
+use gestus::crowd::{Crowd, CrowdConfig};
+use gestus::realize::Assets;
+
+fn crowd(agents: usize, budget_ms: Option<f32>) -> Crowd {
+    let significance = (0..agents).map(|a| 1.0 / (1.0 + a as f32)).collect();
+    let cfg = CrowdConfig {
+        budget_ms,
+        min_frames_per_level: 3,
+        ..CrowdConfig::default()
+    };
+    Crowd::new(Arc::new(Assets::builtin()), significance, cfg).unwrap()
+}
+
+#[test]
+fn without_a_budget_every_agent_gets_full_quality_deterministically() {
+    let (mut a, mut b) = (crowd(40, None), crowd(40, Some(10_000.0)));
+    let mut planned = 0;
+    for _ in 0..120 {
+        let ra = a.frame(1.0 / 30.0);
+        let rb = b.frame(1.0 / 30.0);
+        assert_eq!((ra.engine.held, ra.deferred, ra.degraded_agents), (0, 0, 0));
+        assert_eq!(ra.arrivals, rb.arrivals);
+        planned += ra.arrivals;
+        // A generous budget changes nothing: the same poses to the bit.
+        assert_eq!(a.output(), b.output());
+    }
+    assert!(planned >= 40, "every agent received blocks ({planned})");
+    assert_eq!(a.invalid_poses(), 0);
+}
+
+#[test]
+fn a_tight_budget_degrades_but_never_breaks_or_freezes_poses() {
+    let mut c = crowd(96, Some(0.01));
+    let max_hold = c.budget().config().max_hold_frames;
+    let (mut degraded, mut deferred) = (0, 0);
+    for f in 0..150 {
+        let r = c.frame(1.0 / 60.0);
+        degraded += r.degraded_agents;
+        deferred += r.deferred;
+        assert!(
+            r.engine.max_held <= max_hold,
+            "frame {f}: a pack held {} frames",
+            r.engine.max_held
+        );
+        assert!(r.degraded_agents <= 96);
+        if f % 10 == 0 {
+            assert_eq!(c.invalid_poses(), 0, "frame {f}");
+        }
+    }
+    assert!(
+        degraded > 0 && deferred > 0,
+        "degraded {degraded}, deferred {deferred}"
+    );
+    // The most significant pack is the last to degrade.
+    let packs = c.engine().packs();
+    assert!(c.budget().level(0) <= c.budget().level(packs - 1));
+}
