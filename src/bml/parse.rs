@@ -144,12 +144,19 @@ fn unshift(p: SourcePos, shift: u32) -> SourcePos {
 type ReadError = (SourcePos, String);
 
 fn read_document(doc: &roxmltree::Document, shift: u32) -> Result<Document, ReadError> {
+    let text = doc.input_text();
+    // Start of each line, so positions cost a binary search, not a scan from the top.
+    let line_starts: Vec<usize> = std::iter::once(0)
+        .chain(text.match_indices('\n').map(|(i, _)| i + 1))
+        .collect();
     let pos = |n: usize| {
-        let p = doc.text_pos_at(n);
+        let line = line_starts.partition_point(|&s| s <= n);
+        let start = line_starts[line - 1];
+        let column = text.get(start..n).map_or(0, |l| l.chars().count()) as u32 + 1;
         unshift(
             SourcePos {
-                line: p.row,
-                column: p.col,
+                line: line as u32,
+                column,
             },
             shift,
         )

@@ -4,7 +4,7 @@
 use super::feedback::WarningType;
 use super::limits::MAX_REFERENCE_CHAIN;
 use super::solve::{Conflict, Problem, EPS, ZERO};
-use std::collections::{HashMap, VecDeque};
+use std::collections::VecDeque;
 
 /// Weighted union-find: `t(i) = t(parent) + offset`.
 pub(super) struct Classes {
@@ -60,60 +60,91 @@ impl Classes {
 pub(super) struct Propagation<'a> {
     p: &'a Problem<'a>,
     active: &'a [bool],
+    /// Flexible behaviours whose start may be clamped to block start (pinning it failed).
+    may_clamp: &'a [bool],
+    /// Behaviours whose start is pinned at block start: timed before other flexible ones.
+    pinned: &'a [bool],
     classes: Classes,
     /// Time of each class root, once known.
     value: Vec<Option<f64>>,
-    /// Group of each class root: 0 is anchored to block start, others float.
-    group: Vec<usize>,
-    members: HashMap<usize, Vec<usize>>,
+    /// `(class root, behaviour)` pairs, sorted: the behaviours with a point in each class.
+    members: Vec<(usize, usize)>,
     resolved: Vec<bool>,
     depth: Vec<usize>,
-    queue: VecDeque<(usize, usize)>,
+    /// Behaviours to time, with their group, by priority: speech (fixed timing), pinned,
+    /// flexible, and flexible ones whose defaults would decide points of untimed others.
+    queues: [VecDeque<(usize, usize)>; 4],
 }
 
 impl<'a> Propagation<'a> {
-    pub fn new(p: &'a Problem<'a>, active: &'a [bool], mut classes: Classes) -> Self {
-        let mut members: HashMap<usize, Vec<usize>> = HashMap::new();
+    pub fn new(
+        p: &'a Problem<'a>,
+        active: &'a [bool],
+        may_clamp: &'a [bool],
+        pinned: &'a [bool],
+        mut classes: Classes,
+    ) -> Self {
+        let mut members = Vec::with_capacity(p.owner_of.len());
         for b in (0..active.len()).filter(|&b| active[b]) {
             for i in p.points(b) {
-                let root = classes.find(i).0;
-                let m = members.entry(root).or_default();
-                if m.last() != Some(&b) {
-                    m.push(b);
-                }
+                members.push((classes.find(i).0, b));
             }
         }
+        members.sort_unstable();
+        members.dedup();
         let n = p.owner_of.len();
         let mut s = Propagation {
             p,
             active,
+            may_clamp,
+            pinned,
             classes,
             value: vec![None; n],
-            group: vec![0; n],
             members,
             resolved: vec![false; active.len()],
             depth: vec![0; active.len()],
-            queue: VecDeque::new(),
+            queues: Default::default(),
         };
         let (root, d) = s.classes.find(ZERO);
         s.set(root, -d, 0, 0);
         s
     }
 
-    /// Times class `root` at `v` in `group`, queueing its behaviours (rigid ones first).
+    /// Times class `root` at `v` in `group`, queueing its behaviours.
     fn set(&mut self, root: usize, v: f64, group: usize, depth: usize) {
         self.value[root] = Some(v);
-        self.group[root] = group;
-        for &b in self.members.get(&root).map_or(&[][..], Vec::as_slice) {
+        let from = self.members.partition_point(|&(r, _)| r < root);
+        let to = self.members.partition_point(|&(r, _)| r <= root);
+        for k in from..to {
+            let b = self.members[k].1;
             if !self.resolved[b] {
                 self.depth[b] = depth;
-                if self.p.rigid[b] {
-                    self.queue.push_front((b, group))
+                let level = if self.p.rigid[b] {
+                    0
+                } else if self.pinned[b] {
+                    1
                 } else {
-                    self.queue.push_back((b, group))
-                }
+                    2
+                };
+                self.queues[level].push_back((b, group));
             }
         }
+    }
+
+    /// Whether timing `b` now would give an untimed class, shared with another untimed
+    /// behaviour, a time from `b`'s default durations.
+    fn imposes(&mut self, b: usize) -> bool {
+        self.p.points(b).any(|i| {
+            let root = self.classes.find(i).0;
+            if self.value[root].is_some() {
+                return false;
+            }
+            let from = self.members.partition_point(|&(r, _)| r < root);
+            self.members[from..]
+                .iter()
+                .take_while(|&&(r, _)| r == root)
+                .any(|&(_, o)| o != b && !self.resolved[o])
+        })
     }
 
     fn time(&mut self, point: usize) -> Option<f64> {
@@ -128,8 +159,14 @@ impl<'a> Propagation<'a> {
         next_free: &mut usize,
         groups: &mut usize,
     ) -> Option<(usize, usize)> {
-        if let Some(next) = self.queue.pop_front() {
-            return Some(next);
+        for level in 0..self.queues.len() {
+            while let Some((b, group)) = self.queues[level].pop_front() {
+                if level == 2 && self.imposes(b) {
+                    self.queues[3].push_back((b, group));
+                    continue;
+                }
+                return Some((b, group));
+            }
         }
         while *next_free < self.active.len()
             && (!self.active[*next_free] || self.resolved[*next_free])
@@ -183,11 +220,10 @@ impl<'a> Propagation<'a> {
                 t[i] += shift[g];
             }
             let span = &mut t[pts];
-            if self.p.rigid[b] && span[0] < -EPS {
-                return Err(Conflict::Drop {
+            if span[0] < -EPS && (self.p.rigid[b] || !self.may_clamp[b]) {
+                return Err(Conflict::StartsEarly {
                     behaviour: b,
-                    ty: WarningType::ImpossibleToSchedule,
-                    reason: format!("would have to start {:.3} s before its block", -span[0]),
+                    by: -span[0],
                 });
             }
             if span.windows(2).any(|w| w[1] < w[0] - EPS) {

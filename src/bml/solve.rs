@@ -47,6 +47,8 @@ struct Edge {
 enum Owner {
     /// A sync attribute of this behaviour.
     Behaviour(usize),
+    /// The start of this behaviour pinned at block start (see [`Conflict::StartsEarly`]).
+    Pin(usize),
     /// Entry `sync` of constraint `constraint`, blamed on `blame` (a behaviour) if it fails.
     Constraint {
         constraint: usize,
@@ -90,6 +92,15 @@ impl Inequality {
 
 /// Why a solve attempt failed.
 pub(super) enum Conflict {
+    /// A behaviour would start before its block because a default duration placed it
+    /// there: pin its start at block start and solve again (a speech that cannot be
+    /// pinned is dropped, a flexible behaviour is clamped).
+    StartsEarly {
+        behaviour: usize,
+        by: f64,
+    },
+    /// Pinning this behaviour's start contradicts its own timing.
+    PinFails(usize),
     Drop {
         behaviour: usize,
         ty: WarningType,
@@ -123,23 +134,26 @@ impl Problem<'_> {
 
 /// A reference resolved to a point, or why it cannot be.
 fn resolve(
-    index: &HashMap<(&str, &str), usize>,
-    block: &Block,
+    p: &Problem,
+    index: &HashMap<&str, usize>,
     t: &TimeRef,
 ) -> Result<(usize, f64), (WarningType, String)> {
+    let block = p.block;
     match t {
         // Negative start times clamp to block start (pipeline.md §1), before solving, so
         // that what refers to them stays consistent.
         TimeRef::Absolute(v) => Ok((ZERO, v.max(0.0))),
-        TimeRef::Sync(r) => match index.get(&(r.behaviour.as_str(), r.sync.as_str())) {
-            Some(&p) => Ok((p, r.offset)),
+        TimeRef::Sync(r) => match index.get(r.behaviour.as_str()) {
+            Some(&b) => match block.behaviours[b].sync_index(&r.sync) {
+                Some(k) => Ok((p.first[b] + k, r.offset)),
+                None => Err((
+                    WarningType::NoSuchTarget,
+                    format!("'{}' has no sync point '{}'", r.behaviour, r.sync),
+                )),
+            },
             None if block.dropped.iter().any(|d| d.id == r.behaviour) => Err((
                 WarningType::ImpossibleToSchedule,
                 format!("refers to '{}', which could not be created", r.behaviour),
-            )),
-            None if index.keys().any(|(b, _)| *b == r.behaviour) => Err((
-                WarningType::NoSuchTarget,
-                format!("'{}' has no sync point '{}'", r.behaviour, r.sync),
             )),
             None => Err((
                 WarningType::NoSuchTarget,
@@ -166,14 +180,16 @@ fn problem<'b>(
         inequalities: Vec::new(),
         invalid: vec![None; n],
     };
-    let mut index = HashMap::new();
+    let index: HashMap<&str, usize> = block
+        .behaviours
+        .iter()
+        .enumerate()
+        .map(|(i, b)| (b.id.as_str(), i))
+        .collect();
     for (bi, b) in block.behaviours.iter().enumerate() {
         p.first.push(p.owner_of.len());
-        for name in b.sync_points() {
-            index.insert((b.id.as_str(), name), p.owner_of.len());
-            p.owner_of.push(bi);
-        }
-        let count = p.owner_of.len() - p.first[bi];
+        let count = b.sync_points().count();
+        p.owner_of.extend(std::iter::repeat_n(bi, count));
         let (phases, rigid) = default_phases(b, count, timing, words_per_minute);
         p.phases.extend(phases);
         p.phases.push(0.0); // the last point has no phase after it
@@ -182,8 +198,9 @@ fn problem<'b>(
     p.first.push(p.owner_of.len());
     for (bi, b) in block.behaviours.iter().enumerate() {
         for s in &b.syncs {
-            let a = index[&(b.id.as_str(), s.sync.as_str())];
-            match resolve(&index, block, &s.time) {
+            // The parser only keeps sync attributes this kind has.
+            let a = p.first[bi] + b.sync_index(&s.sync).unwrap_or(0);
+            match resolve(&p, &index, &s.time) {
                 Ok((target, delta)) => p.edges.push(Edge {
                     a,
                     b: target,
@@ -206,12 +223,12 @@ fn problem<'b>(
         };
         let mut points = Vec::new();
         for (t, pos) in &c.syncs {
-            match resolve(&index, block, t) {
+            match resolve(&p, &index, t) {
                 Ok(x) => points.push((x, t.behaviour().map(|_| p.owner_of[x.0]))),
                 Err(e) => warn(*pos, e),
             }
         }
-        let reference = match c.reference.as_ref().map(|r| resolve(&index, block, r)) {
+        let reference = match c.reference.as_ref().map(|r| resolve(&p, &index, r)) {
             Some(Ok(r)) => Some(r),
             Some(Err(e)) => {
                 warn(c.pos, e);
@@ -236,6 +253,18 @@ fn problem<'b>(
                     continue;
                 };
                 for ((pi, oi), blame) in all {
+                    if pi == ZERO && p0 == ZERO {
+                        if (o0 - oi).abs() > EPS {
+                            warn(
+                                c.pos,
+                                (
+                                    WarningType::ImpossibleToSchedule,
+                                    "two different fixed times made equal".into(),
+                                ),
+                            );
+                        }
+                        continue;
+                    }
                     let owner = Owner::Constraint {
                         constraint: ci,
                         blame: blame.or(blame0),
@@ -250,8 +279,22 @@ fn problem<'b>(
             }
             kind => {
                 let Some((r, or)) = reference else { continue };
+                let ref_blame = (r != ZERO).then(|| p.owner_of[r]);
                 for ((x, ox), blame) in points {
                     let before = kind == ConstraintKind::Before;
+                    if x == ZERO && r == ZERO {
+                        if (before && ox > or + EPS) || (!before && ox < or - EPS) {
+                            warn(
+                                c.pos,
+                                (
+                                    WarningType::ImpossibleToSchedule,
+                                    "fixed times in the wrong order".into(),
+                                ),
+                            );
+                        }
+                        continue;
+                    }
+                    let blame = blame.or(ref_blame);
                     p.inequalities.push(Inequality {
                         x,
                         r,
@@ -298,7 +341,13 @@ fn default_phases(
 }
 
 /// One solve of the block with the behaviours in `active` and the extra equalities.
-fn solve_once(p: &Problem, active: &[bool], extra: &[Edge]) -> Result<Vec<f64>, Conflict> {
+fn solve_once(
+    p: &Problem,
+    active: &[bool],
+    may_clamp: &[bool],
+    pinned: &[bool],
+    extra: &[Edge],
+) -> Result<Vec<f64>, Conflict> {
     let n_points = p.owner_of.len();
     let mut classes = Classes::new(n_points);
     let live = |point: usize| point == ZERO || active[p.owner_of[point]];
@@ -337,12 +386,13 @@ fn solve_once(p: &Problem, active: &[bool], extra: &[Edge]) -> Result<Vec<f64>, 
             ));
         }
     }
-    Propagation::new(p, active, classes).run()
+    Propagation::new(p, active, may_clamp, pinned, classes).run()
 }
 
 /// The conflict an unsatisfiable equality or inequality causes.
 fn blame(p: &Problem, owner: Owner, point: usize, why: &str) -> Conflict {
     match owner {
+        Owner::Pin(b) => Conflict::PinFails(b),
         Owner::Behaviour(b) => Conflict::Drop {
             behaviour: b,
             ty: WarningType::ImpossibleToSchedule,
@@ -374,6 +424,8 @@ pub(super) fn solve_block(
     let mut s = Solver {
         p: &p,
         active: vec![true; block.behaviours.len()],
+        pins: Vec::new(),
+        may_clamp: vec![false; block.behaviours.len()],
         warnings,
         failed: None,
     };
@@ -408,6 +460,10 @@ pub(super) fn solve_block(
 struct Solver<'a> {
     p: &'a Problem<'a>,
     active: Vec<bool>,
+    /// Starts pinned at block start (see [`Conflict::StartsEarly`]).
+    pins: Vec<Edge>,
+    /// Flexible behaviours that could not be pinned and are clamped instead.
+    may_clamp: Vec<bool>,
     warnings: Vec<Feedback>,
     failed: Option<String>,
 }
@@ -435,83 +491,120 @@ impl Solver<'_> {
         }
     }
 
-    /// Solves with the accepted extra equalities, dropping behaviours until it succeeds.
+    /// Acts on a conflict: drops its behaviour or fails the block.
+    fn settle(&mut self, conflict: Conflict) {
+        match conflict {
+            Conflict::Drop {
+                behaviour,
+                ty,
+                reason,
+            } => self.drop(behaviour, ty, &reason),
+            Conflict::StartsEarly { behaviour, by } => self.drop(
+                behaviour,
+                WarningType::ImpossibleToSchedule,
+                &format!("would have to start {by:.3} s before its block"),
+            ),
+            Conflict::PinFails(behaviour) => self.drop(
+                behaviour,
+                WarningType::ImpossibleToSchedule,
+                "its timing puts its start before its block",
+            ),
+            Conflict::FailBlock(reason) => {
+                let text = format!("{reason}; required: block fails");
+                self.warnings.push(Feedback::warning(
+                    WarningType::ImpossibleToSchedule,
+                    self.p.block.id.clone(),
+                    text,
+                    self.p.block.pos,
+                ));
+                self.failed = Some(reason);
+            }
+        }
+    }
+
+    /// One solve with `extra` equalities; a speech placed before block start by soft
+    /// (default-duration) timing is pinned at block start and the block solved again.
+    fn attempt(&mut self, extra: &[Edge]) -> Result<Vec<f64>, Conflict> {
+        let pinned = self.pins.len();
+        loop {
+            let edges: Vec<Edge> = extra.iter().chain(&self.pins).copied().collect();
+            let mut is_pinned = vec![false; self.active.len()];
+            for e in &self.pins {
+                if let Owner::Pin(b) = e.owner {
+                    is_pinned[b] = true;
+                }
+            }
+            let result = solve_once(self.p, &self.active, &self.may_clamp, &is_pinned, &edges);
+            match result {
+                Err(Conflict::StartsEarly { behaviour, .. }) if !is_pinned[behaviour] => {
+                    let start = self.p.first[behaviour];
+                    self.pins.push(Edge {
+                        a: start,
+                        b: ZERO,
+                        delta: 0.0,
+                        owner: Owner::Pin(behaviour),
+                    });
+                }
+                // Its own timing puts it before block start: a flexible behaviour is
+                // clamped (pipeline.md §1), a speech cannot be.
+                Err(Conflict::PinFails(b)) if !self.p.rigid[b] => {
+                    self.pins.retain(|e| e.owner != Owner::Pin(b));
+                    self.may_clamp[b] = true;
+                }
+                Err(e) => {
+                    self.pins.truncate(pinned);
+                    return Err(e);
+                }
+                ok => return ok,
+            }
+        }
+    }
+
+    /// Solves with `extra` equalities, dropping behaviours until it succeeds.
     fn solve_with_drops(&mut self, extra: &[Edge]) -> Option<Vec<f64>> {
         while self.failed.is_none() {
-            match solve_once(self.p, &self.active, extra) {
+            match self.attempt(extra) {
                 Ok(t) => return Some(t),
-                Err(Conflict::Drop {
-                    behaviour,
-                    ty,
-                    reason,
-                }) => self.drop(behaviour, ty, &reason),
-                Err(Conflict::FailBlock(reason)) => {
-                    self.warnings.push(Feedback::warning(
-                        WarningType::ImpossibleToSchedule,
-                        self.p.block.id.clone(),
-                        format!("{reason}; required: block fails"),
-                        self.p.block.pos,
-                    ));
-                    self.failed = Some(reason);
-                }
+                Err(c) => self.settle(c),
             }
         }
         None
     }
 
+    /// The first live inequality not yet handled that `times` violate.
+    fn violated(&self, times: &[f64], handled: &[bool]) -> Option<usize> {
+        let live = |pt: usize| pt == ZERO || self.active[self.p.owner_of[pt]];
+        (0..self.p.inequalities.len()).find(|&i| {
+            let q = &self.p.inequalities[i];
+            !handled[i] && live(q.x) && live(q.r) && q.violated(times)
+        })
+    }
+
     /// Solves, then tightens violated `<before>`/`<after>` constraints into equalities one
     /// at a time; one that cannot hold drops its behaviour (or fails the block if required).
+    /// Tightening one may break one met before, so each gets one tightening and is then
+    /// checked again at the end.
     fn solve_with_inequalities(&mut self) -> Option<Vec<f64>> {
         let mut extra: Vec<Edge> = Vec::new();
         let mut times = self.solve_with_drops(&extra)?;
-        let mut done = vec![false; self.p.inequalities.len()];
-        while let Some(i) = (0..done.len()).find(|&i| {
-            let q = &self.p.inequalities[i];
-            let live = |pt: usize| pt == ZERO || self.active[self.p.owner_of[pt]];
-            !done[i] && live(q.x) && live(q.r) && q.violated(&times)
-        }) {
-            done[i] = true;
-            let q = self.p.inequalities[i];
-            extra.push(q.as_edge());
-            match solve_once(self.p, &self.active, &extra) {
+        let mut tightened = vec![false; self.p.inequalities.len()];
+        while let Some(i) = self.violated(&times, &tightened) {
+            tightened[i] = true;
+            extra.push(self.p.inequalities[i].as_edge());
+            match self.attempt(&extra) {
                 Ok(t) => times = t,
                 Err(_) => {
-                    extra.pop();
-                    match blame(self.p, q.as_edge().owner, q.x, "") {
-                        Conflict::Drop {
-                            behaviour,
-                            ty,
-                            reason,
-                        } => self.drop(behaviour, ty, &reason),
-                        Conflict::FailBlock(reason) => {
-                            self.warnings.push(Feedback::warning(
-                                WarningType::ImpossibleToSchedule,
-                                self.p.block.id.clone(),
-                                format!("{reason}; required: block fails"),
-                                self.p.block.pos,
-                            ));
-                            self.failed = Some(reason);
-                        }
-                    }
+                    let q = extra.pop().map_or(self.p.inequalities[i].as_edge(), |e| e);
+                    self.settle(blame(self.p, q.owner, q.a, ""));
                     times = self.solve_with_drops(&extra)?;
                 }
             }
         }
-        // Tightening one inequality may break an earlier one that was then met.
-        let broken = self.p.inequalities.iter().find(|q| {
-            let live = |pt: usize| pt == ZERO || self.active[self.p.owner_of[pt]];
-            live(q.x) && live(q.r) && q.violated(&times)
-        });
-        if let Some(q) = broken {
-            if let Conflict::Drop {
-                behaviour,
-                ty,
-                reason,
-            } = blame(self.p, q.as_edge().owner, q.x, "")
-            {
-                self.drop(behaviour, ty, &reason);
-                return self.solve_with_drops(&extra);
-            }
+        let all = vec![false; tightened.len()];
+        while let Some(i) = self.violated(&times, &all) {
+            let q = self.p.inequalities[i].as_edge();
+            self.settle(blame(self.p, q.owner, q.a, ""));
+            times = self.solve_with_drops(&extra)?;
         }
         Some(times)
     }
