@@ -67,8 +67,9 @@ pub(super) struct Propagation<'a> {
     classes: Classes,
     /// Time of each class root, once known.
     value: Vec<Option<f64>>,
-    /// `(class root, behaviour)` pairs, sorted: the behaviours with a point in each class.
-    members: Vec<(usize, usize)>,
+    /// The behaviours with a point in class `r` are `members[member_start[r]..member_start[r + 1]]`.
+    members: Vec<usize>,
+    member_start: Vec<usize>,
     resolved: Vec<bool>,
     depth: Vec<usize>,
     /// Behaviours to time, with their group, by priority: speech (fixed timing), pinned,
@@ -84,15 +85,26 @@ impl<'a> Propagation<'a> {
         pinned: &'a [bool],
         mut classes: Classes,
     ) -> Self {
-        let mut members = Vec::with_capacity(p.owner_of.len());
+        // Bucket (class root, behaviour) pairs by root.
+        let n = p.owner_of.len();
+        let mut roots = Vec::with_capacity(n);
+        let mut member_start = vec![0usize; n + 1];
         for b in (0..active.len()).filter(|&b| active[b]) {
             for i in p.points(b) {
-                members.push((classes.find(i).0, b));
+                let root = classes.find(i).0;
+                roots.push((root, b));
+                member_start[root + 1] += 1;
             }
         }
-        members.sort_unstable();
-        members.dedup();
-        let n = p.owner_of.len();
+        for r in 0..n {
+            member_start[r + 1] += member_start[r];
+        }
+        let mut fill = member_start.clone();
+        let mut members = vec![0; roots.len()];
+        for (root, b) in roots {
+            members[fill[root]] = b;
+            fill[root] += 1;
+        }
         let mut s = Propagation {
             p,
             active,
@@ -101,6 +113,7 @@ impl<'a> Propagation<'a> {
             classes,
             value: vec![None; n],
             members,
+            member_start,
             resolved: vec![false; active.len()],
             depth: vec![0; active.len()],
             queues: Default::default(),
@@ -113,10 +126,8 @@ impl<'a> Propagation<'a> {
     /// Times class `root` at `v` in `group`, queueing its behaviours.
     fn set(&mut self, root: usize, v: f64, group: usize, depth: usize) {
         self.value[root] = Some(v);
-        let from = self.members.partition_point(|&(r, _)| r < root);
-        let to = self.members.partition_point(|&(r, _)| r <= root);
-        for k in from..to {
-            let b = self.members[k].1;
+        for k in self.member_start[root]..self.member_start[root + 1] {
+            let b = self.members[k];
             if !self.resolved[b] {
                 self.depth[b] = depth;
                 let level = if self.p.rigid[b] {
@@ -139,11 +150,9 @@ impl<'a> Propagation<'a> {
             if self.value[root].is_some() {
                 return false;
             }
-            let from = self.members.partition_point(|&(r, _)| r < root);
-            self.members[from..]
+            self.members[self.member_start[root]..self.member_start[root + 1]]
                 .iter()
-                .take_while(|&&(r, _)| r == root)
-                .any(|&(_, o)| o != b && !self.resolved[o])
+                .any(|&o| o != b && !self.resolved[o])
         })
     }
 
