@@ -227,3 +227,22 @@ fn a_reused_block_id_still_playing_is_rejected() {
     let later = r.submit(&block("a", "", r#"<head id="h" lexeme="NOD"/>"#), 5.0);
     assert_eq!(later.block.status, gestus::bml::BlockStatus::Ok);
 }
+
+#[test]
+fn a_document_submits_its_blocks_in_order() {
+    let text = format!(
+        "<wrap><bml {NS} id=\"a\"><head id=\"h\" lexeme=\"NOD\" end=\"2\"/></bml>\
+         <bml {NS} id=\"b\" composition=\"APPEND\"><head id=\"h\" lexeme=\"NOD\"/></bml><bml {NS}/></wrap>"
+    );
+    let doc = parse(&text, "t").unwrap();
+    let mut r = realizer();
+    let subs = r.submit_document(&doc, 1.0);
+    assert_eq!(subs.len(), 2);
+    assert_eq!((subs[0].block.start, subs[1].block.start), (1.0, 3.0));
+    // The block without id is reported with the first result.
+    assert!(subs[0]
+        .feedback
+        .iter()
+        .any(|f| f.kind == FeedbackKind::Warning
+            && f.text.as_deref().unwrap_or("").contains("without id")));
+}

@@ -1,10 +1,20 @@
 //! BML front end: parse BML 1.0 (and the Greta and SmartBody dialects) into typed
 //! behaviours, solve their sync constraints into absolute times, and report feedback.
 //!
-//! The flow is `parse` (text → [`Document`]) → [`schedule`] (document → [`Schedule`]), or,
-//! for an engine that receives blocks while it plays, a [`Realizer`] that takes blocks over
-//! time (`submit`), composes them (MERGE / APPEND / REPLACE), interrupts them, and emits
-//! playback feedback (`advance`).
+//! - [`parse`]: text → [`Document`] (blocks of typed [`Behaviour`]s, warnings with
+//!   `line:col`), or a [`BmlError`] naming `origin:line:col`. Limits: [`limits`].
+//! - [`schedule`]: a whole document → [`Schedule`] (what `gestus schedule --json` prints):
+//!   blocks in sequence, absolute sync times, warnings, predictions and playback feedback.
+//! - [`Realizer`]: the streaming form for a running engine: [`Realizer::submit`] a block at
+//!   any time (MERGE / APPEND / REPLACE per `characterId`; a REPLACE returns the
+//!   [`Interruption`]s to retract), [`Realizer::interrupt`] by id, and
+//!   [`Realizer::advance`] each frame for block and sync-point progress.
+//! - [`TimingModel`]: default phase durations; [`DefaultTiming`] needs no lexicon.
+//! - [`feedback_xml`]: any [`Feedback`] as BML 1.0 feedback XML.
+//!
+//! Times in a block are solved by `solve` (equalities with a weighted union-find,
+//! propagation of default durations, inequalities tightened on demand); a behaviour that
+//! cannot be met is dropped with a warning, a failed `<required>` fails its block.
 
 mod ast;
 mod dialect;

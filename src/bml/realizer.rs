@@ -2,7 +2,7 @@
 //! with what is scheduled (MERGE, APPEND, REPLACE), can be interrupted, and produce
 //! progress feedback as playback passes their sync points.
 
-use super::ast::{Block, Composition};
+use super::ast::{Block, Composition, Document};
 use super::feedback::{Feedback, WarningType};
 use super::limits::MAX_LIVE_BLOCKS;
 use super::schedule::{BlockStatus, Schedule, ScheduleConfig, ScheduledBehaviour, ScheduledBlock};
@@ -203,6 +203,16 @@ impl<T: TimingModel> Realizer<T> {
             interrupted,
             feedback,
         }
+    }
+
+    /// Submits every block of a document at `now`, in order (each composes with the ones
+    /// before it). Document-level warnings go with the first result.
+    pub fn submit_document(&mut self, doc: &Document, now: f64) -> Vec<Submitted> {
+        let mut results: Vec<Submitted> = doc.blocks.iter().map(|b| self.submit(b, now)).collect();
+        if let Some(first) = results.first_mut() {
+            first.feedback.splice(0..0, doc.warnings.iter().cloned());
+        }
+        results
     }
 
     /// Keeps at most [`MAX_LIVE_BLOCKS`], forgetting the oldest finished ones.
