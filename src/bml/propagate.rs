@@ -75,6 +75,8 @@ pub(super) struct Propagation<'a> {
     /// Behaviours to time, with their group, by priority: speech (fixed timing), pinned,
     /// flexible, and flexible ones whose defaults would decide points of untimed others.
     queues: [VecDeque<(usize, usize)>; 4],
+    /// Reused by `fill`: known times, indices of known points, filled times.
+    scratch: (Vec<Option<f64>>, Vec<usize>, Vec<f64>),
 }
 
 impl<'a> Propagation<'a> {
@@ -117,6 +119,7 @@ impl<'a> Propagation<'a> {
             resolved: vec![false; active.len()],
             depth: vec![0; active.len()],
             queues: Default::default(),
+            scratch: Default::default(),
         };
         let (root, d) = s.classes.find(ZERO);
         s.set(root, -d, 0, 0);
@@ -256,17 +259,25 @@ impl<'a> Propagation<'a> {
     fn fill(&mut self, b: usize, group: usize) -> Result<(), Conflict> {
         let pts = self.p.points(b);
         let phases = &self.p.phases[pts.start..pts.end - 1];
-        let mut t: Vec<Option<f64>> = pts.clone().map(|i| self.time(i)).collect();
+        // Scratch buffers reused across behaviours (taken, so `self` stays borrowable).
+        let (mut t, mut pinned, mut times) = std::mem::take(&mut self.scratch);
+        t.clear();
+        for i in pts.clone() {
+            let v = self.time(i);
+            t.push(v);
+        }
         if t.iter().all(Option::is_none) {
             t[0] = Some(0.0); // the first behaviour of a floating group
         }
-        let pinned: Vec<usize> = (0..t.len()).filter(|&k| t[k].is_some()).collect();
+        pinned.clear();
+        pinned.extend((0..t.len()).filter(|&k| t[k].is_some()));
         let out_of_order = || Conflict::Drop {
             behaviour: b,
             ty: WarningType::ImpossibleToSchedule,
             reason: "its sync points would be out of order".into(),
         };
-        let mut times: Vec<f64> = vec![0.0; t.len()];
+        times.clear();
+        times.resize(t.len(), 0.0);
         for w in pinned.windows(2) {
             let (k0, k1) = (w[0], w[1]);
             let (t0, t1) = (t[k0].unwrap_or(0.0), t[k1].unwrap_or(0.0));
@@ -315,6 +326,7 @@ impl<'a> Propagation<'a> {
                 None => self.set(root, times[k] - d, group, depth),
             }
         }
+        self.scratch = (t, pinned, times);
         Ok(())
     }
 }
