@@ -110,11 +110,14 @@ impl Feedback {
     }
 
     /// `block:start` or `block:end` passed at global `time`.
+    ///
+    /// Ids are joined by hand: this runs for every sync point played, and `format!` costs
+    /// several times more.
     pub fn block_progress(block: &str, sync: &str, time: f64, block_start: f64) -> Feedback {
         Feedback {
             time: Some(time),
             block_time: Some(time - block_start),
-            ..Feedback::new(FeedbackKind::BlockProgress, format!("{block}:{sync}"))
+            ..Feedback::new(FeedbackKind::BlockProgress, colon_join(&[block, sync]))
         }
     }
 
@@ -131,7 +134,7 @@ impl Feedback {
             block_time: Some(time - block_start),
             ..Feedback::new(
                 FeedbackKind::SyncPointProgress,
-                format!("{block}:{behaviour}:{sync}"),
+                colon_join(&[block, behaviour, sync]),
             )
         }
     }
@@ -150,6 +153,18 @@ impl Feedback {
         self.character = character.map(str::to_string);
         self
     }
+}
+
+/// `a:b:c`.
+fn colon_join(parts: &[&str]) -> String {
+    let mut id = String::with_capacity(parts.iter().map(|p| p.len() + 1).sum());
+    for (i, p) in parts.iter().enumerate() {
+        if i > 0 {
+            id.push(':');
+        }
+        id.push_str(p);
+    }
+    id
 }
 
 const BML_NS: &str = "http://www.bml-initiative.org/bml/bml-1.0";

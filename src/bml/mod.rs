@@ -22,6 +22,7 @@ mod elements;
 mod feedback;
 pub mod limits;
 mod parse;
+mod problem;
 mod propagate;
 mod realizer;
 mod schedule;

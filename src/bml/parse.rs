@@ -12,7 +12,7 @@ use super::limits::{
 use super::time::TimeRef;
 use super::{BmlError, SourcePos};
 use roxmltree::{Node, ParsingOptions};
-use std::collections::HashSet;
+use std::collections::BTreeSet;
 
 /// The synthetic root that lets a text hold several top-level blocks and declares
 /// namespace prefixes a sender forgot to declare (names with such a prefix land in a private
@@ -182,7 +182,7 @@ fn read_document(doc: &roxmltree::Document, shift: u32) -> Result<Document, Read
             format!("more than {MAX_BLOCKS} blocks"),
         ));
     }
-    let mut seen = HashSet::new();
+    let mut seen = BTreeSet::new();
     for (index, node) in blocks.iter().enumerate() {
         let in_act = node.ancestors().any(|a| a.tag_name().name() == "act");
         let dialect = dialect::detect(node.tag_name().namespace(), in_act);
@@ -230,7 +230,7 @@ fn read_document(doc: &roxmltree::Document, shift: u32) -> Result<Document, Read
             block_ns: node.tag_name().namespace(),
             warnings: Vec::new(),
             pos: &pos,
-            ids: HashSet::new(),
+            ids: BTreeSet::new(),
         };
         out.blocks.push(cx.read_block(*node));
     }
@@ -257,8 +257,8 @@ pub(super) struct BlockCtx<'p> {
     pub block_ns: Option<&'p str>,
     pub warnings: Vec<Feedback>,
     pub pos: &'p dyn Fn(usize) -> SourcePos,
-    /// Behaviour ids used so far in this block.
-    ids: HashSet<String>,
+    /// Behaviour ids used so far in this block (ordered: no hashing for a few dozen ids).
+    ids: BTreeSet<String>,
 }
 
 impl BlockCtx<'_> {
@@ -471,7 +471,7 @@ impl BlockCtx<'_> {
 }
 
 /// `id`, or `id#2`, `id#3`… if `taken` already holds it.
-fn unique_id(id: &str, taken: &HashSet<String>) -> String {
+fn unique_id(id: &str, taken: &BTreeSet<String>) -> String {
     if !taken.contains(id) {
         return id.to_string();
     }

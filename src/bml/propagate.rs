@@ -3,21 +3,24 @@
 
 use super::feedback::WarningType;
 use super::limits::MAX_REFERENCE_CHAIN;
-use super::solve::{Conflict, Problem, EPS, ZERO};
+use super::problem::Problem;
+use super::solve::{Conflict, EPS, ZERO};
 use std::collections::VecDeque;
 
 /// Weighted union-find: `t(i) = t(parent) + offset`.
+#[derive(Default)]
 pub(super) struct Classes {
     parent: Vec<usize>,
     offset: Vec<f64>,
 }
 
 impl Classes {
-    pub fn new(n: usize) -> Classes {
-        Classes {
-            parent: (0..n).collect(),
-            offset: vec![0.0; n],
-        }
+    /// Makes every one of `n` points its own class.
+    pub fn reset(&mut self, n: usize) {
+        self.parent.clear();
+        self.parent.extend(0..n);
+        self.offset.clear();
+        self.offset.resize(n, 0.0);
     }
 
     /// Root of `i` and `t(i) - t(root)`, compressing the path.
@@ -56,15 +59,10 @@ impl Classes {
     }
 }
 
-/// Gives classes times, behaviour by behaviour, from the timed classes outwards.
-pub(super) struct Propagation<'a> {
-    p: &'a Problem<'a>,
-    active: &'a [bool],
-    /// Flexible behaviours whose start may be clamped to block start (pinning it failed).
-    may_clamp: &'a [bool],
-    /// Behaviours whose start is pinned at block start: timed before other flexible ones.
-    pinned: &'a [bool],
-    classes: Classes,
+/// The buffers of a solve, kept between the solves of a block to spare allocations.
+#[derive(Default)]
+pub(super) struct Workspace {
+    pub classes: Classes,
     /// Time of each class root, once known.
     value: Vec<Option<f64>>,
     /// The behaviours with a point in class `r` are `members[member_start[r]..member_start[r + 1]]`.
@@ -79,60 +77,77 @@ pub(super) struct Propagation<'a> {
     scratch: (Vec<Option<f64>>, Vec<usize>, Vec<f64>),
 }
 
+/// Gives classes times, behaviour by behaviour, from the timed classes outwards.
+pub(super) struct Propagation<'a> {
+    p: &'a Problem<'a>,
+    active: &'a [bool],
+    /// Flexible behaviours whose start may be clamped to block start (pinning it failed).
+    may_clamp: &'a [bool],
+    /// Behaviours whose start is pinned at block start: timed before other flexible ones.
+    pinned: &'a [bool],
+    ws: &'a mut Workspace,
+}
+
 impl<'a> Propagation<'a> {
+    /// Prepares propagation over the classes already joined in `ws.classes`.
     pub fn new(
         p: &'a Problem<'a>,
         active: &'a [bool],
         may_clamp: &'a [bool],
         pinned: &'a [bool],
-        mut classes: Classes,
+        ws: &'a mut Workspace,
     ) -> Self {
-        // Bucket (class root, behaviour) pairs by root.
+        // Bucket behaviours by the class root of each of their points (counting sort).
         let n = p.owner_of.len();
-        let mut roots = Vec::with_capacity(n);
-        let mut member_start = vec![0usize; n + 1];
+        ws.member_start.clear();
+        ws.member_start.resize(n + 2, 0);
         for b in (0..active.len()).filter(|&b| active[b]) {
             for i in p.points(b) {
-                let root = classes.find(i).0;
-                roots.push((root, b));
-                member_start[root + 1] += 1;
+                let root = ws.classes.find(i).0;
+                ws.member_start[root + 2] += 1;
             }
         }
         for r in 0..n {
-            member_start[r + 1] += member_start[r];
+            ws.member_start[r + 2] += ws.member_start[r + 1];
         }
-        let mut fill = member_start.clone();
-        let mut members = vec![0; roots.len()];
-        for (root, b) in roots {
-            members[fill[root]] = b;
-            fill[root] += 1;
+        // member_start[r + 1] is now where class r's members go; filling advances it to
+        // the end of r's range, which is where r + 1 starts.
+        ws.members.clear();
+        ws.members.resize(ws.member_start[n + 1], 0);
+        for b in (0..active.len()).filter(|&b| active[b]) {
+            for i in p.points(b) {
+                let root = ws.classes.find(i).0;
+                let slot = &mut ws.member_start[root + 1];
+                ws.members[*slot] = b;
+                *slot += 1;
+            }
         }
+        ws.value.clear();
+        ws.value.resize(n, None);
+        ws.resolved.clear();
+        ws.resolved.resize(active.len(), false);
+        ws.depth.clear();
+        ws.depth.resize(active.len(), 0);
+        ws.queues.iter_mut().for_each(VecDeque::clear);
         let mut s = Propagation {
             p,
             active,
             may_clamp,
             pinned,
-            classes,
-            value: vec![None; n],
-            members,
-            member_start,
-            resolved: vec![false; active.len()],
-            depth: vec![0; active.len()],
-            queues: Default::default(),
-            scratch: Default::default(),
+            ws,
         };
-        let (root, d) = s.classes.find(ZERO);
+        let (root, d) = s.ws.classes.find(ZERO);
         s.set(root, -d, 0, 0);
         s
     }
 
     /// Times class `root` at `v` in `group`, queueing its behaviours.
     fn set(&mut self, root: usize, v: f64, group: usize, depth: usize) {
-        self.value[root] = Some(v);
-        for k in self.member_start[root]..self.member_start[root + 1] {
-            let b = self.members[k];
-            if !self.resolved[b] {
-                self.depth[b] = depth;
+        self.ws.value[root] = Some(v);
+        for k in self.ws.member_start[root]..self.ws.member_start[root + 1] {
+            let b = self.ws.members[k];
+            if !self.ws.resolved[b] {
+                self.ws.depth[b] = depth;
                 let level = if self.p.rigid[b] {
                     0
                 } else if self.pinned[b] {
@@ -140,7 +155,7 @@ impl<'a> Propagation<'a> {
                 } else {
                     2
                 };
-                self.queues[level].push_back((b, group));
+                self.ws.queues[level].push_back((b, group));
             }
         }
     }
@@ -149,19 +164,19 @@ impl<'a> Propagation<'a> {
     /// behaviour, a time from `b`'s default durations.
     fn imposes(&mut self, b: usize) -> bool {
         self.p.points(b).any(|i| {
-            let root = self.classes.find(i).0;
-            if self.value[root].is_some() {
+            let root = self.ws.classes.find(i).0;
+            if self.ws.value[root].is_some() {
                 return false;
             }
-            self.members[self.member_start[root]..self.member_start[root + 1]]
+            self.ws.members[self.ws.member_start[root]..self.ws.member_start[root + 1]]
                 .iter()
-                .any(|&o| o != b && !self.resolved[o])
+                .any(|&o| o != b && !self.ws.resolved[o])
         })
     }
 
     fn time(&mut self, point: usize) -> Option<f64> {
-        let (root, d) = self.classes.find(point);
-        self.value[root].map(|v| v + d)
+        let (root, d) = self.ws.classes.find(point);
+        self.ws.value[root].map(|v| v + d)
     }
 
     /// The next behaviour to time: a queued one, else the first untimed one, which starts
@@ -171,17 +186,17 @@ impl<'a> Propagation<'a> {
         next_free: &mut usize,
         groups: &mut usize,
     ) -> Option<(usize, usize)> {
-        for level in 0..self.queues.len() {
-            while let Some((b, group)) = self.queues[level].pop_front() {
+        for level in 0..self.ws.queues.len() {
+            while let Some((b, group)) = self.ws.queues[level].pop_front() {
                 if level == 2 && self.imposes(b) {
-                    self.queues[3].push_back((b, group));
+                    self.ws.queues[3].push_back((b, group));
                     continue;
                 }
                 return Some((b, group));
             }
         }
         while *next_free < self.active.len()
-            && (!self.active[*next_free] || self.resolved[*next_free])
+            && (!self.active[*next_free] || self.ws.resolved[*next_free])
         {
             *next_free += 1;
         }
@@ -196,10 +211,10 @@ impl<'a> Propagation<'a> {
         let mut groups = 1;
         let mut next_free = 0;
         while let Some((b, group)) = self.next_behaviour(&mut next_free, &mut groups) {
-            if self.resolved[b] {
+            if self.ws.resolved[b] {
                 continue;
             }
-            if self.depth[b] > MAX_REFERENCE_CHAIN {
+            if self.ws.depth[b] > MAX_REFERENCE_CHAIN {
                 return Err(Conflict::Drop {
                     behaviour: b,
                     ty: WarningType::ImpossibleToSchedule,
@@ -208,7 +223,7 @@ impl<'a> Propagation<'a> {
                     ),
                 });
             }
-            self.resolved[b] = true;
+            self.ws.resolved[b] = true;
             group_of[b] = group;
             self.fill(b, group)?;
         }
@@ -260,7 +275,7 @@ impl<'a> Propagation<'a> {
         let pts = self.p.points(b);
         let phases = &self.p.phases[pts.start..pts.end - 1];
         // Scratch buffers reused across behaviours (taken, so `self` stays borrowable).
-        let (mut t, mut pinned, mut times) = std::mem::take(&mut self.scratch);
+        let (mut t, mut pinned, mut times) = std::mem::take(&mut self.ws.scratch);
         t.clear();
         for i in pts.clone() {
             let v = self.time(i);
@@ -317,16 +332,16 @@ impl<'a> Propagation<'a> {
         for k in last + 1..times.len() {
             times[k] = times[k - 1] + phases[k - 1];
         }
-        let depth = self.depth[b] + 1;
+        let depth = self.ws.depth[b] + 1;
         for (k, i) in pts.enumerate() {
-            let (root, d) = self.classes.find(i);
-            match self.value[root] {
+            let (root, d) = self.ws.classes.find(i);
+            match self.ws.value[root] {
                 Some(v) if (v + d - times[k]).abs() > EPS => return Err(out_of_order()),
                 Some(_) => {}
                 None => self.set(root, times[k] - d, group, depth),
             }
         }
-        self.scratch = (t, pinned, times);
+        self.ws.scratch = (t, pinned, times);
         Ok(())
     }
 }

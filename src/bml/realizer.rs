@@ -172,7 +172,8 @@ impl<T: TimingModel> Realizer<T> {
             character: block.character.clone(),
             interrupted_at: None,
         };
-        let mut events = Vec::new();
+        let mut events =
+            Vec::with_capacity(2 + behaviours.iter().map(|b| b.syncs.len()).sum::<usize>());
         if !failed {
             feedback.push(Feedback::prediction(&block.id, start, end).for_character(character));
             events.push((start, Event::Start));
@@ -274,6 +275,7 @@ impl<T: TimingModel> Realizer<T> {
         }
         let first = out.len();
         for b in &mut self.blocks {
+            out.reserve(b.events.len() - b.cursor);
             while let Some(&(t, e)) = b.events.get(b.cursor).filter(|(t, _)| *t <= t_now) {
                 out.push(b.feedback(e, t));
                 b.cursor += 1;

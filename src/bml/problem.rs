@@ -1,0 +1,301 @@
+//! One block's timing problem as the solver sees it: sync points numbered per behaviour,
+//! default phase durations, equalities (with who stated them) and inequalities.
+
+use super::ast::{Behaviour, BehaviourKind, Block, ConstraintKind};
+use super::feedback::{Feedback, WarningType};
+use super::limits::MAX_TIME;
+use super::solve::{EPS, ZERO};
+use super::speech::speech_timeline;
+use super::time::TimeRef;
+use super::timing::TimingModel;
+use super::SourcePos;
+
+/// `t(a) = t(b) + delta`, stated by `owner`.
+#[derive(Clone, Copy, Debug)]
+pub(super) struct Edge {
+    pub a: usize,
+    pub b: usize,
+    pub delta: f64,
+    pub owner: Owner,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(super) enum Owner {
+    /// A sync attribute of this behaviour.
+    Behaviour(usize),
+    /// The start of this behaviour pinned at block start (see [`Conflict::StartsEarly`]).
+    Pin(usize),
+    /// Entry `sync` of constraint `constraint`, blamed on `blame` (a behaviour) if it fails.
+    Constraint {
+        constraint: usize,
+        blame: Option<usize>,
+    },
+}
+
+/// `t(x) <= t(r) + delta` (`before`) or `>=` (after).
+#[derive(Clone, Copy, Debug)]
+pub(super) struct Inequality {
+    pub x: usize,
+    pub r: usize,
+    pub delta: f64,
+    pub before: bool,
+    pub constraint: usize,
+    pub blame: Option<usize>,
+}
+
+impl Inequality {
+    pub fn violated(&self, t: &[f64]) -> bool {
+        let (lhs, rhs) = (t[self.x], t[self.r] + self.delta);
+        if self.before {
+            lhs > rhs + EPS
+        } else {
+            lhs < rhs - EPS
+        }
+    }
+
+    pub fn as_edge(&self) -> Edge {
+        Edge {
+            a: self.x,
+            b: self.r,
+            delta: self.delta,
+            owner: Owner::Constraint {
+                constraint: self.constraint,
+                blame: self.blame,
+            },
+        }
+    }
+}
+
+/// The fixed description of one block's timing problem.
+pub(super) struct Problem<'b> {
+    pub block: &'b Block,
+    /// First point of each behaviour; its points are `first[b]..first[b + 1]`.
+    pub first: Vec<usize>,
+    /// Behaviour of each point (`usize::MAX` for ZERO).
+    pub owner_of: Vec<usize>,
+    /// Default duration of the phase from each point to the next of its behaviour
+    /// (speech: the fixed gaps between its markers).
+    pub phases: Vec<f64>,
+    pub rigid: Vec<bool>,
+    pub edges: Vec<Edge>,
+    pub inequalities: Vec<Inequality>,
+    /// Behaviours that cannot be scheduled whatever the rest does (bad references).
+    pub invalid: Vec<Option<(WarningType, String)>>,
+}
+
+impl Problem<'_> {
+    pub fn points(&self, b: usize) -> std::ops::Range<usize> {
+        self.first[b]..self.first[b + 1]
+    }
+}
+
+/// A reference resolved to a point, or why it cannot be.
+fn resolve(
+    p: &Problem,
+    index: &[(&str, usize)],
+    t: &TimeRef,
+) -> Result<(usize, f64), (WarningType, String)> {
+    let block = p.block;
+    match t {
+        // Negative start times clamp to block start (pipeline.md §1), before solving, so
+        // that what refers to them stays consistent.
+        TimeRef::Absolute(v) => Ok((ZERO, v.max(0.0))),
+        TimeRef::Sync(r) => match index.binary_search_by(|(id, _)| (*id).cmp(r.behaviour.as_str()))
+        {
+            Ok(found) => match block.behaviours[index[found].1].sync_index(&r.sync) {
+                Some(k) => Ok((p.first[index[found].1] + k, r.offset)),
+                None => Err((
+                    WarningType::NoSuchTarget,
+                    format!("'{}' has no sync point '{}'", r.behaviour, r.sync),
+                )),
+            },
+            Err(_) if block.dropped.iter().any(|d| d.id == r.behaviour) => Err((
+                WarningType::ImpossibleToSchedule,
+                format!("refers to '{}', which could not be created", r.behaviour),
+            )),
+            Err(_) => Err((
+                WarningType::NoSuchTarget,
+                format!("no behaviour '{}'", r.behaviour),
+            )),
+        },
+    }
+}
+
+pub(super) fn problem<'b>(
+    block: &'b Block,
+    timing: &dyn TimingModel,
+    words_per_minute: f64,
+    warnings: &mut Vec<Feedback>,
+) -> Problem<'b> {
+    let n = block.behaviours.len();
+    let mut p = Problem {
+        block,
+        first: Vec::with_capacity(n + 1),
+        owner_of: vec![usize::MAX],
+        phases: vec![0.0],
+        rigid: Vec::with_capacity(n),
+        edges: Vec::new(),
+        inequalities: Vec::new(),
+        invalid: vec![None; n],
+    };
+    // Sorted ids: cheaper to build and search than a hash map for block-sized sets.
+    let mut index: Vec<(&str, usize)> = block
+        .behaviours
+        .iter()
+        .enumerate()
+        .map(|(i, b)| (b.id.as_str(), i))
+        .collect();
+    index.sort_unstable();
+    for (bi, b) in block.behaviours.iter().enumerate() {
+        p.first.push(p.owner_of.len());
+        let count = b.sync_points().count();
+        p.owner_of.extend(std::iter::repeat_n(bi, count));
+        let (phases, rigid) = default_phases(b, count, timing, words_per_minute);
+        p.phases.extend(phases);
+        p.phases.push(0.0); // the last point has no phase after it
+        p.rigid.push(rigid);
+    }
+    p.first.push(p.owner_of.len());
+    for (bi, b) in block.behaviours.iter().enumerate() {
+        for s in &b.syncs {
+            // The parser only keeps sync attributes this kind has.
+            let a = p.first[bi] + b.sync_index(&s.sync).unwrap_or(0);
+            match resolve(&p, &index, &s.time) {
+                Ok((target, delta)) => p.edges.push(Edge {
+                    a,
+                    b: target,
+                    delta,
+                    owner: Owner::Behaviour(bi),
+                }),
+                Err(e) => p.invalid[bi] = Some(e),
+            }
+        }
+    }
+    for (ci, c) in block.constraints.iter().enumerate() {
+        let id = format!("{}:{}", block.id, c.id);
+        let mut warn = |pos: SourcePos, (ty, text): (WarningType, String)| {
+            warnings.push(Feedback::warning(
+                ty,
+                id.clone(),
+                format!("{text}; sync ignored"),
+                pos,
+            ));
+        };
+        let mut points = Vec::new();
+        for (t, pos) in &c.syncs {
+            match resolve(&p, &index, t) {
+                Ok(x) => points.push((x, t.behaviour().map(|_| p.owner_of[x.0]))),
+                Err(e) => warn(*pos, e),
+            }
+        }
+        let reference = match c.reference.as_ref().map(|r| resolve(&p, &index, r)) {
+            Some(Ok(r)) => Some(r),
+            Some(Err(e)) => {
+                warn(c.pos, e);
+                continue;
+            }
+            None => None,
+        };
+        match c.kind {
+            ConstraintKind::Synchronize => {
+                // A synchronize `ref` is one more point to make equal.
+                let anchor = reference.map(|r| {
+                    (
+                        r,
+                        c.reference
+                            .as_ref()
+                            .and_then(TimeRef::behaviour)
+                            .map(|_| p.owner_of[r.0]),
+                    )
+                });
+                let mut all = anchor.into_iter().chain(points);
+                let Some(((p0, o0), blame0)) = all.next() else {
+                    continue;
+                };
+                for ((pi, oi), blame) in all {
+                    if pi == ZERO && p0 == ZERO {
+                        if (o0 - oi).abs() > EPS {
+                            warn(
+                                c.pos,
+                                (
+                                    WarningType::ImpossibleToSchedule,
+                                    "two different fixed times made equal".into(),
+                                ),
+                            );
+                        }
+                        continue;
+                    }
+                    let owner = Owner::Constraint {
+                        constraint: ci,
+                        blame: blame.or(blame0),
+                    };
+                    p.edges.push(Edge {
+                        a: pi,
+                        b: p0,
+                        delta: o0 - oi,
+                        owner,
+                    });
+                }
+            }
+            kind => {
+                let Some((r, or)) = reference else { continue };
+                let ref_blame = (r != ZERO).then(|| p.owner_of[r]);
+                for ((x, ox), blame) in points {
+                    let before = kind == ConstraintKind::Before;
+                    if x == ZERO && r == ZERO {
+                        if (before && ox > or + EPS) || (!before && ox < or - EPS) {
+                            warn(
+                                c.pos,
+                                (
+                                    WarningType::ImpossibleToSchedule,
+                                    "fixed times in the wrong order".into(),
+                                ),
+                            );
+                        }
+                        continue;
+                    }
+                    let blame = blame.or(ref_blame);
+                    p.inequalities.push(Inequality {
+                        x,
+                        r,
+                        delta: or - ox,
+                        before,
+                        constraint: ci,
+                        blame,
+                    });
+                }
+            }
+        }
+    }
+    p
+}
+
+/// Phase durations of a behaviour with `count` sync points, and whether they are fixed
+/// (speech: its text sets the times). Durations are made finite and non-negative.
+fn default_phases(
+    b: &Behaviour,
+    count: usize,
+    timing: &dyn TimingModel,
+    words_per_minute: f64,
+) -> (Vec<f64>, bool) {
+    let (mut phases, rigid) = match &b.kind {
+        BehaviourKind::Speech(s) => {
+            let tl = speech_timeline(s, words_per_minute);
+            let offsets: Vec<f64> = std::iter::once(0.0)
+                .chain(tl.marker_times)
+                .chain([tl.duration])
+                .collect();
+            (offsets.windows(2).map(|w| w[1] - w[0]).collect(), true)
+        }
+        _ => (timing.phase_durations(b), false),
+    };
+    phases.resize(count.saturating_sub(1), 0.0);
+    for d in &mut phases {
+        if !d.is_finite() {
+            *d = 0.0;
+        }
+        // Speech offsets may run backwards (explicit marker times); others may not.
+        *d = d.clamp(if rigid { -MAX_TIME } else { 0.0 }, MAX_TIME);
+    }
+    (phases, rigid)
+}
