@@ -82,7 +82,12 @@ pub fn parse(text: &str, origin: &str) -> Result<Document, BmlError> {
                     roxmltree::Error::NodesLimitReached => {
                         format!("more than {MAX_XML_NODES} XML nodes")
                     }
-                    other => format!("malformed XML: {other}"),
+                    // roxmltree appends its own position, which counts the wrapper.
+                    other => {
+                        let text = other.to_string();
+                        let text = text.rsplit_once(" at ").map_or(text.as_str(), |(m, _)| m);
+                        format!("malformed XML: {text}")
+                    }
                 };
                 return Err(error(pos, message));
             }
@@ -503,6 +508,7 @@ mod tests {
         assert_eq!(e.origin, "f.xml");
         assert_eq!(e.pos.line, 3);
         assert!(e.to_string().starts_with("f.xml:3:"), "{e}");
+        assert!(!e.message.contains(" at "), "wrapped position leaked: {e}");
         let e = parse("<bml id=\"a\"></x>", "f").unwrap_err();
         assert_eq!(
             e.pos,
