@@ -246,3 +246,35 @@ fn a_document_submits_its_blocks_in_order() {
         .any(|f| f.kind == FeedbackKind::Warning
             && f.text.as_deref().unwrap_or("").contains("without id")));
 }
+
+/// A lexicon-like model: fixed phases, and garbage for one lexeme.
+struct Lexicon;
+
+impl gestus::bml::TimingModel for Lexicon {
+    fn phase_durations(&self, b: &gestus::bml::Behaviour) -> gestus::bml::PhaseDurations {
+        match b.kind.lexeme() {
+            Some("BROKEN") => vec![f64::NAN, -1.0, f64::INFINITY],
+            _ => vec![1.0; b.kind.sync_names().len() - 1],
+        }
+    }
+}
+
+#[test]
+fn a_custom_timing_model_sets_default_durations_and_garbage_is_sanitised() {
+    let model: Box<dyn gestus::bml::TimingModel + Send + Sync> = Box::new(Lexicon);
+    let mut r = Realizer::new(model, ScheduleConfig::default());
+    r.submit(
+        &block(
+            "a",
+            "",
+            r#"<head id="h" lexeme="NOD"/><head id="x" lexeme="BROKEN"/>"#,
+        ),
+        0.0,
+    );
+    let s = r.schedule();
+    let h = s.behaviour("a", "h").unwrap();
+    assert_eq!((h.start(), h.end()), (0.0, 6.0));
+    let x = s.behaviour("a", "x").unwrap();
+    assert!(x.syncs.iter().all(|(_, t)| t.is_finite()));
+    assert!(x.syncs.windows(2).all(|w| w[0].1 <= w[1].1));
+}

@@ -307,9 +307,3 @@ impl<T: TimingModel> Realizer<T> {
         s
     }
 }
-
-impl<T: TimingModel + ?Sized> TimingModel for &T {
-    fn phase_durations(&self, behaviour: &super::ast::Behaviour) -> super::timing::PhaseDurations {
-        (**self).phase_durations(behaviour)
-    }
-}

@@ -12,6 +12,18 @@ pub trait TimingModel {
     fn phase_durations(&self, behaviour: &Behaviour) -> PhaseDurations;
 }
 
+/// Shared or boxed models work wherever a model is taken by value (e.g. [`crate::bml::Realizer`]).
+macro_rules! forward_timing_model {
+    ($($ptr:ty),*) => {$(
+        impl<T: TimingModel + ?Sized> TimingModel for $ptr {
+            fn phase_durations(&self, behaviour: &Behaviour) -> PhaseDurations {
+                (**self).phase_durations(behaviour)
+            }
+        }
+    )*};
+}
+forward_timing_model!(&T, Box<T>, std::sync::Arc<T>);
+
 /// Lexicon-free defaults: Fitts' law with nominal distances for gestures (pipeline.md §1),
 /// fixed phase durations for the other kinds, scaled by temporal extent (TMP).
 #[derive(Clone, Copy, Debug, Default)]
