@@ -246,6 +246,23 @@ proptest! {
             let warned = s.feedback.iter().any(|f| f.id == format!("bml1:{}", b.id));
             prop_assert!(scheduled || warned || failed, "{} vanished silently", b.id);
         }
+        // Every before/after between scheduled behaviours holds.
+        let time_of = |t: &TimeRef| match t {
+            TimeRef::Absolute(v) => Some(v.max(0.0)),
+            TimeRef::Sync(r) => s.behaviour("bml1", &r.behaviour).and_then(|b| b.sync(&r.sync)).map(|v| v + r.offset),
+        };
+        if !failed {
+            for c in doc.blocks[0].constraints.iter().filter(|c| c.kind != gestus::bml::ConstraintKind::Synchronize) {
+                let Some(r) = c.reference.as_ref().and_then(time_of) else { continue };
+                for (t, _) in &c.syncs {
+                    // Two fixed times are not the schedule's to change (warned, ignored).
+                    let fixed = t.behaviour().is_none() && c.reference.as_ref().and_then(TimeRef::behaviour).is_none();
+                    let Some(x) = time_of(t).filter(|_| !fixed) else { continue };
+                    let ok = if c.kind == gestus::bml::ConstraintKind::Before { x <= r + 1e-6 } else { x >= r - 1e-6 };
+                    prop_assert!(ok, "{:?} {t:?} {x} vs ref {r}\n{text}", c.kind);
+                }
+            }
+        }
         // Equalities between scheduled behaviours hold when no offset is negative (a time
         // before block start is clamped to it).
         let clean = doc.blocks[0].behaviours.iter().flat_map(|b| &b.syncs).all(|x| match &x.time {

@@ -294,37 +294,53 @@ impl Solver<'_> {
         None
     }
 
-    /// The first live inequality not yet handled that `times` violate.
-    fn violated(&self, times: &[f64], handled: &[bool]) -> Option<usize> {
+    /// The live inequalities not yet handled that `times` violate.
+    fn violated(&self, times: &[f64], handled: &[bool]) -> Vec<usize> {
         let live = |pt: usize| pt == ZERO || self.active[self.p.owner_of[pt]];
-        (0..self.p.inequalities.len()).find(|&i| {
-            let q = &self.p.inequalities[i];
-            !handled[i] && live(q.x) && live(q.r) && q.violated(times)
-        })
+        (0..self.p.inequalities.len())
+            .filter(|&i| {
+                let q = &self.p.inequalities[i];
+                !handled[i] && live(q.x) && live(q.r) && q.violated(times)
+            })
+            .collect()
     }
 
-    /// Solves, then tightens violated `<before>`/`<after>` constraints into equalities one
-    /// at a time; one that cannot hold drops its behaviour (or fails the block if required).
-    /// Tightening one may break one met before, so each gets one tightening and is then
-    /// checked again at the end.
+    /// Solves, then tightens violated `<before>`/`<after>` constraints into equalities: all
+    /// violated ones at once when that solves (one solve instead of one each), else one at a
+    /// time; one that cannot hold drops its behaviour (or fails the block if required).
+    /// Tightening may break one met before, so each is tightened once and all are checked
+    /// again at the end.
     fn solve_with_inequalities(&mut self) -> Option<Vec<f64>> {
         let mut extra: Vec<Edge> = Vec::new();
         let mut times = self.solve_with_drops(&extra)?;
         let mut tightened = vec![false; self.p.inequalities.len()];
-        while let Some(i) = self.violated(&times, &tightened) {
-            tightened[i] = true;
-            extra.push(self.p.inequalities[i].as_edge());
+        loop {
+            let batch = self.violated(&times, &tightened);
+            let Some(&first) = batch.first() else { break };
+            if batch.len() > 1 {
+                let kept = extra.len();
+                extra.extend(batch.iter().map(|&i| self.p.inequalities[i].as_edge()));
+                if let Ok(t) = self.attempt(&extra) {
+                    batch.iter().for_each(|&i| tightened[i] = true);
+                    times = t;
+                    continue;
+                }
+                extra.truncate(kept);
+            }
+            tightened[first] = true;
+            let q = self.p.inequalities[first].as_edge();
+            extra.push(q);
             match self.attempt(&extra) {
                 Ok(t) => times = t,
                 Err(_) => {
-                    let q = extra.pop().map_or(self.p.inequalities[i].as_edge(), |e| e);
+                    extra.pop();
                     self.settle(blame(self.p, q.owner, q.a, ""));
                     times = self.solve_with_drops(&extra)?;
                 }
             }
         }
         let all = vec![false; tightened.len()];
-        while let Some(i) = self.violated(&times, &all) {
+        while let Some(&i) = self.violated(&times, &all).first() {
             let q = self.p.inequalities[i].as_edge();
             self.settle(blame(self.p, q.owner, q.a, ""));
             times = self.solve_with_drops(&extra)?;
