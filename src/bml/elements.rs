@@ -8,6 +8,7 @@ use super::limits::MAX_SPEECH_MARKERS;
 use super::parse::BlockCtx;
 use super::time::{canonical_sync_name, parse_seconds, TimeRef};
 use roxmltree::Node;
+use std::collections::BTreeSet;
 
 /// Most repetitions of a gesture or head movement.
 const MAX_REPETITION: u32 = 100;
@@ -359,11 +360,12 @@ impl Reader<'_, '_> {
             text: String::new(),
             markers: Vec::new(),
         };
-        self.speech_content(node, &mut spec);
+        self.speech_content(node, &mut spec, &mut BTreeSet::new());
         spec
     }
 
-    fn speech_content(&mut self, node: Node, spec: &mut SpeechSpec) {
+    /// `ids`: marker ids so far (a set: a long speech has hundreds).
+    fn speech_content(&mut self, node: Node, spec: &mut SpeechSpec, ids: &mut BTreeSet<String>) {
         for c in node.children() {
             if c.is_text() {
                 for word in c.text().unwrap_or("").split_whitespace() {
@@ -378,15 +380,15 @@ impl Reader<'_, '_> {
                 continue;
             }
             match c.tag_name().name() {
-                "text" => self.speech_content(c, spec),
-                "sync" | "tm" | "mark" => self.marker(c, spec),
+                "text" => self.speech_content(c, spec, ids),
+                "sync" | "tm" | "mark" => self.marker(c, spec, ids),
                 n if dialect::is_speech_annotation(n) => {}
                 _ => self.cx.unknown_element(c, Some(self.id)),
             }
         }
     }
 
-    fn marker(&mut self, c: Node, spec: &mut SpeechSpec) {
+    fn marker(&mut self, c: Node, spec: &mut SpeechSpec, ids: &mut BTreeSet<String>) {
         let at = c.range().start;
         let id = c
             .attribute(if c.tag_name().name() == "mark" {
@@ -402,7 +404,7 @@ impl Reader<'_, '_> {
                 at,
             );
         };
-        if matches!(id, "start" | "end") || spec.markers.iter().any(|m| m.id == id) {
+        if matches!(id, "start" | "end") || ids.contains(id) {
             return self.warn(
                 WarningType::ParsingFailure,
                 format!("speech marker '{id}' duplicates a sync point; ignored"),
@@ -428,6 +430,7 @@ impl Reader<'_, '_> {
             }
             None => None,
         };
+        ids.insert(id.to_string());
         spec.markers.push(SpeechMarker {
             id: id.to_string(),
             offset: spec.text.len(),
