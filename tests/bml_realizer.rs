@@ -278,3 +278,29 @@ fn a_custom_timing_model_sets_default_durations_and_garbage_is_sanitised() {
     assert!(x.syncs.iter().all(|(_, t)| t.is_finite()));
     assert!(x.syncs.windows(2).all(|w| w[0].1 <= w[1].1));
 }
+
+#[test]
+fn live_blocks_are_bounded() {
+    let mut r = realizer();
+    let wait = block("w", "", r#"<wait id="w"/>"#);
+    let mut last = None;
+    for i in 0..=gestus::bml::limits::MAX_LIVE_BLOCKS {
+        let mut b = wait.clone();
+        b.id = format!("b{i}");
+        last = Some(r.submit(&b, 0.0));
+    }
+    // Nothing has finished playing, so the one past the limit is refused.
+    let last = last.unwrap();
+    assert_eq!(last.block.status, gestus::bml::BlockStatus::Failed);
+    assert!(last
+        .feedback
+        .iter()
+        .any(|f| f.kind == FeedbackKind::Warning));
+    // Once played, old blocks make room.
+    let mut out = Vec::new();
+    r.advance(0.0, 1.0, &mut out);
+    let mut b = wait.clone();
+    b.id = "after".into();
+    assert_eq!(r.submit(&b, 1.0).block.status, gestus::bml::BlockStatus::Ok);
+    assert!(r.schedule().blocks.len() <= gestus::bml::limits::MAX_LIVE_BLOCKS);
+}

@@ -31,5 +31,6 @@ pub const MAX_REFERENCE_CHAIN: usize = 256;
 /// Largest magnitude of any time or offset, in seconds (about 11.5 days).
 pub const MAX_TIME: f64 = 1.0e6;
 
-/// Most blocks a [`crate::bml::Realizer`] keeps; the oldest finished ones are forgotten first.
-pub const MAX_LIVE_BLOCKS: usize = 10_000;
+/// Most blocks a [`crate::bml::Realizer`] keeps: the oldest finished ones are forgotten
+/// first, and a block arriving while this many are unfinished is refused with a warning.
+pub const MAX_LIVE_BLOCKS: usize = 1_000;

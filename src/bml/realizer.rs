@@ -6,7 +6,7 @@ use super::ast::{Block, Composition, Document};
 use super::feedback::{Feedback, WarningType};
 use super::limits::MAX_LIVE_BLOCKS;
 use super::schedule::{BlockStatus, Schedule, ScheduleConfig, ScheduledBehaviour, ScheduledBlock};
-use super::solve::solve_block;
+use super::solve::{solve_block, Solution};
 use super::timing::TimingModel;
 
 /// What submitting a block did.
@@ -106,14 +106,35 @@ impl<T: TimingModel> Realizer<T> {
             .blocks
             .iter()
             .any(|b| b.scheduled.id == block.id && b.scheduled.end > now);
-        let solution = solve_block(block, &self.timing, self.cfg.words_per_minute());
+        // Bounded memory: past the limit a block is refused unless an old one can go.
+        let full =
+            self.blocks.len() >= MAX_LIVE_BLOCKS && !self.blocks.iter().any(LiveBlock::finished);
+        let rejected = if busy {
+            Some((
+                WarningType::ParsingFailure,
+                format!("block id '{}' is still scheduled; block ignored", block.id),
+            ))
+        } else if full {
+            Some((
+                WarningType::ImpossibleToSchedule,
+                format!(
+                    "{MAX_LIVE_BLOCKS} blocks are scheduled and none has finished; block ignored"
+                ),
+            ))
+        } else {
+            None
+        };
+        let solution = match rejected {
+            None => solve_block(block, &self.timing, self.cfg.words_per_minute()),
+            Some(_) => Solution::failed(block, "rejected"),
+        };
         feedback.extend(solution.warnings);
         let mut interrupted = Vec::new();
         let start = match block.composition {
             Composition::Merge => now,
             Composition::Append => self.character_end(character).max(now),
             Composition::Replace => {
-                if !busy && solution.failed.is_none() {
+                if solution.failed.is_none() {
                     let running: Vec<String> = self
                         .blocks
                         .iter()
@@ -127,14 +148,9 @@ impl<T: TimingModel> Realizer<T> {
                 now
             }
         };
-        let failed = busy || solution.failed.is_some();
-        if busy {
-            feedback.push(Feedback::warning(
-                WarningType::ParsingFailure,
-                block.id.clone(),
-                format!("block id '{}' is still scheduled; block ignored", block.id),
-                block.pos,
-            ));
+        let failed = solution.failed.is_some();
+        if let Some((ty, text)) = rejected {
+            feedback.push(Feedback::warning(ty, block.id.clone(), text, block.pos));
         }
         let mut behaviours = Vec::new();
         if !failed {

@@ -30,8 +30,19 @@ pub(super) const ZERO: usize = 0;
 pub(super) struct Solution {
     pub times: Vec<Option<Vec<f64>>>,
     pub warnings: Vec<Feedback>,
-    /// Why a `<required>` part failed, failing the whole block.
+    /// Why the whole block fails (a `<required>` part cannot be met, or it was refused).
     pub failed: Option<String>,
+}
+
+impl Solution {
+    /// A block that fails without being solved.
+    pub fn failed(block: &Block, why: &str) -> Solution {
+        Solution {
+            times: vec![None; block.behaviours.len()],
+            warnings: Vec::new(),
+            failed: Some(why.to_string()),
+        }
+    }
 }
 
 /// Why a solve attempt failed.
