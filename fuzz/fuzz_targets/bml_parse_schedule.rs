@@ -3,7 +3,7 @@
 //! ordered sync times. Run with `cargo fuzz run bml_parse_schedule -s none` (stable).
 #![no_main]
 
-use gestus::bml::{parse, schedule, DefaultTiming, Realizer, ScheduleConfig};
+use gestus::bml::{feedback_xml, parse, schedule, DefaultTiming, Realizer, ScheduleConfig};
 use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {
@@ -33,4 +33,7 @@ fuzz_target!(|data: &[u8]| {
     }
     r.advance(0.0, f64::INFINITY, &mut out);
     let _ = serde_json::to_string(&r.schedule());
+    for fb in s.feedback.iter().chain(&out) {
+        assert!(roxmltree::Document::parse(&feedback_xml(fb)).is_ok());
+    }
 });

@@ -178,6 +178,12 @@ fn escape(out: &mut String, text: &str) {
             '>' => out.push_str("&gt;"),
             '"' => out.push_str("&quot;"),
             '\'' => out.push_str("&apos;"),
+            // Characters XML 1.0 cannot carry at all.
+            c if (c < ' ' && !matches!(c, '\t' | '\n' | '\r'))
+                || matches!(c, '\u{fffe}' | '\u{ffff}') =>
+            {
+                out.push('\u{fffd}')
+            }
             c => out.push(c),
         }
     }
@@ -270,7 +276,7 @@ mod tests {
             Feedback::warning(
                 WarningType::ParsingFailure,
                 "b&1",
-                "bad <\"x\">",
+                "bad <\"x\">\u{1}",
                 SourcePos::default(),
             ),
             Feedback::block_progress("bml1", "end", 3.5, 1.0),
