@@ -113,15 +113,12 @@ pub(super) fn read_behaviour(
             );
         }
     }
-    if r.ok
-        && matches!(
-            behaviour.kind,
-            BehaviourKind::Locomotion { .. }
-                | BehaviourKind::FaceLexeme(_)
-                | BehaviourKind::FaceFacs { .. }
-                | BehaviourKind::FaceShift(_)
-        )
-    {
+    // Speech and wait have nothing to animate; face and locomotion are not animated here.
+    let silent = matches!(
+        behaviour.kind,
+        BehaviourKind::Speech(_) | BehaviourKind::Wait
+    );
+    if r.ok && !behaviour.kind.is_animated() && !silent {
         r.cx.warn(
             WarningType::BehaviorTypeNotSupported,
             Some(&id),

@@ -71,6 +71,7 @@ pub struct Realizer<T: TimingModel> {
 }
 
 impl<T: TimingModel> Realizer<T> {
+    /// An empty realizer timing behaviours with `timing`.
     pub fn new(timing: T, cfg: ScheduleConfig) -> Self {
         Realizer {
             timing,
