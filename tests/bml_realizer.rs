@@ -227,3 +227,80 @@ fn a_reused_block_id_still_playing_is_rejected() {
     let later = r.submit(&block("a", "", r#"<head id="h" lexeme="NOD"/>"#), 5.0);
     assert_eq!(later.block.status, gestus::bml::BlockStatus::Ok);
 }
+
+#[test]
+fn a_document_submits_its_blocks_in_order() {
+    let text = format!(
+        "<wrap><bml {NS} id=\"a\"><head id=\"h\" lexeme=\"NOD\" end=\"2\"/></bml>\
+         <bml {NS} id=\"b\" composition=\"APPEND\"><head id=\"h\" lexeme=\"NOD\"/></bml><bml {NS}/></wrap>"
+    );
+    let doc = parse(&text, "t").unwrap();
+    let mut r = realizer();
+    let subs = r.submit_document(&doc, 1.0);
+    assert_eq!(subs.len(), 2);
+    assert_eq!((subs[0].block.start, subs[1].block.start), (1.0, 3.0));
+    // The block without id is reported with the first result.
+    assert!(subs[0]
+        .feedback
+        .iter()
+        .any(|f| f.kind == FeedbackKind::Warning
+            && f.text.as_deref().unwrap_or("").contains("without id")));
+}
+
+/// A lexicon-like model: fixed phases, and garbage for one lexeme.
+struct Lexicon;
+
+impl gestus::bml::TimingModel for Lexicon {
+    fn phase_durations(&self, b: &gestus::bml::Behaviour) -> gestus::bml::PhaseDurations {
+        match b.kind.lexeme() {
+            Some("BROKEN") => vec![f64::NAN, -1.0, f64::INFINITY],
+            _ => vec![1.0; b.kind.sync_names().len() - 1],
+        }
+    }
+}
+
+#[test]
+fn a_custom_timing_model_sets_default_durations_and_garbage_is_sanitised() {
+    let model: Box<dyn gestus::bml::TimingModel + Send + Sync> = Box::new(Lexicon);
+    let mut r = Realizer::new(model, ScheduleConfig::default());
+    r.submit(
+        &block(
+            "a",
+            "",
+            r#"<head id="h" lexeme="NOD"/><head id="x" lexeme="BROKEN"/>"#,
+        ),
+        0.0,
+    );
+    let s = r.schedule();
+    let h = s.behaviour("a", "h").unwrap();
+    assert_eq!((h.start(), h.end()), (0.0, 6.0));
+    let x = s.behaviour("a", "x").unwrap();
+    assert!(x.syncs.iter().all(|(_, t)| t.is_finite()));
+    assert!(x.syncs.windows(2).all(|w| w[0].1 <= w[1].1));
+}
+
+#[test]
+fn live_blocks_are_bounded() {
+    let mut r = realizer();
+    let wait = block("w", "", r#"<wait id="w"/>"#);
+    let mut last = None;
+    for i in 0..=gestus::bml::limits::MAX_LIVE_BLOCKS {
+        let mut b = wait.clone();
+        b.id = format!("b{i}");
+        last = Some(r.submit(&b, 0.0));
+    }
+    // Nothing has finished playing, so the one past the limit is refused.
+    let last = last.unwrap();
+    assert_eq!(last.block.status, gestus::bml::BlockStatus::Failed);
+    assert!(last
+        .feedback
+        .iter()
+        .any(|f| f.kind == FeedbackKind::Warning));
+    // Once played, old blocks make room.
+    let mut out = Vec::new();
+    r.advance(0.0, 1.0, &mut out);
+    let mut b = wait.clone();
+    b.id = "after".into();
+    assert_eq!(r.submit(&b, 1.0).block.status, gestus::bml::BlockStatus::Ok);
+    assert!(r.schedule().blocks.len() <= gestus::bml::limits::MAX_LIVE_BLOCKS);
+}

@@ -3,21 +3,24 @@
 
 use super::feedback::WarningType;
 use super::limits::MAX_REFERENCE_CHAIN;
-use super::solve::{Conflict, Problem, EPS, ZERO};
-use std::collections::{HashMap, VecDeque};
+use super::problem::Problem;
+use super::solve::{Conflict, EPS, ZERO};
+use std::collections::VecDeque;
 
 /// Weighted union-find: `t(i) = t(parent) + offset`.
+#[derive(Default)]
 pub(super) struct Classes {
     parent: Vec<usize>,
     offset: Vec<f64>,
 }
 
 impl Classes {
-    pub fn new(n: usize) -> Classes {
-        Classes {
-            parent: (0..n).collect(),
-            offset: vec![0.0; n],
-        }
+    /// Makes every one of `n` points its own class.
+    pub fn reset(&mut self, n: usize) {
+        self.parent.clear();
+        self.parent.extend(0..n);
+        self.offset.clear();
+        self.offset.resize(n, 0.0);
     }
 
     /// Root of `i` and `t(i) - t(root)`, compressing the path.
@@ -56,69 +59,124 @@ impl Classes {
     }
 }
 
+/// The buffers of a solve, kept between the solves of a block to spare allocations.
+#[derive(Default)]
+pub(super) struct Workspace {
+    pub classes: Classes,
+    /// Time of each class root, once known.
+    value: Vec<Option<f64>>,
+    /// The behaviours with a point in class `r` are `members[member_start[r]..member_start[r + 1]]`.
+    members: Vec<usize>,
+    member_start: Vec<usize>,
+    resolved: Vec<bool>,
+    depth: Vec<usize>,
+    /// Behaviours to time, with their group, by priority: speech (fixed timing), pinned,
+    /// flexible, and flexible ones whose defaults would decide points of untimed others.
+    queues: [VecDeque<(usize, usize)>; 4],
+    /// Reused by `fill`: known times, indices of known points, filled times.
+    scratch: (Vec<Option<f64>>, Vec<usize>, Vec<f64>),
+}
+
 /// Gives classes times, behaviour by behaviour, from the timed classes outwards.
 pub(super) struct Propagation<'a> {
     p: &'a Problem<'a>,
     active: &'a [bool],
-    classes: Classes,
-    /// Time of each class root, once known.
-    value: Vec<Option<f64>>,
-    /// Group of each class root: 0 is anchored to block start, others float.
-    group: Vec<usize>,
-    members: HashMap<usize, Vec<usize>>,
-    resolved: Vec<bool>,
-    depth: Vec<usize>,
-    queue: VecDeque<(usize, usize)>,
+    /// Flexible behaviours whose start may be clamped to block start (pinning it failed).
+    may_clamp: &'a [bool],
+    /// Behaviours whose start is pinned at block start: timed before other flexible ones.
+    pinned: &'a [bool],
+    ws: &'a mut Workspace,
 }
 
 impl<'a> Propagation<'a> {
-    pub fn new(p: &'a Problem<'a>, active: &'a [bool], mut classes: Classes) -> Self {
-        let mut members: HashMap<usize, Vec<usize>> = HashMap::new();
+    /// Prepares propagation over the classes already joined in `ws.classes`.
+    pub fn new(
+        p: &'a Problem<'a>,
+        active: &'a [bool],
+        may_clamp: &'a [bool],
+        pinned: &'a [bool],
+        ws: &'a mut Workspace,
+    ) -> Self {
+        // Bucket behaviours by the class root of each of their points (counting sort).
+        let n = p.owner_of.len();
+        ws.member_start.clear();
+        ws.member_start.resize(n + 2, 0);
         for b in (0..active.len()).filter(|&b| active[b]) {
             for i in p.points(b) {
-                let root = classes.find(i).0;
-                let m = members.entry(root).or_default();
-                if m.last() != Some(&b) {
-                    m.push(b);
-                }
+                let root = ws.classes.find(i).0;
+                ws.member_start[root + 2] += 1;
             }
         }
-        let n = p.owner_of.len();
+        for r in 0..n {
+            ws.member_start[r + 2] += ws.member_start[r + 1];
+        }
+        // member_start[r + 1] is now where class r's members go; filling advances it to
+        // the end of r's range, which is where r + 1 starts.
+        ws.members.clear();
+        ws.members.resize(ws.member_start[n + 1], 0);
+        for b in (0..active.len()).filter(|&b| active[b]) {
+            for i in p.points(b) {
+                let root = ws.classes.find(i).0;
+                let slot = &mut ws.member_start[root + 1];
+                ws.members[*slot] = b;
+                *slot += 1;
+            }
+        }
+        ws.value.clear();
+        ws.value.resize(n, None);
+        ws.resolved.clear();
+        ws.resolved.resize(active.len(), false);
+        ws.depth.clear();
+        ws.depth.resize(active.len(), 0);
+        ws.queues.iter_mut().for_each(VecDeque::clear);
         let mut s = Propagation {
             p,
             active,
-            classes,
-            value: vec![None; n],
-            group: vec![0; n],
-            members,
-            resolved: vec![false; active.len()],
-            depth: vec![0; active.len()],
-            queue: VecDeque::new(),
+            may_clamp,
+            pinned,
+            ws,
         };
-        let (root, d) = s.classes.find(ZERO);
+        let (root, d) = s.ws.classes.find(ZERO);
         s.set(root, -d, 0, 0);
         s
     }
 
-    /// Times class `root` at `v` in `group`, queueing its behaviours (rigid ones first).
+    /// Times class `root` at `v` in `group`, queueing its behaviours.
     fn set(&mut self, root: usize, v: f64, group: usize, depth: usize) {
-        self.value[root] = Some(v);
-        self.group[root] = group;
-        for &b in self.members.get(&root).map_or(&[][..], Vec::as_slice) {
-            if !self.resolved[b] {
-                self.depth[b] = depth;
-                if self.p.rigid[b] {
-                    self.queue.push_front((b, group))
+        self.ws.value[root] = Some(v);
+        for k in self.ws.member_start[root]..self.ws.member_start[root + 1] {
+            let b = self.ws.members[k];
+            if !self.ws.resolved[b] {
+                self.ws.depth[b] = depth;
+                let level = if self.p.rigid[b] {
+                    0
+                } else if self.pinned[b] {
+                    1
                 } else {
-                    self.queue.push_back((b, group))
-                }
+                    2
+                };
+                self.ws.queues[level].push_back((b, group));
             }
         }
     }
 
+    /// Whether timing `b` now would give an untimed class, shared with another untimed
+    /// behaviour, a time from `b`'s default durations.
+    fn imposes(&mut self, b: usize) -> bool {
+        self.p.points(b).any(|i| {
+            let root = self.ws.classes.find(i).0;
+            if self.ws.value[root].is_some() {
+                return false;
+            }
+            self.ws.members[self.ws.member_start[root]..self.ws.member_start[root + 1]]
+                .iter()
+                .any(|&o| o != b && !self.ws.resolved[o])
+        })
+    }
+
     fn time(&mut self, point: usize) -> Option<f64> {
-        let (root, d) = self.classes.find(point);
-        self.value[root].map(|v| v + d)
+        let (root, d) = self.ws.classes.find(point);
+        self.ws.value[root].map(|v| v + d)
     }
 
     /// The next behaviour to time: a queued one, else the first untimed one, which starts
@@ -128,11 +186,17 @@ impl<'a> Propagation<'a> {
         next_free: &mut usize,
         groups: &mut usize,
     ) -> Option<(usize, usize)> {
-        if let Some(next) = self.queue.pop_front() {
-            return Some(next);
+        for level in 0..self.ws.queues.len() {
+            while let Some((b, group)) = self.ws.queues[level].pop_front() {
+                if level == 2 && self.imposes(b) {
+                    self.ws.queues[3].push_back((b, group));
+                    continue;
+                }
+                return Some((b, group));
+            }
         }
         while *next_free < self.active.len()
-            && (!self.active[*next_free] || self.resolved[*next_free])
+            && (!self.active[*next_free] || self.ws.resolved[*next_free])
         {
             *next_free += 1;
         }
@@ -147,10 +211,10 @@ impl<'a> Propagation<'a> {
         let mut groups = 1;
         let mut next_free = 0;
         while let Some((b, group)) = self.next_behaviour(&mut next_free, &mut groups) {
-            if self.resolved[b] {
+            if self.ws.resolved[b] {
                 continue;
             }
-            if self.depth[b] > MAX_REFERENCE_CHAIN {
+            if self.ws.depth[b] > MAX_REFERENCE_CHAIN {
                 return Err(Conflict::Drop {
                     behaviour: b,
                     ty: WarningType::ImpossibleToSchedule,
@@ -159,7 +223,7 @@ impl<'a> Propagation<'a> {
                     ),
                 });
             }
-            self.resolved[b] = true;
+            self.ws.resolved[b] = true;
             group_of[b] = group;
             self.fill(b, group)?;
         }
@@ -183,11 +247,10 @@ impl<'a> Propagation<'a> {
                 t[i] += shift[g];
             }
             let span = &mut t[pts];
-            if self.p.rigid[b] && span[0] < -EPS {
-                return Err(Conflict::Drop {
+            if span[0] < -EPS && (self.p.rigid[b] || !self.may_clamp[b]) {
+                return Err(Conflict::StartsEarly {
                     behaviour: b,
-                    ty: WarningType::ImpossibleToSchedule,
-                    reason: format!("would have to start {:.3} s before its block", -span[0]),
+                    by: -span[0],
                 });
             }
             if span.windows(2).any(|w| w[1] < w[0] - EPS) {
@@ -211,17 +274,25 @@ impl<'a> Propagation<'a> {
     fn fill(&mut self, b: usize, group: usize) -> Result<(), Conflict> {
         let pts = self.p.points(b);
         let phases = &self.p.phases[pts.start..pts.end - 1];
-        let mut t: Vec<Option<f64>> = pts.clone().map(|i| self.time(i)).collect();
+        // Scratch buffers reused across behaviours (taken, so `self` stays borrowable).
+        let (mut t, mut pinned, mut times) = std::mem::take(&mut self.ws.scratch);
+        t.clear();
+        for i in pts.clone() {
+            let v = self.time(i);
+            t.push(v);
+        }
         if t.iter().all(Option::is_none) {
             t[0] = Some(0.0); // the first behaviour of a floating group
         }
-        let pinned: Vec<usize> = (0..t.len()).filter(|&k| t[k].is_some()).collect();
+        pinned.clear();
+        pinned.extend((0..t.len()).filter(|&k| t[k].is_some()));
         let out_of_order = || Conflict::Drop {
             behaviour: b,
             ty: WarningType::ImpossibleToSchedule,
             reason: "its sync points would be out of order".into(),
         };
-        let mut times: Vec<f64> = vec![0.0; t.len()];
+        times.clear();
+        times.resize(t.len(), 0.0);
         for w in pinned.windows(2) {
             let (k0, k1) = (w[0], w[1]);
             let (t0, t1) = (t[k0].unwrap_or(0.0), t[k1].unwrap_or(0.0));
@@ -261,15 +332,16 @@ impl<'a> Propagation<'a> {
         for k in last + 1..times.len() {
             times[k] = times[k - 1] + phases[k - 1];
         }
-        let depth = self.depth[b] + 1;
+        let depth = self.ws.depth[b] + 1;
         for (k, i) in pts.enumerate() {
-            let (root, d) = self.classes.find(i);
-            match self.value[root] {
+            let (root, d) = self.ws.classes.find(i);
+            match self.ws.value[root] {
                 Some(v) if (v + d - times[k]).abs() > EPS => return Err(out_of_order()),
                 Some(_) => {}
                 None => self.set(root, times[k] - d, group, depth),
             }
         }
+        self.ws.scratch = (t, pinned, times);
         Ok(())
     }
 }

@@ -2,11 +2,11 @@
 //! with what is scheduled (MERGE, APPEND, REPLACE), can be interrupted, and produce
 //! progress feedback as playback passes their sync points.
 
-use super::ast::{Block, Composition};
+use super::ast::{Block, Composition, Document};
 use super::feedback::{Feedback, WarningType};
 use super::limits::MAX_LIVE_BLOCKS;
 use super::schedule::{BlockStatus, Schedule, ScheduleConfig, ScheduledBehaviour, ScheduledBlock};
-use super::solve::solve_block;
+use super::solve::{solve_block, Solution};
 use super::timing::TimingModel;
 
 /// What submitting a block did.
@@ -71,6 +71,7 @@ pub struct Realizer<T: TimingModel> {
 }
 
 impl<T: TimingModel> Realizer<T> {
+    /// An empty realizer timing behaviours with `timing`.
     pub fn new(timing: T, cfg: ScheduleConfig) -> Self {
         Realizer {
             timing,
@@ -106,14 +107,35 @@ impl<T: TimingModel> Realizer<T> {
             .blocks
             .iter()
             .any(|b| b.scheduled.id == block.id && b.scheduled.end > now);
-        let solution = solve_block(block, &self.timing, self.cfg.words_per_minute());
+        // Bounded memory: past the limit a block is refused unless an old one can go.
+        let full =
+            self.blocks.len() >= MAX_LIVE_BLOCKS && !self.blocks.iter().any(LiveBlock::finished);
+        let rejected = if busy {
+            Some((
+                WarningType::ParsingFailure,
+                format!("block id '{}' is still scheduled; block ignored", block.id),
+            ))
+        } else if full {
+            Some((
+                WarningType::ImpossibleToSchedule,
+                format!(
+                    "{MAX_LIVE_BLOCKS} blocks are scheduled and none has finished; block ignored"
+                ),
+            ))
+        } else {
+            None
+        };
+        let solution = match rejected {
+            None => solve_block(block, &self.timing, self.cfg.words_per_minute()),
+            Some(_) => Solution::failed(block, "rejected"),
+        };
         feedback.extend(solution.warnings);
         let mut interrupted = Vec::new();
         let start = match block.composition {
             Composition::Merge => now,
             Composition::Append => self.character_end(character).max(now),
             Composition::Replace => {
-                if !busy && solution.failed.is_none() {
+                if solution.failed.is_none() {
                     let running: Vec<String> = self
                         .blocks
                         .iter()
@@ -127,14 +149,9 @@ impl<T: TimingModel> Realizer<T> {
                 now
             }
         };
-        let failed = busy || solution.failed.is_some();
-        if busy {
-            feedback.push(Feedback::warning(
-                WarningType::ParsingFailure,
-                block.id.clone(),
-                format!("block id '{}' is still scheduled; block ignored", block.id),
-                block.pos,
-            ));
+        let failed = solution.failed.is_some();
+        if let Some((ty, text)) = rejected {
+            feedback.push(Feedback::warning(ty, block.id.clone(), text, block.pos));
         }
         let mut behaviours = Vec::new();
         if !failed {
@@ -172,7 +189,8 @@ impl<T: TimingModel> Realizer<T> {
             character: block.character.clone(),
             interrupted_at: None,
         };
-        let mut events = Vec::new();
+        let mut events =
+            Vec::with_capacity(2 + behaviours.iter().map(|b| b.syncs.len()).sum::<usize>());
         if !failed {
             feedback.push(Feedback::prediction(&block.id, start, end).for_character(character));
             events.push((start, Event::Start));
@@ -203,6 +221,16 @@ impl<T: TimingModel> Realizer<T> {
             interrupted,
             feedback,
         }
+    }
+
+    /// Submits every block of a document at `now`, in order (each composes with the ones
+    /// before it). Document-level warnings go with the first result.
+    pub fn submit_document(&mut self, doc: &Document, now: f64) -> Vec<Submitted> {
+        let mut results: Vec<Submitted> = doc.blocks.iter().map(|b| self.submit(b, now)).collect();
+        if let Some(first) = results.first_mut() {
+            first.feedback.splice(0..0, doc.warnings.iter().cloned());
+        }
+        results
     }
 
     /// Keeps at most [`MAX_LIVE_BLOCKS`], forgetting the oldest finished ones.
@@ -264,6 +292,7 @@ impl<T: TimingModel> Realizer<T> {
         }
         let first = out.len();
         for b in &mut self.blocks {
+            out.reserve(b.events.len() - b.cursor);
             while let Some(&(t, e)) = b.events.get(b.cursor).filter(|(t, _)| *t <= t_now) {
                 out.push(b.feedback(e, t));
                 b.cursor += 1;
@@ -293,11 +322,5 @@ impl<T: TimingModel> Realizer<T> {
             s.behaviours.extend(b.behaviours);
         }
         s
-    }
-}
-
-impl<T: TimingModel + ?Sized> TimingModel for &T {
-    fn phase_durations(&self, behaviour: &super::ast::Behaviour) -> super::timing::PhaseDurations {
-        (**self).phase_durations(behaviour)
     }
 }
