@@ -18,15 +18,15 @@ use super::swivel::{close, elbow_direction, Closure};
 use crate::skeleton::JointLimits;
 
 /// Slack on limit tests against rounding (radians).
-const LIMIT_SLACK: f32 = 1e-5;
+pub(super) const LIMIT_SLACK: f32 = 1e-5;
 /// Step of the outward swivel search (radians).
-const SWIVEL_STEP: f32 = 5.0 * std::f32::consts::PI / 180.0;
+pub(super) const SWIVEL_STEP: f32 = 5.0 * std::f32::consts::PI / 180.0;
 /// Steps on each side: the search covers the whole circle.
-const SWIVEL_STEPS: u32 = 36;
+pub(super) const SWIVEL_STEPS: u32 = 36;
 /// Ternary-search steps for a swivel window narrower than a step.
-const SWIVEL_REFINEMENTS: u32 = 24;
+pub(super) const SWIVEL_REFINEMENTS: u32 = 24;
 /// Bisections refining the first feasible swivel toward the preferred one (≈ 0.02°).
-const SWIVEL_BISECTIONS: u32 = 8;
+pub(super) const SWIVEL_BISECTIONS: u32 = 8;
 
 /// `q` clamped into `limits`, and whether it had to be.
 pub(super) fn clamp(limits: &JointLimits, q: Quat) -> (Quat, bool) {

@@ -172,20 +172,36 @@ impl ArmChain {
             params.max_iterations,
             params.tolerance,
         );
-        let (mut best, limited) = self.finish(base, &warm, t, &particles, &params);
+        let (best, solve) = self.conclude(base, &warm, t, &particles, iterations, &params);
+        *rotations = best;
+        solve
+    }
+
+    /// Rotations and report from relaxed particles (stages 2 and 3): the closure from where
+    /// the girdle went and, when a limit left the target unreached, from the girdle at rest
+    /// (the nearer wrist wins). `params` must be sanitized.
+    pub(super) fn conclude(
+        &self,
+        base: &ChainBase,
+        warm: &[Quat; 5],
+        t: Vec3,
+        particles: &[Vec3; 2],
+        iterations: u32,
+        params: &IkParams,
+    ) -> ([Quat; 5], ArmSolve) {
+        let (mut best, limited) = self.finish(base, warm, t, particles, params);
         let mut solve = self.outcome(&best, t, iterations, limited);
         if !solve.reached && limited {
             // The shoulder's limits may reject every swivel from where the girdle went;
             // the girdle at rest is the other candidate (the nearer wrist wins).
             let rest = [self.rest[AC], self.rest[SHOULDER]];
-            let (other, other_limited) = self.finish(base, &warm, t, &rest, &params);
+            let (other, other_limited) = self.finish(base, warm, t, &rest, params);
             let retry = self.outcome(&other, t, iterations, other_limited);
             if retry.error < solve.error {
                 (best, solve) = (other, retry);
             }
         }
-        *rotations = best;
-        solve
+        (best, solve)
     }
 
     /// The target in the base frame, or `None` if the input is not finite.

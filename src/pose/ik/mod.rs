@@ -18,16 +18,21 @@
 //!    to the swivel angle, searched outward from the preferred one.
 //!
 //! Out of reach, the closure leaves the arm straight on the shoulder → target line (pointing).
-//! [`batch`] runs stage 1 for 8 arms at once in struct-of-arrays lanes; the scalar
-//! [`ArmChain::solve`] is the reference it is tested against.
+//! [`ArmBatch`] runs all three stages for 8 arms at once in struct-of-arrays lanes; the
+//! scalar [`ArmChain::solve`] is the reference it is tested against.
 
+mod batch;
 mod chain;
+mod lanes_chain;
+mod lanes_math;
+mod lanes_trig;
 mod limits;
 mod mass_spring;
 mod swivel;
 
 use glam::{Quat, Vec3};
 
+pub use batch::ArmBatch;
 pub use chain::{ArmChain, ChainBase};
 
 use crate::pose::Pose;

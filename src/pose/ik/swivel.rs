@@ -37,10 +37,18 @@ pub fn elbow_direction(n: Vec3, phi: f32, side: Side) -> Vec3 {
     c * w + s * n.cross(w)
 }
 
+/// The transport's home arm direction and the home elbow direction (⊥ it) of `side`.
+pub(super) fn home(side: Side) -> (Vec3, Vec3) {
+    let home = (HOME_DIRECTION * Vec3::new(side.sign(), 1.0, 1.0)).normalize();
+    (
+        home,
+        (Vec3::NEG_Y - Vec3::NEG_Y.dot(home) * home).normalize(),
+    )
+}
+
 /// The swivel reference `w(n)` for a unit arm direction `n`.
 pub fn reference(n: Vec3, side: Side) -> Vec3 {
-    let home = (HOME_DIRECTION * Vec3::new(side.sign(), 1.0, 1.0)).normalize();
-    let home_elbow = (Vec3::NEG_Y - Vec3::NEG_Y.dot(home) * home).normalize();
+    let (home, home_elbow) = home(side);
     // Shortest-arc rotation home → n applied to home_elbow (Rodrigues, no trig).
     let k = home.cross(n);
     let c = home.dot(n);

@@ -1,0 +1,308 @@
+//! [`ArmBatch`]: the arm solve for [`LANES`] arms at once (left, right or mixed, across
+//! agents sharing a skeleton), in struct-of-arrays lanes.
+//!
+//! A pack holds each lane's base frame, target, parameters and warm start (the previous
+//! solution), and a solve runs the three stages of [`super`] for all lanes with a fixed
+//! relaxation budget: stage 1 here, stages 2 and 3 in `lanes_chain`. It follows the scalar
+//! [`ArmChain::solve_in`] (tests/ik_batch.rs bounds the difference); a lane with a wrist
+//! orientation target finishes through the scalar stages 2 and 3 from its relaxed
+//! particles. Nothing allocates after [`ArmBatch::new`].
+
+use glam::{Quat, Vec3};
+
+use super::chain::{ArmChain, ChainBase, AC, ELBOW, SC, SHOULDER, WRIST};
+use super::lanes_chain::ChainLanes;
+use super::lanes_math::{F8, M8, Q4, V3};
+use super::mass_spring::{Springs, DAMPING, HOLD_STIFFNESS};
+use super::swivel::openness_swivel;
+use super::{ArmSolve, IkParams, REACHED_TOLERANCE};
+use crate::engine::lanes::{QuatLanes, LANES};
+use crate::skeleton::{Side, Skeleton};
+
+/// Per-lane solve parameters (`mass_spring::Springs` without the target, plus the swivel).
+#[derive(Debug, Clone, Copy)]
+struct SpringLanes {
+    share_ac: F8,
+    reach_gain: F8,
+    comfort: F8,
+    reach: F8,
+    near: F8,
+    max_pull: F8,
+    tolerance: F8,
+    phi: F8,
+}
+
+/// Eight arm solves side by side; see the module documentation.
+#[derive(Debug, Clone)]
+pub struct ArmBatch {
+    /// The left and right chains of the skeleton ([`Side::Left`] first).
+    chains: [ArmChain; 2],
+    side: [Side; LANES],
+    live: M8,
+    params: [IkParams; LANES],
+    consts: ChainLanes,
+    springs: SpringLanes,
+    base_rot: Q4,
+    base_pos: V3,
+    target: V3,
+    /// Warm start in, solution out: local rotations, sternoclavicular first.
+    rotations: [Q4; 5],
+}
+
+fn side_index(side: Side) -> usize {
+    match side {
+        Side::Left => 0,
+        Side::Right => 1,
+    }
+}
+
+impl ArmBatch {
+    /// An empty pack (no live lane) for `skel`, or `None` without both arm chains.
+    pub fn new(skel: &Skeleton) -> Option<ArmBatch> {
+        let chains = [
+            ArmChain::new(skel, Side::Left)?,
+            ArmChain::new(skel, Side::Right)?,
+        ];
+        let params = IkParams::default();
+        let spring = Springs::new(&chains[0], Vec3::ZERO, &params);
+        let mut batch = ArmBatch {
+            consts: ChainLanes::new([&chains[0]; LANES]),
+            chains,
+            side: [Side::Left; LANES],
+            live: M8::NONE,
+            params: [params; LANES],
+            springs: SpringLanes {
+                share_ac: spring.share_ac.into(),
+                reach_gain: spring.reach_gain.into(),
+                comfort: spring.comfort.into(),
+                reach: spring.reach.into(),
+                near: spring.near.into(),
+                max_pull: spring.max_pull.into(),
+                tolerance: params.tolerance.into(),
+                phi: openness_swivel(params.openness, Side::Left).into(),
+            },
+            base_rot: Q4::IDENTITY,
+            base_pos: V3::ZERO,
+            target: V3::ZERO,
+            rotations: [Q4::IDENTITY; 5],
+        };
+        for lane in 0..LANES {
+            batch.set_params(lane, &params);
+        }
+        Some(batch)
+    }
+
+    /// The chain of `side` (for the base frame of an agent's pose).
+    pub fn chain(&self, side: Side) -> &ArmChain {
+        &self.chains[side_index(side)]
+    }
+
+    /// Makes `lane` a live `side` arm. A lane that changes side or was empty restarts from
+    /// the rest pose (its warm start belonged to another arm).
+    pub fn set_arm(&mut self, lane: usize, side: Side, params: &IkParams) {
+        if self.side[lane] != side || !self.live.0[lane] {
+            self.side[lane] = side;
+            let chains = self.side.map(|s| &self.chains[side_index(s)]);
+            self.consts = ChainLanes::new(chains);
+            for q in &mut self.rotations {
+                q.set(lane, Quat::IDENTITY);
+            }
+        }
+        self.live.0[lane] = true;
+        self.set_params(lane, params);
+    }
+
+    /// Empties `lane`: it is skipped by [`ArmBatch::solve`] (partial packs).
+    pub fn remove(&mut self, lane: usize) {
+        self.live.0[lane] = false;
+    }
+
+    /// Changes the expressivity parameters of `lane` (sanitized).
+    pub fn set_params(&mut self, lane: usize, params: &IkParams) {
+        let p = params.sanitized();
+        let chain = &self.chains[side_index(self.side[lane])];
+        let s = Springs::new(chain, Vec3::ZERO, &p);
+        let sp = &mut self.springs;
+        for (dst, v) in [
+            (&mut sp.share_ac, s.share_ac),
+            (&mut sp.reach_gain, s.reach_gain),
+            (&mut sp.comfort, s.comfort),
+            (&mut sp.reach, s.reach),
+            (&mut sp.near, s.near),
+            (&mut sp.max_pull, s.max_pull),
+            (&mut sp.tolerance, p.tolerance),
+            (&mut sp.phi, openness_swivel(p.openness, chain.side)),
+        ] {
+            dst.0[lane] = v;
+        }
+        self.params[lane] = p;
+    }
+
+    /// The world target of `lane` and its chain's base frame this frame.
+    pub fn set_target(&mut self, lane: usize, base: &ChainBase, target: Vec3) {
+        self.base_rot.set(lane, base.rot);
+        self.base_pos.set(lane, base.pos);
+        self.target.set(lane, target);
+    }
+
+    /// Replaces the warm start of `lane` (local rotations, sternoclavicular first).
+    pub fn set_rotations(&mut self, lane: usize, rotations: &[Quat; 5]) {
+        for (q, r) in self.rotations.iter_mut().zip(rotations) {
+            q.set(lane, *r);
+        }
+    }
+
+    /// The latest solution of `lane` (its warm start for the next solve).
+    pub fn rotations(&self, lane: usize) -> [Quat; 5] {
+        self.rotations.map(|q| q.get(lane))
+    }
+
+    /// Every lane's latest solution as engine lanes, chain joint by chain joint.
+    pub fn rotation_lanes(&self) -> [QuatLanes; 5] {
+        self.rotations.map(QuatLanes::from)
+    }
+
+    /// Solves every live lane with at most `iterations` relaxation steps (a lane stops
+    /// earlier when its particles move less than its tolerance). Empty lanes and lanes with
+    /// non-finite input report [`ArmSolve::INVALID`] and keep their rotations.
+    pub fn solve(&mut self, iterations: u32) -> [ArmSolve; LANES] {
+        let c = &self.consts;
+        // Input checks as in `ArmChain::local_target`; bad lanes compute on the rest wrist.
+        let rot_ok = self.base_rot.is_finite() & self.base_rot.length_squared().gt(1e-12);
+        let t = self
+            .base_rot
+            .conjugate()
+            .rotate(self.target - self.base_pos);
+        let valid = self.live
+            & rot_ok
+            & self.base_pos.is_finite()
+            & self.target.is_finite()
+            & t.is_finite();
+        let rest_wrist = c.rest[SHOULDER] + c.offsets[ELBOW] + c.offsets[WRIST];
+        let t = valid.select3(t, rest_wrist);
+        let warm = self.rotations.map(|q| {
+            let ok = q.is_finite() & q.length_squared().gt(1e-12);
+            ok.select4(q.normalize(), Q4::IDENTITY)
+        });
+        let sc_pos = c.offsets[SC];
+        let ac = sc_pos + warm[SC].rotate(c.offsets[AC]);
+        let mut particles = [ac, ac + warm[SC].mul(warm[AC]).rotate(c.offsets[SHOULDER])];
+        let steps = self.relax(t, &mut particles, iterations, valid);
+
+        let (mut best, limited) = c.finish(&warm, t, &particles, self.springs.phi);
+        let mut error = wrist_error(c, &best, t);
+        let mut limited = limited;
+        let retry = valid & limited & error.gt(REACHED_TOLERANCE);
+        if retry.any() {
+            let rest = [c.rest[AC], c.rest[SHOULDER]];
+            let (other, other_limited) = c.finish(&warm, t, &rest, self.springs.phi);
+            let other_error = wrist_error(c, &other, t);
+            let better = retry & other_error.lt(error);
+            for (b, o) in best.iter_mut().zip(other) {
+                *b = better.select4(o, *b);
+            }
+            error = better.select(other_error, error);
+            limited = (better & other_limited) | (!better & limited);
+        }
+        let mut out = [ArmSolve::INVALID; LANES];
+        for lane in 0..LANES {
+            if !valid.0[lane] {
+                continue;
+            }
+            let p = &self.params[lane];
+            out[lane] = if p.wrist_orientation.is_some() {
+                let chain = &self.chains[side_index(self.side[lane])];
+                let base = ChainBase {
+                    rot: self.base_rot.get(lane),
+                    pos: self.base_pos.get(lane),
+                };
+                let w = warm.map(|q| q.get(lane));
+                let pts = [particles[0].get(lane), particles[1].get(lane)];
+                let (r, solve) = chain.conclude(&base, &w, t.get(lane), &pts, steps[lane], p);
+                for (b, q) in best.iter_mut().zip(r) {
+                    b.set(lane, q);
+                }
+                solve
+            } else {
+                let e = error.0[lane];
+                ArmSolve {
+                    reached: e <= REACHED_TOLERANCE,
+                    error: e,
+                    iterations: steps[lane],
+                    limited: limited.0[lane],
+                    invalid_input: false,
+                }
+            };
+        }
+        for (r, b) in self.rotations.iter_mut().zip(best) {
+            *r = valid.select4(b, *r);
+        }
+        out
+    }
+
+    /// Stage 1 (`mass_spring::relax`) for every lane in `active`: each lane stops after the
+    /// step in which no particle moved more than its tolerance. Returns the steps per lane.
+    fn relax(&self, t: V3, particles: &mut [V3; 2], budget: u32, mut active: M8) -> [u32; LANES] {
+        let (c, s) = (&self.consts, &self.springs);
+        let sc = c.rest[SC];
+        let [clavicle, girdle] = c.bone_len;
+        let tol2 = s.tolerance * s.tolerance;
+        let mut prev = *particles;
+        let mut steps = [0u32; LANES];
+        for _ in 0..budget {
+            if !active.any() {
+                break;
+            }
+            let [ac, sh] = *particles;
+            let to = t - sh;
+            let dist = to.length().max(1e-9);
+            let excess = (dist - s.comfort).clamp(0.0, s.reach - s.comfort);
+            let acc_ac = (c.rest[AC] - ac).scale(HOLD_STIFFNESS.into());
+            let acc_sh = (c.rest[SHOULDER] - sh).scale(HOLD_STIFFNESS.into())
+                + to.scale(s.reach_gain * excess / dist);
+            let mut ac_n = ac + (ac - prev[0]).scale(DAMPING.into()) + acc_ac;
+            let mut sh_n = sh + (sh - prev[1]).scale(DAMPING.into()) + acc_sh;
+
+            let from_target = sh_n - t;
+            let far = from_target.length().max(1e-9);
+            let pull = (far - s.reach).max(0.0) + (far - s.near).min(0.0);
+            sh_n = sh_n - from_target.scale(pull.clamp(-s.max_pull, s.max_pull) / far);
+            let bone = sh_n - ac_n;
+            let len = bone.length().max(1e-9);
+            let corr = bone.scale((len - girdle) / len);
+            ac_n = ac_n + corr.scale(s.share_ac);
+            sh_n = sh_n - corr.scale(1.0 - s.share_ac);
+            let arm = ac_n - sc;
+            ac_n = sc + arm.scale(clavicle / arm.length().max(1e-9));
+            let ([q_sc, q_ac], limited) = c.clavicle(&[ac_n, sh_n]);
+            if limited.any() {
+                let ac_l = sc + q_sc.rotate(c.offsets[AC]);
+                let sh_l = ac_l + q_sc.mul(q_ac).rotate(c.offsets[SHOULDER]);
+                ac_n = limited.select3(ac_l, ac_n);
+                sh_n = limited.select3(sh_l, sh_n);
+            }
+
+            let moved = (ac_n - ac)
+                .length_squared()
+                .max((sh_n - sh).length_squared());
+            // A stopped lane never changes again, so its `prev` no longer matters.
+            prev = [ac, sh];
+            *particles = [active.select3(ac_n, ac), active.select3(sh_n, sh)];
+            for (n, a) in steps.iter_mut().zip(active.0) {
+                *n += a as u32;
+            }
+            active = active & !moved.le(tol2);
+        }
+        steps
+    }
+}
+
+/// Wrist-to-target distance by FK of the chain rotations (`ArmChain::outcome`).
+fn wrist_error(c: &ChainLanes, rotations: &[Q4; 5], t: V3) -> F8 {
+    let (mut r, mut p) = (Q4::IDENTITY, V3::ZERO);
+    for (offset, q) in c.offsets.iter().zip(rotations) {
+        p = p + r.rotate(*offset);
+        r = r.mul(*q);
+    }
+    (p - t).length()
+}
