@@ -59,7 +59,10 @@ pub fn acos(x: F8) -> F8 {
 /// Taylor polynomials (error < 1e-7 on `[−π/2, π/2]`) and doubled.
 #[inline(always)]
 pub fn sin_cos(x: F8) -> (F8, F8) {
-    let k = (x * (1.0 / TAU)).map(f32::round);
+    // Round to nearest by the 1.5·2²³ trick (SSE2 has no rounding instruction; libm's
+    // `roundf` per lane would not vectorise). Exact for |x| < 2²² turns.
+    const SHIFT: f32 = 12_582_912.0;
+    let k = (x * (1.0 / TAU) + SHIFT) - SHIFT;
     let h = (x - k * TAU) * 0.5;
     let z = h * h;
     let s = h

@@ -1,0 +1,94 @@
+//! Per-frame arm solves allocate nothing: a counting global allocator around many frames of
+//! the batched and the scalar solver (including lanes that take the swivel search, the
+//! retry from the rest girdle and the scalar wrist-orientation path).
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use gestus::engine::lanes::LANES;
+use gestus::pose::ik::{ArmBatch, ChainBase, IkParams};
+use gestus::skeleton::{Side, Skeleton};
+use glam::{Quat, Vec3};
+
+struct Counting;
+
+static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+#[test]
+fn arm_solves_do_not_allocate() {
+    let skel = Skeleton::default_body();
+    let mut batch = ArmBatch::new(&skel).unwrap();
+    let chains = [Side::Left, Side::Right].map(|s| batch.chain(s).clone());
+    let shoulder = chains
+        .each_ref()
+        .map(|c| c.forward(&[Quat::IDENTITY; 5]).1[2]);
+    let base = ChainBase {
+        rot: Quat::from_rotation_y(0.2),
+        pos: Vec3::new(0.0, 1.3, 0.0),
+    };
+    for lane in 0..LANES {
+        let params = IkParams {
+            openness: lane as f32 / 7.0,
+            wrist_orientation: (lane == 3).then_some(Quat::from_rotation_z(0.5)),
+            ..IkParams::default()
+        };
+        batch.set_arm(
+            lane,
+            if lane % 2 == 0 {
+                Side::Left
+            } else {
+                Side::Right
+            },
+            &params,
+        );
+    }
+    batch.remove(6);
+    let mut scalar = [[Quat::IDENTITY; 5]; 2];
+    let before = ALLOCATIONS.load(Ordering::SeqCst);
+    let (mut reached, mut missed) = (0, 0);
+    for frame in 0..120 {
+        let a = frame as f32 * 0.05;
+        for lane in 0..LANES {
+            let s = lane % 2;
+            // Near, far (out of reach) and behind-the-body targets in turn.
+            let r = 0.2 + 0.5 * ((a + lane as f32).sin() * 0.5 + 0.5);
+            let local =
+                shoulder[s] + Vec3::new(r * (a * 1.3).cos(), r * a.sin(), r * (a * 0.7).cos());
+            batch.set_target(lane, &base, base.to_world(local));
+        }
+        for solve in batch.solve(8) {
+            (reached, missed) = if solve.reached {
+                (reached + 1, missed)
+            } else {
+                (reached, missed + 1)
+            };
+        }
+        for (s, chain) in chains.iter().enumerate() {
+            let t = base.to_world(shoulder[s] + Vec3::new(0.3 * a.cos(), -0.2, 0.3 * a.sin()));
+            chain.solve_in(&base, &mut scalar[s], t, &IkParams::default());
+        }
+    }
+    let count = ALLOCATIONS.load(Ordering::SeqCst) - before;
+    assert!(
+        reached > 0 && missed > 0,
+        "both kinds of target: {reached} / {missed}"
+    );
+    assert_eq!(count, 0, "{count} allocations in 120 frames");
+}
