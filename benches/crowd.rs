@@ -22,7 +22,9 @@ fn quats(n: usize, seed: u32) -> Vec<Quat> {
         s ^= s << 5;
         (s as f32 / u32::MAX as f32) * 2.0 - 1.0
     };
-    (0..n).map(|_| Quat::from_xyzw(next(), next(), next(), next()).normalize()).collect()
+    (0..n)
+        .map(|_| Quat::from_xyzw(next(), next(), next(), next()).normalize())
+        .collect()
 }
 
 /// Interpolating one pose of 89 joints for 8 agents: per joint-agent cost.
@@ -72,18 +74,24 @@ fn crowd_frame(c: &mut Criterion) {
     for agents in [256usize, 1024, 4096, 16384] {
         group.throughput(Throughput::Elements(agents as u64));
         for threads in [1usize, 2] {
-            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
             let significance = (0..agents).map(|a| 1.0 / (1.0 + a as f32)).collect();
-            let mut crowd = Crowd::new(Arc::clone(&assets), significance, CrowdConfig::default()).unwrap();
+            let mut crowd =
+                Crowd::new(Arc::clone(&assets), significance, CrowdConfig::default()).unwrap();
             pool.install(|| {
                 crowd.engine().prepare_workers();
                 for _ in 0..60 {
                     crowd.frame(1.0 / 60.0);
                 }
             });
-            group.bench_with_input(BenchmarkId::new(format!("{threads}_threads"), agents), &agents, |b, _| {
-                pool.install(|| b.iter(|| crowd.frame(1.0 / 60.0)))
-            });
+            group.bench_with_input(
+                BenchmarkId::new(format!("{threads}_threads"), agents),
+                &agents,
+                |b, _| pool.install(|| b.iter(|| crowd.frame(1.0 / 60.0))),
+            );
         }
     }
     group.finish();

@@ -185,7 +185,10 @@ impl Crowd {
         }
         report.arrivals = planned.len();
         let t2 = Instant::now();
-        report.engine = self.engine.step(dt);
+        report.engine = {
+            zone!("sample_fk");
+            self.engine.step(dt)
+        };
         let t3 = Instant::now();
         {
             zone!("output");

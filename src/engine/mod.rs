@@ -346,6 +346,7 @@ impl Engine {
             .zip(self.agents.par_chunks_mut(LANES))
             .with_min_len(min_len)
             .map(|(pack, agents)| {
+                crate::profile::zone!("pack");
                 let mut stats = FrameStats::default();
                 if (frame.wrapping_add(pack.phase)) % pack.interval == 0 {
                     kernel.run(pack, agents, dt + pack.pending, skel);
