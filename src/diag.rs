@@ -53,6 +53,15 @@ fn saturate(n: usize) -> u32 {
     u32::try_from(n).unwrap_or(u32::MAX)
 }
 
+/// Reads a text file; returns its name (for error origins) and contents.
+pub fn read_text(path: &std::path::Path) -> Result<(String, String), InputError> {
+    let origin = path.display().to_string();
+    match std::fs::read_to_string(path) {
+        Ok(text) => Ok((origin, text)),
+        Err(e) => Err(InputError::at(&origin, 1, 1, format!("cannot read: {e}"))),
+    }
+}
+
 /// Parses RON into `T`, turning ron's spanned errors into [`InputError`]s.
 pub fn from_ron<T: DeserializeOwned>(text: &str, origin: &str) -> Result<T, InputError> {
     ron::Options::default().from_str(text).map_err(|e| {

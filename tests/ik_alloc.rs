@@ -2,34 +2,14 @@
 //! the batched and the scalar solver (including lanes that take the swivel search, the
 //! retry from the rest girdle and the scalar wrist-orientation path).
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
-
 use gestus::engine::lanes::LANES;
 use gestus::pose::ik::{ArmBatch, ChainBase, IkParams};
 use gestus::skeleton::{Side, Skeleton};
 use glam::{Quat, Vec3};
 
-struct Counting;
-
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
+#[path = "support/counting_alloc.rs"]
+mod counting_alloc;
+use counting_alloc::allocations;
 
 #[test]
 fn arm_solves_do_not_allocate() {
@@ -61,7 +41,7 @@ fn arm_solves_do_not_allocate() {
     }
     batch.remove(6);
     let mut scalar = [[Quat::IDENTITY; 5]; 2];
-    let before = ALLOCATIONS.load(Ordering::SeqCst);
+    let before = allocations();
     let (mut reached, mut missed) = (0, 0);
     for frame in 0..120 {
         let a = frame as f32 * 0.05;
@@ -85,7 +65,7 @@ fn arm_solves_do_not_allocate() {
             chain.solve_in(&base, &mut scalar[s], t, &IkParams::default());
         }
     }
-    let count = ALLOCATIONS.load(Ordering::SeqCst) - before;
+    let count = allocations() - before;
     assert!(
         reached > 0 && missed > 0,
         "both kinds of target: {reached} / {missed}"

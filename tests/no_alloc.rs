@@ -1,33 +1,14 @@
 //! Per-frame passes allocate nothing: a counting global allocator over many engine steps.
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Arc;
 
 use gestus::engine::{Clip, Ease, Engine};
 use gestus::pose::Pose;
 use gestus::skeleton::Skeleton;
 
-struct Counting;
-
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
+#[path = "support/counting_alloc.rs"]
+mod counting_alloc;
+use counting_alloc::allocations;
 
 #[test]
 fn engine_steps_do_not_allocate() {
@@ -59,7 +40,7 @@ fn engine_steps_do_not_allocate() {
     let mut world = vec![glam::Vec3::ZERO; engine.agents() * skel.len()];
     engine.play(120, 1.0 / 60.0, |e| {
         e.write_world(&mut world);
-        counts.push(ALLOCATIONS.load(Ordering::SeqCst));
+        counts.push(allocations());
     });
     let during = counts.last().unwrap() - counts[0];
     assert_eq!(during, 0, "119 engine steps allocated {during} times");

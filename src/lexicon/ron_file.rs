@@ -24,9 +24,7 @@ struct LexiconFile {
 
 /// Reads a lexicon RON file.
 pub fn load(path: &Path) -> Result<Lexicon, InputError> {
-    let origin = path.display().to_string();
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| InputError::at(&origin, 1, 1, format!("cannot read: {e}")))?;
+    let (origin, text) = crate::diag::read_text(path)?;
     from_ron_str(&text, &origin)
 }
 
