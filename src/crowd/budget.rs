@@ -118,6 +118,12 @@ impl Budget {
         }
     }
 
+    /// Re-ranks the packs (e.g. after the camera moved); levels stay as they are.
+    pub fn set_significance(&mut self, significance: &[f32]) {
+        self.order
+            .sort_by(|&a, &b| significance[a].total_cmp(&significance[b]));
+    }
+
     pub fn config(&self) -> &CrowdConfig {
         &self.cfg
     }
@@ -279,6 +285,20 @@ mod tests {
         assert_eq!(b.adjust(200, &mut e), 1);
         assert_eq!((b.level(7), b.level(6)), (0, 1));
         assert_eq!(b.degraded_packs(), 7);
+        // The camera moves: pack 0 now matters most and is restored next.
+        let mut moved = significance.clone();
+        moved[0] = 100.0;
+        b.set_significance(&moved);
+        b.observe(0.0006 * 6.0, 6, 0.0, 0, 0.0);
+        assert_eq!(
+            b.adjust(300, &mut e),
+            3,
+            "room for three at 0.6 ms per pack"
+        );
+        assert_eq!(
+            (b.level(0), b.level(6), b.level(5), b.level(1)),
+            (0, 0, 0, 1)
+        );
     }
 
     #[test]

@@ -67,6 +67,14 @@ pub struct Crowd {
     frame: u32,
 }
 
+/// Each pack's significance: that of its most significant agent.
+fn pack_significance(agents: &[f32]) -> Vec<f32> {
+    agents
+        .chunks(LANES)
+        .map(|c| c.iter().copied().fold(f32::MIN, f32::max))
+        .collect()
+}
+
 /// One parsed and planned arrival.
 struct Arrival {
     agent: usize,
@@ -90,10 +98,7 @@ impl Crowd {
         for _ in 0..agents {
             engine.add_agent(Arc::clone(&rest));
         }
-        let pack_significance: Vec<f32> = significance
-            .chunks(LANES)
-            .map(|c| c.iter().copied().fold(f32::MIN, f32::max))
-            .collect();
+        let pack_significance = pack_significance(&significance);
         let due = (0..agents)
             .map(|a| STAGGER * ((a * 7919) % 1000) as f32 / 1000.0)
             .collect();
@@ -109,6 +114,14 @@ impl Crowd {
             assets,
             frame: 0,
         })
+    }
+
+    /// Changes how much agent `agent` matters to the budget (a pack ranks by its most
+    /// significant agent).
+    pub fn set_significance(&mut self, agent: usize, significance: f32) {
+        self.significance[agent] = significance;
+        self.budget
+            .set_significance(&pack_significance(&self.significance));
     }
 
     pub fn engine(&self) -> &Engine {
