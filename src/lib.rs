@@ -9,6 +9,7 @@ pub mod bml;
 pub mod diag;
 pub mod engine;
 pub mod export;
+pub mod expressivity;
 pub mod gather;
 pub mod lexicon;
 pub mod plan;

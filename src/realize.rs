@@ -1,32 +1,48 @@
-//! The whole pipeline for one agent: BML → schedule → plan → gather → key postures →
-//! clip → frames. Crowds run the same stages per agent (see `engine`).
+//! The whole pipeline for one agent: BML → schedule → plan → wrist trajectories →
+//! gather → key postures → clip → frames, in one of two realisation modes
+//! ([`RealizationMode`]): key postures slerped (the paper; the wrist paths are sampled
+//! into path keys first) or IK at every frame on the wrist paths. Crowds run the same
+//! stages per agent (see `engine`).
 
 use std::sync::Arc;
 
+use glam::Vec3;
+
 use crate::bml::{self, Document, Feedback, Schedule, ScheduleConfig};
 use crate::engine::{Clip, ClipError, Ease, Engine, Recording};
+use crate::expressivity::ease::segment_ease;
+use crate::expressivity::frames::{follow_paths, FollowStats};
+use crate::expressivity::timing::ExpressiveTiming;
+use crate::expressivity::{ExpressivityConfig, RealizationMode, StrokePaths, WristTrajectory};
 use crate::gather::{self, GatherConfig, Gathered};
 use crate::lexicon::{GestureSpace, Lexicon};
-use crate::plan::{self, PlanWarning};
+use crate::plan::{self, BodyPart, PlanWarning, Targeting, TorsoLexicon};
 use crate::pose::keypose::{KeyPostures, PostureSolver};
-use crate::skeleton::Skeleton;
+use crate::pose::Pose;
+use crate::skeleton::{Side, Skeleton};
 
-/// Everything a realisation reads besides the BML: body, lexicon and settings.
+/// Everything a realisation reads besides the BML: body, lexicons and settings.
 #[derive(Debug, Clone)]
 pub struct Assets {
     pub skeleton: Arc<Skeleton>,
     pub lexicon: Lexicon,
+    pub torso: TorsoLexicon,
+    pub strokes: StrokePaths,
     pub gathering: GatherConfig,
+    pub expressivity: ExpressivityConfig,
     pub schedule: ScheduleConfig,
 }
 
 impl Assets {
-    /// The built-in body, lexicon and settings.
+    /// The built-in body, lexicons and settings.
     pub fn builtin() -> Assets {
         Assets {
             skeleton: Arc::new(Skeleton::default_body()),
             lexicon: Lexicon::builtin(),
+            torso: TorsoLexicon::builtin(),
+            strokes: StrokePaths::builtin(),
             gathering: GatherConfig::builtin(),
+            expressivity: ExpressivityConfig::builtin(),
             schedule: ScheduleConfig::default(),
         }
     }
@@ -50,6 +66,13 @@ pub struct Realization {
     pub plan_warnings: Vec<PlanWarning>,
     pub gathered: Gathered,
     pub postures: KeyPostures,
+    /// The wrist trajectory of each arm ([`Side`] order), `None` for an arm at rest.
+    pub paths: [Option<WristTrajectory>; 2],
+    pub mode: RealizationMode,
+    /// Path keys sampled into the key postures ([`RealizationMode::KeyPostures`]).
+    pub path_keys: usize,
+    /// Per-frame IK work ([`RealizationMode::PerFrameIk`]).
+    pub follow: FollowStats,
     pub recording: Recording,
 }
 
@@ -82,19 +105,61 @@ pub fn realize(doc: &Document, assets: &Assets, fps: f32) -> Result<Realization,
     let skel = &assets.skeleton;
     let space =
         GestureSpace::of(skel).ok_or_else(|| RealizeError::NoGestureSpace(skel.name.clone()))?;
-    let schedule = bml::schedule(doc, &bml::DefaultTiming, &assets.schedule);
-    let motion = plan::plan(&schedule.behaviours, &assets.lexicon, &space);
+    let cfg = &assets.expressivity;
+    // The agent's baseline expressivity joins every behaviour before timing.
+    let mut doc = doc.clone();
+    for b in doc.blocks.iter_mut().flat_map(|k| k.behaviours.iter_mut()) {
+        b.expressivity = cfg.effective(b.expressivity);
+    }
+    let rest = rest_wrists(skel);
+    let rest_sector = (rest[0] - space.origin) / space.unit;
+    let timing = ExpressiveTiming {
+        lexicon: &assets.lexicon,
+        config: cfg,
+        rest: rest_sector,
+    };
+    let schedule = bml::schedule(&doc, &timing, &assets.schedule);
+    let ctx = Targeting {
+        lexicon: &assets.lexicon,
+        torso: &assets.torso,
+        strokes: &assets.strokes,
+        space: &space,
+        expressivity: cfg,
+    };
+    let mut motion = plan::plan(&schedule.behaviours, &ctx);
+    let paths = Side::BOTH.map(|side| {
+        let track = motion.track(BodyPart::arm(side));
+        WristTrajectory::from_track(track, rest[side as usize], side, space.unit)
+    });
+    let path_keys = match cfg.mode {
+        RealizationMode::KeyPostures => motion.add_path_keys(&paths, cfg.path_keys_per_second),
+        RealizationMode::PerFrameIk => 0,
+    };
     let gathered = gather::gather(&motion, &assets.gathering);
-    let postures = PostureSolver::new(skel).solve(skel, &assets.lexicon, &gathered);
+    let postures = PostureSolver::new(skel).solve(skel, &assets.lexicon, &gathered, &paths);
 
-    let mut keys: Vec<(f32, &crate::pose::Pose, Ease)> = postures
-        .keys
-        .iter()
-        .map(|(t, p)| (*t, p, Ease::InOutSine))
-        .collect();
-    let rest = crate::pose::Pose::rest(skel);
+    // Frame-time easing: a segment into a planned key eases by that key's power; a
+    // segment touching a path key is linear (the path's own time-warp carries the ease).
+    let mut keys: Vec<(f32, &Pose, Ease)> = Vec::with_capacity(postures.keys.len());
+    for (k, (t, p)) in postures.keys.iter().enumerate() {
+        let frame = &gathered.frames[k];
+        let prev_path = k > 0 && gathered.frames[k - 1].path_only;
+        let ease = if frame.path_only || prev_path {
+            Ease::Linear
+        } else {
+            let pwr = frame
+                .parts
+                .iter()
+                .flatten()
+                .map(|s| s.expressivity.pwr)
+                .fold(f32::NEG_INFINITY, f32::max);
+            segment_ease(if pwr.is_finite() { pwr } else { 0.0 })
+        };
+        keys.push((*t, p, ease));
+    }
+    let rest_pose = Pose::rest(skel);
     if keys.is_empty() {
-        keys.push((0.0, &rest, Ease::Linear));
+        keys.push((0.0, &rest_pose, Ease::Linear));
     }
     let clip = Arc::new(Clip::new(skel.len(), &keys)?);
     let end = schedule
@@ -108,11 +173,28 @@ pub fn realize(doc: &Document, assets: &Assets, fps: f32) -> Result<Realization,
     let agent = engine.add_agent(clip);
     let mut recording = Recording::with_capacity(fps, skel.len(), frames);
     engine.play(frames, 1.0 / fps, |e| recording.capture(e, agent));
+    let mut follow = FollowStats::default();
+    if cfg.mode == RealizationMode::PerFrameIk {
+        (recording, follow) = follow_paths(skel, &recording, &paths);
+    }
     Ok(Realization {
         schedule,
         plan_warnings: motion.warnings,
         gathered,
         postures,
+        paths,
+        mode: cfg.mode,
+        path_keys,
+        follow,
         recording,
+    })
+}
+
+/// World positions of both wrists in the rest pose.
+fn rest_wrists(skel: &Skeleton) -> [Vec3; 2] {
+    let world = skel.rest_positions();
+    Side::BOTH.map(|side| {
+        skel.joint_on(side, "wrist")
+            .map_or(Vec3::ZERO, |j| world[j])
     })
 }

@@ -13,7 +13,7 @@ mod config;
 pub use config::{GatherConfig, Mode};
 
 use crate::bml::Expressivity;
-use crate::plan::{BodyPart, MotionPlan, PartValue};
+use crate::plan::{BodyPart, MotionPlan, PartValue, PARTS};
 
 /// What a keyframe holds for one part.
 #[derive(Debug, Clone, PartialEq)]
@@ -36,7 +36,9 @@ pub struct Slot {
 #[derive(Debug, Clone, PartialEq)]
 pub struct KeyFrame {
     pub time: f32,
-    pub parts: [Option<Slot>; 3],
+    pub parts: [Option<Slot>; PARTS],
+    /// Every key here was sampled from a wrist path (no planned key of any part).
+    pub path_only: bool,
 }
 
 /// Keyframes plus how much filling work gathering did.
@@ -63,11 +65,14 @@ pub fn gather(plan: &MotionPlan, cfg: &GatherConfig) -> Gathered {
     let mut i = 0;
     while i < events.len() {
         let time = events[i].0;
-        let mut own: [Option<usize>; 3] = [None; 3];
+        let mut own: [Option<usize>; PARTS] = [None; PARTS];
+        let mut path_only = true;
         // Keys closer than the merge window fall into one keyframe; a part keyed twice
         // inside it keeps its later key.
         while i < events.len() && events[i].0 - time <= cfg.merge_window {
-            own[events[i].1.index()] = Some(events[i].2);
+            let (_, part, k) = events[i];
+            own[part.index()] = Some(k);
+            path_only &= plan.track(part)[k].path_key;
             i += 1;
         }
         let parts = BodyPart::ALL.map(|part| {
@@ -89,7 +94,11 @@ pub fn gather(plan: &MotionPlan, cfg: &GatherConfig) -> Gathered {
             out.filled += 1;
             Some(interpolate(track, time))
         });
-        out.frames.push(KeyFrame { time, parts });
+        out.frames.push(KeyFrame {
+            time,
+            parts,
+            path_only,
+        });
     }
     out
 }
@@ -130,6 +139,8 @@ mod tests {
             time,
             value: PartValue::Head(Vec3::new(tilt, 0.0, 0.0)),
             expressivity: Expressivity::default(),
+            stroke: None,
+            path_key: false,
         }
     }
 
@@ -138,6 +149,8 @@ mod tests {
             time,
             value: PartValue::Arm(crate::plan::ArmTarget::Rest),
             expressivity: Expressivity::default(),
+            stroke: None,
+            path_key: false,
         }
     }
 

@@ -2,10 +2,27 @@
 
 use glam::Vec3;
 
-use super::{splice, ArmTarget, BodyPart, HandTarget, MotionPlan, PartKey, PartValue};
+use super::{splice, ArmTarget, BodyPart, HandTarget, MotionPlan, PartKey, PartValue, Targeting};
 use crate::bml::{Expressivity, GestureSpec, HandMode, ScheduledBehaviour};
-use crate::lexicon::{GestureSpace, HandKey, Lexicon};
+use crate::lexicon::{Gesture, GestureSpace, HandKey, Lexicon};
 use crate::skeleton::Side;
+
+/// A gesture lexeme in the lexicon: as written, then without a Greta `category=` prefix
+/// (`rest=Lap`), then the Greta description's reference (`performative=greet_Ges_R`).
+pub fn resolve_gesture<'a>(
+    lexicon: &'a Lexicon,
+    lexeme: &str,
+    reference: Option<&str>,
+) -> Option<&'a Gesture> {
+    let bare = lexeme.rsplit_once('=').map_or(lexeme, |(_, l)| l);
+    let found = lexicon.gesture(lexeme).or_else(|| lexicon.gesture(bare));
+    found.or_else(|| {
+        let r = reference?;
+        lexicon
+            .gesture(r)
+            .or_else(|| lexicon.gesture(r.rsplit_once('=')?.1))
+    })
+}
 
 /// Spatial extent (SPC ∈ [−1, 1]) scales sector coordinates (pipeline.md §3, Greta's
 /// factors): wider for X, less for Y, least for Z.
@@ -27,15 +44,17 @@ pub(super) fn gesture(
     plan: &mut MotionPlan,
     b: &ScheduledBehaviour,
     spec: &GestureSpec,
-    lexicon: &Lexicon,
-    space: &GestureSpace,
+    ctx: &Targeting,
 ) -> Result<(), String> {
-    let lex = lexicon.gesture(&spec.lexeme).ok_or_else(|| {
-        format!(
-            "gesture lexeme `{}` is not in lexicon `{}`",
-            spec.lexeme, lexicon.name
-        )
-    })?;
+    let lex =
+        resolve_gesture(ctx.lexicon, &spec.lexeme, b.reference.as_deref()).ok_or_else(|| {
+            format!(
+                "gesture lexeme `{}` is not in lexicon `{}`",
+                spec.lexeme, ctx.lexicon.name
+            )
+        })?;
+    let space = ctx.space;
+    let form = ctx.strokes.get(&lex.lexeme);
     let sync = |name: &str| b.sync(name).map(|t| t as f32);
     let names = [
         "start",
@@ -59,14 +78,23 @@ pub(super) fn gesture(
             time,
             value: PartValue::Arm(value),
             expressivity: e,
+            stroke: None,
+            path_key: false,
         };
         let mut keys = vec![key(ready, a.clone()), key(stroke_start, a.clone())];
-        // Repeated strokes go back and forth between the two hand keys.
-        let reps = spec.repetition.max(1);
+        // Repeated strokes go back and forth between the two hand keys; the strokes
+        // proper (toward the end key) draw the lexeme's path, the returns a line.
+        let reps = ctx.expressivity.repetitions(spec.repetition, e.rep);
         let strokes = 2 * reps - 1;
         for i in 1..=strokes {
             let time = stroke_start + (stroke - stroke_start) * i as f32 / strokes as f32;
-            keys.push(key(time, if i % 2 == 1 { z.clone() } else { a.clone() }));
+            let mut k = key(time, if i % 2 == 1 { z.clone() } else { a.clone() });
+            k.stroke = Some(if i % 2 == 1 {
+                form.clone()
+            } else {
+                Default::default()
+            });
+            keys.push(k);
         }
         keys.push(key(stroke_end, z.clone()));
         keys.push(key(relax, z));

@@ -34,6 +34,8 @@ pub(super) fn head(
         time,
         value: PartValue::Head(lex.rotation_radians(value * amount)),
         expressivity: b.expressivity,
+        stroke: None,
+        path_key: false,
     };
     let pattern = &lex.pattern;
     // The pattern's first value, then its remaining values once per repetition, evenly

@@ -1,13 +1,20 @@
 //! Targeting (paper §3.2): scheduled behaviours become per-body-part key targets in the
 //! world: wrist positions from lexicon sectors (scaled by Spatial), hand shapes, palm
-//! orientations, head rotations, each at an absolute time.
+//! orientations, stroke path forms, head, torso, gaze and shoulder rotations, each at an
+//! absolute time. The wrist paths between the keys are built from these tracks by
+//! [`crate::expressivity::WristTrajectory`].
 
 mod arms;
+mod body;
 mod head;
+
+pub use arms::{resolve_gesture, spatial_scale};
+pub use body::TorsoLexicon;
 
 use glam::Vec3;
 
 use crate::bml::{BehaviourKind, Expressivity, ScheduledBehaviour, SourcePos};
+use crate::expressivity::{ExpressivityConfig, PathForm, StrokePaths, WristTrajectory};
 use crate::lexicon::{Fingers, GestureSpace, Lexicon, Palm};
 use crate::skeleton::Side;
 
@@ -19,10 +26,23 @@ pub enum BodyPart {
     LeftArm,
     RightArm,
     Head,
+    Torso,
+    Gaze,
+    Shoulders,
 }
 
+/// Number of body parts (the length of per-part arrays).
+pub const PARTS: usize = 6;
+
 impl BodyPart {
-    pub const ALL: [BodyPart; 3] = [BodyPart::LeftArm, BodyPart::RightArm, BodyPart::Head];
+    pub const ALL: [BodyPart; PARTS] = [
+        BodyPart::LeftArm,
+        BodyPart::RightArm,
+        BodyPart::Head,
+        BodyPart::Torso,
+        BodyPart::Gaze,
+        BodyPart::Shoulders,
+    ];
 
     pub fn arm(side: Side) -> BodyPart {
         match side {
@@ -59,8 +79,15 @@ pub struct HandTarget {
 #[derive(Debug, Clone, PartialEq)]
 pub enum PartValue {
     Arm(ArmTarget),
-    /// Head (tilt, torsion, roll) in radians.
+    /// Head (tilt + chin down, torsion + face left, roll + toward the right shoulder),
+    /// radians.
     Head(Vec3),
+    /// Torso (tilt + forward, torsion + turn left, roll + toward the right), radians.
+    Torso(Vec3),
+    /// Eyes (pitch + down, yaw + left), radians; z unused.
+    Gaze(Vec3),
+    /// Shoulder elevation (left, right), radians; z unused.
+    Shoulders(Vec3),
 }
 
 /// One key of one body part.
@@ -69,6 +96,10 @@ pub struct PartKey {
     pub time: f32,
     pub value: PartValue,
     pub expressivity: Expressivity,
+    /// On an arm key that ends a stroke: the path the stroke draws to get here.
+    pub stroke: Option<PathForm>,
+    /// A key sampled from a wrist path (see [`MotionPlan::add_path_keys`]), not planned.
+    pub path_key: bool,
 }
 
 /// Something the planner could not realise (reported as BML warnings upstream).
@@ -84,7 +115,7 @@ pub struct PlanWarning {
 /// Per-part key tracks, each sorted by time.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct MotionPlan {
-    pub tracks: [Vec<PartKey>; 3],
+    pub tracks: [Vec<PartKey>; PARTS],
     pub warnings: Vec<PlanWarning>,
 }
 
@@ -103,21 +134,30 @@ impl MotionPlan {
     }
 }
 
+/// What targeting reads besides the behaviours.
+#[derive(Debug, Clone, Copy)]
+pub struct Targeting<'a> {
+    pub lexicon: &'a Lexicon,
+    pub torso: &'a TorsoLexicon,
+    pub strokes: &'a StrokePaths,
+    pub space: &'a GestureSpace,
+    pub expressivity: &'a ExpressivityConfig,
+}
+
 /// Plans every animated behaviour of a schedule; others (speech, face…) are skipped here
 /// and reported by the scheduler.
-pub fn plan(
-    behaviours: &[ScheduledBehaviour],
-    lexicon: &Lexicon,
-    space: &GestureSpace,
-) -> MotionPlan {
+pub fn plan(behaviours: &[ScheduledBehaviour], ctx: &Targeting) -> MotionPlan {
     let mut plan = MotionPlan::default();
     let mut ordered: Vec<&ScheduledBehaviour> = behaviours.iter().collect();
     ordered.sort_by(|a, b| a.start().total_cmp(&b.start()));
     for b in ordered {
         let id = format!("{}:{}", b.block, b.id);
         let result = match &b.kind {
-            BehaviourKind::Gesture(g) => arms::gesture(&mut plan, b, g, lexicon, space),
-            BehaviourKind::Head(h) => head::head(&mut plan, b, h, lexicon),
+            BehaviourKind::Gesture(g) => arms::gesture(&mut plan, b, g, ctx),
+            BehaviourKind::Head(h) => head::head(&mut plan, b, h, ctx.lexicon),
+            BehaviourKind::Torso(t) => body::torso(&mut plan, b, &t.lexeme, ctx.torso),
+            BehaviourKind::Shoulder(t) => body::shoulders(&mut plan, b, &t.lexeme, ctx.torso),
+            BehaviourKind::Gaze(g) | BehaviourKind::GazeShift(g) => body::gaze(&mut plan, b, g),
             _ => Ok(()),
         };
         if let Err(text) = result {
@@ -131,6 +171,63 @@ pub fn plan(
     plan
 }
 
+impl MotionPlan {
+    /// Adds path keys to the arm tracks: `rate` keys per second on every moving segment of
+    /// each trajectory, each at the path's position then (the key-posture realisation
+    /// samples the wrist paths into key postures this way). Returns how many it added.
+    pub fn add_path_keys(&mut self, paths: &[Option<WristTrajectory>; 2], rate: f32) -> usize {
+        let mut added = 0;
+        for (side, path) in Side::BOTH.into_iter().zip(paths) {
+            let Some(path) = path else { continue };
+            let track = &mut self.tracks[BodyPart::arm(side).index()];
+            let mut keys = Vec::new();
+            for w in path.key_times().windows(2) {
+                let n = ((w[1] - w[0]) * rate).ceil() as usize;
+                for k in 1..n {
+                    let t = w[0] + (w[1] - w[0]) * k as f32 / n as f32;
+                    if let Some(key) = path_key(track, t, path.at(t)) {
+                        keys.push(key);
+                    }
+                }
+            }
+            added += keys.len();
+            track.extend(keys);
+            track.sort_by(|a, b| a.time.total_cmp(&b.time));
+        }
+        added
+    }
+}
+
+/// A path key at `t`: the wrist on the path, the hand as the nearer hand key of the track.
+fn path_key(track: &[PartKey], t: f32, wrist: Vec3) -> Option<PartKey> {
+    let next = track.partition_point(|k| k.time <= t);
+    let hand = |k: &PartKey| match &k.value {
+        PartValue::Arm(ArmTarget::Hand(h)) => Some(h.clone()),
+        _ => None,
+    };
+    let (prev, after) = (next.checked_sub(1).map(|i| &track[i]), track.get(next));
+    let nearer_first = match (prev, after) {
+        (Some(p), Some(a)) => t - p.time <= a.time - t,
+        _ => true,
+    };
+    let order = if nearer_first {
+        [prev, after]
+    } else {
+        [after, prev]
+    };
+    let (src, h) = order
+        .into_iter()
+        .flatten()
+        .find_map(|k| Some((k, hand(k)?)))?;
+    Some(PartKey {
+        time: t,
+        value: PartValue::Arm(ArmTarget::Hand(HandTarget { wrist, ..h })),
+        expressivity: src.expressivity,
+        stroke: None,
+        path_key: true,
+    })
+}
+
 /// Appends `keys` to a part's track. A new behaviour cuts whatever the track still had
 /// planned from its start on (a retraction interrupted by the next gesture), and starts
 /// from the value the track holds there, so co-articulated gestures flow into each other.
@@ -142,6 +239,8 @@ fn splice(track: &mut Vec<PartKey>, start: f32, keys: Vec<PartKey>, rest: PartVa
         time: start,
         value: held,
         expressivity,
+        stroke: None,
+        path_key: false,
     });
     track.extend(keys);
 }

@@ -1,15 +1,30 @@
 //! Key postures: each gathered keyframe becomes a full-body [`Pose`] (paper §3.4):
-//! analytic head, mass-spring IK for the arms, hand shapes and palm orientation.
+//! analytic torso, shoulders, head and eyes, then mass-spring IK for the arms (on the
+//! torso just posed; on their wrist trajectories when given), hand shapes and palm
+//! orientation.
 
 use glam::{EulerRot, Quat, Vec3};
 
-use super::ik::{ArmChain, IkParams};
+use super::ik::ArmChain;
 use super::Pose;
-use crate::bml::Expressivity;
+use crate::expressivity::{ik_params, WristTrajectory};
 use crate::gather::{Fill, Gathered, Slot};
 use crate::lexicon::{HandRig, HandShape, Lexicon};
-use crate::plan::{ArmTarget, BodyPart, PartValue};
+use crate::plan::{ArmTarget, BodyPart, PartValue, PARTS};
 use crate::skeleton::{JointId, Side, Skeleton};
+
+/// Share of a torso rotation taken by each vertebra (Greta's distribution, pipeline.md §5).
+const SPINE_SHARES: [(&str, f32); 4] = [("vl5", 0.3), ("vl3", 0.3), ("vt12", 0.2), ("vt7", 0.2)];
+
+/// Parts in solving order: the torso first (it carries the arms' base), the arms last.
+const SOLVE_ORDER: [BodyPart; PARTS] = [
+    BodyPart::Torso,
+    BodyPart::Shoulders,
+    BodyPart::Head,
+    BodyPart::Gaze,
+    BodyPart::LeftArm,
+    BodyPart::RightArm,
+];
 
 /// Share of a head rotation taken by each cervical joint (Greta's distribution,
 /// pipeline.md §5); the skull base takes the rest.
@@ -32,8 +47,14 @@ pub struct PostureSolver {
     arms: [Option<(ArmChain, HandRig)>; 2],
     /// (joint, share) of the head rotation, skull base last.
     neck: Vec<(JointId, f32)>,
+    /// (joint, share) of a torso rotation.
+    spine: Vec<(JointId, f32)>,
+    /// Left and right eyeball joints.
+    eyes: [Option<JointId>; 2],
+    /// Left and right sternoclavicular joints (shoulder elevation).
+    clavicles: [Option<JointId>; 2],
     /// Joints each part owns, for slerp filling of deferred parts.
-    part_joints: [Vec<JointId>; 3],
+    part_joints: [Vec<JointId>; PARTS],
 }
 
 /// Key postures with their times, and what solving them cost.
@@ -67,28 +88,50 @@ impl PostureSolver {
                 .collect()
         };
         let head_joints = neck.iter().map(|n| n.0).collect();
+        let spine: Vec<(JointId, f32)> = SPINE_SHARES
+            .iter()
+            .filter_map(|&(name, share)| Some((skel.joint(name)?, share)))
+            .collect();
+        let eyes = Side::BOTH.map(|s| skel.joint_on(s, "eyeball_joint"));
+        let clavicles = Side::BOTH.map(|s| skel.joint_on(s, "sternoclavicular"));
         PostureSolver {
             arms: [arm(Side::Left), arm(Side::Right)],
-            neck,
             part_joints: [
                 side_joints(Side::Left),
                 side_joints(Side::Right),
                 head_joints,
+                spine.iter().map(|s| s.0).collect(),
+                eyes.iter().flatten().copied().collect(),
+                clavicles.iter().flatten().copied().collect(),
             ],
+            neck,
+            spine,
+            eyes,
+            clavicles,
         }
     }
 
     /// Solves every keyframe; parts a lazy gathering deferred are slerped afterwards.
-    pub fn solve(&self, skel: &Skeleton, lexicon: &Lexicon, gathered: &Gathered) -> KeyPostures {
+    /// Arms with a trajectory (indexed by [`Side`]) are solved onto it at the keyframe's
+    /// time, whatever their slot holds.
+    pub fn solve(
+        &self,
+        skel: &Skeleton,
+        lexicon: &Lexicon,
+        gathered: &Gathered,
+        paths: &[Option<WristTrajectory>; 2],
+    ) -> KeyPostures {
         let mut out = KeyPostures::default();
         let mut pose = Pose::rest(skel);
         for side in Side::BOTH {
             self.rest_arm(side, lexicon, &mut pose);
         }
         for frame in &gathered.frames {
-            for part in BodyPart::ALL {
+            for part in SOLVE_ORDER {
                 if let Some(slot) = &frame.parts[part.index()] {
-                    self.apply(skel, lexicon, part, slot, &mut pose, &mut out);
+                    self.apply(
+                        skel, lexicon, part, slot, frame.time, paths, &mut pose, &mut out,
+                    );
                 }
             }
             out.keys.push((frame.time, pose.clone()));
@@ -97,36 +140,57 @@ impl PostureSolver {
         out
     }
 
+    #[allow(clippy::too_many_arguments)]
     fn apply(
         &self,
         skel: &Skeleton,
         lexicon: &Lexicon,
         part: BodyPart,
         slot: &Slot,
+        time: f32,
+        paths: &[Option<WristTrajectory>; 2],
         pose: &mut Pose,
         out: &mut KeyPostures,
     ) {
+        if let BodyPart::LeftArm | BodyPart::RightArm = part {
+            let side = if part == BodyPart::LeftArm {
+                Side::Left
+            } else {
+                Side::Right
+            };
+            let path = paths[side as usize].as_ref().map(|p| p.at(time));
+            self.arm(skel, lexicon, side, slot, path, pose, out);
+            return;
+        }
+        let Some(rot) = rotation_of(&slot.fill) else {
+            return;
+        };
         match part {
-            BodyPart::Head => {
-                let rot = match &slot.fill {
-                    Fill::Key(PartValue::Head(r)) => *r,
-                    Fill::Between {
-                        a: PartValue::Head(a),
-                        b: PartValue::Head(b),
-                        s,
-                    } => a.lerp(*b, *s),
-                    _ => return,
-                };
-                self.head(skel, rot, pose);
+            BodyPart::Head => self.head(skel, rot, pose),
+            BodyPart::Torso => {
+                for &(j, share) in &self.spine {
+                    let r = rot * share;
+                    let q = Quat::from_euler(EulerRot::XYZ, r.x, r.y, r.z);
+                    pose.local[j] = skel.limits[j].clamp(q);
+                }
             }
-            BodyPart::LeftArm | BodyPart::RightArm => {
-                let side = if part == BodyPart::LeftArm {
-                    Side::Left
-                } else {
-                    Side::Right
-                };
-                self.arm(skel, lexicon, side, slot, pose, out);
+            BodyPart::Gaze => {
+                for j in self.eyes.iter().flatten() {
+                    let q = Quat::from_euler(EulerRot::XYZ, rot.x, rot.y, 0.0);
+                    pose.local[*j] = skel.limits[*j].clamp(q);
+                }
             }
+            BodyPart::Shoulders => {
+                // Elevation lifts each clavicle about the forward axis (the arm IK, where
+                // it runs on that arm, re-solves the clavicle from there).
+                for (side, j) in Side::BOTH.into_iter().zip(self.clavicles) {
+                    let Some(j) = j else { continue };
+                    let angle = if side == Side::Left { rot.x } else { rot.y };
+                    let q = Quat::from_rotation_z(side.sign() * angle);
+                    pose.local[j] = skel.limits[j].clamp(q);
+                }
+            }
+            BodyPart::LeftArm | BodyPart::RightArm => {}
         }
     }
 
@@ -151,12 +215,14 @@ impl PostureSolver {
         }
     }
 
+    #[allow(clippy::too_many_arguments)]
     fn arm(
         &self,
         skel: &Skeleton,
         lexicon: &Lexicon,
         side: Side,
         slot: &Slot,
+        path: Option<Vec3>,
         pose: &mut Pose,
         out: &mut KeyPostures,
     ) {
@@ -185,7 +251,7 @@ impl PostureSolver {
             super::fk::joint_world(skel, &rest.local, rest.root, hand.wrist).1
         };
         let wrist = |t: Option<&crate::plan::HandTarget>| t.map_or(rest_wrist, |h| h.wrist);
-        let target = wrist(targets.0).lerp(wrist(targets.1), s);
+        let target = path.unwrap_or_else(|| wrist(targets.0).lerp(wrist(targets.1), s));
         let result = chain.solve(skel, pose, target, &ik_params(&slot.expressivity));
         out.ik_solves += 1;
         if !result.reached {
@@ -267,12 +333,16 @@ fn lerp_shape(a: &HandShape, b: &HandShape, s: f32) -> HandShape {
     }
 }
 
-/// IK settings from a behaviour's expressivity: BML openness in [−1, 1] maps to the
-/// paper's [0, 1].
-fn ik_params(e: &Expressivity) -> IkParams {
-    IkParams {
-        openness: (e.opn + 1.0) * 0.5,
-        power: e.pwr,
-        ..IkParams::default()
+/// The rotation a head, torso, gaze or shoulder slot holds (interpolated when filled).
+fn rotation_of(fill: &Fill) -> Option<Vec3> {
+    let v = |p: &PartValue| match p {
+        PartValue::Head(r) | PartValue::Torso(r) | PartValue::Gaze(r) | PartValue::Shoulders(r) => {
+            Some(*r)
+        }
+        PartValue::Arm(_) => None,
+    };
+    match fill {
+        Fill::Key(p) => v(p),
+        Fill::Between { a, b, s } => Some(v(a)?.lerp(v(b)?, *s)),
     }
 }

@@ -1,0 +1,176 @@
+//! Expressivity settings, from RON (`data/config/expressivity.ron` documents each field).
+
+use std::path::Path;
+
+use serde::Deserialize;
+
+use crate::bml::Expressivity;
+use crate::diag::{from_ron, InputError};
+
+/// How frames are made from key postures (issue 5, item 5).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+pub enum RealizationMode {
+    /// The paper: IK at key postures (gathered keyframes plus path keys sampled from the
+    /// wrist paths), slerp between them.
+    KeyPostures,
+    /// IK at every frame on the TCB wrist path: exact path following.
+    PerFrameIk,
+}
+
+/// An agent's baseline expressivity, added to every behaviour's own values.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Baseline {
+    pub spc: f32,
+    pub tmp: f32,
+    pub fld: f32,
+    pub pwr: f32,
+    pub rep: f32,
+    pub opn: f32,
+    pub ten: f32,
+}
+
+/// Every field is required: a config file states all its choices.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ExpressivityConfig {
+    pub mode: RealizationMode,
+    pub baseline: Baseline,
+    /// Wrist path keys per second in [`RealizationMode::KeyPostures`] (Greta: 10).
+    pub path_keys_per_second: f32,
+    /// Extra stroke repetitions at REP = 1 (REP ≤ 0 adds none).
+    pub max_extra_repetitions: u32,
+}
+
+/// Largest path key rate accepted (keys per second).
+const MAX_PATH_KEYS: f32 = 200.0;
+/// Most extra repetitions accepted.
+const MAX_EXTRA_REPETITIONS: u32 = 10;
+
+impl Default for ExpressivityConfig {
+    fn default() -> Self {
+        Self::builtin()
+    }
+}
+
+impl ExpressivityConfig {
+    /// The built-in settings (`data/config/expressivity.ron`).
+    pub fn builtin() -> ExpressivityConfig {
+        Self::from_ron_str(
+            include_str!("../../data/config/expressivity.ron"),
+            "<builtin expressivity.ron>",
+        )
+        .expect("the built-in expressivity config is valid (checked by tests)")
+    }
+
+    pub fn load(path: &Path) -> Result<ExpressivityConfig, InputError> {
+        let origin = path.display().to_string();
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| InputError::at(&origin, 1, 1, format!("cannot read: {e}")))?;
+        Self::from_ron_str(&text, &origin)
+    }
+
+    /// Parses and range-checks an expressivity config.
+    pub fn from_ron_str(text: &str, origin: &str) -> Result<ExpressivityConfig, InputError> {
+        let cfg: ExpressivityConfig = from_ron(text, origin)?;
+        let bad = |field: &str, msg: String| InputError::near(origin, text, field, msg);
+        let b = cfg.baseline;
+        let named = [
+            ("spc", b.spc),
+            ("tmp", b.tmp),
+            ("fld", b.fld),
+            ("pwr", b.pwr),
+            ("rep", b.rep),
+            ("opn", b.opn),
+            ("ten", b.ten),
+        ];
+        if let Some((name, v)) = named
+            .iter()
+            .find(|(_, v)| !(v.is_finite() && (-1.0..=1.0).contains(v)))
+        {
+            return Err(bad(
+                &format!("{name}:"),
+                format!("baseline {name} is {v}, must lie in [-1, 1]"),
+            ));
+        }
+        let rate = cfg.path_keys_per_second;
+        if !(rate.is_finite() && rate > 0.0 && rate <= MAX_PATH_KEYS) {
+            return Err(bad(
+                "path_keys_per_second",
+                format!("path_keys_per_second must lie in (0, {MAX_PATH_KEYS}]"),
+            ));
+        }
+        if cfg.max_extra_repetitions > MAX_EXTRA_REPETITIONS {
+            return Err(bad(
+                "max_extra_repetitions",
+                format!("max_extra_repetitions must be at most {MAX_EXTRA_REPETITIONS}"),
+            ));
+        }
+        Ok(cfg)
+    }
+
+    /// A behaviour's values plus the baseline, clamped to [−1, 1].
+    pub fn effective(&self, e: Expressivity) -> Expressivity {
+        let b = self.baseline;
+        let add = |v: f32, base: f32| (v + base).clamp(-1.0, 1.0);
+        Expressivity {
+            spc: add(e.spc, b.spc),
+            tmp: add(e.tmp, b.tmp),
+            fld: add(e.fld, b.fld),
+            pwr: add(e.pwr, b.pwr),
+            rep: add(e.rep, b.rep),
+            opn: add(e.opn, b.opn),
+            ten: add(e.ten, b.ten),
+        }
+    }
+
+    /// Stroke repetitions for a BML `repetition` and REP value.
+    pub fn repetitions(&self, repetition: u32, rep: f32) -> u32 {
+        let extra = (rep.clamp(0.0, 1.0) * self.max_extra_repetitions as f32).round() as u32;
+        repetition.max(1) + extra
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const TEXT: &str = include_str!("../../data/config/expressivity.ron");
+
+    #[test]
+    fn builtin_parses_and_bad_values_are_located() {
+        let cfg = ExpressivityConfig::builtin();
+        assert_eq!(
+            cfg.effective(Expressivity::default()),
+            Expressivity::default()
+        );
+        let e = ExpressivityConfig::from_ron_str(&TEXT.replace("pwr: 0.0", "pwr: 3.0"), "e.ron")
+            .unwrap_err();
+        assert!(e.message.contains("pwr") && e.line > 1, "{e}");
+        let e =
+            ExpressivityConfig::from_ron_str(&TEXT.replace("mode:", "mood:"), "e.ron").unwrap_err();
+        assert!(e.line > 1, "{e}");
+        let e = ExpressivityConfig::from_ron_str(
+            &TEXT.replace("path_keys_per_second: 10.0", "path_keys_per_second: NaN"),
+            "e.ron",
+        )
+        .unwrap_err();
+        assert!(e.message.contains("path_keys"), "{e}");
+    }
+
+    #[test]
+    fn baseline_adds_and_repetitions_grow_with_rep() {
+        let mut cfg = ExpressivityConfig::builtin();
+        cfg.baseline.pwr = 0.5;
+        let e = cfg.effective(Expressivity {
+            pwr: 0.8,
+            ..Expressivity::default()
+        });
+        assert_eq!(e.pwr, 1.0);
+        cfg.max_extra_repetitions = 2;
+        assert_eq!(cfg.repetitions(1, -1.0), 1);
+        assert_eq!(cfg.repetitions(1, 0.0), 1);
+        assert_eq!(cfg.repetitions(1, 0.5), 2);
+        assert_eq!(cfg.repetitions(2, 1.0), 4);
+    }
+}

@@ -1,0 +1,400 @@
+//! Stroke path forms (paper §3.2, pipeline.md §2): the wrist goes from key A to key B
+//! along the straight chord plus an offset `F`, each axis of which is the paper's
+//! `f(t) = R·sin(T·π·t + Shift)` (or an interpolated keypoint sequence), with both ends
+//! pinned: `P(t) = A + (B−A)·t + F(t) − (1−t)·F(0) − t·F(1)`.
+//!
+//! Offsets live in the stroke's own frame: *along* the chord, *up* (world up made
+//! perpendicular to the chord) and *side* (toward the hand's own side), in arm lengths.
+//! Paths are evaluated analytically wherever the wrist is asked for, never pre-sampled.
+
+use std::collections::HashMap;
+use std::f32::consts::{FRAC_PI_2, PI};
+use std::path::Path;
+use std::sync::Arc;
+
+use glam::Vec3;
+use serde::Deserialize;
+
+use super::tcb::{hermite, Tcb};
+use crate::diag::{from_ron, InputError};
+use crate::skeleton::Side;
+
+/// Largest offset amplitude accepted, arm lengths.
+const MAX_AMPLITUDE: f32 = 1.0;
+/// Largest frequency (half-cycles over a stroke) or cycle count accepted.
+const MAX_FREQUENCY: f32 = 20.0;
+/// Most keypoints in one path file.
+const MAX_KEYPOINTS: usize = 1000;
+
+/// One axis of the paper's sinus: `R·sin(T·π·t + Shift)`.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Sinus {
+    /// Amplitude, arm lengths.
+    pub r: f32,
+    /// Frequency: half-cycles over the stroke (0: constant, removed by the pinning).
+    pub t: f32,
+    /// Phase, radians.
+    pub shift: f32,
+}
+
+impl Sinus {
+    #[inline]
+    fn at(&self, s: f32) -> f32 {
+        self.r * (self.t * PI * s + self.shift).sin()
+    }
+}
+
+/// The shape of a stroke between its two key positions.
+#[derive(Debug, Clone, PartialEq, Default, Deserialize)]
+pub enum PathForm {
+    /// The straight chord (T = 0).
+    #[default]
+    Line,
+    /// A half-sine bulge of `amplitude` arm lengths, upward.
+    Arc { amplitude: f32 },
+    /// One loop of `radius` above the chord while travelling along it.
+    Circle { radius: f32 },
+    /// `cycles` up-and-down zig-zags of `amplitude` across the chord.
+    Wave { amplitude: f32, cycles: f32 },
+    /// `turns` loops whose radius grows linearly from 0 to `radius`.
+    Spiral { radius: f32, turns: f32 },
+    /// The paper's general form: one sinus per axis (along, up, side).
+    Sinus {
+        along: Sinus,
+        up: Sinus,
+        side: Sinus,
+    },
+    /// Offsets from a keypoint file (`data/paths/*.ron`), interpolated by a Catmull–Rom
+    /// spline at evenly spaced times.
+    Keypoints {
+        file: String,
+        #[serde(skip)]
+        points: Arc<[Vec3]>,
+    },
+}
+
+impl PathForm {
+    /// The three sinuses of an analytic form, and whether the amplitude grows with t.
+    fn sinuses(&self) -> Option<([Sinus; 3], bool)> {
+        let s = |r: f32, t: f32, shift: f32| Sinus { r, t, shift };
+        let zero = Sinus::default();
+        Some(match *self {
+            PathForm::Line => ([zero; 3], false),
+            PathForm::Arc { amplitude } => ([zero, s(amplitude, 1.0, 0.0), zero], false),
+            PathForm::Circle { radius } => (
+                [s(radius, 2.0, 0.0), s(radius, 2.0, -FRAC_PI_2), zero],
+                false,
+            ),
+            PathForm::Wave { amplitude, cycles } => {
+                ([zero, s(amplitude, 2.0 * cycles, 0.0), zero], false)
+            }
+            PathForm::Spiral { radius, turns } => (
+                [
+                    s(radius, 2.0 * turns, 0.0),
+                    s(radius, 2.0 * turns, -FRAC_PI_2),
+                    zero,
+                ],
+                true,
+            ),
+            PathForm::Sinus { along, up, side } => ([along, up, side], false),
+            PathForm::Keypoints { .. } => return None,
+        })
+    }
+
+    /// The unpinned offset F(s), arm lengths, in the stroke frame (along, up, side).
+    fn raw(&self, s: f32) -> Vec3 {
+        match (self.sinuses(), self) {
+            (Some(([a, u, w], grow)), _) => {
+                let f = Vec3::new(a.at(s), u.at(s), w.at(s));
+                if grow {
+                    f * s
+                } else {
+                    f
+                }
+            }
+            (None, PathForm::Keypoints { points, .. }) => catmull_rom(points, s),
+            (None, _) => Vec3::ZERO,
+        }
+    }
+
+    /// The pinned offset in arm lengths (stroke frame) at `s`: zero at both ends.
+    pub fn offset(&self, s: f32) -> Vec3 {
+        self.raw(s) - self.raw(0.0) * (1.0 - s) - self.raw(1.0) * s
+    }
+
+    /// The world offset of this form at `s` on the stroke from `a` to `b` of the hand on
+    /// `side`, for a gesture space of `unit` metres per arm length.
+    pub fn world_offset(&self, s: f32, a: Vec3, b: Vec3, side: Side, unit: f32) -> Vec3 {
+        if *self == PathForm::Line {
+            return Vec3::ZERO;
+        }
+        let (along, up, toward) = stroke_frame(a, b, side);
+        let o = self.offset(s) * unit;
+        along * o.x + up * o.y + toward * o.z
+    }
+
+    /// Amplitudes and frequencies finite and in range.
+    fn check(&self) -> Result<(), String> {
+        let amp_ok = |v: f32| v.is_finite() && v.abs() <= MAX_AMPLITUDE;
+        let freq_ok = |v: f32| v.is_finite() && (0.0..=MAX_FREQUENCY).contains(&v);
+        let ok = match self {
+            PathForm::Line | PathForm::Keypoints { .. } => true,
+            PathForm::Arc { amplitude } => amp_ok(*amplitude),
+            PathForm::Circle { radius } => amp_ok(*radius),
+            PathForm::Wave { amplitude, cycles } => amp_ok(*amplitude) && freq_ok(*cycles),
+            PathForm::Spiral { radius, turns } => amp_ok(*radius) && freq_ok(*turns),
+            PathForm::Sinus { along, up, side } => [along, up, side]
+                .iter()
+                .all(|s| amp_ok(s.r) && freq_ok(s.t.abs()) && s.shift.is_finite()),
+        };
+        if ok {
+            Ok(())
+        } else {
+            Err(format!(
+                "amplitudes must be finite within ±{MAX_AMPLITUDE} arm lengths and frequencies within 0..={MAX_FREQUENCY}"
+            ))
+        }
+    }
+}
+
+/// Evenly spaced `points` at `s` in [0, 1] by a Catmull–Rom spline (zero end tangents,
+/// as [`super::TcbSpline`]), without allocating.
+fn catmull_rom(points: &[Vec3], s: f32) -> Vec3 {
+    let n = points.len();
+    if n < 2 {
+        return points.first().copied().unwrap_or(Vec3::ZERO);
+    }
+    let x = s.clamp(0.0, 1.0) * (n - 1) as f32;
+    let i = (x.floor() as usize).min(n - 2);
+    let tangent = |k: usize| {
+        if k == 0 || k == n - 1 {
+            Vec3::ZERO
+        } else {
+            Tcb::default()
+                .tangents(points[k - 1], points[k], points[k + 1])
+                .1
+        }
+    };
+    hermite(
+        points[i],
+        points[i + 1],
+        tangent(i),
+        tangent(i + 1),
+        x - i as f32,
+    )
+}
+
+/// The stroke frame: along the chord, up (world up orthogonalised; forward when the chord
+/// is vertical), and toward the hand's side.
+fn stroke_frame(a: Vec3, b: Vec3, side: Side) -> (Vec3, Vec3, Vec3) {
+    let along = (b - a).try_normalize().unwrap_or(Vec3::X * side.sign());
+    let pick = if along.y.abs() > 0.95 {
+        Vec3::Z
+    } else {
+        Vec3::Y
+    };
+    let up = (pick - along * along.dot(pick)).normalize();
+    let mut toward = along.cross(up);
+    if toward.x * side.sign() < 0.0 {
+        toward = -toward;
+    }
+    (along, up, toward)
+}
+
+/// A keypoint path file: offsets in arm lengths (along, up, side) at evenly spaced times.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct KeypointFile {
+    points: Vec<(f32, f32, f32)>,
+}
+
+/// Parses a keypoint path file (`data/paths/figure8.ron` shows the format).
+pub fn keypoints_from_ron(text: &str, origin: &str) -> Result<Arc<[Vec3]>, InputError> {
+    let file: KeypointFile = from_ron(text, origin)?;
+    let bad = |m: &str| InputError::near(origin, text, "points", m.to_string());
+    if file.points.len() < 2 || file.points.len() > MAX_KEYPOINTS {
+        return Err(bad(&format!(
+            "a keypoint path needs 2..={MAX_KEYPOINTS} points"
+        )));
+    }
+    let points: Vec<Vec3> = file
+        .points
+        .iter()
+        .map(|&(x, y, z)| Vec3::new(x, y, z))
+        .collect();
+    if points
+        .iter()
+        .any(|p| !p.is_finite() || p.abs().max_element() > MAX_AMPLITUDE)
+    {
+        return Err(bad(&format!(
+            "keypoints must be finite within ±{MAX_AMPLITUDE} arm lengths"
+        )));
+    }
+    Ok(points.into())
+}
+
+/// Which lexemes stroke along which path (`data/paths/strokes.ron`); unlisted: a line.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct StrokePaths {
+    forms: HashMap<String, PathForm>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct StrokeFile {
+    strokes: HashMap<String, PathForm>,
+}
+
+/// Keypoint files built into the binary, by the name `strokes.ron` gives them.
+const BUILTIN_KEYPOINTS: [(&str, &str); 1] =
+    [("figure8.ron", include_str!("../../data/paths/figure8.ron"))];
+
+impl StrokePaths {
+    /// The built-in table (`data/paths/strokes.ron`).
+    pub fn builtin() -> StrokePaths {
+        let text = include_str!("../../data/paths/strokes.ron");
+        Self::from_ron_str(text, "<builtin strokes.ron>", |name| {
+            BUILTIN_KEYPOINTS
+                .iter()
+                .find(|(n, _)| *n == name)
+                .map(|(n, t)| (format!("<builtin {n}>"), t.to_string()))
+                .ok_or_else(|| format!("no built-in keypoint file `{name}`"))
+        })
+        .expect("the built-in stroke paths are valid (checked by tests)")
+    }
+
+    /// Reads a stroke table; keypoint files are read relative to its folder.
+    pub fn load(path: &Path) -> Result<StrokePaths, InputError> {
+        let origin = path.display().to_string();
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| InputError::at(&origin, 1, 1, format!("cannot read: {e}")))?;
+        let dir = path.parent().unwrap_or(Path::new("."));
+        Self::from_ron_str(&text, &origin, |name| {
+            let p = dir.join(name);
+            std::fs::read_to_string(&p)
+                .map(|t| (p.display().to_string(), t))
+                .map_err(|e| format!("cannot read {}: {e}", p.display()))
+        })
+    }
+
+    /// Parses a stroke table; `read(name)` gives `(origin, text)` of a keypoint file.
+    pub fn from_ron_str(
+        text: &str,
+        origin: &str,
+        read: impl Fn(&str) -> Result<(String, String), String>,
+    ) -> Result<StrokePaths, InputError> {
+        let file: StrokeFile = from_ron(text, origin)?;
+        let mut forms = HashMap::new();
+        for (lexeme, mut form) in file.strokes {
+            let token = format!("\"{lexeme}\"");
+            form.check()
+                .map_err(|m| InputError::near(origin, text, &token, format!("{lexeme}: {m}")))?;
+            if let PathForm::Keypoints { file, points } = &mut form {
+                let (o, t) = read(file).map_err(|m| {
+                    InputError::near(origin, text, &token, format!("{lexeme}: {m}"))
+                })?;
+                *points = keypoints_from_ron(&t, &o)?;
+            }
+            forms.insert(lexeme.to_ascii_uppercase(), form);
+        }
+        Ok(StrokePaths { forms })
+    }
+
+    /// The stroke path of a lexeme (case-insensitive); a line when unlisted.
+    pub fn get(&self, lexeme: &str) -> PathForm {
+        self.forms
+            .get(&lexeme.to_ascii_uppercase())
+            .cloned()
+            .unwrap_or_default()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const FORMS: [PathForm; 5] = [
+        PathForm::Line,
+        PathForm::Arc { amplitude: 0.1 },
+        PathForm::Circle { radius: 0.1 },
+        PathForm::Wave {
+            amplitude: 0.05,
+            cycles: 2.0,
+        },
+        PathForm::Spiral {
+            radius: 0.1,
+            turns: 2.0,
+        },
+    ];
+
+    #[test]
+    fn every_form_pins_both_ends() {
+        let builtin = StrokePaths::builtin();
+        let mut forms = FORMS.to_vec();
+        forms.push(builtin.get("FIGURE8"));
+        assert!(
+            matches!(forms.last(), Some(PathForm::Keypoints { points, .. }) if points.len() > 2)
+        );
+        for f in &forms {
+            assert!(f.offset(0.0).length() < 1e-6, "{f:?}");
+            assert!(f.offset(1.0).length() < 1e-6, "{f:?}");
+        }
+    }
+
+    #[test]
+    fn forms_have_their_closed_shapes() {
+        // Arc: R·sin(π·t) upward; circle: a loop of height 2R at mid-stroke, back on the
+        // chord; wave: zero crossings at every half cycle.
+        let arc = PathForm::Arc { amplitude: 0.1 };
+        assert!((arc.offset(0.5) - Vec3::new(0.0, 0.1, 0.0)).length() < 1e-6);
+        assert!((arc.offset(0.25).y - 0.1 * (PI / 4.0).sin()).abs() < 1e-6);
+        let circle = PathForm::Circle { radius: 0.1 };
+        assert!((circle.offset(0.5).y - 0.2).abs() < 1e-6);
+        assert!((circle.offset(0.25) - Vec3::new(0.1, 0.1, 0.0)).length() < 1e-6);
+        let wave = PathForm::Wave {
+            amplitude: 0.05,
+            cycles: 2.0,
+        };
+        for s in [0.25, 0.5, 0.75] {
+            assert!(wave.offset(s).length() < 1e-6, "{s}");
+        }
+        assert!((wave.offset(0.125).y - 0.05).abs() < 1e-6);
+        // Spiral loops grow: the second turn reaches higher than the first.
+        let spiral = PathForm::Spiral {
+            radius: 0.1,
+            turns: 2.0,
+        };
+        assert!(spiral.offset(0.75).y > spiral.offset(0.25).y);
+        // Line has no offset; world offsets turn with the chord.
+        let (a, b) = (Vec3::ZERO, Vec3::new(0.0, 0.0, 0.3));
+        assert_eq!(
+            PathForm::Line.world_offset(0.5, a, b, Side::Left, 0.6),
+            Vec3::ZERO
+        );
+        let o = arc.world_offset(0.5, a, b, Side::Left, 0.6);
+        assert!((o - Vec3::new(0.0, 0.06, 0.0)).length() < 1e-6, "{o}");
+    }
+
+    #[test]
+    fn bad_path_files_are_located() {
+        let none = |_: &str| Err::<(String, String), _>("none".to_string());
+        let e =
+            StrokePaths::from_ron_str("(strokes: {\n \"X\": Arc(amplitude: 5.0)})", "s.ron", none)
+                .unwrap_err();
+        assert_eq!((e.line, e.origin.as_str()), (2, "s.ron"));
+        let e = StrokePaths::from_ron_str("(strokes: {\n \"X\": Arc(amp: 0.1)})", "s.ron", none)
+            .unwrap_err();
+        assert_eq!(e.line, 2, "{e}");
+        let e = keypoints_from_ron("(points: [(0, 0, 0),\n (NaN, 0, 0)])", "k.ron").unwrap_err();
+        assert!(e.message.contains("finite"), "{e}");
+        assert!(keypoints_from_ron("(points: [(0, 0, 0)])", "k.ron").is_err());
+        let e = StrokePaths::from_ron_str(
+            "(strokes: {\"X\": Keypoints(file: \"missing.ron\")})",
+            "s.ron",
+            none,
+        )
+        .unwrap_err();
+        assert!(e.message.contains("none"), "{e}");
+    }
+}

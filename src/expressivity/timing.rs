@@ -1,0 +1,91 @@
+//! Phase durations from the lexicon's real distances (pipeline.md §1): Fitts' law on the
+//! wrist travel of each phase, in arm lengths, with Temporal extent and Power; stroke
+//! repetitions include the extra ones Repetition asks for. Other behaviours keep
+//! [`DefaultTiming`].
+
+use glam::Vec3;
+
+use super::ExpressivityConfig;
+use crate::bml::{Behaviour, BehaviourKind, DefaultTiming, PhaseDurations, TimingModel};
+use crate::lexicon::{HandKey, Lexicon};
+use crate::plan::{resolve_gesture, spatial_scale};
+
+/// Fitts' law lower bound on distance, arm lengths (Greta).
+const MIN_DISTANCE: f32 = 0.1;
+/// Extra distance when the hand shape changes during a phase, arm lengths (Greta).
+const SHAPE_CHANGE: f32 = 0.2;
+/// Stroke hold as a fraction of the stroke movement (Greta).
+const STROKE_HOLD: f64 = 0.5;
+/// Hand shape of an arm at rest.
+const REST_SHAPE: &str = "relaxed";
+
+/// Movement time of one phase (Greta's form of Fitts' law).
+pub fn fitts_movement_time(distance: f32, tmp: f32, pwr: f32) -> f64 {
+    let d = f64::from(distance.max(MIN_DISTANCE));
+    let (tmp, pwr) = (f64::from(tmp), f64::from(pwr));
+    0.09 + (0.2 + 1.6 * (1.0 - tmp)) * (1.0 - 0.3 * pwr) * 0.3 * (1.0 + d).log2()
+}
+
+/// Lexicon-aware timing.
+#[derive(Debug, Clone, Copy)]
+pub struct ExpressiveTiming<'a> {
+    pub lexicon: &'a Lexicon,
+    pub config: &'a ExpressivityConfig,
+    /// The wrist at rest in sector coordinates (arm lengths, own side positive).
+    pub rest: Vec3,
+}
+
+impl ExpressiveTiming<'_> {
+    fn gesture(&self, b: &Behaviour, lexeme: &str, repetition: u32) -> Option<PhaseDurations> {
+        let lex = resolve_gesture(self.lexicon, lexeme, b.reference.as_deref())?;
+        let e = b.expressivity;
+        let at = |k: &HandKey| spatial_scale(k.arm_lengths(), e.spc);
+        let (a, z) = (at(&lex.stroke_start), at(&lex.stroke_end));
+        let shape = |from: &str, to: &str| if from == to { 0.0 } else { SHAPE_CHANGE };
+        let prep = (a - self.rest).length() + shape(REST_SHAPE, &lex.stroke_start.shape);
+        let stroke = (z - a).length() + shape(&lex.stroke_start.shape, &lex.stroke_end.shape);
+        let back = (self.rest - z).length() + shape(&lex.stroke_end.shape, REST_SHAPE);
+        // Preparation and retraction move with halved dynamics (Greta).
+        let transit = |d| fitts_movement_time(d, e.tmp / 2.0, e.pwr / 2.0);
+        let stroke_time = fitts_movement_time(stroke, e.tmp, e.pwr);
+        let hold = STROKE_HOLD * stroke_time;
+        let reps = self.config.repetitions(repetition, e.rep);
+        let repeats = f64::from(reps - 1) * (stroke_time + hold);
+        Some(vec![
+            transit(prep),
+            0.0,
+            stroke_time,
+            hold + repeats,
+            0.0,
+            transit(back),
+        ])
+    }
+}
+
+impl TimingModel for ExpressiveTiming<'_> {
+    fn phase_durations(&self, b: &Behaviour) -> PhaseDurations {
+        match &b.kind {
+            BehaviourKind::Gesture(g) => self.gesture(b, &g.lexeme, g.repetition),
+            _ => None,
+        }
+        .unwrap_or_else(|| DefaultTiming.phase_durations(b))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn fitts_is_slower_for_longer_and_faster_for_tmp_and_pwr() {
+        let base = fitts_movement_time(1.0, 0.0, 0.0);
+        assert!((base - (0.09 + 1.8 * 0.3)).abs() < 1e-9);
+        assert!(fitts_movement_time(2.0, 0.0, 0.0) > base);
+        assert!(fitts_movement_time(1.0, 1.0, 0.0) < base);
+        assert!(fitts_movement_time(1.0, 0.0, 1.0) < base);
+        assert_eq!(
+            fitts_movement_time(0.0, 0.0, 0.0),
+            fitts_movement_time(MIN_DISTANCE, 0.0, 0.0)
+        );
+    }
+}
