@@ -13,9 +13,6 @@ use crate::lexicon::{HandRig, HandShape, Lexicon};
 use crate::plan::{ArmTarget, BodyPart, PartValue, PARTS};
 use crate::skeleton::{JointId, Side, Skeleton};
 
-/// Share of a torso rotation taken by each vertebra (Greta's distribution, pipeline.md §5).
-const SPINE_SHARES: [(&str, f32); 4] = [("vl5", 0.3), ("vl3", 0.3), ("vt12", 0.2), ("vt7", 0.2)];
-
 /// Parts in solving order: the torso first (it carries the arms' base), the arms last.
 const SOLVE_ORDER: [BodyPart; PARTS] = [
     BodyPart::Torso,
@@ -26,18 +23,6 @@ const SOLVE_ORDER: [BodyPart; PARTS] = [
     BodyPart::RightArm,
 ];
 
-/// Share of a head rotation taken by each cervical joint (Greta's distribution,
-/// pipeline.md §5); the skull base takes the rest.
-const NECK_SHARES: [(&str, f32); 7] = [
-    ("vc7", 0.2),
-    ("vc6", 0.1),
-    ("vc5", 0.1),
-    ("vc4", 0.2),
-    ("vc3", 0.1),
-    ("vc2", 0.1),
-    ("vc1", 0.1),
-];
-
 /// Hand shape an arm at rest takes (falls back to a flat hand).
 const REST_SHAPE: &str = "relaxed";
 
@@ -45,10 +30,6 @@ const REST_SHAPE: &str = "relaxed";
 #[derive(Debug, Clone)]
 pub struct PostureSolver {
     arms: [Option<(ArmChain, HandRig)>; 2],
-    /// (joint, share) of the head rotation, skull base last.
-    neck: Vec<(JointId, f32)>,
-    /// (joint, share) of a torso rotation.
-    spine: Vec<(JointId, f32)>,
     /// Left and right eyeball joints.
     eyes: [Option<JointId>; 2],
     /// Left and right sternoclavicular joints (shoulder elevation).
@@ -72,14 +53,6 @@ pub struct KeyPostures {
 impl PostureSolver {
     pub fn new(skel: &Skeleton) -> PostureSolver {
         let arm = |side| Some((ArmChain::new(skel, side)?, HandRig::new(skel, side)?));
-        let mut neck: Vec<(JointId, f32)> = NECK_SHARES
-            .iter()
-            .filter_map(|&(name, share)| Some((skel.joint(name)?, share)))
-            .collect();
-        if let Some(skull) = skel.joint("skullbase") {
-            let taken: f32 = neck.iter().map(|n| n.1).sum();
-            neck.push((skull, 1.0 - taken));
-        }
         let side_joints = |side: Side| -> Vec<JointId> {
             (0..skel.len())
                 .filter(|&j| {
@@ -87,10 +60,10 @@ impl PostureSolver {
                 })
                 .collect()
         };
-        let head_joints = neck.iter().map(|n| n.0).collect();
-        let spine: Vec<(JointId, f32)> = SPINE_SHARES
+        let head_joints = super::head::neck(skel).iter().map(|n| n.0).collect();
+        let spine = super::torso::TORSO_SHARES
             .iter()
-            .filter_map(|&(name, share)| Some((skel.joint(name)?, share)))
+            .filter_map(|&(name, _)| skel.joint(name))
             .collect();
         let eyes = Side::BOTH.map(|s| skel.joint_on(s, "eyeball_joint"));
         let clavicles = Side::BOTH.map(|s| skel.joint_on(s, "sternoclavicular"));
@@ -100,12 +73,10 @@ impl PostureSolver {
                 side_joints(Side::Left),
                 side_joints(Side::Right),
                 head_joints,
-                spine.iter().map(|s| s.0).collect(),
+                spine,
                 eyes.iter().flatten().copied().collect(),
                 clavicles.iter().flatten().copied().collect(),
             ],
-            neck,
-            spine,
             eyes,
             clavicles,
         }
@@ -165,14 +136,13 @@ impl PostureSolver {
         let Some(rot) = rotation_of(&slot.fill) else {
             return;
         };
+        let q = Quat::from_euler(EulerRot::XYZ, rot.x, rot.y, rot.z);
         match part {
-            BodyPart::Head => self.head(skel, rot, pose),
+            BodyPart::Head => {
+                super::head::set_head(skel, pose, q);
+            }
             BodyPart::Torso => {
-                for &(j, share) in &self.spine {
-                    let r = rot * share;
-                    let q = Quat::from_euler(EulerRot::XYZ, r.x, r.y, r.z);
-                    pose.local[j] = skel.limits[j].clamp(q);
-                }
+                super::torso::set_torso(skel, pose, q);
             }
             BodyPart::Gaze => {
                 for j in self.eyes.iter().flatten() {
@@ -191,15 +161,6 @@ impl PostureSolver {
                 }
             }
             BodyPart::LeftArm | BodyPart::RightArm => {}
-        }
-    }
-
-    /// Spreads (tilt, torsion, roll) over the neck within each joint's limits.
-    fn head(&self, skel: &Skeleton, rot: Vec3, pose: &mut Pose) {
-        for &(j, share) in &self.neck {
-            let r = rot * share;
-            let q = Quat::from_euler(EulerRot::XYZ, r.x, r.y, r.z);
-            pose.local[j] = skel.limits[j].clamp(q);
         }
     }
 
