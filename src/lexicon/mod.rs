@@ -3,6 +3,7 @@
 //!
 //! A lexicon is data (`data/lexicon/*.ron`); the built-in one is compiled into the binary.
 
+pub mod greta;
 mod hand;
 mod ron_file;
 mod sector;

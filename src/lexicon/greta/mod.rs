@@ -1,0 +1,246 @@
+//! Greta lexicon import: Greta's `gestuary*.xml` with its companion files (`HandShape.xml`,
+//! `RestPose.xml`, `HeadGestures.xml` + `HeadIntervals.xml`, `TorsoGestures.xml` +
+//! `TorsoIntervals.xml`) become a gestus [`Lexicon`] and [`TorsoLexicon`], so Greta BML
+//! plays with Greta's gestures. The formats are read from their published data files
+//! (facts only). Whatever the importer cannot represent is listed in
+//! [`GretaImport::notes`], with the file position it came from; nothing is dropped silently.
+//! Malformed XML is an [`InputError`] at its line and column.
+
+mod gestuary;
+mod moves;
+mod shapes;
+
+use std::collections::HashMap;
+use std::fmt;
+use std::path::Path;
+
+use roxmltree::{Document, Node};
+
+use super::Lexicon;
+use crate::diag::{line_col, InputError};
+use crate::plan::TorsoLexicon;
+use crate::skeleton::Skeleton;
+
+/// One thing the importer could not map (or mapped approximately).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ImportNote {
+    pub origin: String,
+    pub line: u32,
+    pub column: u32,
+    /// The gesture, shape or movement concerned.
+    pub item: String,
+    pub text: String,
+}
+
+impl fmt::Display for ImportNote {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(
+            f,
+            "{}:{}:{}: {}: {}",
+            self.origin, self.line, self.column, self.item, self.text
+        )
+    }
+}
+
+/// The imported lexicons and what did not map.
+#[derive(Debug, Clone)]
+pub struct GretaImport {
+    pub lexicon: Lexicon,
+    pub torso: TorsoLexicon,
+    pub notes: Vec<ImportNote>,
+}
+
+/// One source file: its name (for messages) and text.
+#[derive(Debug, Clone)]
+pub struct Source {
+    pub origin: String,
+    pub text: String,
+}
+
+/// The Greta files to import; only the gestuary is required.
+#[derive(Debug, Clone)]
+pub struct GretaSources {
+    pub gestuary: Source,
+    pub hand_shapes: Option<Source>,
+    pub rest_poses: Option<Source>,
+    pub head_gestures: Option<Source>,
+    pub head_intervals: Option<Source>,
+    pub torso_gestures: Option<Source>,
+    pub torso_intervals: Option<Source>,
+}
+
+impl GretaSources {
+    /// The gestuary at `path` and whichever companion files sit in its folder under
+    /// their Greta names.
+    pub fn from_dir_of(path: &Path) -> Result<GretaSources, InputError> {
+        let read = |p: &Path| -> Result<Source, InputError> {
+            let origin = p.display().to_string();
+            let text = std::fs::read_to_string(p)
+                .map_err(|e| InputError::at(&origin, 1, 1, format!("cannot read: {e}")))?;
+            Ok(Source { origin, text })
+        };
+        let dir = path.parent().unwrap_or(Path::new("."));
+        let companion = |name: &str| -> Result<Option<Source>, InputError> {
+            let p = dir.join(name);
+            if p.exists() {
+                read(&p).map(Some)
+            } else {
+                Ok(None)
+            }
+        };
+        Ok(GretaSources {
+            gestuary: read(path)?,
+            hand_shapes: companion("HandShape.xml")?,
+            rest_poses: companion("RestPose.xml")?,
+            head_gestures: companion("HeadGestures.xml")?,
+            head_intervals: companion("HeadIntervals.xml")?,
+            torso_gestures: companion("TorsoGestures.xml")?,
+            torso_intervals: companion("TorsoIntervals.xml")?,
+        })
+    }
+}
+
+/// Imports a Greta gestuary (and its companions) for the body `skel` (rest poses are
+/// joint angles, turned into wrist positions on this body).
+pub fn import(src: &GretaSources, skel: &Skeleton) -> Result<GretaImport, InputError> {
+    let mut notes = Notes::default();
+    let shapes = match &src.hand_shapes {
+        Some(s) => shapes::hand_shapes(&parse(s)?, &mut notes.at(s))?,
+        None => {
+            notes
+                .at(&src.gestuary)
+                .file("HandShape.xml absent: every hand shape is a flat hand");
+            HashMap::new()
+        }
+    };
+    let mut shapes = shapes::ShapeTable::new(shapes);
+    let mut gestures = gestuary::gestures(
+        &parse(&src.gestuary)?,
+        &mut shapes,
+        &mut notes.at(&src.gestuary),
+    )?;
+    if let Some(s) = &src.rest_poses {
+        gestuary::rest_poses(
+            &parse(s)?,
+            skel,
+            &mut shapes,
+            &mut gestures,
+            &mut notes.at(s),
+        )?;
+    }
+    let intervals = |s: &Option<Source>| -> Result<Option<moves::Intervals>, InputError> {
+        match s {
+            Some(s) => Ok(Some(moves::intervals(&parse(s)?)?)),
+            None => Ok(None),
+        }
+    };
+    let head_iv = intervals(&src.head_intervals)?.unwrap_or(moves::Intervals::HEAD);
+    let torso_iv = intervals(&src.torso_intervals)?.unwrap_or(moves::Intervals::TORSO);
+    let heads = match &src.head_gestures {
+        Some(s) => moves::heads(&parse(s)?, head_iv, &mut notes.at(s))?,
+        None => HashMap::new(),
+    };
+    let torso = match &src.torso_gestures {
+        Some(s) => moves::torso(&parse(s)?, torso_iv, &mut notes.at(s))?,
+        None => TorsoLexicon::default(),
+    };
+    let name = Path::new(&src.gestuary.origin)
+        .file_stem()
+        .map_or("greta".into(), |s| s.to_string_lossy().into_owned());
+    let lexicon = Lexicon {
+        name,
+        shapes: shapes.into_used(),
+        gestures,
+        heads,
+    };
+    Ok(GretaImport {
+        lexicon,
+        torso,
+        notes: notes.list,
+    })
+}
+
+/// Parses XML, locating syntax errors.
+fn parse(src: &Source) -> Result<ParsedDoc<'_>, InputError> {
+    let doc = Document::parse(&src.text).map_err(|e| {
+        let p = e.pos();
+        InputError::at(&src.origin, p.row, p.col, e.to_string())
+    })?;
+    Ok(ParsedDoc { doc, src })
+}
+
+/// A parsed document and its source, for positions.
+struct ParsedDoc<'a> {
+    doc: Document<'a>,
+    src: &'a Source,
+}
+
+impl ParsedDoc<'_> {
+    /// An input error at `node`.
+    fn error(&self, node: Node, msg: impl Into<String>) -> InputError {
+        let (line, col) = line_col(&self.src.text, node.range().start);
+        InputError::at(&self.src.origin, line, col, msg)
+    }
+}
+
+/// Collected notes.
+#[derive(Default)]
+struct Notes {
+    list: Vec<ImportNote>,
+}
+
+impl Notes {
+    fn at<'a>(&'a mut self, src: &'a Source) -> FileNotes<'a> {
+        FileNotes { notes: self, src }
+    }
+}
+
+/// Notes about one source file.
+struct FileNotes<'a> {
+    notes: &'a mut Notes,
+    src: &'a Source,
+}
+
+impl FileNotes<'_> {
+    /// A note about `item` at `node`.
+    fn note(&mut self, node: Node, item: &str, text: impl Into<String>) {
+        let (line, column) = line_col(&self.src.text, node.range().start);
+        self.notes.list.push(ImportNote {
+            origin: self.src.origin.clone(),
+            line,
+            column,
+            item: item.to_string(),
+            text: text.into(),
+        });
+    }
+
+    /// A note about the whole file.
+    fn file(&mut self, text: impl Into<String>) {
+        self.notes.list.push(ImportNote {
+            origin: self.src.origin.clone(),
+            line: 1,
+            column: 1,
+            item: "(file)".into(),
+            text: text.into(),
+        });
+    }
+}
+
+/// A finite number attribute (absent: `default`).
+fn number(doc: &ParsedDoc, node: Node, attr: &str, default: f32) -> Result<f32, InputError> {
+    match node.attribute(attr) {
+        None => Ok(default),
+        Some(v) => v
+            .trim()
+            .parse::<f32>()
+            .ok()
+            .filter(|x| x.is_finite())
+            .ok_or_else(|| doc.error(node, format!("{attr}=\"{v}\" is not a finite number"))),
+    }
+}
+
+/// Child elements named `name`.
+fn children<'a, 'i>(node: Node<'a, 'i>, name: &'a str) -> impl Iterator<Item = Node<'a, 'i>> + 'a {
+    node.children()
+        .filter(move |c| c.is_element() && c.tag_name().name() == name)
+}
