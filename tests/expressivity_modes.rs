@@ -1,0 +1,130 @@
+//! The two realisation modes and gathering, seen from outside: per-frame IK follows the
+//! TCB wrist path exactly, key postures approximate it; lazy gathering fills fewer body
+//! parts than complex, and the priorities in the gathering RON decide which.
+
+use gestus::bml;
+use gestus::expressivity::RealizationMode;
+use gestus::gather::{GatherConfig, Mode};
+use gestus::plan::BodyPart;
+use gestus::realize::{realize, Assets, Realization};
+use gestus::skeleton::Skeleton;
+
+const SCENE: &str = r#"<bml xmlns="http://www.mindmakers.org/projects/BML" id="b">
+  <gesture id="g1" lexeme="WAVE" start="0.2"/>
+  <gesture id="g2" lexeme="BIG" start="g1:end">
+    <description priority="1" type="gretabml"><PWR.value>0.8</PWR.value><FLD.value>0.6</FLD.value></description>
+  </gesture>
+  <head id="h1" lexeme="NOD" start="0.5" repetition="2"/>
+  <torso id="t1" lexeme="BodyLean" start="g2:start"/>
+  <gaze id="z1" target="listener" offsetDirection="LEFT" offsetAngle="15" start="1.0" end="2.0"/>
+</bml>"#;
+
+fn run(mode: RealizationMode, gathering: GatherConfig) -> Realization {
+    run_with(
+        mode,
+        gathering,
+        Assets::builtin().expressivity.path_keys_per_second,
+    )
+}
+
+fn run_with(mode: RealizationMode, gathering: GatherConfig, path_keys: f32) -> Realization {
+    let doc = bml::parse(SCENE, "scene.xml").unwrap();
+    let mut assets = Assets::builtin();
+    assets.expressivity.mode = mode;
+    assets.expressivity.path_keys_per_second = path_keys;
+    assets.gathering = gathering;
+    let r = realize(&doc, &assets, 25.0).unwrap();
+    assert!(r.plan_warnings.is_empty(), "{:?}", r.plan_warnings);
+    r
+}
+
+/// Largest distance (m) between the right wrist and its trajectory over the frames
+/// inside the trajectory's span.
+fn path_deviation(r: &Realization) -> f32 {
+    let skel = Skeleton::default_body();
+    let wrist = skel.joint("r_wrist").unwrap();
+    let path = r.paths[1].as_ref().unwrap();
+    let (t0, t1) = path.span();
+    (0..r.recording.frames())
+        .filter(|&f| (t0..=t1).contains(&r.recording.time(f)))
+        .map(|f| (r.recording.world_at(f)[wrist] - path.at(r.recording.time(f))).length())
+        .fold(0.0, f32::max)
+}
+
+#[test]
+fn per_frame_ik_follows_the_path_and_key_postures_approximate_it() {
+    let exact = run(RealizationMode::PerFrameIk, GatherConfig::builtin());
+    let keyed = run(RealizationMode::KeyPostures, GatherConfig::builtin());
+    let (de, dk) = (path_deviation(&exact), path_deviation(&keyed));
+    eprintln!(
+        "wrist off the path: per-frame IK {:.2} mm ({} solves), key postures {:.2} mm ({} path keys, {} key postures)",
+        de * 1e3,
+        exact.follow.ik_solves,
+        dk * 1e3,
+        keyed.path_keys,
+        keyed.postures.keys.len()
+    );
+    assert_eq!(exact.follow.unreached, 0);
+    assert!(de < 2e-3, "per-frame IK is {de} m off its path");
+    assert!(keyed.path_keys > 0 && exact.path_keys == 0);
+    assert!(
+        dk > de,
+        "slerping between key postures cuts corners: {dk} vs {de}"
+    );
+    // Denser path keys bring the key-posture mode toward the path.
+    let dense = path_deviation(&run_with(
+        RealizationMode::KeyPostures,
+        GatherConfig::builtin(),
+        40.0,
+    ));
+    eprintln!(
+        "key postures at 40 path keys/s: {:.2} mm off the path",
+        dense * 1e3
+    );
+    assert!(dense < dk / 2.0, "{dense} vs {dk}");
+    assert_eq!(exact.recording.frames(), keyed.recording.frames());
+}
+
+fn filled_frames(r: &Realization, part: BodyPart) -> usize {
+    r.gathered
+        .frames
+        .iter()
+        .filter(|f| f.parts[part.index()].is_some())
+        .count()
+}
+
+#[test]
+fn lazy_fills_fewer_parts_than_complex_and_priorities_decide_which() {
+    let lazy_cfg = GatherConfig::builtin();
+    assert_eq!(lazy_cfg.mode, Mode::Lazy);
+    let complex_cfg = GatherConfig {
+        mode: Mode::Complex,
+        ..lazy_cfg.clone()
+    };
+    let lazy = run(RealizationMode::KeyPostures, lazy_cfg);
+    let complex = run(RealizationMode::KeyPostures, complex_cfg);
+    let (l, c) = (&lazy.gathered, &complex.gathered);
+    eprintln!(
+        "lazy: {} keys, {} filled, {} deferred, {} IK solves; complex: {} keys, {} filled, {} deferred, {} IK solves",
+        l.keys, l.filled, l.deferred, lazy.postures.ik_solves, c.keys, c.filled, c.deferred, complex.postures.ik_solves
+    );
+    assert_eq!(l.keys, c.keys);
+    assert!(l.filled < c.filled && l.deferred > 0 && c.deferred == 0);
+    // Swapping two priorities in the RON changes which part is filled between its keys.
+    let text = include_str!("../data/config/gathering.ron");
+    let swapped = text
+        .replace("Head: 0.3", "Head: 0.9")
+        .replace("Torso: 0.6", "Torso: 0.1");
+    let swapped = GatherConfig::from_ron_str(&swapped, "swapped.ron").unwrap();
+    let s = run(RealizationMode::KeyPostures, swapped);
+    let (head, torso) = (BodyPart::Head, BodyPart::Torso);
+    eprintln!(
+        "frames holding head/torso: builtin {}/{}, swapped {}/{}",
+        filled_frames(&lazy, head),
+        filled_frames(&lazy, torso),
+        filled_frames(&s, head),
+        filled_frames(&s, torso)
+    );
+    assert!(filled_frames(&s, head) > filled_frames(&lazy, head));
+    assert!(filled_frames(&s, torso) < filled_frames(&lazy, torso));
+}
