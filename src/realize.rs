@@ -116,6 +116,7 @@ pub fn realize(doc: &Document, assets: &Assets, fps: f32) -> Result<Realization,
     let timing = ExpressiveTiming {
         lexicon: &assets.lexicon,
         config: cfg,
+        strokes: &assets.strokes,
         rest: rest_sector,
     };
     let schedule = bml::schedule(&doc, &timing, &assets.schedule);

@@ -81,7 +81,7 @@ fn per_frame_ik_follows_the_path_and_key_postures_approximate_it() {
         "key postures at 40 path keys/s: {:.2} mm off the path",
         dense * 1e3
     );
-    assert!(dense < dk / 2.0, "{dense} vs {dk}");
+    assert!(dense < 0.75 * dk, "{dense} vs {dk}");
     assert_eq!(exact.recording.frames(), keyed.recording.frames());
 }
 

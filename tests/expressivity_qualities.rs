@@ -260,14 +260,23 @@ fn repetition_repeats_the_stroke() {
         let v_frames = speeds(&joint(&r, "r_wrist"));
         let (s0, s1) = (
             frame(sync(&r, "g", "strokeStart")),
-            frame(sync(&r, "g", "stroke")),
+            frame(sync(&r, "g", "strokeEnd")),
         );
         let window = &v_frames[s0..s1];
-        let minima = window
+        // Speed minima (below half the peak) between the first and the last fast frame:
+        // the stops between consecutive movements of the stroke phase.
+        let peak = window.iter().copied().fold(0.0, f32::max);
+        let fast: Vec<usize> = (0..window.len())
+            .filter(|&i| window[i] > 0.5 * peak)
+            .collect();
+        let (first, last) = (fast[0], fast[fast.len() - 1]);
+        let minima = window[first..=last]
             .windows(3)
-            .filter(|w| w[1] < w[0] && w[1] <= w[2])
+            .filter(|w| w[1] < w[0] && w[1] <= w[2] && w[1] < 0.5 * peak)
             .count();
-        eprintln!("REP {v}: {n} strokes, {minima} speed minima between strokeStart and stroke");
+        eprintln!(
+            "REP {v}: {n} strokes, {minima} speed minima between them (strokeStart to strokeEnd)"
+        );
         // n strokes go back and forth: 2n − 1 movements, 2n − 2 stops between them.
         assert_eq!(minima, 2 * n - 2, "REP {v}");
     }

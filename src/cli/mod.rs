@@ -2,6 +2,7 @@
 //! diagnostics go to stderr. Errors return exit status 1 (clap's usage errors: 2).
 
 mod ik;
+mod plot;
 mod realize;
 mod schedule;
 
@@ -38,6 +39,7 @@ enum Command {
     },
     /// Solve one arm (optionally with the torso) from rest to a world target.
     Ik(ik::IkArgs),
+    Plot(plot::PlotArgs),
 }
 
 pub fn run(cli: Cli) -> Result<()> {
@@ -46,6 +48,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Realize(args) => realize::run(&args),
         Command::Schedule { input, json } => schedule::run(&input, json),
         Command::Ik(args) => ik::run(&args),
+        Command::Plot(args) => plot::run(&args),
     }
 }
 

@@ -134,6 +134,16 @@ impl PathForm {
         along * o.x + up * o.y + toward * o.z
     }
 
+    /// Length of the path from `a` to `b` (in the units of `a`, `b` and `unit`), by 64
+    /// chords: what the wrist really travels, for Fitts' law.
+    pub fn length(&self, a: Vec3, b: Vec3, side: Side, unit: f32) -> f32 {
+        const STEPS: usize = 64;
+        let at = |s: f32| a + (b - a) * s + self.world_offset(s, a, b, side, unit);
+        (0..STEPS)
+            .map(|i| (at((i + 1) as f32 / STEPS as f32) - at(i as f32 / STEPS as f32)).length())
+            .sum()
+    }
+
     /// Amplitudes and frequencies finite and in range.
     fn check(&self) -> Result<(), String> {
         let amp_ok = |v: f32| v.is_finite() && v.abs() <= MAX_AMPLITUDE;
@@ -366,6 +376,14 @@ mod tests {
             turns: 2.0,
         };
         assert!(spiral.offset(0.75).y > spiral.offset(0.25).y);
+        // Lengths: a line is its chord, a circle adds its circumference.
+        let (a, b) = (Vec3::ZERO, Vec3::new(0.3, 0.0, 0.0));
+        assert!((PathForm::Line.length(a, b, Side::Left, 1.0) - 0.3).abs() < 1e-5);
+        let loop_len = circle.length(a, b, Side::Left, 1.0);
+        assert!(
+            loop_len > 0.3 && loop_len < 0.3 + 2.0 * PI * 0.1,
+            "{loop_len}"
+        );
         // Line has no offset; world offsets turn with the chord.
         let (a, b) = (Vec3::ZERO, Vec3::new(0.0, 0.0, 0.3));
         assert_eq!(

@@ -1,14 +1,16 @@
 //! Phase durations from the lexicon's real distances (pipeline.md §1): Fitts' law on the
-//! wrist travel of each phase, in arm lengths, with Temporal extent and Power; stroke
-//! repetitions include the extra ones Repetition asks for. Other behaviours keep
+//! wrist travel of each phase, in arm lengths (along the stroke's path form, not just its
+//! chord), with Temporal extent and Power; stroke repetitions include the extra ones
+//! Repetition asks for. Other behaviours keep
 //! [`DefaultTiming`].
 
 use glam::Vec3;
 
-use super::ExpressivityConfig;
+use super::{ExpressivityConfig, StrokePaths};
 use crate::bml::{Behaviour, BehaviourKind, DefaultTiming, PhaseDurations, TimingModel};
 use crate::lexicon::{HandKey, Lexicon};
 use crate::plan::{resolve_gesture, spatial_scale};
+use crate::skeleton::Side;
 
 /// Fitts' law lower bound on distance, arm lengths (Greta).
 const MIN_DISTANCE: f32 = 0.1;
@@ -31,6 +33,7 @@ pub fn fitts_movement_time(distance: f32, tmp: f32, pwr: f32) -> f64 {
 pub struct ExpressiveTiming<'a> {
     pub lexicon: &'a Lexicon,
     pub config: &'a ExpressivityConfig,
+    pub strokes: &'a StrokePaths,
     /// The wrist at rest in sector coordinates (arm lengths, own side positive).
     pub rest: Vec3,
 }
@@ -43,7 +46,8 @@ impl ExpressiveTiming<'_> {
         let (a, z) = (at(&lex.stroke_start), at(&lex.stroke_end));
         let shape = |from: &str, to: &str| if from == to { 0.0 } else { SHAPE_CHANGE };
         let prep = (a - self.rest).length() + shape(REST_SHAPE, &lex.stroke_start.shape);
-        let stroke = (z - a).length() + shape(&lex.stroke_start.shape, &lex.stroke_end.shape);
+        let travel = self.strokes.get(&lex.lexeme).length(a, z, Side::Right, 1.0);
+        let stroke = travel + shape(&lex.stroke_start.shape, &lex.stroke_end.shape);
         let back = (self.rest - z).length() + shape(&lex.stroke_end.shape, REST_SHAPE);
         // Preparation and retraction move with halved dynamics (Greta).
         let transit = |d| fitts_movement_time(d, e.tmp / 2.0, e.pwr / 2.0);

@@ -82,12 +82,18 @@ pub(super) fn gesture(
             path_key: false,
         };
         let mut keys = vec![key(ready, a.clone()), key(stroke_start, a.clone())];
-        // Repeated strokes go back and forth between the two hand keys; the strokes
-        // proper (toward the end key) draw the lexeme's path, the returns a line.
+        // The first stroke reaches the end key at `stroke`; repetitions go back and forth
+        // between the two hand keys from `stroke` to `strokeEnd` (where the timing puts
+        // them). The strokes proper (toward the end key) draw the lexeme's path, the
+        // returns a line.
         let reps = ctx.expressivity.repetitions(spec.repetition, e.rep);
-        let strokes = 2 * reps - 1;
-        for i in 1..=strokes {
-            let time = stroke_start + (stroke - stroke_start) * i as f32 / strokes as f32;
+        let extra = 2 * (reps - 1);
+        for i in 1..=extra + 1 {
+            let time = if i == 1 {
+                stroke
+            } else {
+                stroke + (stroke_end - stroke) * (i - 1) as f32 / extra as f32
+            };
             let mut k = key(time, if i % 2 == 1 { z.clone() } else { a.clone() });
             k.stroke = Some(if i % 2 == 1 {
                 form.clone()
