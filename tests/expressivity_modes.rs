@@ -5,7 +5,8 @@
 use gestus::bml;
 use gestus::expressivity::RealizationMode;
 use gestus::gather::{GatherConfig, Mode};
-use gestus::plan::BodyPart;
+use gestus::plan::{BodyPart, SectorBox};
+use gestus::pose::Pose;
 use gestus::realize::{realize, Assets, Realization};
 use gestus::skeleton::Skeleton;
 
@@ -38,17 +39,55 @@ fn run_with(mode: RealizationMode, gathering: GatherConfig, path_keys: f32) -> R
     r
 }
 
-/// Largest distance (m) between the right wrist and its trajectory over the frames
-/// inside the trajectory's span.
+/// Largest distance (m) between the right wrist and its trajectory (carried by that
+/// frame's torso) over the frames inside the trajectory's span.
 fn path_deviation(r: &Realization) -> f32 {
     let skel = Skeleton::default_body();
+    let sector_box = SectorBox::new(&skel).unwrap();
     let wrist = skel.joint("r_wrist").unwrap();
     let path = r.paths[1].as_ref().unwrap();
     let (t0, t1) = path.span();
     (0..r.recording.frames())
         .filter(|&f| (t0..=t1).contains(&r.recording.time(f)))
-        .map(|f| (r.recording.world_at(f)[wrist] - path.at(r.recording.time(f))).length())
+        .map(|f| {
+            let pose = Pose {
+                local: r.recording.local_at(f).to_vec(),
+                root: r.recording.world_at(f)[0],
+            };
+            let target = sector_box.carry(&skel, &pose, path.at(r.recording.time(f)));
+            (r.recording.world_at(f)[wrist] - target).length()
+        })
         .fold(0.0, f32::max)
+}
+
+#[test]
+fn the_sector_box_follows_the_torso() {
+    // The same gesture with and without a forward lean: the wrist goes forward with the
+    // torso, by the rotation at vl5.
+    let play = |torso: &str| {
+        let text = format!(
+            r#"<bml xmlns="http://www.mindmakers.org/projects/BML" id="b"><gesture id="g" lexeme="POINT_YOU" start="0.2"/>{torso}</bml>"#
+        );
+        let r = realize(
+            &bml::parse(&text, "lean.xml").unwrap(),
+            &Assets::builtin(),
+            25.0,
+        )
+        .unwrap();
+        let skel = Skeleton::default_body();
+        let stroke = r
+            .schedule
+            .behaviour("b", "g")
+            .unwrap()
+            .sync("stroke")
+            .unwrap() as f32;
+        let f = (stroke * 25.0).round() as usize + 1;
+        r.recording.world_at(f)[skel.joint("r_wrist").unwrap()]
+    };
+    let upright = play("");
+    let leaning = play(r#"<torso id="t" lexeme="BodyLean" start="0.0" end="g:end"/>"#);
+    eprintln!("wrist at the stroke: upright {upright}, leaning {leaning}");
+    assert!(leaning.z > upright.z + 0.005, "{upright} {leaning}");
 }
 
 #[test]

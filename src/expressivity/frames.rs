@@ -1,12 +1,14 @@
 //! The per-frame IK realisation mode: every output frame, each moving arm is solved onto
 //! its wrist trajectory, so the wrist follows the TCB path exactly (within the IK's
-//! tolerance) instead of the slerp between key postures. Everything else (head, torso,
-//! hand shapes, the wrist's own rotation) comes from the slerped base frames.
+//! tolerance) instead of the slerp between key postures, carried by that frame's torso
+//! ([`SectorBox`]). Everything else (head, torso, hand shapes, the wrist's own rotation)
+//! comes from the slerped base frames.
 
 use glam::{Quat, Vec3};
 
 use super::WristTrajectory;
 use crate::engine::Recording;
+use crate::plan::SectorBox;
 use crate::pose::fk;
 use crate::pose::ik::ArmChain;
 use crate::pose::Pose;
@@ -30,6 +32,7 @@ pub fn follow_paths(
     paths: &[Option<WristTrajectory>; 2],
 ) -> (Recording, FollowStats) {
     let chains = Side::BOTH.map(|side| ArmChain::new(skel, side));
+    let sector_box = SectorBox::new(skel);
     let n = skel.len();
     let mut out = Recording::with_capacity(base.fps, base.joints, base.frames());
     let mut stats = FollowStats::default();
@@ -50,7 +53,11 @@ pub fn follow_paths(
             // The wrist's own rotation (palm) is the slerped one, whatever the solver does.
             let wrist = chain.joints()[4];
             let palm = pose.local[wrist];
-            let r = chain.solve(skel, &mut pose, path.at(t), &path.ik_params(t));
+            let target = match &sector_box {
+                Some(b) => b.carry(skel, &pose, path.at(t)),
+                None => path.at(t),
+            };
+            let r = chain.solve(skel, &mut pose, target, &path.ik_params(t));
             pose.local[wrist] = palm;
             stats.ik_solves += 1;
             if r.reached {

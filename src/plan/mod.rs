@@ -7,9 +7,11 @@
 mod arms;
 mod body;
 mod head;
+mod sector_box;
 
 pub use arms::{resolve_gesture, spatial_scale};
 pub use body::TorsoLexicon;
+pub use sector_box::SectorBox;
 
 use glam::Vec3;
 

@@ -10,7 +10,7 @@ use super::Pose;
 use crate::expressivity::{ik_params, WristTrajectory};
 use crate::gather::{Fill, Gathered, Slot};
 use crate::lexicon::{HandRig, HandShape, Lexicon};
-use crate::plan::{ArmTarget, BodyPart, PartValue, PARTS};
+use crate::plan::{ArmTarget, BodyPart, PartValue, SectorBox, PARTS};
 use crate::skeleton::{JointId, Side, Skeleton};
 
 /// Parts in solving order: the torso first (it carries the arms' base), the arms last.
@@ -36,6 +36,8 @@ pub struct PostureSolver {
     clavicles: [Option<JointId>; 2],
     /// Joints each part owns, for slerp filling of deferred parts.
     part_joints: [Vec<JointId>; PARTS],
+    /// Carries planned wrist targets with the torso.
+    sector_box: Option<SectorBox>,
 }
 
 /// Key postures with their times, and what solving them cost.
@@ -79,6 +81,7 @@ impl PostureSolver {
             ],
             eyes,
             clavicles,
+            sector_box: SectorBox::new(skel),
         }
     }
 
@@ -204,15 +207,15 @@ impl PostureSolver {
             self.rest_arm(side, lexicon, pose);
             return;
         }
-        let rest_wrist = {
-            let mut rest = pose.clone();
-            for j in chain.joints() {
-                rest.local[j] = Quat::IDENTITY;
-            }
-            super::fk::joint_world(skel, &rest.local, rest.root, hand.wrist).1
+        // Planned positions are in the rest pose's sector box, rest wrists too.
+        let wrist = |t: Option<&crate::plan::HandTarget>| {
+            t.map_or_else(|| skel.rest_positions()[hand.wrist], |h| h.wrist)
         };
-        let wrist = |t: Option<&crate::plan::HandTarget>| t.map_or(rest_wrist, |h| h.wrist);
-        let target = path.unwrap_or_else(|| wrist(targets.0).lerp(wrist(targets.1), s));
+        let planned = path.unwrap_or_else(|| wrist(targets.0).lerp(wrist(targets.1), s));
+        let target = match &self.sector_box {
+            Some(b) => b.carry(skel, pose, planned),
+            None => planned,
+        };
         let result = chain.solve(skel, pose, target, &ik_params(&slot.expressivity));
         out.ik_solves += 1;
         if !result.reached {
