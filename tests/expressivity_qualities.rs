@@ -175,12 +175,13 @@ fn power_raises_peak_speed_and_brings_overshoot() {
                 .copied()
                 .fold(0.0, f32::max),
         );
+        // Overshoot on the wrist path itself (the torso frame), which the per-frame IK
+        // follows exactly: a torso lean would otherwise count as overshoot.
         let path = r.paths[1].as_ref().unwrap();
         let (a, b) = (path.at(s0), path.at(s1));
         let dir = (b - a).normalize();
-        let beyond = w[frame(s1)..=frame(hold)]
-            .iter()
-            .map(|p| (*p - b).dot(dir))
+        let beyond = (frame(s1)..=frame(hold))
+            .map(|f| (path.at(f as f32 / FPS) - b).dot(dir))
             .fold(0.0, f32::max);
         overshoot.push(beyond / (b - a).length());
     }
@@ -307,4 +308,31 @@ fn openness_moves_the_elbow_away_from_the_torso() {
         })
         .collect();
     monotone("OPN → elbow distance from the spine (m)", &dist, true);
+}
+
+/// Largest displacement of vt1 from its place in the first frame, metres.
+fn torso_travel(r: &Realization) -> f32 {
+    let vt1 = joint(r, "vt1");
+    vt1.iter()
+        .map(|p| (*p - vt1[0]).length())
+        .fold(0.0, f32::max)
+}
+
+#[test]
+fn power_propagates_into_the_torso() {
+    // A forward point within reach: at PWR ≤ 0 the torso stays still (no torso behaviour
+    // asks it to move); the higher the power above 0, the more it leans in to help
+    // (pipeline.md §6.3).
+    let lean: Vec<f32> = SWEEP
+        .iter()
+        .map(|&v| {
+            torso_travel(&run(
+                &gesture("g", "POINT", "0.2", "PWR", v, ""),
+                RealizationMode::PerFrameIk,
+            ))
+        })
+        .collect();
+    eprintln!("PWR → largest vt1 displacement (m): {lean:?}");
+    assert!(lean[..3].iter().all(|&d| d < 1e-4), "{lean:?}");
+    monotone("PWR > 0 → largest vt1 displacement (m)", &lean[2..], true);
 }

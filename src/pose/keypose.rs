@@ -50,6 +50,8 @@ pub struct KeyPostures {
     pub unreached: usize,
     /// Part slots slerped between their solved neighbours.
     pub slerp_filled: usize,
+    /// Keyframes where the torso leaned toward the hands' targets (dependent movement).
+    pub torso_leans: usize,
 }
 
 impl PostureSolver {
@@ -101,41 +103,59 @@ impl PostureSolver {
             self.rest_arm(side, lexicon, &mut pose);
         }
         for frame in &gathered.frames {
-            for part in SOLVE_ORDER {
+            for part in SOLVE_ORDER.into_iter().filter(|p| !is_arm(*p)) {
                 if let Some(slot) = &frame.parts[part.index()] {
-                    self.apply(
-                        skel, lexicon, part, slot, frame.time, paths, &mut pose, &mut out,
-                    );
+                    self.apply(skel, part, slot, &mut pose);
                 }
             }
-            out.keys.push((frame.time, pose.clone()));
+            // Arm targets, carried by the torso the behaviours set; then the torso leans
+            // toward targets out of reach (earlier with power), on a working copy so that
+            // a lean never accumulates from one keyframe to the next.
+            let mut work = pose.clone();
+            let mut arms: Vec<(Side, &Slot, Option<Vec3>)> = Vec::new();
+            for side in Side::BOTH {
+                if let Some(slot) = &frame.parts[BodyPart::arm(side).index()] {
+                    let path = paths[side as usize].as_ref().map(|p| p.at(frame.time));
+                    arms.push((side, slot, self.arm_target(skel, side, slot, path, &pose)));
+                }
+            }
+            let reaching: Vec<(Side, Vec3)> = arms
+                .iter()
+                .filter_map(|(s, _, t)| Some((*s, (*t)?)))
+                .collect();
+            if let Some(strongest) = arms
+                .iter()
+                .map(|a| a.1.expressivity)
+                .max_by(|a, b| a.pwr.total_cmp(&b.pwr))
+                .filter(|_| !reaching.is_empty())
+            {
+                out.torso_leans += usize::from(super::torso::lean_toward(
+                    skel,
+                    &mut work,
+                    &reaching,
+                    &ik_params(&strongest),
+                ));
+            }
+            for (side, slot, target) in arms {
+                self.arm(skel, lexicon, side, slot, target, &mut work, &mut out);
+                if let Some((chain, _)) = &self.arms[side as usize] {
+                    for j in self.part_joints[BodyPart::arm(side).index()]
+                        .iter()
+                        .copied()
+                        .chain(chain.joints())
+                    {
+                        pose.local[j] = work.local[j];
+                    }
+                }
+            }
+            out.keys.push((frame.time, work));
         }
         self.fill_deferred(gathered, &mut out);
         out
     }
 
-    #[allow(clippy::too_many_arguments)]
-    fn apply(
-        &self,
-        skel: &Skeleton,
-        lexicon: &Lexicon,
-        part: BodyPart,
-        slot: &Slot,
-        time: f32,
-        paths: &[Option<WristTrajectory>; 2],
-        pose: &mut Pose,
-        out: &mut KeyPostures,
-    ) {
-        if let BodyPart::LeftArm | BodyPart::RightArm = part {
-            let side = if part == BodyPart::LeftArm {
-                Side::Left
-            } else {
-                Side::Right
-            };
-            let path = paths[side as usize].as_ref().map(|p| p.at(time));
-            self.arm(skel, lexicon, side, slot, path, pose, out);
-            return;
-        }
+    /// Poses a non-arm part analytically.
+    fn apply(&self, skel: &Skeleton, part: BodyPart, slot: &Slot, pose: &mut Pose) {
         let Some(rot) = rotation_of(&slot.fill) else {
             return;
         };
@@ -179,6 +199,32 @@ impl PostureSolver {
         }
     }
 
+    /// Where an arm's wrist must go (carried by the torso of `pose`); `None` at rest.
+    fn arm_target(
+        &self,
+        skel: &Skeleton,
+        side: Side,
+        slot: &Slot,
+        path: Option<Vec3>,
+        pose: &Pose,
+    ) -> Option<Vec3> {
+        let (_, hand) = self.arms[side as usize].as_ref()?;
+        let (a, b, s) = arm_slot(slot)?;
+        let targets = (hand_of(a), hand_of(b));
+        if targets == (None, None) {
+            return None;
+        }
+        // Planned positions are in the rest pose's sector box, rest wrists too.
+        let wrist = |t: Option<&crate::plan::HandTarget>| {
+            t.map_or_else(|| skel.rest_positions()[hand.wrist], |h| h.wrist)
+        };
+        let planned = path.unwrap_or_else(|| wrist(targets.0).lerp(wrist(targets.1), s));
+        Some(match &self.sector_box {
+            Some(b) => b.carry(skel, pose, planned),
+            None => planned,
+        })
+    }
+
     #[allow(clippy::too_many_arguments)]
     fn arm(
         &self,
@@ -186,35 +232,20 @@ impl PostureSolver {
         lexicon: &Lexicon,
         side: Side,
         slot: &Slot,
-        path: Option<Vec3>,
+        target: Option<Vec3>,
         pose: &mut Pose,
         out: &mut KeyPostures,
     ) {
         let Some((chain, hand)) = &self.arms[side as usize] else {
             return;
         };
-        let (a, b, s) = match &slot.fill {
-            Fill::Key(PartValue::Arm(t)) => (t, t, 0.0),
-            Fill::Between {
-                a: PartValue::Arm(a),
-                b: PartValue::Arm(b),
-                s,
-            } => (a, b, *s),
-            _ => return,
+        let Some((a, b, s)) = arm_slot(slot) else {
+            return;
         };
         let targets = (hand_of(a), hand_of(b));
-        if targets == (None, None) {
+        let Some(target) = target else {
             self.rest_arm(side, lexicon, pose);
             return;
-        }
-        // Planned positions are in the rest pose's sector box, rest wrists too.
-        let wrist = |t: Option<&crate::plan::HandTarget>| {
-            t.map_or_else(|| skel.rest_positions()[hand.wrist], |h| h.wrist)
-        };
-        let planned = path.unwrap_or_else(|| wrist(targets.0).lerp(wrist(targets.1), s));
-        let target = match &self.sector_box {
-            Some(b) => b.carry(skel, pose, planned),
-            None => planned,
         };
         let result = chain.solve(skel, pose, target, &ik_params(&slot.expressivity));
         out.ik_solves += 1;
@@ -275,6 +306,23 @@ impl PostureSolver {
                 out.slerp_filled += 1;
             }
         }
+    }
+}
+
+fn is_arm(part: BodyPart) -> bool {
+    matches!(part, BodyPart::LeftArm | BodyPart::RightArm)
+}
+
+/// The two arm targets of a slot and the fraction between them.
+fn arm_slot(slot: &Slot) -> Option<(&ArmTarget, &ArmTarget, f32)> {
+    match &slot.fill {
+        Fill::Key(PartValue::Arm(t)) => Some((t, t, 0.0)),
+        Fill::Between {
+            a: PartValue::Arm(a),
+            b: PartValue::Arm(b),
+            s,
+        } => Some((a, b, *s)),
+        _ => None,
     }
 }
 
