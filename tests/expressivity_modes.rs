@@ -167,3 +167,46 @@ fn lazy_fills_fewer_parts_than_complex_and_priorities_decide_which() {
     assert!(filled_frames(&s, head) > filled_frames(&lazy, head));
     assert!(filled_frames(&s, torso) < filled_frames(&lazy, torso));
 }
+
+#[test]
+fn gaze_turns_eyes_head_and_waist_as_its_influence_allows() {
+    let skel = Skeleton::default_body();
+    let yaw_of = |r: &Realization, joint: &str, t: f32| {
+        let j = skel.joint(joint).unwrap();
+        let f = (t * 25.0).round() as usize;
+        let (rot, _) = gestus::pose::fk::joint_world(
+            &skel,
+            r.recording.local_at(f),
+            r.recording.world_at(f)[0],
+            j,
+        );
+        let fwd = rot * glam::Vec3::Z;
+        fwd.x.atan2(fwd.z)
+    };
+    let play = |influence: &str| {
+        let text = format!(
+            r#"<bml xmlns="http://www.bml-initiative.org/bml/bml-1.0" id="b"><gazeShift id="z" target="x" influence="{influence}" offsetDirection="LEFT" offsetAngle="140" start="0" end="1"/></bml>"#
+        );
+        realize(
+            &bml::parse(&text, "gaze.xml").unwrap(),
+            &Assets::builtin(),
+            25.0,
+        )
+        .unwrap()
+    };
+    let (eyes, waist) = (play("EYES"), play("WAIST"));
+    let look = |r: &Realization| {
+        [
+            yaw_of(r, "l_eyeball_joint", 1.0),
+            yaw_of(r, "skullbase", 1.0),
+            yaw_of(r, "vl1", 1.0),
+        ]
+    };
+    let (e, w) = (look(&eyes), look(&waist));
+    eprintln!("gaze 140° left, yaw of eyes/head/waist: EYES {e:?}, WAIST {w:?}");
+    assert!(
+        e[0] > 0.3 && e[1].abs() < 1e-3 && e[2].abs() < 1e-3,
+        "{e:?}"
+    );
+    assert!(w[0] > 2.0 && w[1] > 1.5 && w[2] > 0.1, "{w:?}");
+}

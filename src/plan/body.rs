@@ -1,7 +1,8 @@
 //! Torso, shoulder and gaze movements: rotations keyed at their behaviours' sync points.
 //! Torso and shoulder lexemes come from a [`TorsoLexicon`] (`data/lexicon/torso.ron`, or
-//! Greta's `TorsoGestures.xml` through the importer); gaze offsets from the BML
-//! `offsetDirection`/`offsetAngle` (targets need a scene, which gestus does not have yet).
+//! Greta's `TorsoGestures.xml` through the importer); gaze directions from the BML
+//! `offsetDirection`/`offsetAngle` and `influence` (named targets need a scene, which
+//! gestus does not have yet: the offset is taken from straight ahead).
 
 use std::collections::HashMap;
 use std::path::Path;
@@ -10,8 +11,9 @@ use glam::Vec3;
 use serde::Deserialize;
 
 use super::{splice, BodyPart, MotionPlan, PartKey, PartValue};
-use crate::bml::{GazeSpec, OffsetDirection, ScheduledBehaviour};
+use crate::bml::{GazeInfluence, GazeSpec, OffsetDirection, ScheduledBehaviour};
 use crate::diag::{from_ron, InputError};
+use crate::pose::gaze::Influence;
 
 /// Largest torso or shoulder rotation accepted, degrees.
 const MAX_DEGREES: f32 = 90.0;
@@ -202,13 +204,21 @@ pub(super) fn gaze(
         Some(OffsetDirection::DownLeft) => (d, d),
         Some(OffsetDirection::Polar) | None => (0.0, 0.0),
     };
-    let v = PartValue::Gaze(Vec3::new(pitch, yaw, 0.0));
+    // BML's default influence turns the head too.
+    let influence = match g.influence {
+        Some(GazeInfluence::Eyes) => Influence::Eyes,
+        Some(GazeInfluence::Head | GazeInfluence::Neck) | None => Influence::Head,
+        Some(GazeInfluence::Shoulder) => Influence::Shoulder,
+        Some(GazeInfluence::Waist) => Influence::Waist,
+        Some(GazeInfluence::Whole) => Influence::Whole,
+    };
+    let v = PartValue::Gaze(Vec3::new(pitch, yaw, 0.0), influence);
     let start = b.start() as f32;
     let keys = match (b.sync("ready"), b.sync("relax")) {
         (Some(ready), Some(relax)) => vec![
             key(b, ready as f32, v.clone()),
             key(b, relax as f32, v),
-            key(b, b.end() as f32, PartValue::Gaze(Vec3::ZERO)),
+            key(b, b.end() as f32, PartValue::Gaze(Vec3::ZERO, influence)),
         ],
         _ => vec![key(b, b.end() as f32, v)],
     };
@@ -216,7 +226,7 @@ pub(super) fn gaze(
         &mut plan.tracks[BodyPart::Gaze.index()],
         start,
         keys,
-        PartValue::Gaze(Vec3::ZERO),
+        PartValue::Gaze(Vec3::ZERO, Influence::Eyes),
     );
     Ok(())
 }

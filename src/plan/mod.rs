@@ -18,6 +18,7 @@ use glam::Vec3;
 use crate::bml::{BehaviourKind, Expressivity, ScheduledBehaviour, SourcePos};
 use crate::expressivity::{ExpressivityConfig, PathForm, StrokePaths, WristTrajectory};
 use crate::lexicon::{Fingers, GestureSpace, Lexicon, Palm};
+use crate::pose::gaze::Influence;
 use crate::skeleton::Side;
 
 /// The modalities that gathering merges (paper Fig. 3).
@@ -86,8 +87,9 @@ pub enum PartValue {
     Head(Vec3),
     /// Torso (tilt + forward, torsion + turn left, roll + toward the right), radians.
     Torso(Vec3),
-    /// Eyes (pitch + down, yaw + left), radians; z unused.
-    Gaze(Vec3),
+    /// Gaze direction (pitch + down, yaw + left; z unused), radians, relative to the
+    /// pelvis, and how much of the body may turn toward it.
+    Gaze(Vec3, Influence),
     /// Shoulder elevation (left, right), radians; z unused.
     Shoulders(Vec3),
 }

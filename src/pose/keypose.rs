@@ -13,6 +13,9 @@ use crate::lexicon::{HandRig, HandShape, Lexicon};
 use crate::plan::{ArmTarget, BodyPart, PartValue, SectorBox, PARTS};
 use crate::skeleton::{JointId, Side, Skeleton};
 
+/// How far ahead a gaze direction is aimed, metres (any distance beyond arm's reach).
+const GAZE_DISTANCE: f32 = 2.0;
+
 /// Parts in solving order: the torso first (it carries the arms' base), the arms last.
 const SOLVE_ORDER: [BodyPart; PARTS] = [
     BodyPart::Torso,
@@ -156,6 +159,10 @@ impl PostureSolver {
 
     /// Poses a non-arm part analytically.
     fn apply(&self, skel: &Skeleton, part: BodyPart, slot: &Slot, pose: &mut Pose) {
+        if part == BodyPart::Gaze {
+            self.gaze(skel, &slot.fill, pose);
+            return;
+        }
         let Some(rot) = rotation_of(&slot.fill) else {
             return;
         };
@@ -167,12 +174,6 @@ impl PostureSolver {
             BodyPart::Torso => {
                 super::torso::set_torso(skel, pose, q);
             }
-            BodyPart::Gaze => {
-                for j in self.eyes.iter().flatten() {
-                    let q = Quat::from_euler(EulerRot::XYZ, rot.x, rot.y, 0.0);
-                    pose.local[*j] = skel.limits[*j].clamp(q);
-                }
-            }
             BodyPart::Shoulders => {
                 // Elevation lifts each clavicle about the forward axis (the arm IK, where
                 // it runs on that arm, re-solves the clavicle from there).
@@ -183,8 +184,56 @@ impl PostureSolver {
                     pose.local[j] = skel.limits[j].clamp(q);
                 }
             }
-            BodyPart::LeftArm | BodyPart::RightArm => {}
+            BodyPart::LeftArm | BodyPart::RightArm | BodyPart::Gaze => {}
         }
+    }
+
+    /// Aims the eyes (and, as far as the influence allows, head, shoulders and waist) two
+    /// metres away along the gaze direction, relative to the pelvis.
+    fn gaze(&self, skel: &Skeleton, fill: &Fill, pose: &mut Pose) {
+        let value = |p: &PartValue| match p {
+            PartValue::Gaze(d, i) => Some((*d, *i)),
+            _ => None,
+        };
+        let (dir, influence) = match fill {
+            Fill::Key(p) => match value(p) {
+                Some(v) => v,
+                None => return,
+            },
+            Fill::Between { a, b, s } => match (value(a), value(b)) {
+                (Some((da, ia)), Some((db, ib))) => (da.lerp(db, *s), ia.max(ib)),
+                _ => return,
+            },
+        };
+        if dir.length_squared() < 1e-8 {
+            // Neutral: the eyes look straight ahead; the head is left to its own behaviour.
+            for &j in self.eyes.iter().flatten() {
+                pose.local[j] = Quat::IDENTITY;
+            }
+            return;
+        }
+        let eyes: Vec<Vec3> = {
+            let world = pose.world_positions(skel);
+            self.eyes.iter().flatten().map(|&j| world[j]).collect()
+        };
+        if eyes.is_empty() {
+            return;
+        }
+        let centre = eyes.iter().sum::<Vec3>() / eyes.len() as f32;
+        let pelvis = skel.joint("vl5").and_then(|j| skel.parent(j)).unwrap_or(0);
+        let (pelvis_rot, _) = super::fk::joint_world(skel, &pose.local, pose.root, pelvis);
+        let (pitch, yaw) = (dir.x, dir.y);
+        let ahead = Vec3::new(
+            pitch.cos() * yaw.sin(),
+            -pitch.sin(),
+            pitch.cos() * yaw.cos(),
+        );
+        super::gaze::gaze(
+            skel,
+            pose,
+            centre + pelvis_rot * ahead * GAZE_DISTANCE,
+            influence,
+        );
     }
 
     fn rest_arm(&self, side: Side, lexicon: &Lexicon, pose: &mut Pose) {
@@ -348,9 +397,10 @@ fn lerp_shape(a: &HandShape, b: &HandShape, s: f32) -> HandShape {
 /// The rotation a head, torso, gaze or shoulder slot holds (interpolated when filled).
 fn rotation_of(fill: &Fill) -> Option<Vec3> {
     let v = |p: &PartValue| match p {
-        PartValue::Head(r) | PartValue::Torso(r) | PartValue::Gaze(r) | PartValue::Shoulders(r) => {
-            Some(*r)
-        }
+        PartValue::Head(r)
+        | PartValue::Torso(r)
+        | PartValue::Gaze(r, _)
+        | PartValue::Shoulders(r) => Some(*r),
         PartValue::Arm(_) => None,
     };
     match fill {
