@@ -210,3 +210,41 @@ fn gaze_turns_eyes_head_and_waist_as_its_influence_allows() {
     );
     assert!(w[0] > 2.0 && w[1] > 1.5 && w[2] > 0.1, "{w:?}");
 }
+
+#[test]
+fn a_keypoint_path_file_shapes_the_stroke() {
+    // FIGURE8 strokes along data/paths/figure8.ron: the wrist leaves the straight chord by
+    // the file's 0.1 arm lengths up and down, and is back on it at the stroke's ends.
+    let text = r#"<bml xmlns="http://www.bml-initiative.org/bml/bml-1.0" id="b"><gesture id="g" lexeme="FIGURE8" start="0.2"/></bml>"#;
+    let r = realize(
+        &bml::parse(text, "f8.xml").unwrap(),
+        &Assets::builtin(),
+        25.0,
+    )
+    .unwrap();
+    let g = r.schedule.behaviour("b", "g").unwrap();
+    let (s0, s1) = (
+        g.sync("strokeStart").unwrap() as f32,
+        g.sync("stroke").unwrap() as f32,
+    );
+    let path = r.paths[1].as_ref().unwrap();
+    let (a, b) = (path.at(s0), path.at(s1));
+    let (mut up, mut down) = (0.0f32, 0.0f32);
+    for i in 0..=100 {
+        let t = s0 + (s1 - s0) * i as f32 / 100.0;
+        let chord = a + (b - a) * ((path.at(t) - a).dot(b - a) / (b - a).length_squared());
+        let off = path.at(t) - chord;
+        up = up.max(off.y);
+        down = down.min(off.y);
+    }
+    let unit = gestus::lexicon::GestureSpace::of(&Skeleton::default_body())
+        .unwrap()
+        .unit;
+    eprintln!(
+        "figure eight: {:.3} m above, {:.3} m below the chord (0.1 arm lengths = {:.3} m)",
+        up,
+        -down,
+        0.1 * unit
+    );
+    assert!(up > 0.05 * unit && down < -0.05 * unit, "{up} {down}");
+}

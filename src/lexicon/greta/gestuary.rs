@@ -89,6 +89,21 @@ pub(super) fn gestures(
     if openness > 0 {
         notes.file(format!("{openness} hands carry an `openness`: a gestus hand key has none, the behaviour's OPN is used"));
     }
+    let flagged = |attr: &str| {
+        doc.doc
+            .descendants()
+            .filter(|n| {
+                n.attribute(attr)
+                    .is_some_and(|v| v.eq_ignore_ascii_case("true"))
+            })
+            .count()
+    };
+    let (fixed, overridable) = (flagged("fixed"), flagged("overridable"));
+    if fixed + overridable > 0 {
+        notes.file(format!(
+            "{fixed} values marked fixed and {overridable} marked overridable: gestus applies expressivity to every value alike"
+        ));
+    }
     if oriented > 0 {
         notes.file(format!(
             "{oriented} wrist orientations (quaternions) mapped to the nearest palm direction"
