@@ -1,8 +1,8 @@
 //! The whole pipeline for one agent: BML → schedule → plan → wrist trajectories →
-//! gather → key postures → clip → frames, in one of two realisation modes
-//! ([`RealizationMode`]): key postures slerped (the paper; the wrist paths are sampled
-//! into path keys first) or IK at every frame on the wrist paths. Crowds run the same
-//! stages per agent (see `engine`).
+//! gather → key postures (the wrist paths sampled into path keys) → clip → frames, in one
+//! of two realisation modes ([`RealizationMode`]): the key postures slerped (the paper),
+//! or, on top of them, IK at every frame on the wrist paths. [`Planner`] runs the stages
+//! up to the clip; crowds play its clips in the engine.
 
 use std::sync::Arc;
 
@@ -69,7 +69,7 @@ pub struct Realization {
     /// The wrist trajectory of each arm ([`Side`] order), `None` for an arm at rest.
     pub paths: [Option<WristTrajectory>; 2],
     pub mode: RealizationMode,
-    /// Path keys sampled into the key postures ([`RealizationMode::KeyPostures`]).
+    /// Path keys sampled from the wrist paths into the key postures.
     pub path_keys: usize,
     /// Per-frame IK work ([`RealizationMode::PerFrameIk`]).
     pub follow: FollowStats,
@@ -97,95 +97,147 @@ impl Realization {
     }
 }
 
+/// A document planned into a clip, ready to play.
+#[derive(Debug)]
+pub struct Planned {
+    pub schedule: Schedule,
+    pub plan_warnings: Vec<PlanWarning>,
+    pub gathered: Gathered,
+    pub postures: KeyPostures,
+    /// The wrist trajectory of each arm ([`Side`] order), `None` for an arm at rest.
+    pub paths: [Option<WristTrajectory>; 2],
+    /// Path keys sampled from the wrist paths into the key postures.
+    pub path_keys: usize,
+    /// The key postures on a timeline: the whole animation in the key-posture mode (and
+    /// what crowds play), the base frames of the per-frame IK mode.
+    pub clip: Arc<Clip>,
+    /// When the document's last block ends (seconds; at least the clip's duration).
+    pub end: f32,
+}
+
+/// The stages from BML to a clip, with their per-skeleton lookups made once: build one
+/// per asset set and plan any number of documents with it.
+#[derive(Debug, Clone)]
+pub struct Planner {
+    space: GestureSpace,
+    solver: PostureSolver,
+    rest: [Vec3; 2],
+}
+
+impl Planner {
+    pub fn new(assets: &Assets) -> Result<Planner, RealizeError> {
+        let skel = &assets.skeleton;
+        let space = GestureSpace::of(skel)
+            .ok_or_else(|| RealizeError::NoGestureSpace(skel.name.clone()))?;
+        Ok(Planner {
+            space,
+            solver: PostureSolver::new(skel),
+            rest: rest_wrists(skel),
+        })
+    }
+
+    /// Schedules, targets, builds the wrist paths, gathers and solves the key postures of
+    /// `doc` (the wrist paths sampled into path keys), and lays them on a clip.
+    pub fn plan(&self, doc: &Document, assets: &Assets) -> Result<Planned, RealizeError> {
+        let skel = &assets.skeleton;
+        let cfg = &assets.expressivity;
+        // The agent's baseline expressivity joins every behaviour before timing.
+        let mut doc = doc.clone();
+        for b in doc.blocks.iter_mut().flat_map(|k| k.behaviours.iter_mut()) {
+            b.expressivity = cfg.effective(b.expressivity);
+        }
+        let space = &self.space;
+        let timing = ExpressiveTiming {
+            lexicon: &assets.lexicon,
+            config: cfg,
+            strokes: &assets.strokes,
+            rest: (self.rest[0] - space.origin) / space.unit,
+        };
+        let schedule = bml::schedule(&doc, &timing, &assets.schedule);
+        let ctx = Targeting {
+            lexicon: &assets.lexicon,
+            torso: &assets.torso,
+            strokes: &assets.strokes,
+            space,
+            expressivity: cfg,
+        };
+        let mut motion = plan::plan(&schedule.behaviours, &ctx);
+        let paths = Side::BOTH.map(|side| {
+            let track = motion.track(BodyPart::arm(side));
+            WristTrajectory::from_track(track, self.rest[side as usize], side, space.unit)
+        });
+        let path_keys = motion.add_path_keys(&paths, cfg.path_keys_per_second);
+        let gathered = gather::gather(&motion, &assets.gathering);
+        let postures = self.solver.solve(skel, &assets.lexicon, &gathered, &paths);
+
+        // Frame-time easing: a segment into a planned key eases by that key's power; a
+        // segment touching a path key is linear (the path's own time-warp carries the ease).
+        let mut keys: Vec<(f32, &Pose, Ease)> = Vec::with_capacity(postures.keys.len());
+        for (k, (t, p)) in postures.keys.iter().enumerate() {
+            let frame = &gathered.frames[k];
+            let prev_path = k > 0 && gathered.frames[k - 1].path_only;
+            let ease = if frame.path_only || prev_path {
+                Ease::Linear
+            } else {
+                let pwr = frame
+                    .parts
+                    .iter()
+                    .flatten()
+                    .map(|s| s.expressivity.pwr)
+                    .fold(f32::NEG_INFINITY, f32::max);
+                segment_ease(if pwr.is_finite() { pwr } else { 0.0 })
+            };
+            keys.push((*t, p, ease));
+        }
+        let rest_pose = Pose::rest(skel);
+        if keys.is_empty() {
+            keys.push((0.0, &rest_pose, Ease::Linear));
+        }
+        let clip = Arc::new(Clip::new(skel.len(), &keys)?);
+        let end = schedule
+            .blocks
+            .iter()
+            .map(|b| b.end as f32)
+            .fold(clip.duration(), f32::max)
+            .max(0.0);
+        Ok(Planned {
+            schedule,
+            plan_warnings: motion.warnings,
+            gathered,
+            postures,
+            paths,
+            path_keys,
+            clip,
+            end,
+        })
+    }
+}
+
 /// Realises `doc` at `fps` frames per second.
 pub fn realize(doc: &Document, assets: &Assets, fps: f32) -> Result<Realization, RealizeError> {
     if !(fps.is_finite() && (1.0..=1000.0).contains(&fps)) {
         return Err(RealizeError::Fps(fps));
     }
+    let planned = Planner::new(assets)?.plan(doc, assets)?;
     let skel = &assets.skeleton;
-    let space =
-        GestureSpace::of(skel).ok_or_else(|| RealizeError::NoGestureSpace(skel.name.clone()))?;
-    let cfg = &assets.expressivity;
-    // The agent's baseline expressivity joins every behaviour before timing.
-    let mut doc = doc.clone();
-    for b in doc.blocks.iter_mut().flat_map(|k| k.behaviours.iter_mut()) {
-        b.expressivity = cfg.effective(b.expressivity);
-    }
-    let rest = rest_wrists(skel);
-    let rest_sector = (rest[0] - space.origin) / space.unit;
-    let timing = ExpressiveTiming {
-        lexicon: &assets.lexicon,
-        config: cfg,
-        strokes: &assets.strokes,
-        rest: rest_sector,
-    };
-    let schedule = bml::schedule(&doc, &timing, &assets.schedule);
-    let ctx = Targeting {
-        lexicon: &assets.lexicon,
-        torso: &assets.torso,
-        strokes: &assets.strokes,
-        space: &space,
-        expressivity: cfg,
-    };
-    let mut motion = plan::plan(&schedule.behaviours, &ctx);
-    let paths = Side::BOTH.map(|side| {
-        let track = motion.track(BodyPart::arm(side));
-        WristTrajectory::from_track(track, rest[side as usize], side, space.unit)
-    });
-    let path_keys = match cfg.mode {
-        RealizationMode::KeyPostures => motion.add_path_keys(&paths, cfg.path_keys_per_second),
-        RealizationMode::PerFrameIk => 0,
-    };
-    let gathered = gather::gather(&motion, &assets.gathering);
-    let postures = PostureSolver::new(skel).solve(skel, &assets.lexicon, &gathered, &paths);
-
-    // Frame-time easing: a segment into a planned key eases by that key's power; a
-    // segment touching a path key is linear (the path's own time-warp carries the ease).
-    let mut keys: Vec<(f32, &Pose, Ease)> = Vec::with_capacity(postures.keys.len());
-    for (k, (t, p)) in postures.keys.iter().enumerate() {
-        let frame = &gathered.frames[k];
-        let prev_path = k > 0 && gathered.frames[k - 1].path_only;
-        let ease = if frame.path_only || prev_path {
-            Ease::Linear
-        } else {
-            let pwr = frame
-                .parts
-                .iter()
-                .flatten()
-                .map(|s| s.expressivity.pwr)
-                .fold(f32::NEG_INFINITY, f32::max);
-            segment_ease(if pwr.is_finite() { pwr } else { 0.0 })
-        };
-        keys.push((*t, p, ease));
-    }
-    let rest_pose = Pose::rest(skel);
-    if keys.is_empty() {
-        keys.push((0.0, &rest_pose, Ease::Linear));
-    }
-    let clip = Arc::new(Clip::new(skel.len(), &keys)?);
-    let end = schedule
-        .blocks
-        .iter()
-        .map(|b| b.end as f32)
-        .fold(clip.duration(), f32::max)
-        .max(0.0);
-    let frames = (end * fps).round() as usize + 1;
+    let frames = (planned.end * fps).round() as usize + 1;
     let mut engine = Engine::new(Arc::clone(skel));
-    let agent = engine.add_agent(clip);
+    let agent = engine.add_agent(Arc::clone(&planned.clip));
     let mut recording = Recording::with_capacity(fps, skel.len(), frames);
     engine.play(frames, 1.0 / fps, |e| recording.capture(e, agent));
+    let mode = assets.expressivity.mode;
     let mut follow = FollowStats::default();
-    if cfg.mode == RealizationMode::PerFrameIk {
-        (recording, follow) = follow_paths(skel, &recording, &paths);
+    if mode == RealizationMode::PerFrameIk {
+        (recording, follow) = follow_paths(skel, &recording, &planned.paths);
     }
     Ok(Realization {
-        schedule,
-        plan_warnings: motion.warnings,
-        gathered,
-        postures,
-        paths,
-        mode: cfg.mode,
-        path_keys,
+        schedule: planned.schedule,
+        plan_warnings: planned.plan_warnings,
+        gathered: planned.gathered,
+        postures: planned.postures,
+        paths: planned.paths,
+        mode,
+        path_keys: planned.path_keys,
         follow,
         recording,
     })

@@ -105,7 +105,7 @@ fn per_frame_ik_follows_the_path_and_key_postures_approximate_it() {
     );
     assert_eq!(exact.follow.unreached, 0);
     assert!(de < 2e-3, "per-frame IK is {de} m off its path");
-    assert!(keyed.path_keys > 0 && exact.path_keys == 0);
+    assert!(keyed.path_keys > 0 && exact.path_keys == keyed.path_keys);
     assert!(
         dk > de,
         "slerping between key postures cuts corners: {dk} vs {de}"

@@ -13,7 +13,8 @@ pub enum RealizationMode {
     /// The paper: IK at key postures (gathered keyframes plus path keys sampled from the
     /// wrist paths), slerp between them.
     KeyPostures,
-    /// IK at every frame on the TCB wrist path: exact path following.
+    /// IK at every frame on the TCB wrist path (exact path following), over the key
+    /// postures' frames.
     PerFrameIk,
 }
 
@@ -36,7 +37,7 @@ pub struct Baseline {
 pub struct ExpressivityConfig {
     pub mode: RealizationMode,
     pub baseline: Baseline,
-    /// Wrist path keys per second in [`RealizationMode::KeyPostures`] (Greta: 10).
+    /// Wrist path keys per second sampled into the key postures (Greta: 10).
     pub path_keys_per_second: f32,
     /// Extra stroke repetitions at REP = 1 (REP ≤ 0 adds none).
     pub max_extra_repetitions: u32,
