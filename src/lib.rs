@@ -10,6 +10,7 @@ pub mod crowd;
 pub mod diag;
 pub mod engine;
 pub mod export;
+pub mod expressivity;
 pub mod gather;
 pub mod lexicon;
 pub mod plan;

@@ -3,6 +3,7 @@
 
 mod crowd;
 mod ik;
+mod plot;
 mod realize;
 mod schedule;
 
@@ -39,6 +40,7 @@ enum Command {
     },
     /// Solve one arm (optionally with the torso) from rest to a world target.
     Ik(ik::IkArgs),
+    Plot(plot::PlotArgs),
     /// Run a crowd of agents fed varied BML blocks, and report frame timings.
     Crowd(crowd::CrowdArgs),
 }
@@ -49,6 +51,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Realize(args) => realize::run(&args),
         Command::Schedule { input, json } => schedule::run(&input, json),
         Command::Ik(args) => ik::run(&args),
+        Command::Plot(args) => plot::run(&args),
         Command::Crowd(args) => crowd::run(&args),
     }
 }

@@ -1,15 +1,30 @@
 //! Key postures: each gathered keyframe becomes a full-body [`Pose`] (paper §3.4):
-//! analytic head, mass-spring IK for the arms, hand shapes and palm orientation.
+//! analytic torso, shoulders, head and eyes, then mass-spring IK for the arms (on the
+//! torso just posed; on their wrist trajectories when given), hand shapes and palm
+//! orientation.
 
-use glam::{EulerRot, Quat};
+use glam::{EulerRot, Quat, Vec3};
 
-use super::ik::{ArmChain, IkParams};
+use super::ik::ArmChain;
 use super::Pose;
-use crate::bml::Expressivity;
+use crate::expressivity::{ik_params, WristTrajectory};
 use crate::gather::{Fill, Gathered, Slot};
 use crate::lexicon::{HandRig, HandShape, Lexicon};
-use crate::plan::{ArmTarget, BodyPart, PartValue};
+use crate::plan::{ArmTarget, BodyPart, PartValue, SectorBox, PARTS};
 use crate::skeleton::{JointId, Side, Skeleton};
+
+/// How far ahead a gaze direction is aimed, metres (any distance beyond arm's reach).
+const GAZE_DISTANCE: f32 = 2.0;
+
+/// Parts in solving order: the torso first (it carries the arms' base), the arms last.
+const SOLVE_ORDER: [BodyPart; PARTS] = [
+    BodyPart::Torso,
+    BodyPart::Shoulders,
+    BodyPart::Head,
+    BodyPart::Gaze,
+    BodyPart::LeftArm,
+    BodyPart::RightArm,
+];
 
 /// Hand shape an arm at rest takes (falls back to a flat hand).
 const REST_SHAPE: &str = "relaxed";
@@ -18,8 +33,14 @@ const REST_SHAPE: &str = "relaxed";
 #[derive(Debug, Clone)]
 pub struct PostureSolver {
     arms: [Option<(ArmChain, HandRig)>; 2],
+    /// Left and right eyeball joints.
+    eyes: [Option<JointId>; 2],
+    /// Left and right sternoclavicular joints (shoulder elevation).
+    clavicles: [Option<JointId>; 2],
     /// Joints each part owns, for slerp filling of deferred parts.
-    part_joints: [Vec<JointId>; 3],
+    part_joints: [Vec<JointId>; PARTS],
+    /// Carries planned wrist targets with the torso.
+    sector_box: Option<SectorBox>,
 }
 
 /// Key postures with their times, and what solving them cost.
@@ -32,6 +53,8 @@ pub struct KeyPostures {
     pub unreached: usize,
     /// Part slots slerped between their solved neighbours.
     pub slerp_filled: usize,
+    /// Keyframes where the torso leaned toward the hands' targets (dependent movement).
+    pub torso_leans: usize,
 }
 
 impl PostureSolver {
@@ -45,67 +68,172 @@ impl PostureSolver {
                 .collect()
         };
         let head_joints = super::head::neck(skel).iter().map(|n| n.0).collect();
+        let spine = super::torso::TORSO_SHARES
+            .iter()
+            .filter_map(|&(name, _)| skel.joint(name))
+            .collect();
+        let eyes = Side::BOTH.map(|s| skel.joint_on(s, "eyeball_joint"));
+        let clavicles = Side::BOTH.map(|s| skel.joint_on(s, "sternoclavicular"));
         PostureSolver {
             arms: [arm(Side::Left), arm(Side::Right)],
             part_joints: [
                 side_joints(Side::Left),
                 side_joints(Side::Right),
                 head_joints,
+                spine,
+                eyes.iter().flatten().copied().collect(),
+                clavicles.iter().flatten().copied().collect(),
             ],
+            eyes,
+            clavicles,
+            sector_box: SectorBox::new(skel),
         }
     }
 
     /// Solves every keyframe; parts a lazy gathering deferred are slerped afterwards.
-    pub fn solve(&self, skel: &Skeleton, lexicon: &Lexicon, gathered: &Gathered) -> KeyPostures {
+    /// Arms with a trajectory (indexed by [`Side`]) are solved onto it at the keyframe's
+    /// time, whatever their slot holds.
+    pub fn solve(
+        &self,
+        skel: &Skeleton,
+        lexicon: &Lexicon,
+        gathered: &Gathered,
+        paths: &[Option<WristTrajectory>; 2],
+    ) -> KeyPostures {
         let mut out = KeyPostures::default();
         let mut pose = Pose::rest(skel);
         for side in Side::BOTH {
             self.rest_arm(side, lexicon, &mut pose);
         }
         for frame in &gathered.frames {
-            for part in BodyPart::ALL {
+            for part in SOLVE_ORDER.into_iter().filter(|p| !is_arm(*p)) {
                 if let Some(slot) = &frame.parts[part.index()] {
-                    self.apply(skel, lexicon, part, slot, &mut pose, &mut out);
+                    self.apply(skel, part, slot, &mut pose);
                 }
             }
-            out.keys.push((frame.time, pose.clone()));
+            // Arm targets, carried by the torso the behaviours set; then the torso leans
+            // toward targets out of reach (earlier with power), on a working copy so that
+            // a lean never accumulates from one keyframe to the next.
+            let mut work = pose.clone();
+            let mut arms: Vec<(Side, &Slot, Option<Vec3>)> = Vec::new();
+            for side in Side::BOTH {
+                if let Some(slot) = &frame.parts[BodyPart::arm(side).index()] {
+                    let path = paths[side as usize].as_ref().map(|p| p.at(frame.time));
+                    arms.push((side, slot, self.arm_target(skel, side, slot, path, &pose)));
+                }
+            }
+            let reaching: Vec<(Side, Vec3)> = arms
+                .iter()
+                .filter_map(|(s, _, t)| Some((*s, (*t)?)))
+                .collect();
+            if let Some(strongest) = arms
+                .iter()
+                .map(|a| a.1.expressivity)
+                .max_by(|a, b| a.pwr.total_cmp(&b.pwr))
+                .filter(|_| !reaching.is_empty())
+            {
+                out.torso_leans += usize::from(super::torso::lean_toward(
+                    skel,
+                    &mut work,
+                    &reaching,
+                    &ik_params(&strongest),
+                ));
+            }
+            for (side, slot, target) in arms {
+                self.arm(skel, lexicon, side, slot, target, &mut work, &mut out);
+                if let Some((chain, _)) = &self.arms[side as usize] {
+                    for j in self.part_joints[BodyPart::arm(side).index()]
+                        .iter()
+                        .copied()
+                        .chain(chain.joints())
+                    {
+                        pose.local[j] = work.local[j];
+                    }
+                }
+            }
+            out.keys.push((frame.time, work));
         }
         self.fill_deferred(gathered, &mut out);
         out
     }
 
-    fn apply(
-        &self,
-        skel: &Skeleton,
-        lexicon: &Lexicon,
-        part: BodyPart,
-        slot: &Slot,
-        pose: &mut Pose,
-        out: &mut KeyPostures,
-    ) {
+    /// Poses a non-arm part analytically.
+    fn apply(&self, skel: &Skeleton, part: BodyPart, slot: &Slot, pose: &mut Pose) {
+        if part == BodyPart::Gaze {
+            self.gaze(skel, &slot.fill, pose);
+            return;
+        }
+        let Some(rot) = rotation_of(&slot.fill) else {
+            return;
+        };
+        let q = Quat::from_euler(EulerRot::XYZ, rot.x, rot.y, rot.z);
         match part {
             BodyPart::Head => {
-                let rot = match &slot.fill {
-                    Fill::Key(PartValue::Head(r)) => *r,
-                    Fill::Between {
-                        a: PartValue::Head(a),
-                        b: PartValue::Head(b),
-                        s,
-                    } => a.lerp(*b, *s),
-                    _ => return,
-                };
-                let q = Quat::from_euler(EulerRot::XYZ, rot.x, rot.y, rot.z);
                 super::head::set_head(skel, pose, q);
             }
-            BodyPart::LeftArm | BodyPart::RightArm => {
-                let side = if part == BodyPart::LeftArm {
-                    Side::Left
-                } else {
-                    Side::Right
-                };
-                self.arm(skel, lexicon, side, slot, pose, out);
+            BodyPart::Torso => {
+                super::torso::set_torso(skel, pose, q);
             }
+            BodyPart::Shoulders => {
+                // Elevation lifts each clavicle about the forward axis (the arm IK, where
+                // it runs on that arm, re-solves the clavicle from there).
+                for (side, j) in Side::BOTH.into_iter().zip(self.clavicles) {
+                    let Some(j) = j else { continue };
+                    let angle = if side == Side::Left { rot.x } else { rot.y };
+                    let q = Quat::from_rotation_z(side.sign() * angle);
+                    pose.local[j] = skel.limits[j].clamp(q);
+                }
+            }
+            BodyPart::LeftArm | BodyPart::RightArm | BodyPart::Gaze => {}
         }
+    }
+
+    /// Aims the eyes (and, as far as the influence allows, head, shoulders and waist) two
+    /// metres away along the gaze direction, relative to the pelvis.
+    fn gaze(&self, skel: &Skeleton, fill: &Fill, pose: &mut Pose) {
+        let value = |p: &PartValue| match p {
+            PartValue::Gaze(d, i) => Some((*d, *i)),
+            _ => None,
+        };
+        let (dir, influence) = match fill {
+            Fill::Key(p) => match value(p) {
+                Some(v) => v,
+                None => return,
+            },
+            Fill::Between { a, b, s } => match (value(a), value(b)) {
+                (Some((da, ia)), Some((db, ib))) => (da.lerp(db, *s), ia.max(ib)),
+                _ => return,
+            },
+        };
+        if dir.length_squared() < 1e-8 {
+            // Neutral: the eyes look straight ahead; the head is left to its own behaviour.
+            for &j in self.eyes.iter().flatten() {
+                pose.local[j] = Quat::IDENTITY;
+            }
+            return;
+        }
+        let eyes: Vec<Vec3> = {
+            let world = pose.world_positions(skel);
+            self.eyes.iter().flatten().map(|&j| world[j]).collect()
+        };
+        if eyes.is_empty() {
+            return;
+        }
+        let centre = eyes.iter().sum::<Vec3>() / eyes.len() as f32;
+        let pelvis = skel.joint("vl5").and_then(|j| skel.parent(j)).unwrap_or(0);
+        let (pelvis_rot, _) = super::fk::joint_world(skel, &pose.local, pose.root, pelvis);
+        let (pitch, yaw) = (dir.x, dir.y);
+        let ahead = Vec3::new(
+            pitch.cos() * yaw.sin(),
+            -pitch.sin(),
+            pitch.cos() * yaw.cos(),
+        );
+        super::gaze::gaze(
+            skel,
+            pose,
+            centre + pelvis_rot * ahead * GAZE_DISTANCE,
+            influence,
+        );
     }
 
     fn rest_arm(&self, side: Side, lexicon: &Lexicon, pose: &mut Pose) {
@@ -120,41 +248,54 @@ impl PostureSolver {
         }
     }
 
+    /// Where an arm's wrist must go (carried by the torso of `pose`); `None` at rest.
+    fn arm_target(
+        &self,
+        skel: &Skeleton,
+        side: Side,
+        slot: &Slot,
+        path: Option<Vec3>,
+        pose: &Pose,
+    ) -> Option<Vec3> {
+        let (_, hand) = self.arms[side as usize].as_ref()?;
+        let (a, b, s) = arm_slot(slot)?;
+        let targets = (hand_of(a), hand_of(b));
+        if targets == (None, None) {
+            return None;
+        }
+        // Planned positions are in the rest pose's sector box, rest wrists too.
+        let wrist = |t: Option<&crate::plan::HandTarget>| {
+            t.map_or_else(|| skel.rest_positions()[hand.wrist], |h| h.wrist)
+        };
+        let planned = path.unwrap_or_else(|| wrist(targets.0).lerp(wrist(targets.1), s));
+        Some(match &self.sector_box {
+            Some(b) => b.carry(skel, pose, planned),
+            None => planned,
+        })
+    }
+
+    #[allow(clippy::too_many_arguments)]
     fn arm(
         &self,
         skel: &Skeleton,
         lexicon: &Lexicon,
         side: Side,
         slot: &Slot,
+        target: Option<Vec3>,
         pose: &mut Pose,
         out: &mut KeyPostures,
     ) {
         let Some((chain, hand)) = &self.arms[side as usize] else {
             return;
         };
-        let (a, b, s) = match &slot.fill {
-            Fill::Key(PartValue::Arm(t)) => (t, t, 0.0),
-            Fill::Between {
-                a: PartValue::Arm(a),
-                b: PartValue::Arm(b),
-                s,
-            } => (a, b, *s),
-            _ => return,
+        let Some((a, b, s)) = arm_slot(slot) else {
+            return;
         };
         let targets = (hand_of(a), hand_of(b));
-        if targets == (None, None) {
+        let Some(target) = target else {
             self.rest_arm(side, lexicon, pose);
             return;
-        }
-        let rest_wrist = {
-            let mut rest = pose.clone();
-            for j in chain.joints() {
-                rest.local[j] = Quat::IDENTITY;
-            }
-            super::fk::joint_world(skel, &rest.local, rest.root, hand.wrist).1
         };
-        let wrist = |t: Option<&crate::plan::HandTarget>| t.map_or(rest_wrist, |h| h.wrist);
-        let target = wrist(targets.0).lerp(wrist(targets.1), s);
         let result = chain.solve(skel, pose, target, &ik_params(&slot.expressivity));
         out.ik_solves += 1;
         if !result.reached {
@@ -217,6 +358,23 @@ impl PostureSolver {
     }
 }
 
+fn is_arm(part: BodyPart) -> bool {
+    matches!(part, BodyPart::LeftArm | BodyPart::RightArm)
+}
+
+/// The two arm targets of a slot and the fraction between them.
+fn arm_slot(slot: &Slot) -> Option<(&ArmTarget, &ArmTarget, f32)> {
+    match &slot.fill {
+        Fill::Key(PartValue::Arm(t)) => Some((t, t, 0.0)),
+        Fill::Between {
+            a: PartValue::Arm(a),
+            b: PartValue::Arm(b),
+            s,
+        } => Some((a, b, *s)),
+        _ => None,
+    }
+}
+
 fn hand_of(t: &ArmTarget) -> Option<&crate::plan::HandTarget> {
     match t {
         ArmTarget::Rest => None,
@@ -236,12 +394,17 @@ fn lerp_shape(a: &HandShape, b: &HandShape, s: f32) -> HandShape {
     }
 }
 
-/// IK settings from a behaviour's expressivity: BML openness in [−1, 1] maps to the
-/// paper's [0, 1].
-fn ik_params(e: &Expressivity) -> IkParams {
-    IkParams {
-        openness: (e.opn + 1.0) * 0.5,
-        power: e.pwr,
-        ..IkParams::default()
+/// The rotation a head, torso, gaze or shoulder slot holds (interpolated when filled).
+fn rotation_of(fill: &Fill) -> Option<Vec3> {
+    let v = |p: &PartValue| match p {
+        PartValue::Head(r)
+        | PartValue::Torso(r)
+        | PartValue::Gaze(r, _)
+        | PartValue::Shoulders(r) => Some(*r),
+        PartValue::Arm(_) => None,
+    };
+    match fill {
+        Fill::Key(p) => v(p),
+        Fill::Between { a, b, s } => Some(v(a)?.lerp(v(b)?, *s)),
     }
 }
