@@ -21,7 +21,7 @@ const DEMO_BML: &str = include_str!("../../data/bml/demo.xml");
 pub struct RealizeArgs {
     /// BML file, or `-` for stdin.
     input: String,
-    /// Output file; the format follows the extension (.bvh, .bap, .json). Repeatable.
+    /// Output file; the format follows the extension (.bvh, .bap, .json, .glb). Repeatable.
     #[arg(short = 'o', long = "output")]
     outputs: Vec<PathBuf>,
     /// Frames per second.
@@ -60,7 +60,7 @@ pub fn demo(dir: &Path) -> Result<()> {
     let assets = Assets::builtin();
     let r = realize(&doc, &assets, 25.0)?;
     std::fs::create_dir_all(dir).with_context(|| format!("{}: cannot create", dir.display()))?;
-    let outputs: Vec<PathBuf> = ["bvh", "bap", "json"]
+    let outputs: Vec<PathBuf> = ["bvh", "bap", "json", "glb"]
         .iter()
         .map(|ext| dir.join(format!("demo.{ext}")))
         .collect();
@@ -95,7 +95,7 @@ fn assets(args: &RealizeArgs) -> Result<Assets> {
 fn write_output(path: &Path, name: &str, assets: &Assets, r: &Realization) -> Result<()> {
     let Some(format) = Format::of(path) else {
         bail!(
-            "{}: unknown output format (use .bvh, .bap or .json)",
+            "{}: unknown output format (use .bvh, .bap, .json or .glb)",
             path.display()
         );
     };
@@ -106,6 +106,7 @@ fn write_output(path: &Path, name: &str, assets: &Assets, r: &Realization) -> Re
         Format::Bvh => export::bvh::write(&mut w, skel, &r.recording),
         Format::Bap => export::bap::write(&mut w, name, skel, &r.recording),
         Format::Json => export::json::write(&mut w, skel, &r.recording, &r.feedback()),
+        Format::Glb => export::gltf::write(&mut w, skel, &r.recording),
     }
     .and_then(|()| std::io::Write::flush(&mut w))
     .with_context(|| format!("{}: cannot write", path.display()))

@@ -2,6 +2,7 @@
 
 pub mod bap;
 pub mod bvh;
+pub mod gltf;
 pub mod json;
 
 use std::path::Path;
@@ -12,6 +13,7 @@ pub enum Format {
     Bvh,
     Bap,
     Json,
+    Glb,
 }
 
 impl Format {
@@ -22,6 +24,7 @@ impl Format {
             "bvh" => Some(Format::Bvh),
             "bap" => Some(Format::Bap),
             "json" => Some(Format::Json),
+            "glb" => Some(Format::Glb),
             _ => None,
         }
     }
