@@ -20,7 +20,7 @@ pub struct Cli {
 
 #[derive(Subcommand, Debug)]
 enum Command {
-    /// Realize the built-in demo scene into DIR (BVH, BAP, JSON).
+    /// Realize the built-in demo scene into DIR (BVH, BAP, JSON, GLB, GIF, PNG).
     Demo {
         #[arg(long, default_value = "out")]
         out: PathBuf,

@@ -21,7 +21,7 @@ const DEMO_BML: &str = include_str!("../../data/bml/demo.xml");
 pub struct RealizeArgs {
     /// BML file, or `-` for stdin.
     input: String,
-    /// Output file; the format follows the extension (.bvh, .bap, .json, .glb). Repeatable.
+    /// Output file; the format follows the extension (.bvh, .bap, .json, .glb, .gif, .png). Repeatable.
     #[arg(short = 'o', long = "output")]
     outputs: Vec<PathBuf>,
     /// Frames per second.
@@ -60,7 +60,7 @@ pub fn demo(dir: &Path) -> Result<()> {
     let assets = Assets::builtin();
     let r = realize(&doc, &assets, 25.0)?;
     std::fs::create_dir_all(dir).with_context(|| format!("{}: cannot create", dir.display()))?;
-    let outputs: Vec<PathBuf> = ["bvh", "bap", "json", "glb"]
+    let outputs: Vec<PathBuf> = ["bvh", "bap", "json", "glb", "gif", "png"]
         .iter()
         .map(|ext| dir.join(format!("demo.{ext}")))
         .collect();
@@ -95,7 +95,7 @@ fn assets(args: &RealizeArgs) -> Result<Assets> {
 fn write_output(path: &Path, name: &str, assets: &Assets, r: &Realization) -> Result<()> {
     let Some(format) = Format::of(path) else {
         bail!(
-            "{}: unknown output format (use .bvh, .bap, .json or .glb)",
+            "{}: unknown output format (use .bvh, .bap, .json, .glb, .gif or .png)",
             path.display()
         );
     };
@@ -107,6 +107,8 @@ fn write_output(path: &Path, name: &str, assets: &Assets, r: &Realization) -> Re
         Format::Bap => export::bap::write(&mut w, name, skel, &r.recording),
         Format::Json => export::json::write(&mut w, skel, &r.recording, &r.feedback()),
         Format::Glb => export::gltf::write(&mut w, skel, &r.recording),
+        Format::Gif => export::preview::gif::write(&mut w, skel, &r.recording),
+        Format::Png => export::preview::sheet::write(&mut w, skel, &r.postures.keys),
     }
     .and_then(|()| std::io::Write::flush(&mut w))
     .with_context(|| format!("{}: cannot write", path.display()))

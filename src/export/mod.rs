@@ -4,6 +4,7 @@ pub mod bap;
 pub mod bvh;
 pub mod gltf;
 pub mod json;
+pub mod preview;
 
 use std::path::Path;
 
@@ -14,6 +15,10 @@ pub enum Format {
     Bap,
     Json,
     Glb,
+    /// Animated preview (front and side views).
+    Gif,
+    /// Contact sheet of the key postures.
+    Png,
 }
 
 impl Format {
@@ -25,6 +30,8 @@ impl Format {
             "bap" => Some(Format::Bap),
             "json" => Some(Format::Json),
             "glb" => Some(Format::Glb),
+            "gif" => Some(Format::Gif),
+            "png" => Some(Format::Png),
             _ => None,
         }
     }

@@ -1,0 +1,192 @@
+//! Previews decode, have the promised layout, and show motion: GIF frames change where
+//! the figure is (both views), the contact sheet has one stamped cell per key posture.
+
+use std::process::Command;
+
+use gestus::bml;
+use gestus::engine::Recording;
+use gestus::export::preview::{gif as gif_preview, sheet, PALETTE};
+use gestus::realize::{realize, Assets, Realization};
+
+const WAVE: &str = r#"<bml xmlns="http://www.bml-initiative.org/bml/bml-1.0" id="b1">
+  <gesture id="g1" lexeme="WAVE" mode="RIGHT_HAND" start="0"/>
+  <head id="h1" lexeme="NOD" start="0.2"/>
+</bml>"#;
+
+fn wave() -> (Assets, Realization) {
+    let assets = Assets::builtin();
+    let r = realize(&bml::parse(WAVE, "wave").unwrap(), &assets, 25.0).unwrap();
+    (assets, r)
+}
+
+/// Decoded GIF frames as palette indices.
+fn gif_frames(bytes: &[u8]) -> (u16, u16, Vec<Vec<u8>>, Vec<u16>) {
+    let mut options = gif::DecodeOptions::new();
+    options.set_color_output(gif::ColorOutput::Indexed);
+    let mut d = options.read_info(bytes).expect("a GIF");
+    let (w, h) = (d.width(), d.height());
+    let mut frames = Vec::new();
+    let mut delays = Vec::new();
+    while let Some(f) = d.read_next_frame().expect("frame decodes") {
+        assert_eq!((f.width, f.height), (w, h), "full frames");
+        frames.push(f.buffer.to_vec());
+        delays.push(f.delay);
+    }
+    (w, h, frames, delays)
+}
+
+/// Whether two frames differ inside the rectangle `x0..x1` × `y0..y1`.
+fn differ(
+    a: &[u8],
+    b: &[u8],
+    w: usize,
+    (x0, x1): (usize, usize),
+    (y0, y1): (usize, usize),
+) -> bool {
+    (y0..y1).any(|y| (x0..x1).any(|x| a[y * w + x] != b[y * w + x]))
+}
+
+#[test]
+fn gif_shows_both_views_moving_at_the_recording_rate() {
+    let (assets, r) = wave();
+    let mut bytes = Vec::new();
+    gif_preview::write(&mut bytes, &assets.skeleton, &r.recording).unwrap();
+    let (w, h, frames, delays) = gif_frames(&bytes);
+    let (pw, ph) = (gif_preview::PANEL_W as usize, gif_preview::PANEL_H as usize);
+    assert_eq!((w as usize, h as usize), (2 * pw, ph));
+    let (step, delay) = gif_preview::frame_step(r.recording.fps);
+    assert_eq!(frames.len(), r.recording.frames().div_ceil(step));
+    assert!(delays.iter().all(|&d| d == delay));
+    assert!(frames.len() > 10, "{} frames", frames.len());
+    for f in &frames {
+        assert!(f.iter().all(|&i| (i as usize) < PALETTE.len()));
+        assert!(f.iter().any(|&i| i != 0), "a blank frame");
+    }
+    // Below the time stamp, each view changes between frames.
+    let below_stamp = (24, ph);
+    let mid = frames.len() / 2;
+    for (name, cols) in [("front", (0, pw)), ("side", (pw, 2 * pw))] {
+        assert!(
+            differ(&frames[0], &frames[mid], w as usize, cols, below_stamp),
+            "{name} view does not move"
+        );
+    }
+    let moving = frames
+        .windows(2)
+        .filter(|p| differ(&p[0], &p[1], w as usize, (0, 2 * pw), below_stamp))
+        .count();
+    assert!(
+        moving * 2 > frames.len(),
+        "only {moving} of {} frames move",
+        frames.len()
+    );
+}
+
+#[test]
+fn contact_sheet_has_one_stamped_cell_per_key_posture() {
+    let (assets, r) = wave();
+    let keys = &r.postures.keys;
+    assert!(keys.len() >= 3, "{} keys", keys.len());
+    let mut bytes = Vec::new();
+    sheet::write(&mut bytes, &assets.skeleton, keys).unwrap();
+    let decoder = png::Decoder::new(std::io::Cursor::new(bytes));
+    let mut reader = decoder.read_info().expect("a PNG");
+    let mut buf = vec![0; reader.output_buffer_size().unwrap()];
+    let info = reader.next_frame(&mut buf).expect("decodes");
+    assert_eq!(info.color_type, png::ColorType::Rgba);
+    let cells = keys.len().min(sheet::MAX_CELLS);
+    let cols = cells.min(sheet::COLUMNS);
+    let rows = cells.div_ceil(sheet::COLUMNS);
+    let (cw, ch) = (sheet::CELL_W as usize, sheet::CELL_H as usize);
+    assert_eq!(
+        (info.width as usize, info.height as usize),
+        (cols * cw, rows * ch)
+    );
+    let w = info.width as usize;
+    let px = |x: usize, y: usize| {
+        [
+            buf[4 * (y * w + x)],
+            buf[4 * (y * w + x) + 1],
+            buf[4 * (y * w + x) + 2],
+        ]
+    };
+    let text = PALETTE[5];
+    let mut figures = Vec::new();
+    for c in 0..cells {
+        let (x0, y0) = ((c % sheet::COLUMNS) * cw, (c / sheet::COLUMNS) * ch);
+        let stamp_ink = (y0..y0 + 14).flat_map(|y| (x0..x0 + 60).map(move |x| (x, y)));
+        assert!(
+            stamp_ink.clone().any(|(x, y)| px(x, y) == text),
+            "cell {c} has no time stamp"
+        );
+        let figure: Vec<[u8; 3]> = (y0 + 16..y0 + ch - 2)
+            .flat_map(|y| (x0..x0 + cw - 2).map(move |x| (x, y)))
+            .map(|(x, y)| px(x, y))
+            .collect();
+        assert!(figure.iter().any(|p| *p == PALETTE[3]) && figure.iter().any(|p| *p == PALETTE[4]));
+        figures.push(figure);
+    }
+    let distinct = figures.iter().filter(|f| **f != figures[0]).count();
+    assert!(distinct >= 2, "the key postures look alike");
+}
+
+#[test]
+fn a_nan_pose_renders_without_panicking() {
+    let assets = Assets::builtin();
+    let n = assets.skeleton.len();
+    let mut rec = Recording::with_capacity(25.0, n, 2);
+    rec.local = vec![glam::Quat::from_xyzw(f32::NAN, 0.0, 0.0, 1.0); 2 * n];
+    rec.world = vec![glam::Vec3::NAN; 2 * n];
+    let mut bytes = Vec::new();
+    gif_preview::write(&mut bytes, &assets.skeleton, &rec).unwrap();
+    assert_eq!(gif_frames(&bytes).2.len(), 2);
+}
+
+#[test]
+fn realize_writes_gif_and_png_by_extension() {
+    let dir = std::env::temp_dir().join(format!("gestus-preview-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let input = dir.join("wave.xml");
+    std::fs::write(&input, WAVE).unwrap();
+    let (g, p) = (dir.join("w.gif"), dir.join("w.PNG"));
+    let out = Command::new(env!("CARGO_BIN_EXE_gestus"))
+        .arg("realize")
+        .arg(&input)
+        .args(["-o", g.to_str().unwrap(), "-o", p.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(gif_frames(&std::fs::read(&g).unwrap()).2.len() > 10);
+    let png = std::fs::read(&p).unwrap();
+    assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn demo_writes_glb_gif_and_png_besides_the_text_formats() {
+    let dir = std::env::temp_dir().join(format!("gestus-preview-demo-{}", std::process::id()));
+    let out = Command::new(env!("CARGO_BIN_EXE_gestus"))
+        .args(["demo", "--out", dir.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    for ext in ["bvh", "bap", "json", "glb", "gif", "png"] {
+        let path = dir.join(format!("demo.{ext}"));
+        assert!(
+            stdout.contains(&path.display().to_string()),
+            "{ext} not reported"
+        );
+        assert!(path.metadata().unwrap().len() > 1000, "{ext} tiny");
+    }
+    assert_eq!(&std::fs::read(dir.join("demo.glb")).unwrap()[..4], b"glTF");
+    let _ = std::fs::remove_dir_all(&dir);
+}
