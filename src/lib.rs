@@ -14,4 +14,5 @@ pub mod lexicon;
 pub mod plan;
 pub mod pose;
 pub mod realize;
+pub mod server;
 pub mod skeleton;

@@ -3,6 +3,7 @@
 
 mod realize;
 mod schedule;
+mod serve;
 
 use std::path::{Path, PathBuf};
 
@@ -33,6 +34,8 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Run the realizer server: BML in, feedback and frames out, over TCP.
+    Serve(serve::ServeArgs),
 }
 
 pub fn run(cli: Cli) -> Result<()> {
@@ -40,6 +43,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Demo { out } => realize::demo(&out),
         Command::Realize(args) => realize::run(&args),
         Command::Schedule { input, json } => schedule::run(&input, json),
+        Command::Serve(args) => serve::run(&args),
     }
 }
 

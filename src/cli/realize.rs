@@ -43,7 +43,11 @@ pub struct RealizeArgs {
 
 pub fn run(args: &RealizeArgs) -> Result<()> {
     let (_, doc) = super::read_bml(&args.input)?;
-    let assets = assets(args)?;
+    let assets = load_assets(
+        args.skeleton.as_deref(),
+        args.lexicon.as_deref(),
+        args.config.as_deref(),
+    )?;
     let r = realize(&doc, &assets, args.fps)?;
     let name = Path::new(&args.input)
         .file_stem()
@@ -70,9 +74,14 @@ pub fn demo(dir: &Path) -> Result<()> {
     report(&r, &outputs, false)
 }
 
-fn assets(args: &RealizeArgs) -> Result<Assets> {
+/// The built-in assets with the given files swapped in (shared with `serve`).
+pub(super) fn load_assets(
+    skeleton: Option<&Path>,
+    lexicon: Option<&Path>,
+    config: Option<&Path>,
+) -> Result<Assets> {
     let mut assets = Assets::builtin();
-    if let Some(path) = &args.skeleton {
+    if let Some(path) = skeleton {
         let skel = match path.extension().and_then(|e| e.to_str()) {
             Some("xml") => {
                 let text = std::fs::read_to_string(path)
@@ -83,10 +92,10 @@ fn assets(args: &RealizeArgs) -> Result<Assets> {
         };
         assets.skeleton = Arc::new(skel);
     }
-    if let Some(path) = &args.lexicon {
+    if let Some(path) = lexicon {
         assets.lexicon = lexicon::load(path)?;
     }
-    if let Some(path) = &args.config {
+    if let Some(path) = config {
         assets.gathering = GatherConfig::load(path)?;
     }
     Ok(assets)

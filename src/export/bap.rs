@@ -47,24 +47,41 @@ fn sources(skel: &Skeleton) -> Vec<Option<Source>> {
     map
 }
 
-/// Writes `rec` as a `.bap` file named `name` in its header.
-pub fn write(out: &mut impl Write, name: &str, skel: &Skeleton, rec: &Recording) -> io::Result<()> {
-    let map = sources(skel);
-    let mask: Vec<&str> = map[1..]
-        .iter()
-        .map(|s| if s.is_some() { "1" } else { "0" })
-        .collect();
-    let mask = mask.join(" ");
-    let rest_root = skel.offsets[0];
-    writeln!(out, "2.1 {name} {} {}", rec.fps, rec.frames())?;
-    let mut line = String::new();
-    for f in 0..rec.frames() {
-        writeln!(out, "{mask}")?;
-        line.clear();
-        line.push_str(&f.to_string());
-        let local = rec.local_at(f);
-        let displacement = rec.world_at(f)[0] - rest_root;
-        for source in map[1..].iter().flatten() {
+/// Encodes frames as BAP text; made once per skeleton, so that a frame costs no lookup
+/// and no allocation (the realizer server streams frames with it).
+pub struct Encoder {
+    /// The value sources of the masked BAPs, in id order.
+    sources: Vec<Source>,
+    mask: String,
+    rest_root: glam::Vec3,
+}
+
+impl Encoder {
+    pub fn new(skel: &Skeleton) -> Encoder {
+        let map = sources(skel);
+        let mask: Vec<&str> = map[1..]
+            .iter()
+            .map(|s| if s.is_some() { "1" } else { "0" })
+            .collect();
+        Encoder {
+            sources: map[1..].iter().flatten().copied().collect(),
+            mask: mask.join(" "),
+            rest_root: skel.offsets[0],
+        }
+    }
+
+    /// The mask line (without newline): [`BAP_COUNT`] `0/1` tokens.
+    pub fn mask(&self) -> &str {
+        &self.mask
+    }
+
+    /// Appends the values line of one frame (without newline): `<frame> <values…>`, from
+    /// the local rotations and the root's world position.
+    pub fn values(&self, frame: u64, local: &[glam::Quat], root: glam::Vec3, out: &mut String) {
+        use std::fmt::Write as _;
+        let displacement = root - self.rest_root;
+        let _ = write!(out, "{frame}");
+        for source in &self.sources {
             let value = match *source {
                 Source::Rotation { joint, axis } => {
                     let (x, y, z) = local[joint].to_euler(EulerRot::XYZ);
@@ -72,8 +89,20 @@ pub fn write(out: &mut impl Write, name: &str, skel: &Skeleton, rec: &Recording)
                 }
                 Source::Translation { axis } => displacement[axis] * UNITS_PER_METRE,
             };
-            line.push_str(&format!(" {}", value.round() as i64));
+            let _ = write!(out, " {}", value.round() as i64);
         }
+    }
+}
+
+/// Writes `rec` as a `.bap` file named `name` in its header.
+pub fn write(out: &mut impl Write, name: &str, skel: &Skeleton, rec: &Recording) -> io::Result<()> {
+    let encoder = Encoder::new(skel);
+    writeln!(out, "2.1 {name} {} {}", rec.fps, rec.frames())?;
+    let mut line = String::new();
+    for f in 0..rec.frames() {
+        writeln!(out, "{}", encoder.mask())?;
+        line.clear();
+        encoder.values(f as u64, rec.local_at(f), rec.world_at(f)[0], &mut line);
         writeln!(out, "{line}")?;
     }
     Ok(())

@@ -1,0 +1,71 @@
+//! `gestus serve`: the realizer server on a TCP address (protocol in the README).
+
+use std::io::Write;
+use std::path::PathBuf;
+use std::time::Duration;
+
+use anyhow::{Context, Result};
+use clap::Args;
+
+use gestus::server::{Server, ServerConfig};
+
+#[derive(Args, Debug)]
+pub struct ServeArgs {
+    /// Address to listen on, e.g. 127.0.0.1:7400 (port 0: the OS picks one; printed).
+    #[arg(long)]
+    listen: String,
+    /// Frames per second of the engine and of frame streams.
+    #[arg(long, default_value_t = 25.0)]
+    fps: f32,
+    /// Simulated seconds per wall-clock second (1 = real time; `inf` = as fast as possible).
+    #[arg(long, default_value_t = 1.0)]
+    time_scale: f64,
+    /// Frames that may wait for a slow client before newer ones are dropped for it.
+    #[arg(long, default_value_t = 64)]
+    frame_queue: usize,
+    /// Threads of the engine's parallel passes.
+    #[arg(long, default_value_t = 2)]
+    threads: usize,
+    /// Stop cleanly after this many wall-clock seconds (default: run until killed).
+    #[arg(long)]
+    seconds: Option<f64>,
+    /// Skeleton: gestus RON (.ron) or Greta XML (.xml).
+    #[arg(long)]
+    skeleton: Option<PathBuf>,
+    /// Gesture lexicon (RON).
+    #[arg(long)]
+    lexicon: Option<PathBuf>,
+    /// Gathering config (RON).
+    #[arg(long)]
+    config: Option<PathBuf>,
+}
+
+pub fn run(args: &ServeArgs) -> Result<()> {
+    let assets = super::realize::load_assets(
+        args.skeleton.as_deref(),
+        args.lexicon.as_deref(),
+        args.config.as_deref(),
+    )?;
+    let cfg = ServerConfig {
+        fps: args.fps,
+        time_scale: args.time_scale,
+        frame_queue: args.frame_queue,
+        threads: args.threads,
+    };
+    let server = Server::start(args.listen.as_str(), cfg, assets)
+        .with_context(|| format!("serving on {}", args.listen))?;
+    let mut out = std::io::stdout();
+    writeln!(out, "listening on {}", server.local_addr())?;
+    out.flush()?;
+    match args.seconds {
+        Some(s) if s.is_finite() && s >= 0.0 => {
+            std::thread::sleep(Duration::from_secs_f64(s.min(1e9)));
+            server.shutdown();
+            writeln!(out, "stopped")?;
+        }
+        _ => loop {
+            std::thread::park();
+        },
+    }
+    Ok(())
+}

@@ -1,0 +1,93 @@
+//! Builds a character's clip off the engine thread: targeting, gathering and key
+//! postures (IK) take milliseconds, a frame must not wait for them.
+//!
+//! A job carries the behaviours still to play and the character's pose "now" (the
+//! epoch). The clip starts from that pose, so installing it never makes the body jump,
+//! and runs on a clock that starts at the epoch (clip times stay small in f32 however
+//! long the server runs). When nothing remains to play the body retracts to rest.
+
+use std::sync::mpsc::{Receiver, SyncSender};
+use std::sync::Arc;
+
+use crate::bml::ScheduledBehaviour;
+use crate::engine::{AgentId, Clip, Ease};
+use crate::gather;
+use crate::lexicon::GestureSpace;
+use crate::plan;
+use crate::pose::keypose::PostureSolver;
+use crate::pose::Pose;
+use crate::realize::Assets;
+
+/// Planned keys closer than this to the epoch (seconds) are dropped: the current pose is
+/// the first key.
+const SPLICE: f32 = 1e-3;
+/// Seconds to retract to rest when nothing remains to play.
+const RETRACT: f32 = 0.6;
+
+/// A clip to build for `agent`.
+pub struct Job {
+    pub agent: AgentId,
+    /// Global time the clip starts at.
+    pub epoch: f64,
+    /// Behaviours that end after the epoch, with global times.
+    pub behaviours: Vec<ScheduledBehaviour>,
+    /// The agent's pose at the epoch.
+    pub current: Pose,
+}
+
+/// A built clip (its time 0 is the job's epoch), or `None` if planning gave
+/// non-finite postures.
+pub struct Built {
+    pub agent: AgentId,
+    pub epoch: f64,
+    pub clip: Option<Arc<Clip>>,
+}
+
+/// Serves jobs until the job channel closes; results go to `done` (a closed `done`
+/// ends the loop too).
+pub fn run(assets: Assets, jobs: Receiver<Job>, done: SyncSender<Built>) {
+    let skel = &assets.skeleton;
+    let space = GestureSpace::of(skel);
+    let solver = PostureSolver::new(skel);
+    let rest = Pose::rest(skel);
+    for job in jobs {
+        let postures = match &space {
+            Some(space) => {
+                let behaviours = shifted(job.behaviours, job.epoch);
+                let motion = plan::plan(&behaviours, &assets.lexicon, space);
+                let gathered = gather::gather(&motion, &assets.gathering);
+                solver.solve(skel, &assets.lexicon, &gathered).keys
+            }
+            None => Vec::new(),
+        };
+        let mut keys: Vec<(f32, &Pose, Ease)> = vec![(0.0, &job.current, Ease::Linear)];
+        keys.extend(
+            postures
+                .iter()
+                .filter(|(t, _)| *t > SPLICE)
+                .map(|(t, p)| (*t, p, Ease::InOutSine)),
+        );
+        if keys.len() == 1 {
+            keys.push((RETRACT, &rest, Ease::InOutSine));
+        }
+        // Non-finite planner output is not played: the agent keeps its clip.
+        let built = Built {
+            agent: job.agent,
+            epoch: job.epoch,
+            clip: Clip::new(skel.len(), &keys).ok().map(Arc::new),
+        };
+        if done.send(built).is_err() {
+            return;
+        }
+    }
+}
+
+/// The behaviours on the clip's clock (global time minus `epoch`).
+fn shifted(mut behaviours: Vec<ScheduledBehaviour>, epoch: f64) -> Vec<ScheduledBehaviour> {
+    for b in &mut behaviours {
+        for sync in &mut b.syncs {
+            sync.1 -= epoch;
+        }
+    }
+    behaviours
+}

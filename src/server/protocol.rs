@@ -1,0 +1,221 @@
+//! The wire format (README "Realizer server protocol"): length-prefixed messages, JSON
+//! requests from clients; feedback, info, and frames from the server.
+//!
+//! Every message is `u32 length (big-endian) | u8 type | payload`, where `length` counts
+//! the type byte and the payload. Client messages have type `J` (a JSON request). Server
+//! messages: `F` feedback (BML 1.0 XML element or JSON object, the client's choice), `I`
+//! info (JSON: welcome, subscribed, pong, error context), `P` a BAP text frame, `R` a
+//! binary frame ([`FrameHeader`] then rotations and root).
+
+use std::io::{self, Read};
+
+use serde::Deserialize;
+
+/// Client request (JSON).
+pub const TYPE_REQUEST: u8 = b'J';
+/// Server: one feedback message.
+pub const TYPE_FEEDBACK: u8 = b'F';
+/// Server: information (JSON).
+pub const TYPE_INFO: u8 = b'I';
+/// Server: a frame as BAP text.
+pub const TYPE_BAP: u8 = b'P';
+/// Server: a frame as binary.
+pub const TYPE_BINARY: u8 = b'R';
+
+/// Largest message accepted from a client, type byte included: a BML document at its
+/// limit ([`crate::bml::limits::MAX_DOCUMENT_BYTES`]) inside JSON, with room for escapes.
+pub const MAX_MESSAGE_BYTES: usize = 2 * crate::bml::limits::MAX_DOCUMENT_BYTES;
+
+/// Bytes of the length prefix.
+pub const PREFIX: usize = 4;
+
+/// Header of a binary frame (`R`), followed by `joints` local rotations as `[x, y, z, w]`
+/// f32 and the root's world position as `[x, y, z]` f32, all little-endian.
+#[derive(Clone, Copy, Debug, Default, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
+#[repr(C)]
+pub struct FrameHeader {
+    /// The character's handle (from the `subscribed` info).
+    pub handle: u32,
+    /// Global frame number.
+    pub frame: u32,
+    /// Global time, seconds.
+    pub time: f32,
+    pub joints: u32,
+}
+
+/// Feedback encoding a client asked for.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum FeedbackFormat {
+    #[default]
+    Xml,
+    Json,
+}
+
+/// Frame encoding of a subscription.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum FrameFormat {
+    None,
+    Bap,
+    Binary,
+}
+
+/// A client request.
+#[derive(Debug, Deserialize)]
+#[serde(tag = "op", rename_all = "lowercase", deny_unknown_fields)]
+pub enum Request {
+    /// Choose the feedback encoding.
+    Hello { feedback: FeedbackFormat },
+    /// Realize a BML document (one or more blocks), for `character` if given, else each
+    /// block's `characterId`, else `default`.
+    Bml {
+        xml: String,
+        #[serde(default)]
+        character: Option<String>,
+    },
+    /// Receive `character`'s feedback and, unless `none`, its frames.
+    Subscribe {
+        character: String,
+        #[serde(default = "no_frames")]
+        frames: FrameFormat,
+    },
+    /// Stop block `block` of `character` now.
+    Interrupt {
+        block: String,
+        #[serde(default)]
+        character: Option<String>,
+    },
+    /// Answered with a `pong` info once everything sent before it was handled.
+    Ping {
+        #[serde(default)]
+        token: serde_json::Value,
+    },
+}
+
+fn no_frames() -> FrameFormat {
+    FrameFormat::None
+}
+
+/// What reading one message gave.
+#[derive(Debug)]
+pub enum Incoming {
+    Message {
+        kind: u8,
+        payload: Vec<u8>,
+    },
+    /// A message over [`MAX_MESSAGE_BYTES`] (its bytes were read and discarded) or empty.
+    Refused {
+        length: u64,
+    },
+    /// The peer closed the connection between messages.
+    Closed,
+}
+
+/// Reads one message; an oversized one is skipped so that the stream stays in step.
+pub fn read_message(r: &mut impl Read) -> io::Result<Incoming> {
+    let mut prefix = [0u8; PREFIX];
+    match r.read_exact(&mut prefix) {
+        Ok(()) => {}
+        Err(e) if e.kind() == io::ErrorKind::UnexpectedEof => return Ok(Incoming::Closed),
+        Err(e) => return Err(e),
+    }
+    let length = u32::from_be_bytes(prefix) as usize;
+    if length == 0 || length > MAX_MESSAGE_BYTES {
+        let skipped = io::copy(&mut r.take(length as u64), &mut io::sink())?;
+        if skipped < length as u64 {
+            return Ok(Incoming::Closed);
+        }
+        return Ok(Incoming::Refused {
+            length: length as u64,
+        });
+    }
+    let mut kind = [0u8; 1];
+    r.read_exact(&mut kind)?;
+    let mut payload = vec![0u8; length - 1];
+    r.read_exact(&mut payload)?;
+    Ok(Incoming::Message {
+        kind: kind[0],
+        payload,
+    })
+}
+
+/// Starts a message of `kind` in `buf` (cleared); [`finish`] fills in the length.
+pub fn begin(buf: &mut Vec<u8>, kind: u8) {
+    buf.clear();
+    buf.extend_from_slice(&[0; PREFIX]);
+    buf.push(kind);
+}
+
+/// Writes the length prefix of a message built with [`begin`].
+pub fn finish(buf: &mut [u8]) {
+    let length = (buf.len() - PREFIX) as u32;
+    buf[..PREFIX].copy_from_slice(&length.to_be_bytes());
+}
+
+/// A whole message of `kind` with `payload`.
+pub fn message(kind: u8, payload: &[u8]) -> Vec<u8> {
+    let mut buf = Vec::with_capacity(PREFIX + 1 + payload.len());
+    begin(&mut buf, kind);
+    buf.extend_from_slice(payload);
+    finish(&mut buf);
+    buf
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn messages_round_trip_and_oversized_ones_are_skipped_in_step() {
+        let mut wire = message(TYPE_REQUEST, br#"{"op":"ping"}"#);
+        wire.extend_from_slice(&((MAX_MESSAGE_BYTES + 1) as u32).to_be_bytes());
+        wire.resize(wire.len() + MAX_MESSAGE_BYTES + 1, b'x');
+        wire.extend_from_slice(&0u32.to_be_bytes());
+        wire.extend(message(TYPE_REQUEST, b"{}"));
+        let mut r = &wire[..];
+        let Incoming::Message { kind, payload } = read_message(&mut r).unwrap() else {
+            panic!()
+        };
+        assert_eq!(
+            (kind, &payload[..]),
+            (TYPE_REQUEST, &br#"{"op":"ping"}"#[..])
+        );
+        assert!(matches!(
+            read_message(&mut r).unwrap(),
+            Incoming::Refused { .. }
+        ));
+        assert!(matches!(
+            read_message(&mut r).unwrap(),
+            Incoming::Refused { length: 0 }
+        ));
+        assert!(matches!(
+            read_message(&mut r).unwrap(),
+            Incoming::Message { .. }
+        ));
+        assert!(matches!(read_message(&mut r).unwrap(), Incoming::Closed));
+    }
+
+    #[test]
+    fn requests_parse_and_unknown_fields_are_refused() {
+        let r: Request = serde_json::from_str(r#"{"op":"bml","xml":"<bml/>"}"#).unwrap();
+        assert!(matches!(
+            r,
+            Request::Bml {
+                character: None,
+                ..
+            }
+        ));
+        let r: Request = serde_json::from_str(r#"{"op":"subscribe","character":"a"}"#).unwrap();
+        assert!(matches!(
+            r,
+            Request::Subscribe {
+                frames: FrameFormat::None,
+                ..
+            }
+        ));
+        assert!(serde_json::from_str::<Request>(r#"{"op":"bml","xml":"","x":1}"#).is_err());
+        assert!(serde_json::from_str::<Request>(r#"{"op":"fly"}"#).is_err());
+        assert_eq!(std::mem::size_of::<FrameHeader>(), 16);
+    }
+}

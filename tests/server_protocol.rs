@@ -1,0 +1,432 @@
+//! The realizer server over 127.0.0.1 (ports chosen by the OS), at 20× real time so
+//! that frames stream faster than real time: feedback and frames of the demo, many
+//! clients at once, malformed and oversized messages, slow clients, interruption and
+//! shutdown. Every read has a timeout, so a broken server fails a test instead of
+//! hanging it; no test asserts on durations.
+
+use std::io::{Read, Write};
+use std::net::TcpStream;
+use std::time::Duration;
+
+use serde_json::{json, Value};
+
+use gestus::realize::Assets;
+use gestus::server::protocol::{self, FrameHeader, MAX_MESSAGE_BYTES};
+use gestus::server::{Server, ServerConfig};
+
+const NS: &str = "http://www.bml-initiative.org/bml/bml-1.0";
+const READ_TIMEOUT: Duration = Duration::from_secs(30);
+
+fn server(frame_queue: usize) -> Server {
+    let cfg = ServerConfig {
+        time_scale: 20.0,
+        frame_queue,
+        ..ServerConfig::default()
+    };
+    Server::start("127.0.0.1:0", cfg, Assets::builtin()).expect("server starts")
+}
+
+struct Client {
+    stream: TcpStream,
+    welcome: Value,
+}
+
+impl Client {
+    fn connect(server: &Server) -> Client {
+        let stream = TcpStream::connect(server.local_addr()).unwrap();
+        stream.set_read_timeout(Some(READ_TIMEOUT)).unwrap();
+        let mut c = Client {
+            stream,
+            welcome: Value::Null,
+        };
+        let (kind, payload) = c.recv().expect("welcome");
+        assert_eq!(kind, protocol::TYPE_INFO);
+        c.welcome = serde_json::from_slice(&payload).unwrap();
+        assert_eq!(c.welcome["kind"], "welcome");
+        c
+    }
+
+    fn send(&mut self, request: Value) {
+        let bytes = protocol::message(protocol::TYPE_REQUEST, request.to_string().as_bytes());
+        self.stream.write_all(&bytes).unwrap();
+    }
+
+    /// The next message, or `None` when the server closed the connection.
+    fn recv(&mut self) -> Option<(u8, Vec<u8>)> {
+        let mut prefix = [0u8; 4];
+        match self.stream.read_exact(&mut prefix) {
+            Ok(()) => {}
+            Err(e) if e.kind() == std::io::ErrorKind::UnexpectedEof => return None,
+            Err(e) => panic!("reading: {e}"),
+        }
+        let len = u32::from_be_bytes(prefix) as usize;
+        assert!(len >= 1);
+        let mut body = vec![0u8; len];
+        self.stream.read_exact(&mut body).unwrap();
+        Some((body[0], body[1..].to_vec()))
+    }
+
+    /// Messages until `done` says stop (it sees each one); panics on close.
+    fn until(&mut self, mut done: impl FnMut(u8, &[u8]) -> bool) {
+        loop {
+            let (kind, payload) = self.recv().expect("connection closed early");
+            if done(kind, &payload) {
+                return;
+            }
+        }
+    }
+
+    /// JSON feedback until one with `id`; returns all feedback seen, that one last.
+    fn feedback_until(&mut self, id: &str) -> Vec<Value> {
+        let mut seen = Vec::new();
+        self.until(|kind, payload| {
+            if kind != protocol::TYPE_FEEDBACK {
+                return false;
+            }
+            let v: Value = serde_json::from_slice(payload).expect("JSON feedback");
+            let hit = v["id"] == id;
+            seen.push(v);
+            hit
+        });
+        seen
+    }
+
+    fn ping(&mut self, token: u32) {
+        self.send(json!({"op": "ping", "token": token}));
+        self.until(|kind, payload| {
+            kind == protocol::TYPE_INFO
+                && serde_json::from_slice::<Value>(payload).unwrap()["token"] == token
+        });
+    }
+}
+
+fn nod(id: &str, composition: &str, end: f32) -> String {
+    format!(
+        r#"<bml xmlns="{NS}" id="{id}" composition="{composition}"><head id="h" lexeme="NOD" start="0" end="{end}"/></bml>"#
+    )
+}
+
+fn demo_text() -> String {
+    std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/data/bml/demo.xml")).unwrap()
+}
+
+#[test]
+fn demo_gives_start_end_feedback_and_every_frame_between() {
+    let server = server(8192);
+    let mut c = Client::connect(&server);
+    let fps = c.welcome["fps"].as_f64().unwrap();
+    c.send(json!({"op": "hello", "feedback": "json"}));
+    c.send(json!({"op": "subscribe", "character": "agent", "frames": "binary"}));
+    let mut handle = None;
+    c.until(|kind, payload| {
+        let v: Value = serde_json::from_slice(payload).unwrap();
+        handle = v["handle"].as_u64();
+        kind == protocol::TYPE_INFO && v["kind"] == "subscribed"
+    });
+    let handle = handle.unwrap() as u32;
+    c.send(json!({"op": "bml", "xml": demo_text()}));
+
+    let joints = Assets::builtin().skeleton.len();
+    let mut frames: Vec<(FrameHeader, Vec<[f32; 4]>)> = Vec::new();
+    let mut feedback = Vec::new();
+    let mut end_time = None;
+    c.until(|kind, payload| {
+        match kind {
+            protocol::TYPE_BINARY => {
+                let (head, rest) = payload.split_at(16);
+                let h: FrameHeader = bytemuck::pod_read_unaligned(head);
+                assert_eq!((h.handle, h.joints as usize), (handle, joints));
+                assert_eq!(rest.len(), joints * 16 + 12);
+                let rot = (0..joints)
+                    .map(|j| bytemuck::pod_read_unaligned(&rest[j * 16..j * 16 + 16]))
+                    .collect();
+                frames.push((h, rot));
+            }
+            protocol::TYPE_FEEDBACK => {
+                let v: Value = serde_json::from_slice(payload).unwrap();
+                assert_ne!(v["kind"], "warning", "{v}");
+                if v["id"] == "explain:end" {
+                    end_time = v["time"].as_f64();
+                }
+                feedback.push(v);
+            }
+            _ => {}
+        }
+        // The frame of the end's tick follows its feedback.
+        matches!((end_time, frames.last()), (Some(e), Some(f)) if f64::from(f.0.time) >= e - 1e-4)
+    });
+    let times = |id: &str| -> Vec<f64> {
+        feedback
+            .iter()
+            .filter(|v| v["id"] == id)
+            .map(|v| v["time"].as_f64().unwrap())
+            .collect()
+    };
+    for id in ["intro:start", "intro:end", "explain:start", "explain:end"] {
+        assert_eq!(times(id).len(), 1, "{id} reported {:?}", times(id));
+    }
+    assert!(feedback
+        .iter()
+        .any(|v| v["kind"] == "prediction" && v["id"] == "explain"));
+    assert!(feedback.iter().any(|v| v["id"] == "explain:b2:stroke"));
+    let (start, end) = (times("intro:start")[0], times("explain:end")[0]);
+    assert!(
+        times("explain:start")[0] >= times("intro:end")[0] - 1e-9,
+        "APPEND"
+    );
+
+    // The same schedule as `realize`: the demo lasts as long as offline.
+    let doc = gestus::bml::parse(&demo_text(), "demo").unwrap();
+    let offline = gestus::realize::realize(&doc, &Assets::builtin(), fps as f32).unwrap();
+    assert!(((end - start) - f64::from(offline.duration())).abs() <= 1.0 / fps + 1e-6);
+
+    // Every frame from the subscription on, none skipped, and the right count in the block.
+    assert!(
+        frames.windows(2).all(|w| w[1].0.frame == w[0].0.frame + 1),
+        "a frame was dropped"
+    );
+    let eps = 1e-4;
+    let inside = frames
+        .iter()
+        .filter(|f| (start - eps..=end + eps).contains(&f64::from(f.0.time)))
+        .count();
+    let expected = ((end * fps + eps).floor() - (start * fps - eps).ceil()) as usize + 1;
+    assert_eq!(inside, expected);
+    // The body moves: the right shoulder's rotation changes during the block.
+    let shoulder = Assets::builtin().skeleton.joint("r_shoulder").unwrap();
+    let first = frames
+        .iter()
+        .find(|f| f64::from(f.0.time) >= start)
+        .unwrap()
+        .1[shoulder];
+    let moved = frames
+        .iter()
+        .map(|f| glam::Quat::from_array(f.1[shoulder]).angle_between(glam::Quat::from_array(first)))
+        .fold(0.0f32, f32::max);
+    assert!(moved > 0.3, "right shoulder moved {moved} rad");
+    server.shutdown();
+}
+
+#[test]
+fn bap_frames_are_bap_lines_and_xml_feedback_is_bml() {
+    let server = server(1024);
+    let mut c = Client::connect(&server);
+    c.send(json!({"op": "subscribe", "character": "ann", "frames": "bap"}));
+    c.send(json!({"op": "bml", "character": "ann", "xml": nod("b1", "MERGE", 0.5)}));
+    let mut bap_frames = 0;
+    let mut ended = false;
+    c.until(|kind, payload| {
+        let text = std::str::from_utf8(payload).unwrap();
+        match kind {
+            protocol::TYPE_BAP => {
+                let lines: Vec<&str> = text.lines().collect();
+                assert_eq!(lines.len(), 3, "{text}");
+                let mask: Vec<&str> = lines[1].split(' ').collect();
+                assert_eq!(mask.len(), gestus::export::bap::BAP_COUNT);
+                let ones = mask.iter().filter(|m| **m == "1").count();
+                let values: Vec<i64> = lines[2].split(' ').map(|v| v.parse().unwrap()).collect();
+                assert_eq!(values.len(), ones + 1);
+                assert_eq!(
+                    lines[0].split(' ').nth(1),
+                    Some(values[0].to_string().as_str())
+                );
+                bap_frames += 1;
+            }
+            protocol::TYPE_FEEDBACK => {
+                let doc = roxmltree::Document::parse(text).expect("well-formed XML");
+                let root = doc.root_element();
+                assert_eq!(root.tag_name().namespace(), Some(NS));
+                if root.tag_name().name() == "blockProgress"
+                    && root.attribute("id") == Some("b1:end")
+                {
+                    assert_eq!(root.attribute("characterId"), Some("ann"));
+                    ended = true;
+                }
+            }
+            _ => {}
+        }
+        ended
+    });
+    assert!(bap_frames > 5, "{bap_frames} BAP frames");
+}
+
+#[test]
+fn hundred_clients_ten_blocks_each_lose_nothing() {
+    const CLIENTS: usize = 100;
+    const BLOCKS: usize = 10;
+    let server = server(64);
+    let addr = server.local_addr();
+    let workers: Vec<_> = (0..CLIENTS)
+        .map(|i| {
+            std::thread::spawn(move || {
+                let stream = TcpStream::connect(addr).unwrap();
+                stream.set_read_timeout(Some(READ_TIMEOUT)).unwrap();
+                let mut c = Client {
+                    stream,
+                    welcome: Value::Null,
+                };
+                c.recv().unwrap();
+                c.send(json!({"op": "hello", "feedback": "json"}));
+                let character = format!("c{i}");
+                for b in 0..BLOCKS {
+                    let composition = if b % 2 == 0 { "MERGE" } else { "APPEND" };
+                    let xml = nod(&format!("b{b}"), composition, 0.2);
+                    c.send(json!({"op": "bml", "xml": xml, "character": character}));
+                }
+                let mut ends = std::collections::HashSet::new();
+                let mut all = Vec::new();
+                while ends.len() < BLOCKS {
+                    let (kind, payload) = c.recv().expect("open");
+                    if kind != protocol::TYPE_FEEDBACK {
+                        continue;
+                    }
+                    let v: Value = serde_json::from_slice(&payload).unwrap();
+                    assert_eq!(v["characterId"], character.as_str(), "{v}");
+                    if v["kind"] == "blockProgress" && v["id"].as_str().unwrap().ends_with(":end") {
+                        assert!(
+                            ends.insert(v["id"].as_str().unwrap().to_owned()),
+                            "twice: {v}"
+                        );
+                    }
+                    all.push(v);
+                }
+                all
+            })
+        })
+        .collect();
+    for w in workers {
+        let all = w.join().expect("client thread");
+        assert!(all.iter().all(|v| v["kind"] != "warning"), "{all:?}");
+        // Per block: a prediction, start, the seven sync points of the nod, end.
+        assert_eq!(all.len(), BLOCKS * 10, "{all:?}");
+        for b in 0..BLOCKS {
+            let id = format!("b{b}:start");
+            assert_eq!(all.iter().filter(|v| v["id"] == id.as_str()).count(), 1);
+        }
+    }
+    server.shutdown();
+}
+
+#[test]
+fn malformed_and_oversized_messages_get_warnings_and_the_connection_stays_usable() {
+    let server = server(64);
+    let mut c = Client::connect(&server);
+    c.send(json!({"op": "hello", "feedback": "json"}));
+    let expect_warning = |c: &mut Client, bytes: &[u8], needle: &str| {
+        c.stream.write_all(bytes).unwrap();
+        let seen = c.feedback_until("request");
+        let w = seen.last().unwrap();
+        assert_eq!(w["kind"], "warning");
+        assert_eq!(w["type"], "PARSING_FAILURE");
+        assert!(w["text"].as_str().unwrap().contains(needle), "{w}");
+    };
+    expect_warning(
+        &mut c,
+        &protocol::message(b'J', b"{not json"),
+        "bad request",
+    );
+    expect_warning(
+        &mut c,
+        &protocol::message(b'J', br#"{"op":"fly"}"#),
+        "bad request",
+    );
+    expect_warning(
+        &mut c,
+        &protocol::message(b'J', br#"{"op":"bml","xml":7}"#),
+        "bad request",
+    );
+    expect_warning(
+        &mut c,
+        &protocol::message(b'Q', b"{}"),
+        "unknown message type",
+    );
+    expect_warning(&mut c, &0u32.to_be_bytes(), "refused");
+    let mut huge = ((MAX_MESSAGE_BYTES + 1) as u32).to_be_bytes().to_vec();
+    huge.resize(4 + MAX_MESSAGE_BYTES + 1, b' ');
+    expect_warning(&mut c, &huge, "refused");
+
+    // Bad BML: a parse error with its position, then hostile times.
+    c.send(json!({"op": "bml", "xml": "<bml id=\"x\">\n  <head lexeme=\"NOD\"</bml>"}));
+    let seen = c.feedback_until("bml");
+    let w = seen.last().unwrap();
+    assert_eq!(
+        (w["kind"].as_str(), w["line"].as_u64()),
+        (Some("warning"), Some(2))
+    );
+    let nan = format!(
+        r#"<bml xmlns="{NS}" id="n"><head id="h" lexeme="NOD" start="NaN" end="inf"/></bml>"#
+    );
+    c.send(json!({"op": "bml", "xml": nan}));
+    c.ping(1);
+    // Still usable: a good block plays to its end.
+    c.send(json!({"op": "bml", "xml": nod("ok", "MERGE", 0.3)}));
+    c.feedback_until("ok:end");
+    server.shutdown();
+}
+
+#[test]
+fn a_client_that_does_not_read_does_not_stall_the_others() {
+    let server = server(4);
+    let mut slow = Client::connect(&server);
+    slow.send(json!({"op": "subscribe", "character": "default", "frames": "binary"}));
+    let mut fast = Client::connect(&server);
+    fast.send(json!({"op": "hello", "feedback": "json"}));
+    for b in 0..3 {
+        fast.send(json!({"op": "bml", "xml": nod(&format!("f{b}"), "APPEND", 0.5)}));
+    }
+    fast.feedback_until("f2:end");
+    // The slow client's frames came through its small pool in order, and it still
+    // gets answers.
+    let mut last = None;
+    slow.until(|kind, payload| {
+        if kind == protocol::TYPE_BINARY {
+            let h: FrameHeader = bytemuck::pod_read_unaligned(&payload[..16]);
+            assert!(last.is_none_or(|l| h.frame > l));
+            last = Some(h.frame);
+        }
+        kind == protocol::TYPE_FEEDBACK && std::str::from_utf8(payload).unwrap().contains("f2:end")
+    });
+    slow.ping(7);
+    server.shutdown();
+}
+
+#[test]
+fn interrupt_ends_a_block_early_and_unknown_blocks_are_warned() {
+    let server = server(64);
+    let mut c = Client::connect(&server);
+    c.send(json!({"op": "hello", "feedback": "json"}));
+    c.send(json!({"op": "bml", "xml": nod("long", "MERGE", 30.0)}));
+    let seen = c.feedback_until("long:start");
+    let predicted = seen
+        .iter()
+        .find(|v| v["kind"] == "prediction")
+        .map(|v| v["end"].as_f64().unwrap())
+        .unwrap();
+    c.send(json!({"op": "interrupt", "block": "long"}));
+    let end = c.feedback_until("long:end");
+    let t = end.last().unwrap()["time"].as_f64().unwrap();
+    assert!(t < predicted - 1.0, "ended at {t}, predicted {predicted}");
+    c.send(json!({"op": "interrupt", "block": "nothing"}));
+    let w = c.feedback_until("nothing");
+    assert_eq!(w.last().unwrap()["type"], "NO_SUCH_TARGET");
+    server.shutdown();
+}
+
+#[test]
+fn shutdown_closes_connections_and_returns() {
+    let server = server(64);
+    let mut clients: Vec<Client> = (0..5).map(|_| Client::connect(&server)).collect();
+    for c in &mut clients {
+        c.send(json!({"op": "subscribe", "character": "x", "frames": "bap"}));
+        c.ping(0);
+    }
+    server.shutdown();
+    for mut c in clients {
+        // Whatever was queued still arrives, then the connection ends.
+        let mut n = 0;
+        while c.recv().is_some() {
+            n += 1;
+            assert!(n < 100_000, "the stream does not end");
+        }
+    }
+}
