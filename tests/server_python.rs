@@ -1,0 +1,77 @@
+//! The standard-library Python client (`data/clients/gestus_client.py`) against
+//! `gestus serve` on 127.0.0.1 (port chosen by the OS): it submits the demo and sees
+//! both blocks start and end, with frames. Skipped when `python3` is absent.
+
+use std::io::{BufRead, BufReader};
+use std::process::{Command, Stdio};
+
+use serde_json::Value;
+
+#[test]
+fn python_client_submits_the_demo_and_receives_feedback_and_frames() {
+    if Command::new("python3").arg("--version").output().is_err() {
+        println!("skipped: python3 not found");
+        return;
+    }
+    let mut server = Command::new(env!("CARGO_BIN_EXE_gestus"))
+        .args(["serve", "--listen", "127.0.0.1:0", "--time-scale", "20"])
+        .args(["--frame-queue", "8192", "--seconds", "120"])
+        .stdout(Stdio::piped())
+        .spawn()
+        .expect("gestus serve starts");
+    let mut line = String::new();
+    BufReader::new(server.stdout.take().unwrap())
+        .read_line(&mut line)
+        .unwrap();
+    let port = line
+        .trim()
+        .strip_prefix("listening on 127.0.0.1:")
+        .unwrap_or_else(|| panic!("unexpected first line {line:?}"))
+        .to_owned();
+    let root = env!("CARGO_MANIFEST_DIR");
+    let mut results = Vec::new();
+    for (feedback, frames) in [("xml", "bap"), ("json", "binary")] {
+        let out = Command::new("python3")
+            .arg(format!("{root}/data/clients/gestus_client.py"))
+            .arg(format!("{root}/data/bml/demo.xml"))
+            .args(["--port", &port, "--feedback", feedback, "--frames", frames])
+            .output()
+            .unwrap();
+        results.push((feedback, out));
+    }
+    let _ = server.kill();
+    let _ = server.wait();
+    for (feedback, out) in results {
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let summary: Value = serde_json::from_slice(&out.stdout).expect("one JSON line");
+        for block in ["intro", "explain"] {
+            let b = &summary["blocks"][block];
+            let (start, end) = (b["start"].as_f64(), b["end"].as_f64());
+            assert!(
+                matches!((start, end), (Some(s), Some(e)) if e > s + 1.0),
+                "{feedback}: {b}"
+            );
+        }
+        assert_eq!(
+            summary["feedback"]["blockProgress"], 4,
+            "{feedback}: {summary}"
+        );
+        assert_eq!(
+            summary["warnings"].as_array().unwrap().len(),
+            0,
+            "{summary}"
+        );
+        assert_eq!(summary["frame_gaps"], 0, "{summary}");
+        let fps = summary["fps"].as_f64().unwrap();
+        let frames = summary["frames"].as_f64().unwrap();
+        assert!(
+            frames >= 10.0 * fps,
+            "{feedback}: {frames} frames for a 10 s demo"
+        );
+        assert!(summary["channels"].as_u64().unwrap() > 20, "{summary}");
+    }
+}
