@@ -67,8 +67,11 @@ fn validate(bytes: &[u8]) -> Option<serde_json::Value> {
 }
 
 fn glb_of(bml_text: &str) -> Vec<u8> {
+    glb_on(bml_text, Assets::builtin())
+}
+
+fn glb_on(bml_text: &str, assets: Assets) -> Vec<u8> {
     let doc = bml::parse(bml_text, "test").unwrap();
-    let assets = Assets::builtin();
     let r = realize(&doc, &assets, 25.0).unwrap();
     let mut bytes = Vec::new();
     gltf::write(&mut bytes, &assets.skeleton, &r.recording).unwrap();
@@ -89,6 +92,23 @@ fn demo_glb_has_no_errors_and_no_warnings() {
     let text =
         std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/data/bml/demo.xml")).unwrap();
     assert_clean("demo", &glb_of(&text));
+}
+
+#[test]
+fn greta_skeleton_glb_has_no_errors_and_no_warnings() {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../shared/data/greta/greta_skeleton.xml"
+    );
+    let Ok(text) = std::fs::read_to_string(path) else {
+        println!("skipped: {path} not found");
+        return;
+    };
+    let mut assets = Assets::builtin();
+    assets.skeleton = std::sync::Arc::new(gestus::skeleton::from_greta_xml(&text, path).unwrap());
+    let demo =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/data/bml/demo.xml")).unwrap();
+    assert_clean("greta", &glb_on(&demo, assets));
 }
 
 #[test]

@@ -4,7 +4,7 @@
 
 use std::io::{self, Write};
 
-use super::{digits, fill, indexed, paper, Figure, Ink, Panel, View, PALETTE};
+use super::{digits, fill, indexed, paper, place, Figure, Ink, View, PALETTE};
 use crate::engine::Recording;
 use crate::skeleton::Skeleton;
 
@@ -40,17 +40,13 @@ pub fn write(out: &mut impl Write, skel: &Skeleton, rec: &Recording) -> io::Resu
     let (step, delay) = frame_step(rec.fps);
     let mut figure = Figure::new(skel);
     let mut pixels = Vec::with_capacity((w * h) as usize);
+    let mut pixmap = paper(w, h);
+    let mut panel = paper(PANEL_W, PANEL_H);
     for f in (0..rec.frames()).step_by(step) {
-        let mut pixmap = paper(w, h);
         figure.set_pose(rec.local_at(f), rec.world_at(f)[0]);
         for (i, view) in [View::Front, View::Side].into_iter().enumerate() {
-            let panel = Panel {
-                x: (i as u32 * PANEL_W) as f32,
-                y: 0.0,
-                w: PANEL_W as f32,
-                h: PANEL_H as f32,
-            };
-            figure.draw(&mut pixmap, panel, view);
+            figure.draw(&mut panel, view);
+            place(&mut pixmap, &panel, i as u32 * PANEL_W, 0);
         }
         fill(&mut pixmap, Ink::Rule, PANEL_W as f32, 0.0, 1.0, h as f32);
         digits::draw(

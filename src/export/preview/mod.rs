@@ -69,15 +69,8 @@ const NOSE: f32 = 0.12;
 const HEAD_JOINT: &str = "skullbase";
 /// Room above the tallest rest joint, as a share of the figure's height.
 const HEADROOM: f32 = 0.25;
-
-/// A pixel rectangle of a picture that one view is drawn into.
-#[derive(Clone, Copy, Debug)]
-pub struct Panel {
-    pub x: f32,
-    pub y: f32,
-    pub w: f32,
-    pub h: f32,
-}
+/// Pixels between the lowest rest joint and the view's bottom edge.
+const FLOOR_MARGIN: f32 = 2.0;
 
 /// One skeleton's figure: the per-frame pose buffers (sized once) and the framing.
 pub struct Figure<'a> {
@@ -86,7 +79,9 @@ pub struct Figure<'a> {
     pos: Vec<Vec3>,
     /// Rest position of the root: the framing's centre, so root motion shows.
     centre: Vec3,
-    /// Height that the panel shows, metres.
+    /// Height of the lowest rest joint (the floor line), metres.
+    floor: f32,
+    /// Height that a view shows, metres.
     extent: f32,
     head: Option<usize>,
 }
@@ -94,13 +89,16 @@ pub struct Figure<'a> {
 impl<'a> Figure<'a> {
     pub fn new(skel: &'a Skeleton) -> Figure<'a> {
         let rest = skel.rest_positions();
-        let top = rest.iter().map(|p| p.y).fold(0.0f32, f32::max);
+        let top = rest.iter().map(|p| p.y).fold(f32::MIN, f32::max);
+        let floor = rest.iter().map(|p| p.y).fold(f32::MAX, f32::min);
+        let height = if top > floor { top - floor } else { 1.0 };
         Figure {
             skel,
             rot: vec![Quat::IDENTITY; skel.len()],
             pos: vec![Vec3::ZERO; skel.len()],
             centre: rest.first().copied().unwrap_or(Vec3::ZERO),
-            extent: (top * (1.0 + HEADROOM)).max(0.1),
+            floor: if floor.is_finite() { floor } else { 0.0 },
+            extent: height * (1.0 + HEADROOM),
             head: skel.joint(HEAD_JOINT),
         }
     }
@@ -110,21 +108,31 @@ impl<'a> Figure<'a> {
         fk::local_to_world(self.skel, local, root, &mut self.rot, &mut self.pos);
     }
 
-    /// Draws the posed figure in `view` into `panel` of `pixmap`, over a floor line.
-    pub fn draw(&self, pixmap: &mut Pixmap, panel: Panel, view: View) {
-        let scale = panel.h / self.extent;
-        let floor_y = panel.y + panel.h - 2.0;
-        let project = |p: Vec3| {
-            let across = match view {
-                View::Front => p.x - self.centre.x,
-                View::Side => p.z - self.centre.z,
-            };
-            (
-                panel.x + panel.w * 0.5 + across * scale,
-                floor_y - p.y * scale,
-            )
+    /// Pixel position of world point `p` in a `w`×`h` view: the rest root centred, the
+    /// lowest rest joint on the floor line.
+    fn project(&self, p: Vec3, view: View, w: f32, h: f32) -> (f32, f32) {
+        let floor_y = h - FLOOR_MARGIN;
+        let scale = floor_y / self.extent;
+        let across = match view {
+            View::Front => p.x - self.centre.x,
+            View::Side => p.z - self.centre.z,
         };
-        fill(pixmap, Ink::Rule, panel.x, floor_y, panel.w, 1.0);
+        (
+            w * 0.5 + across * scale,
+            floor_y - (p.y - self.floor) * scale,
+        )
+    }
+
+    /// Draws the posed figure in `view` over the whole of `pixmap` (one view; whatever
+    /// leaves it is clipped), on paper with a floor line.
+    pub fn draw(&self, pixmap: &mut Pixmap, view: View) {
+        let (w, h) = (pixmap.width() as f32, pixmap.height() as f32);
+        let [r, g, b] = PALETTE[Ink::Paper as usize];
+        pixmap.fill(Color::from_rgba8(r, g, b, 255));
+        let project = |p: Vec3| self.project(p, view, w, h);
+        let floor_y = h - FLOOR_MARGIN;
+        let scale = floor_y / self.extent;
+        fill(pixmap, Ink::Rule, 0.0, floor_y, w, 1.0);
         // Far side first: seen from the right (side view), the left limbs are behind.
         for ink in [Ink::Left, Ink::Trunk, Ink::Right] {
             for j in 1..self.skel.len() {
@@ -201,6 +209,18 @@ fn fill(pixmap: &mut Pixmap, ink: Ink, x: f32, y: f32, w: f32, h: f32) {
     }
 }
 
+/// Copies a view drawn by [`Figure::draw`] into `canvas` at (`x`, `y`).
+fn place(canvas: &mut Pixmap, view: &Pixmap, x: u32, y: u32) {
+    canvas.draw_pixmap(
+        x as i32,
+        y as i32,
+        view.as_ref(),
+        &tiny_skia::PixmapPaint::default(),
+        Transform::identity(),
+        None,
+    );
+}
+
 /// A blank picture of `w`×`h` pixels on paper.
 fn paper(w: u32, h: u32) -> Pixmap {
     let mut pixmap = Pixmap::new(w, h).expect("preview sizes are non-zero constants");
@@ -221,4 +241,51 @@ fn indexed(pixmap: &Pixmap, out: &mut Vec<u8>) {
         }
         last
     }));
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::skeleton::JointLimits;
+
+    /// A body with its root at the hips (as Greta's): a foot below, a head above.
+    fn hips_rooted() -> Skeleton {
+        Skeleton {
+            name: "test".into(),
+            names: vec!["HumanoidRoot".into(), "l_ankle".into(), "skullbase".into()],
+            parents: vec![crate::skeleton::NO_PARENT, 0, 0],
+            offsets: vec![
+                Vec3::ZERO,
+                Vec3::new(0.1, -0.9, 0.0),
+                Vec3::new(0.0, 0.7, 0.05),
+            ],
+            limits: vec![JointLimits::FREE; 3],
+            bap: vec![[0; 3]; 3],
+            mass: vec![1.0; 3],
+        }
+    }
+
+    #[test]
+    fn the_rest_pose_fits_the_view_feet_on_the_floor() {
+        let skel = hips_rooted();
+        let mut figure = Figure::new(&skel);
+        figure.set_pose(&[Quat::IDENTITY; 3], Vec3::ZERO);
+        let (w, h) = (90.0, 130.0);
+        for view in [View::Front, View::Side] {
+            for (j, p) in figure.pos.iter().enumerate() {
+                let (x, y) = figure.project(*p, view, w, h);
+                assert!(
+                    (0.0..w).contains(&x) && (0.0..h).contains(&y),
+                    "joint {j}: {x},{y}"
+                );
+            }
+            let (_, foot) = figure.project(figure.pos[1], view, w, h);
+            assert!((foot - (h - FLOOR_MARGIN)).abs() < 1e-3, "foot at {foot}");
+            // Head room above the head: the head circle fits too.
+            let (_, head) = figure.project(figure.pos[2], view, w, h);
+            let radius = HEAD_RADIUS * (h - FLOOR_MARGIN) / figure.extent;
+            let above = HEAD_ABOVE * (h - FLOOR_MARGIN) / figure.extent;
+            assert!(head - above - radius > 0.0, "the head leaves the view");
+        }
+    }
 }

@@ -4,7 +4,7 @@
 
 use std::io::{self, Write};
 
-use super::{digits, fill, paper, Figure, Ink, Panel, View};
+use super::{digits, fill, paper, place, Figure, Ink, View};
 use crate::pose::Pose;
 use crate::skeleton::Skeleton;
 
@@ -41,20 +41,16 @@ pub fn write(out: &mut impl Write, skel: &Skeleton, keys: &[(f32, Pose)]) -> io:
     let (w, h) = (columns as u32 * CELL_W, rows as u32 * CELL_H);
     let mut pixmap = paper(w, h);
     let mut figure = Figure::new(skel);
+    let mut panel = paper(VIEW_W, VIEW_H);
     for (i, &k) in cells.iter().enumerate() {
         let (time, pose) = &keys[k];
-        let x = ((i % COLUMNS) as u32 * CELL_W) as f32;
-        let y = ((i / COLUMNS) as u32 * CELL_H) as f32;
+        let (cx, cy) = ((i % COLUMNS) as u32 * CELL_W, (i / COLUMNS) as u32 * CELL_H);
         figure.set_pose(&pose.local, pose.root);
         for (v, view) in [View::Front, View::Side].into_iter().enumerate() {
-            let panel = Panel {
-                x: x + (v as u32 * VIEW_W) as f32,
-                y: y + STAMP_H as f32,
-                w: VIEW_W as f32,
-                h: VIEW_H as f32,
-            };
-            figure.draw(&mut pixmap, panel, view);
+            figure.draw(&mut panel, view);
+            place(&mut pixmap, &panel, cx + v as u32 * VIEW_W, cy + STAMP_H);
         }
+        let (x, y) = (cx as f32, cy as f32);
         digits::draw(
             &mut pixmap,
             &digits::stamp(*time),
