@@ -38,6 +38,9 @@ pub struct ServeArgs {
     /// Gathering config (RON).
     #[arg(long)]
     config: Option<PathBuf>,
+    /// Print `{"listening": "ADDR"}` (one JSON document) instead of text.
+    #[arg(long)]
+    json: bool,
 }
 
 pub fn run(args: &ServeArgs) -> Result<()> {
@@ -55,13 +58,26 @@ pub fn run(args: &ServeArgs) -> Result<()> {
     let server = Server::start(args.listen.as_str(), cfg, assets)
         .with_context(|| format!("serving on {}", args.listen))?;
     let mut out = std::io::stdout();
-    writeln!(out, "listening on {}", server.local_addr())?;
+    if args.json {
+        let line = serde_json::json!({"listening": server.local_addr().to_string()});
+        writeln!(out, "{line}")?;
+    } else {
+        writeln!(out, "listening on {}", server.local_addr())?;
+    }
     out.flush()?;
     match args.seconds {
         Some(s) if s.is_finite() && s >= 0.0 => {
             std::thread::sleep(Duration::from_secs_f64(s.min(1e9)));
             server.shutdown();
-            writeln!(out, "stopped")?;
+            writeln!(
+                out,
+                "{}",
+                if args.json {
+                    r#"{"stopped":true}"#
+                } else {
+                    "stopped"
+                }
+            )?;
         }
         _ => loop {
             std::thread::park();
