@@ -358,6 +358,11 @@ fn malformed_and_oversized_messages_get_warnings_and_the_connection_stays_usable
     );
     c.send(json!({"op": "bml", "xml": nan}));
     c.ping(1);
+    // A character name over the limit is refused, not created.
+    let long = "x".repeat(1000);
+    c.send(json!({"op": "bml", "xml": nod("b", "MERGE", 0.2), "character": long}));
+    let seen = c.feedback_until(&long[..32]);
+    assert_eq!(seen.last().unwrap()["type"], "CANNOT_CREATE_BEHAVIOR");
     // Still usable: a good block plays to its end.
     c.send(json!({"op": "bml", "xml": nod("ok", "MERGE", 0.3)}));
     c.feedback_until("ok:end");

@@ -87,11 +87,11 @@ pub fn accept(
     while !stop.load(Ordering::Relaxed) {
         let stream = match listener.accept() {
             Ok((stream, _)) => stream,
-            Err(e) if e.kind() == std::io::ErrorKind::WouldBlock => {
+            // Nothing pending, or a passing failure (e.g. out of file descriptors).
+            Err(_) => {
                 std::thread::sleep(ACCEPT_POLL);
                 continue;
             }
-            Err(_) => continue,
         };
         threads.retain(|t| !t.is_finished());
         if threads.len() >= 2 * MAX_CLIENTS {

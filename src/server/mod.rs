@@ -21,7 +21,7 @@ use std::sync::Arc;
 use std::thread::JoinHandle;
 
 pub use connection::{MAX_CLIENTS, MESSAGE_QUEUE};
-pub use stage::{DEFAULT_CHARACTER, MAX_CHARACTERS};
+pub use stage::{DEFAULT_CHARACTER, MAX_CHARACTERS, MAX_CHARACTER_NAME};
 
 use crate::realize::Assets;
 

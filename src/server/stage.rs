@@ -28,6 +28,8 @@ use crate::realize::Assets;
 
 /// Most characters a server animates; each stays until shutdown.
 pub const MAX_CHARACTERS: usize = 256;
+/// Longest character name, bytes.
+pub const MAX_CHARACTER_NAME: usize = 128;
 /// Most commands handled in one frame; the rest wait for the next frames.
 const MAX_COMMANDS_PER_FRAME: usize = 512;
 /// When the loop falls further behind the wall clock than this, it stops catching up.
@@ -293,6 +295,12 @@ impl Stage {
     fn character(&mut self, client: ClientId, name: &str) -> Option<usize> {
         let c = match self.by_name.get(name) {
             Some(&c) => c,
+            None if name.is_empty() || name.len() > MAX_CHARACTER_NAME => {
+                let text = format!("character names have 1..={MAX_CHARACTER_NAME} bytes");
+                let id: String = name.chars().take(32).collect();
+                self.warn(client, bml::WarningType::CannotCreateBehavior, &id, &text);
+                return None;
+            }
             None if self.characters.len() >= MAX_CHARACTERS => {
                 let text = format!("at most {MAX_CHARACTERS} characters; '{name}' refused");
                 self.warn(client, bml::WarningType::CannotCreateBehavior, name, &text);
