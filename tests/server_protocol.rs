@@ -435,3 +435,24 @@ fn shutdown_closes_connections_and_returns() {
         }
     }
 }
+
+#[test]
+fn an_unknown_lexeme_is_warned_once_even_when_replanned() {
+    let server = server(64);
+    let mut c = Client::connect(&server);
+    c.send(json!({"op": "hello", "feedback": "json"}));
+    let xml = format!(
+        r#"<bml xmlns="{NS}" id="u"><gesture id="g" lexeme="NO_SUCH_LEXEME" start="0"/><head id="h" lexeme="NOD" start="0" end="1"/></bml>"#
+    );
+    c.send(json!({"op": "bml", "xml": xml, "character": "ann"}));
+    // The warning comes from planning; a second block, while `u` plays, plans it again.
+    let mut seen = c.feedback_until("u:g");
+    c.send(json!({"op": "bml", "xml": nod("v", "MERGE", 1.5), "character": "ann"}));
+    seen.extend(c.feedback_until("v:end"));
+    let warnings: Vec<_> = seen.iter().filter(|v| v["kind"] == "warning").collect();
+    assert_eq!(warnings.len(), 1, "{warnings:?}");
+    assert_eq!(warnings[0]["id"], "u:g");
+    assert_eq!(warnings[0]["type"], "CANNOT_CREATE_BEHAVIOR");
+    assert_eq!(warnings[0]["characterId"], "ann");
+    server.shutdown();
+}

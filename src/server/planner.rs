@@ -9,7 +9,7 @@
 use std::sync::mpsc::{Receiver, SyncSender};
 use std::sync::Arc;
 
-use crate::bml::ScheduledBehaviour;
+use crate::bml::{Feedback, ScheduledBehaviour, WarningType};
 use crate::engine::{AgentId, Clip, Ease};
 use crate::gather;
 use crate::lexicon::GestureSpace;
@@ -33,6 +33,8 @@ pub struct Job {
     pub behaviours: Vec<ScheduledBehaviour>,
     /// The agent's pose at the epoch.
     pub current: Pose,
+    /// Blocks planned for the first time: their planning warnings are reported (once).
+    pub fresh: Vec<String>,
 }
 
 /// A built clip (its time 0 is the job's epoch), or `None` if planning gave
@@ -41,6 +43,8 @@ pub struct Built {
     pub agent: AgentId,
     pub epoch: f64,
     pub clip: Option<Arc<Clip>>,
+    /// Behaviours of fresh blocks that could not be planned (CANNOT_CREATE_BEHAVIOR).
+    pub warnings: Vec<Feedback>,
 }
 
 /// Serves jobs until the job channel closes; results go to `done` (a closed `done`
@@ -51,10 +55,18 @@ pub fn run(assets: Assets, jobs: Receiver<Job>, done: SyncSender<Built>) {
     let solver = PostureSolver::new(skel);
     let rest = Pose::rest(skel);
     for job in jobs {
+        let mut warnings = Vec::new();
         let postures = match &space {
             Some(space) => {
                 let behaviours = shifted(job.behaviours, job.epoch);
                 let motion = plan::plan(&behaviours, &assets.lexicon, space);
+                let fresh = |id: &str| {
+                    let block = id.split_once(':').map_or(id, |(b, _)| b);
+                    job.fresh.iter().any(|f| f == block)
+                };
+                warnings.extend(motion.warnings.iter().filter(|w| fresh(&w.id)).map(|w| {
+                    Feedback::warning(WarningType::CannotCreateBehavior, &w.id, &w.text, w.pos)
+                }));
                 let gathered = gather::gather(&motion, &assets.gathering);
                 solver.solve(skel, &assets.lexicon, &gathered).keys
             }
@@ -75,6 +87,7 @@ pub fn run(assets: Assets, jobs: Receiver<Job>, done: SyncSender<Built>) {
             agent: job.agent,
             epoch: job.epoch,
             clip: Clip::new(skel.len(), &keys).ok().map(Arc::new),
+            warnings,
         };
         if done.send(built).is_err() {
             return;

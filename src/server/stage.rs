@@ -69,6 +69,7 @@ struct Client {
 }
 
 struct Character {
+    name: String,
     agent: AgentId,
     realizer: Realizer<DefaultTiming>,
     /// Global time of the current clip's start.
@@ -77,6 +78,8 @@ struct Character {
     dirty: bool,
     /// A clip is being built.
     building: bool,
+    /// Blocks scheduled since the last planning job.
+    fresh: Vec<String>,
     /// Clients that receive this character's feedback.
     audience: Vec<ClientId>,
     subscribers: Vec<(ClientId, FrameFormat)>,
@@ -285,6 +288,9 @@ impl Stage {
             let ch = &mut self.characters[c];
             let submitted = ch.realizer.submit(&block, now);
             ch.dirty = true;
+            if submitted.block.status == bml::BlockStatus::Ok {
+                ch.fresh.push(block.id.clone());
+            }
             for fb in &submitted.feedback {
                 self.feedback_to_audience(c, fb);
             }
@@ -312,11 +318,13 @@ impl Stage {
                     .expect("the rest pose is a valid clip");
                 let agent = self.engine.add_agent(Arc::new(clip));
                 self.characters.push(Character {
+                    name: name.to_owned(),
                     agent,
                     realizer: Realizer::new(DefaultTiming, self.schedule_cfg.clone()),
                     epoch: self.now(),
                     dirty: false,
                     building: false,
+                    fresh: Vec::new(),
                     audience: Vec::new(),
                     subscribers: Vec::new(),
                 });
@@ -334,9 +342,14 @@ impl Stage {
 
     fn install_clips(&mut self, now: f64) {
         while let Ok(built) = self.built.try_recv() {
-            let Some(ch) = self.characters.iter_mut().find(|c| c.agent == built.agent) else {
+            let Some(c) = self.characters.iter().position(|c| c.agent == built.agent) else {
                 continue;
             };
+            for w in &built.warnings {
+                let w = w.clone().for_character(Some(&self.characters[c].name));
+                self.feedback_to_audience(c, &w);
+            }
+            let ch = &mut self.characters[c];
             ch.building = false;
             if let Some(clip) = built.clip {
                 ch.epoch = built.epoch;
@@ -363,10 +376,11 @@ impl Stage {
                 epoch: now,
                 behaviours,
                 current,
+                fresh: std::mem::take(&mut ch.fresh),
             };
             match self.jobs.try_send(job) {
                 Ok(()) => (ch.dirty, ch.building) = (false, true),
-                Err(TrySendError::Full(_)) => {}
+                Err(TrySendError::Full(job)) => ch.fresh = job.fresh,
                 Err(TrySendError::Disconnected(_)) => return,
             }
         }
