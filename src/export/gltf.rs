@@ -28,6 +28,10 @@ const MIN_HALF_WIDTH: f32 = 0.006;
 const MAX_HALF_WIDTH: f32 = 0.045;
 /// Bones shorter than this (metres) get no box: coincident joints would give a flat one.
 const MIN_BONE: f32 = 1e-3;
+/// Trunk boxes (H-ANIM lumbar `vl*` and thoracic `vt*` vertebrae) are as wide as this
+/// share of the shoulder span and half as deep; neck boxes (`vc*`, skull base) this share.
+const TORSO_HALF_WIDTH_PER_SPAN: f32 = 0.34;
+const NECK_HALF_WIDTH_PER_SPAN: f32 = 0.1;
 /// The head box on the H-ANIM skull base: half-size and height of its centre, metres.
 const HEAD_JOINT: &str = "skullbase";
 const HEAD_HALF: Vec3 = Vec3::new(0.075, 0.11, 0.09);
@@ -336,8 +340,14 @@ impl BodyMesh {
     }
 }
 
-/// One box per bone plus a head, at the rest positions `rest`.
+/// One box per bone plus a head, at the rest positions `rest`. Limb boxes are square in
+/// section and as thick as their bone is long (within limits); the vertebrae carry
+/// wide, flat boxes that stack into a torso and a neck.
 fn body_mesh(skel: &Skeleton, rest: &[Vec3]) -> BodyMesh {
+    let span = match (skel.joint("l_shoulder"), skel.joint("r_shoulder")) {
+        (Some(l), Some(r)) => rest[l].distance(rest[r]),
+        _ => 0.35,
+    };
     let mut body = BodyMesh::default();
     for j in 1..skel.len() {
         let p = skel.parents[j] as usize;
@@ -347,10 +357,25 @@ fn body_mesh(skel: &Skeleton, rest: &[Vec3]) -> BodyMesh {
             continue;
         }
         let along = bone / length;
-        let (u, v) = along.any_orthonormal_pair();
-        let w = (length * HALF_WIDTH_PER_LENGTH).clamp(MIN_HALF_WIDTH, MAX_HALF_WIDTH);
+        let name = skel.names[j].as_str();
+        let (across, half) = if name.starts_with("vl") || name.starts_with("vt") {
+            let w = span * TORSO_HALF_WIDTH_PER_SPAN;
+            (Some(Vec3::X), Vec3::new(w, w * 0.5, length * 0.5))
+        } else if name.starts_with("vc") || name == HEAD_JOINT {
+            let w = span * NECK_HALF_WIDTH_PER_SPAN;
+            (Some(Vec3::X), Vec3::new(w, w, length * 0.5))
+        } else {
+            let w = (length * HALF_WIDTH_PER_LENGTH).clamp(MIN_HALF_WIDTH, MAX_HALF_WIDTH);
+            (None, Vec3::new(w, w, length * 0.5))
+        };
+        // Trunk boxes face forward: their width runs along X, made orthogonal to the bone.
+        let u = across
+            .map(|x| (x - along * x.dot(along)).normalize_or_zero())
+            .filter(|u| *u != Vec3::ZERO)
+            .unwrap_or_else(|| along.any_orthonormal_pair().0);
+        let v = along.cross(u);
         let centre = (rest[j] + rest[p]) * 0.5;
-        body.cuboid(p, centre, [u, v, along], Vec3::new(w, w, length * 0.5));
+        body.cuboid(p, centre, [u, v, along], half);
     }
     if let Some(head) = skel.joint(HEAD_JOINT) {
         let centre = rest[head] + Vec3::Y * HEAD_CENTRE_ABOVE;
