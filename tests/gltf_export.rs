@@ -155,6 +155,26 @@ fn body_mesh_is_rigidly_skinned_to_real_joints() {
         let j = skel.joint(name).unwrap() as u16;
         assert!(bound.contains(&j), "{name} carries no box");
     }
+    // The vertebrae make a torso about as wide as the shoulders, limbs stay slim.
+    let width_of = |pred: &dyn Fn(&str) -> bool| {
+        let xs: Vec<f32> = positions
+            .iter()
+            .zip(&joints)
+            .filter(|(_, j)| pred(&skel.names[j[0] as usize]))
+            .map(|(p, _)| p[0])
+            .collect();
+        xs.iter().copied().fold(f32::MIN, f32::max) - xs.iter().copied().fold(f32::MAX, f32::min)
+    };
+    let torso = width_of(&|n| n.starts_with("vt"));
+    let forearm = width_of(&|n| n == "l_elbow");
+    let rest = skel.rest_positions();
+    let span =
+        rest[skel.joint("l_shoulder").unwrap()].distance(rest[skel.joint("r_shoulder").unwrap()]);
+    assert!(
+        torso > 0.5 * span && torso < 1.2 * span,
+        "torso {torso} m for shoulders {span} m"
+    );
+    assert!(forearm < 0.12, "forearm box {forearm} m wide");
     // The figure stands: about as tall as the skeleton.
     let top = positions.iter().map(|p| p[1]).fold(f32::MIN, f32::max);
     let bottom = positions.iter().map(|p| p[1]).fold(f32::MAX, f32::min);
