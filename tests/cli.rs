@@ -200,3 +200,54 @@ fn unknown_lexemes_warn_and_the_rest_plays() {
     assert!(warnings.iter().any(|w| w["id"] == "b1:g1"), "{warnings:?}");
     assert!(s["frames"].as_u64().unwrap() > 10);
 }
+
+#[test]
+fn ik_reports_the_chain_by_forward_kinematics() {
+    let out = gestus(&[
+        "ik",
+        "--arm",
+        "right",
+        "--target=-0.3,1.25,0.35",
+        "--openness",
+        "0.6",
+        "--json",
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let r: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(r["reached"], true);
+    assert!(r["error"].as_f64().unwrap() < 1e-3);
+    let wrist: Vec<f64> = r["joints"]["r_wrist"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect();
+    let d =
+        ((wrist[0] + 0.3).powi(2) + (wrist[1] - 1.25).powi(2) + (wrist[2] - 0.35).powi(2)).sqrt();
+    assert!(d < 1e-3, "wrist {wrist:?}");
+    for j in [
+        "r_sternoclavicular",
+        "r_acromioclavicular",
+        "r_shoulder",
+        "r_elbow",
+    ] {
+        assert_eq!(r["rotations"][j].as_array().unwrap().len(), 4, "{j}");
+    }
+    let far = gestus(&["ik", "--arm", "left", "--target", "2,1.4,2", "--json"]);
+    let r: serde_json::Value = serde_json::from_slice(&far.stdout).unwrap();
+    assert_eq!(r["reached"], false);
+    let bad = gestus(&["ik", "--arm", "left", "--target", "1,nan,0"]);
+    assert_eq!(bad.status.code(), Some(1));
+    assert_eq!(
+        gestus(&["ik", "--arm", "left", "--target", "1,2"])
+            .status
+            .code(),
+        Some(1)
+    );
+    assert_eq!(
+        gestus(&["ik", "--arm", "middle", "--target", "1,2,3"])
+            .status
+            .code(),
+        Some(2)
+    );
+}

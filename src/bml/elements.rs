@@ -8,6 +8,7 @@ use super::limits::MAX_SPEECH_MARKERS;
 use super::parse::BlockCtx;
 use super::time::{canonical_sync_name, parse_seconds, TimeRef};
 use roxmltree::Node;
+use std::collections::BTreeSet;
 
 /// Most repetitions of a gesture or head movement.
 const MAX_REPETITION: u32 = 100;
@@ -112,15 +113,12 @@ pub(super) fn read_behaviour(
             );
         }
     }
-    if r.ok
-        && matches!(
-            behaviour.kind,
-            BehaviourKind::Locomotion { .. }
-                | BehaviourKind::FaceLexeme(_)
-                | BehaviourKind::FaceFacs { .. }
-                | BehaviourKind::FaceShift(_)
-        )
-    {
+    // Speech and wait have nothing to animate; face and locomotion are not animated here.
+    let silent = matches!(
+        behaviour.kind,
+        BehaviourKind::Speech(_) | BehaviourKind::Wait
+    );
+    if r.ok && !behaviour.kind.is_animated() && !silent {
         r.cx.warn(
             WarningType::BehaviorTypeNotSupported,
             Some(&id),
@@ -359,11 +357,12 @@ impl Reader<'_, '_> {
             text: String::new(),
             markers: Vec::new(),
         };
-        self.speech_content(node, &mut spec);
+        self.speech_content(node, &mut spec, &mut BTreeSet::new());
         spec
     }
 
-    fn speech_content(&mut self, node: Node, spec: &mut SpeechSpec) {
+    /// `ids`: marker ids so far (a set: a long speech has hundreds).
+    fn speech_content(&mut self, node: Node, spec: &mut SpeechSpec, ids: &mut BTreeSet<String>) {
         for c in node.children() {
             if c.is_text() {
                 for word in c.text().unwrap_or("").split_whitespace() {
@@ -378,15 +377,15 @@ impl Reader<'_, '_> {
                 continue;
             }
             match c.tag_name().name() {
-                "text" => self.speech_content(c, spec),
-                "sync" | "tm" | "mark" => self.marker(c, spec),
+                "text" => self.speech_content(c, spec, ids),
+                "sync" | "tm" | "mark" => self.marker(c, spec, ids),
                 n if dialect::is_speech_annotation(n) => {}
                 _ => self.cx.unknown_element(c, Some(self.id)),
             }
         }
     }
 
-    fn marker(&mut self, c: Node, spec: &mut SpeechSpec) {
+    fn marker(&mut self, c: Node, spec: &mut SpeechSpec, ids: &mut BTreeSet<String>) {
         let at = c.range().start;
         let id = c
             .attribute(if c.tag_name().name() == "mark" {
@@ -402,7 +401,7 @@ impl Reader<'_, '_> {
                 at,
             );
         };
-        if matches!(id, "start" | "end") || spec.markers.iter().any(|m| m.id == id) {
+        if matches!(id, "start" | "end") || ids.contains(id) {
             return self.warn(
                 WarningType::ParsingFailure,
                 format!("speech marker '{id}' duplicates a sync point; ignored"),
@@ -428,6 +427,7 @@ impl Reader<'_, '_> {
             }
             None => None,
         };
+        ids.insert(id.to_string());
         spec.markers.push(SpeechMarker {
             id: id.to_string(),
             offset: spec.text.len(),

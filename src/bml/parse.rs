@@ -12,7 +12,7 @@ use super::limits::{
 use super::time::TimeRef;
 use super::{BmlError, SourcePos};
 use roxmltree::{Node, ParsingOptions};
-use std::collections::HashSet;
+use std::collections::BTreeSet;
 
 /// The synthetic root that lets a text hold several top-level blocks and declares
 /// namespace prefixes a sender forgot to declare (names with such a prefix land in a private
@@ -82,7 +82,12 @@ pub fn parse(text: &str, origin: &str) -> Result<Document, BmlError> {
                     roxmltree::Error::NodesLimitReached => {
                         format!("more than {MAX_XML_NODES} XML nodes")
                     }
-                    other => format!("malformed XML: {other}"),
+                    // roxmltree appends its own position, which counts the wrapper.
+                    other => {
+                        let text = other.to_string();
+                        let text = text.rsplit_once(" at ").map_or(text.as_str(), |(m, _)| m);
+                        format!("malformed XML: {text}")
+                    }
                 };
                 return Err(error(pos, message));
             }
@@ -144,12 +149,19 @@ fn unshift(p: SourcePos, shift: u32) -> SourcePos {
 type ReadError = (SourcePos, String);
 
 fn read_document(doc: &roxmltree::Document, shift: u32) -> Result<Document, ReadError> {
+    let text = doc.input_text();
+    // Start of each line, so positions cost a binary search, not a scan from the top.
+    let line_starts: Vec<usize> = std::iter::once(0)
+        .chain(text.match_indices('\n').map(|(i, _)| i + 1))
+        .collect();
     let pos = |n: usize| {
-        let p = doc.text_pos_at(n);
+        let line = line_starts.partition_point(|&s| s <= n);
+        let start = line_starts[line - 1];
+        let column = text.get(start..n).map_or(0, |l| l.chars().count()) as u32 + 1;
         unshift(
             SourcePos {
-                line: p.row,
-                column: p.col,
+                line: line as u32,
+                column,
             },
             shift,
         )
@@ -175,7 +187,7 @@ fn read_document(doc: &roxmltree::Document, shift: u32) -> Result<Document, Read
             format!("more than {MAX_BLOCKS} blocks"),
         ));
     }
-    let mut seen = HashSet::new();
+    let mut seen = BTreeSet::new();
     for (index, node) in blocks.iter().enumerate() {
         let in_act = node.ancestors().any(|a| a.tag_name().name() == "act");
         let dialect = dialect::detect(node.tag_name().namespace(), in_act);
@@ -223,7 +235,7 @@ fn read_document(doc: &roxmltree::Document, shift: u32) -> Result<Document, Read
             block_ns: node.tag_name().namespace(),
             warnings: Vec::new(),
             pos: &pos,
-            ids: HashSet::new(),
+            ids: BTreeSet::new(),
         };
         out.blocks.push(cx.read_block(*node));
     }
@@ -250,8 +262,8 @@ pub(super) struct BlockCtx<'p> {
     pub block_ns: Option<&'p str>,
     pub warnings: Vec<Feedback>,
     pub pos: &'p dyn Fn(usize) -> SourcePos,
-    /// Behaviour ids used so far in this block.
-    ids: HashSet<String>,
+    /// Behaviour ids used so far in this block (ordered: no hashing for a few dozen ids).
+    ids: BTreeSet<String>,
 }
 
 impl BlockCtx<'_> {
@@ -464,7 +476,7 @@ impl BlockCtx<'_> {
 }
 
 /// `id`, or `id#2`, `id#3`… if `taken` already holds it.
-fn unique_id(id: &str, taken: &HashSet<String>) -> String {
+fn unique_id(id: &str, taken: &BTreeSet<String>) -> String {
     if !taken.contains(id) {
         return id.to_string();
     }
@@ -496,6 +508,7 @@ mod tests {
         assert_eq!(e.origin, "f.xml");
         assert_eq!(e.pos.line, 3);
         assert!(e.to_string().starts_with("f.xml:3:"), "{e}");
+        assert!(!e.message.contains(" at "), "wrapped position leaked: {e}");
         let e = parse("<bml id=\"a\"></x>", "f").unwrap_err();
         assert_eq!(
             e.pos,

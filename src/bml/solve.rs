@@ -6,20 +6,20 @@
 //! offset, so references resolve in any order and a cycle is only a problem when its
 //! offsets disagree. Absolute times join the block-start point. Classes then get times by
 //! propagation: a behaviour with a timed point fills its other points from its default phase
-//! durations (stretched between two timed points), which times further classes. A group of
-//! behaviours with no absolute time is placed so its earliest start is 0. `<before>`/
-//! `<after>` are checked afterwards; a violated one is tightened into an equality. A
-//! behaviour that cannot be met is dropped and the rest solved again.
+//! durations (stretched between two timed points), which times further classes; speech goes
+//! first, and a flexible behaviour whose defaults would decide another untimed behaviour's
+//! point waits until nothing firmer is left. A group of behaviours with no absolute time is
+//! placed so its earliest start is 0. A behaviour that defaults pushed before block start is
+//! pinned at 0 and the block solved again (if its own timing forbids that, a speech is
+//! dropped and a flexible behaviour clamped). `<before>`/`<after>` are checked afterwards;
+//! a violated one is tightened into an equality. A behaviour that cannot be met is dropped
+//! and the rest solved again.
 
-use super::ast::{Behaviour, BehaviourKind, Block, ConstraintKind};
+use super::ast::Block;
 use super::feedback::{Feedback, WarningType};
-use super::limits::MAX_TIME;
-use super::propagate::{Classes, Propagation};
-use super::speech::speech_timeline;
-use super::time::TimeRef;
+use super::problem::{problem, Edge, Owner, Problem};
+use super::propagate::{Propagation, Workspace};
 use super::timing::TimingModel;
-use super::SourcePos;
-use std::collections::HashMap;
 
 /// Times closer than this are equal (seconds).
 pub(super) const EPS: f64 = 1e-6;
@@ -30,66 +30,32 @@ pub(super) const ZERO: usize = 0;
 pub(super) struct Solution {
     pub times: Vec<Option<Vec<f64>>>,
     pub warnings: Vec<Feedback>,
-    /// Why a `<required>` part failed, failing the whole block.
+    /// Why the whole block fails (a `<required>` part cannot be met, or it was refused).
     pub failed: Option<String>,
 }
 
-/// `t(a) = t(b) + delta`, stated by `owner`.
-#[derive(Clone, Copy, Debug)]
-struct Edge {
-    a: usize,
-    b: usize,
-    delta: f64,
-    owner: Owner,
-}
-
-#[derive(Clone, Copy, Debug, PartialEq)]
-enum Owner {
-    /// A sync attribute of this behaviour.
-    Behaviour(usize),
-    /// Entry `sync` of constraint `constraint`, blamed on `blame` (a behaviour) if it fails.
-    Constraint {
-        constraint: usize,
-        blame: Option<usize>,
-    },
-}
-
-/// `t(x) <= t(r) + delta` (`before`) or `>=` (after).
-#[derive(Clone, Copy, Debug)]
-struct Inequality {
-    x: usize,
-    r: usize,
-    delta: f64,
-    before: bool,
-    constraint: usize,
-    blame: Option<usize>,
-}
-
-impl Inequality {
-    fn violated(&self, t: &[f64]) -> bool {
-        let (lhs, rhs) = (t[self.x], t[self.r] + self.delta);
-        if self.before {
-            lhs > rhs + EPS
-        } else {
-            lhs < rhs - EPS
-        }
-    }
-
-    fn as_edge(&self) -> Edge {
-        Edge {
-            a: self.x,
-            b: self.r,
-            delta: self.delta,
-            owner: Owner::Constraint {
-                constraint: self.constraint,
-                blame: self.blame,
-            },
+impl Solution {
+    /// A block that fails without being solved.
+    pub fn failed(block: &Block, why: &str) -> Solution {
+        Solution {
+            times: vec![None; block.behaviours.len()],
+            warnings: Vec::new(),
+            failed: Some(why.to_string()),
         }
     }
 }
 
 /// Why a solve attempt failed.
 pub(super) enum Conflict {
+    /// A behaviour would start before its block because a default duration placed it
+    /// there: pin its start at block start and solve again (a speech that cannot be
+    /// pinned is dropped, a flexible behaviour is clamped).
+    StartsEarly {
+        behaviour: usize,
+        by: f64,
+    },
+    /// Pinning this behaviour's start contradicts its own timing.
+    PinFails(usize),
     Drop {
         behaviour: usize,
         ty: WarningType,
@@ -98,209 +64,17 @@ pub(super) enum Conflict {
     FailBlock(String),
 }
 
-/// The fixed description of one block's timing problem.
-pub(super) struct Problem<'b> {
-    pub block: &'b Block,
-    /// First point of each behaviour; its points are `first[b]..first[b + 1]`.
-    pub first: Vec<usize>,
-    /// Behaviour of each point (`usize::MAX` for ZERO).
-    pub owner_of: Vec<usize>,
-    /// Default duration of the phase from each point to the next of its behaviour
-    /// (speech: the fixed gaps between its markers).
-    pub phases: Vec<f64>,
-    pub rigid: Vec<bool>,
-    edges: Vec<Edge>,
-    inequalities: Vec<Inequality>,
-    /// Behaviours that cannot be scheduled whatever the rest does (bad references).
-    invalid: Vec<Option<(WarningType, String)>>,
-}
-
-impl Problem<'_> {
-    pub fn points(&self, b: usize) -> std::ops::Range<usize> {
-        self.first[b]..self.first[b + 1]
-    }
-}
-
-/// A reference resolved to a point, or why it cannot be.
-fn resolve(
-    index: &HashMap<(&str, &str), usize>,
-    block: &Block,
-    t: &TimeRef,
-) -> Result<(usize, f64), (WarningType, String)> {
-    match t {
-        // Negative start times clamp to block start (pipeline.md §1), before solving, so
-        // that what refers to them stays consistent.
-        TimeRef::Absolute(v) => Ok((ZERO, v.max(0.0))),
-        TimeRef::Sync(r) => match index.get(&(r.behaviour.as_str(), r.sync.as_str())) {
-            Some(&p) => Ok((p, r.offset)),
-            None if block.dropped.iter().any(|d| d.id == r.behaviour) => Err((
-                WarningType::ImpossibleToSchedule,
-                format!("refers to '{}', which could not be created", r.behaviour),
-            )),
-            None if index.keys().any(|(b, _)| *b == r.behaviour) => Err((
-                WarningType::NoSuchTarget,
-                format!("'{}' has no sync point '{}'", r.behaviour, r.sync),
-            )),
-            None => Err((
-                WarningType::NoSuchTarget,
-                format!("no behaviour '{}'", r.behaviour),
-            )),
-        },
-    }
-}
-
-fn problem<'b>(
-    block: &'b Block,
-    timing: &dyn TimingModel,
-    words_per_minute: f64,
-    warnings: &mut Vec<Feedback>,
-) -> Problem<'b> {
-    let n = block.behaviours.len();
-    let mut p = Problem {
-        block,
-        first: Vec::with_capacity(n + 1),
-        owner_of: vec![usize::MAX],
-        phases: vec![0.0],
-        rigid: Vec::with_capacity(n),
-        edges: Vec::new(),
-        inequalities: Vec::new(),
-        invalid: vec![None; n],
-    };
-    let mut index = HashMap::new();
-    for (bi, b) in block.behaviours.iter().enumerate() {
-        p.first.push(p.owner_of.len());
-        for name in b.sync_points() {
-            index.insert((b.id.as_str(), name), p.owner_of.len());
-            p.owner_of.push(bi);
-        }
-        let count = p.owner_of.len() - p.first[bi];
-        let (phases, rigid) = default_phases(b, count, timing, words_per_minute);
-        p.phases.extend(phases);
-        p.phases.push(0.0); // the last point has no phase after it
-        p.rigid.push(rigid);
-    }
-    p.first.push(p.owner_of.len());
-    for (bi, b) in block.behaviours.iter().enumerate() {
-        for s in &b.syncs {
-            let a = index[&(b.id.as_str(), s.sync.as_str())];
-            match resolve(&index, block, &s.time) {
-                Ok((target, delta)) => p.edges.push(Edge {
-                    a,
-                    b: target,
-                    delta,
-                    owner: Owner::Behaviour(bi),
-                }),
-                Err(e) => p.invalid[bi] = Some(e),
-            }
-        }
-    }
-    for (ci, c) in block.constraints.iter().enumerate() {
-        let id = format!("{}:{}", block.id, c.id);
-        let mut warn = |pos: SourcePos, (ty, text): (WarningType, String)| {
-            warnings.push(Feedback::warning(
-                ty,
-                id.clone(),
-                format!("{text}; sync ignored"),
-                pos,
-            ));
-        };
-        let mut points = Vec::new();
-        for (t, pos) in &c.syncs {
-            match resolve(&index, block, t) {
-                Ok(x) => points.push((x, t.behaviour().map(|_| p.owner_of[x.0]))),
-                Err(e) => warn(*pos, e),
-            }
-        }
-        let reference = match c.reference.as_ref().map(|r| resolve(&index, block, r)) {
-            Some(Ok(r)) => Some(r),
-            Some(Err(e)) => {
-                warn(c.pos, e);
-                continue;
-            }
-            None => None,
-        };
-        match c.kind {
-            ConstraintKind::Synchronize => {
-                // A synchronize `ref` is one more point to make equal.
-                let anchor = reference.map(|r| {
-                    (
-                        r,
-                        c.reference
-                            .as_ref()
-                            .and_then(TimeRef::behaviour)
-                            .map(|_| p.owner_of[r.0]),
-                    )
-                });
-                let mut all = anchor.into_iter().chain(points);
-                let Some(((p0, o0), blame0)) = all.next() else {
-                    continue;
-                };
-                for ((pi, oi), blame) in all {
-                    let owner = Owner::Constraint {
-                        constraint: ci,
-                        blame: blame.or(blame0),
-                    };
-                    p.edges.push(Edge {
-                        a: pi,
-                        b: p0,
-                        delta: o0 - oi,
-                        owner,
-                    });
-                }
-            }
-            kind => {
-                let Some((r, or)) = reference else { continue };
-                for ((x, ox), blame) in points {
-                    let before = kind == ConstraintKind::Before;
-                    p.inequalities.push(Inequality {
-                        x,
-                        r,
-                        delta: or - ox,
-                        before,
-                        constraint: ci,
-                        blame,
-                    });
-                }
-            }
-        }
-    }
-    p
-}
-
-/// Phase durations of a behaviour with `count` sync points, and whether they are fixed
-/// (speech: its text sets the times). Durations are made finite and non-negative.
-fn default_phases(
-    b: &Behaviour,
-    count: usize,
-    timing: &dyn TimingModel,
-    words_per_minute: f64,
-) -> (Vec<f64>, bool) {
-    let (mut phases, rigid) = match &b.kind {
-        BehaviourKind::Speech(s) => {
-            let tl = speech_timeline(s, words_per_minute);
-            let offsets: Vec<f64> = std::iter::once(0.0)
-                .chain(tl.marker_times)
-                .chain([tl.duration])
-                .collect();
-            (offsets.windows(2).map(|w| w[1] - w[0]).collect(), true)
-        }
-        _ => (timing.phase_durations(b), false),
-    };
-    phases.resize(count.saturating_sub(1), 0.0);
-    for d in &mut phases {
-        if !d.is_finite() {
-            *d = 0.0;
-        }
-        // Speech offsets may run backwards (explicit marker times); others may not.
-        *d = d.clamp(if rigid { -MAX_TIME } else { 0.0 }, MAX_TIME);
-    }
-    (phases, rigid)
-}
-
 /// One solve of the block with the behaviours in `active` and the extra equalities.
-fn solve_once(p: &Problem, active: &[bool], extra: &[Edge]) -> Result<Vec<f64>, Conflict> {
-    let n_points = p.owner_of.len();
-    let mut classes = Classes::new(n_points);
+fn solve_once(
+    p: &Problem,
+    active: &[bool],
+    may_clamp: &[bool],
+    pinned: &[bool],
+    extra: &[Edge],
+    ws: &mut Workspace,
+) -> Result<Vec<f64>, Conflict> {
+    let classes = &mut ws.classes;
+    classes.reset(p.owner_of.len());
     let live = |point: usize| point == ZERO || active[p.owner_of[point]];
     for (bi, _) in p
         .block
@@ -337,12 +111,13 @@ fn solve_once(p: &Problem, active: &[bool], extra: &[Edge]) -> Result<Vec<f64>, 
             ));
         }
     }
-    Propagation::new(p, active, classes).run()
+    Propagation::new(p, active, may_clamp, pinned, ws).run()
 }
 
 /// The conflict an unsatisfiable equality or inequality causes.
 fn blame(p: &Problem, owner: Owner, point: usize, why: &str) -> Conflict {
     match owner {
+        Owner::Pin(b) => Conflict::PinFails(b),
         Owner::Behaviour(b) => Conflict::Drop {
             behaviour: b,
             ty: WarningType::ImpossibleToSchedule,
@@ -374,6 +149,9 @@ pub(super) fn solve_block(
     let mut s = Solver {
         p: &p,
         active: vec![true; block.behaviours.len()],
+        pins: Vec::new(),
+        may_clamp: vec![false; block.behaviours.len()],
+        ws: Workspace::default(),
         warnings,
         failed: None,
     };
@@ -408,6 +186,11 @@ pub(super) fn solve_block(
 struct Solver<'a> {
     p: &'a Problem<'a>,
     active: Vec<bool>,
+    /// Starts pinned at block start (see [`Conflict::StartsEarly`]).
+    pins: Vec<Edge>,
+    /// Flexible behaviours that could not be pinned and are clamped instead.
+    may_clamp: Vec<bool>,
+    ws: Workspace,
     warnings: Vec<Feedback>,
     failed: Option<String>,
 }
@@ -435,83 +218,143 @@ impl Solver<'_> {
         }
     }
 
-    /// Solves with the accepted extra equalities, dropping behaviours until it succeeds.
+    /// Acts on a conflict: drops its behaviour or fails the block.
+    fn settle(&mut self, conflict: Conflict) {
+        match conflict {
+            Conflict::Drop {
+                behaviour,
+                ty,
+                reason,
+            } => self.drop(behaviour, ty, &reason),
+            Conflict::StartsEarly { behaviour, by } => self.drop(
+                behaviour,
+                WarningType::ImpossibleToSchedule,
+                &format!("would have to start {by:.3} s before its block"),
+            ),
+            Conflict::PinFails(behaviour) => self.drop(
+                behaviour,
+                WarningType::ImpossibleToSchedule,
+                "its timing puts its start before its block",
+            ),
+            Conflict::FailBlock(reason) => {
+                let text = format!("{reason}; required: block fails");
+                self.warnings.push(Feedback::warning(
+                    WarningType::ImpossibleToSchedule,
+                    self.p.block.id.clone(),
+                    text,
+                    self.p.block.pos,
+                ));
+                self.failed = Some(reason);
+            }
+        }
+    }
+
+    /// One solve with `extra` equalities; a speech placed before block start by soft
+    /// (default-duration) timing is pinned at block start and the block solved again.
+    fn attempt(&mut self, extra: &[Edge]) -> Result<Vec<f64>, Conflict> {
+        let pinned = self.pins.len();
+        loop {
+            let edges: Vec<Edge> = extra.iter().chain(&self.pins).copied().collect();
+            let mut is_pinned = vec![false; self.active.len()];
+            for e in &self.pins {
+                if let Owner::Pin(b) = e.owner {
+                    is_pinned[b] = true;
+                }
+            }
+            let result = solve_once(
+                self.p,
+                &self.active,
+                &self.may_clamp,
+                &is_pinned,
+                &edges,
+                &mut self.ws,
+            );
+            match result {
+                Err(Conflict::StartsEarly { behaviour, .. }) if !is_pinned[behaviour] => {
+                    let start = self.p.first[behaviour];
+                    self.pins.push(Edge {
+                        a: start,
+                        b: ZERO,
+                        delta: 0.0,
+                        owner: Owner::Pin(behaviour),
+                    });
+                }
+                // Its own timing puts it before block start: a flexible behaviour is
+                // clamped (pipeline.md §1), a speech cannot be.
+                Err(Conflict::PinFails(b)) if !self.p.rigid[b] => {
+                    self.pins.retain(|e| e.owner != Owner::Pin(b));
+                    self.may_clamp[b] = true;
+                }
+                Err(e) => {
+                    self.pins.truncate(pinned);
+                    return Err(e);
+                }
+                ok => return ok,
+            }
+        }
+    }
+
+    /// Solves with `extra` equalities, dropping behaviours until it succeeds.
     fn solve_with_drops(&mut self, extra: &[Edge]) -> Option<Vec<f64>> {
         while self.failed.is_none() {
-            match solve_once(self.p, &self.active, extra) {
+            match self.attempt(extra) {
                 Ok(t) => return Some(t),
-                Err(Conflict::Drop {
-                    behaviour,
-                    ty,
-                    reason,
-                }) => self.drop(behaviour, ty, &reason),
-                Err(Conflict::FailBlock(reason)) => {
-                    self.warnings.push(Feedback::warning(
-                        WarningType::ImpossibleToSchedule,
-                        self.p.block.id.clone(),
-                        format!("{reason}; required: block fails"),
-                        self.p.block.pos,
-                    ));
-                    self.failed = Some(reason);
-                }
+                Err(c) => self.settle(c),
             }
         }
         None
     }
 
-    /// Solves, then tightens violated `<before>`/`<after>` constraints into equalities one
-    /// at a time; one that cannot hold drops its behaviour (or fails the block if required).
+    /// The live inequalities not yet handled that `times` violate.
+    fn violated(&self, times: &[f64], handled: &[bool]) -> Vec<usize> {
+        let live = |pt: usize| pt == ZERO || self.active[self.p.owner_of[pt]];
+        (0..self.p.inequalities.len())
+            .filter(|&i| {
+                let q = &self.p.inequalities[i];
+                !handled[i] && live(q.x) && live(q.r) && q.violated(times)
+            })
+            .collect()
+    }
+
+    /// Solves, then tightens violated `<before>`/`<after>` constraints into equalities: all
+    /// violated ones at once when that solves (one solve instead of one each), else one at a
+    /// time; one that cannot hold drops its behaviour (or fails the block if required).
+    /// Tightening may break one met before, so each is tightened once and all are checked
+    /// again at the end.
     fn solve_with_inequalities(&mut self) -> Option<Vec<f64>> {
         let mut extra: Vec<Edge> = Vec::new();
         let mut times = self.solve_with_drops(&extra)?;
-        let mut done = vec![false; self.p.inequalities.len()];
-        while let Some(i) = (0..done.len()).find(|&i| {
-            let q = &self.p.inequalities[i];
-            let live = |pt: usize| pt == ZERO || self.active[self.p.owner_of[pt]];
-            !done[i] && live(q.x) && live(q.r) && q.violated(&times)
-        }) {
-            done[i] = true;
-            let q = self.p.inequalities[i];
-            extra.push(q.as_edge());
-            match solve_once(self.p, &self.active, &extra) {
+        let mut tightened = vec![false; self.p.inequalities.len()];
+        loop {
+            let batch = self.violated(&times, &tightened);
+            let Some(&first) = batch.first() else { break };
+            if batch.len() > 1 {
+                let kept = extra.len();
+                extra.extend(batch.iter().map(|&i| self.p.inequalities[i].as_edge()));
+                if let Ok(t) = self.attempt(&extra) {
+                    batch.iter().for_each(|&i| tightened[i] = true);
+                    times = t;
+                    continue;
+                }
+                extra.truncate(kept);
+            }
+            tightened[first] = true;
+            let q = self.p.inequalities[first].as_edge();
+            extra.push(q);
+            match self.attempt(&extra) {
                 Ok(t) => times = t,
                 Err(_) => {
                     extra.pop();
-                    match blame(self.p, q.as_edge().owner, q.x, "") {
-                        Conflict::Drop {
-                            behaviour,
-                            ty,
-                            reason,
-                        } => self.drop(behaviour, ty, &reason),
-                        Conflict::FailBlock(reason) => {
-                            self.warnings.push(Feedback::warning(
-                                WarningType::ImpossibleToSchedule,
-                                self.p.block.id.clone(),
-                                format!("{reason}; required: block fails"),
-                                self.p.block.pos,
-                            ));
-                            self.failed = Some(reason);
-                        }
-                    }
+                    self.settle(blame(self.p, q.owner, q.a, ""));
                     times = self.solve_with_drops(&extra)?;
                 }
             }
         }
-        // Tightening one inequality may break an earlier one that was then met.
-        let broken = self.p.inequalities.iter().find(|q| {
-            let live = |pt: usize| pt == ZERO || self.active[self.p.owner_of[pt]];
-            live(q.x) && live(q.r) && q.violated(&times)
-        });
-        if let Some(q) = broken {
-            if let Conflict::Drop {
-                behaviour,
-                ty,
-                reason,
-            } = blame(self.p, q.as_edge().owner, q.x, "")
-            {
-                self.drop(behaviour, ty, &reason);
-                return self.solve_with_drops(&extra);
-            }
+        let all = vec![false; tightened.len()];
+        while let Some(&i) = self.violated(&times, &all).first() {
+            let q = self.p.inequalities[i].as_edge();
+            self.settle(blame(self.p, q.owner, q.a, ""));
+            times = self.solve_with_drops(&extra)?;
         }
         Some(times)
     }

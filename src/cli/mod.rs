@@ -1,16 +1,20 @@
 //! Subcommands. Each prints text by default and one JSON document with `--json`;
 //! diagnostics go to stderr. Errors return exit status 1 (clap's usage errors: 2).
 
+mod crowd;
+mod ik;
 mod realize;
 mod schedule;
 mod serve;
 
 use std::path::{Path, PathBuf};
 
+use std::sync::Arc;
+
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
 
-use gestus::bml;
+use gestus::{bml, skeleton};
 
 #[derive(Parser, Debug)]
 #[command(name = "gestus", version, about = "Expressive body animation from BML")]
@@ -34,6 +38,10 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Solve one arm (optionally with the torso) from rest to a world target.
+    Ik(ik::IkArgs),
+    /// Run a crowd of agents fed varied BML blocks, and report frame timings.
+    Crowd(crowd::CrowdArgs),
     /// Run the realizer server: BML in, feedback and frames out, over TCP.
     Serve(serve::ServeArgs),
 }
@@ -43,6 +51,8 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Demo { out } => realize::demo(&out),
         Command::Realize(args) => realize::run(&args),
         Command::Schedule { input, json } => schedule::run(&input, json),
+        Command::Ik(args) => ik::run(&args),
+        Command::Crowd(args) => crowd::run(&args),
         Command::Serve(args) => serve::run(&args),
     }
 }
@@ -60,4 +70,19 @@ fn read_bml(input: &str) -> Result<(String, bml::Document)> {
     };
     let doc = bml::parse(&text, &origin)?;
     Ok((origin, doc))
+}
+
+/// The built-in body, or a skeleton file: gestus RON, or Greta XML by its `.xml` extension.
+fn load_skeleton(path: Option<&Path>) -> Result<Arc<skeleton::Skeleton>> {
+    let Some(path) = path else {
+        return Ok(Arc::new(skeleton::Skeleton::default_body()));
+    };
+    let skel = if path.extension().and_then(|e| e.to_str()) == Some("xml") {
+        let text = std::fs::read_to_string(path)
+            .with_context(|| format!("{}: cannot read", path.display()))?;
+        skeleton::from_greta_xml(&text, &path.display().to_string())?
+    } else {
+        skeleton::load(path)?
+    };
+    Ok(Arc::new(skel))
 }

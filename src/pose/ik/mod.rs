@@ -18,16 +18,21 @@
 //!    to the swivel angle, searched outward from the preferred one.
 //!
 //! Out of reach, the closure leaves the arm straight on the shoulder → target line (pointing).
-//! [`batch`] runs stage 1 for 8 arms at once in struct-of-arrays lanes; the scalar
-//! [`ArmChain::solve`] is the reference it is tested against.
+//! [`ArmBatch`] runs all three stages for 8 arms at once in struct-of-arrays lanes; the
+//! scalar [`ArmChain::solve`] is the reference it is tested against.
 
+mod batch;
 mod chain;
+mod lanes_chain;
+mod lanes_math;
+mod lanes_trig;
 mod limits;
 mod mass_spring;
 mod swivel;
 
 use glam::{Quat, Vec3};
 
+pub use batch::ArmBatch;
 pub use chain::{ArmChain, ChainBase};
 
 use crate::pose::Pose;
@@ -137,8 +142,19 @@ pub fn solve_report(
     }
     let mut pose = Pose::rest(skel);
     let mut joints: Vec<usize> = chain.joints().to_vec();
-    let _ = torso;
-    let solve = chain.solve(skel, &mut pose, target, params);
+    let solve = if torso {
+        let (l, r) = match side {
+            Side::Left => (Some(target), None),
+            Side::Right => (None, Some(target)),
+        };
+        let body = crate::pose::torso::solve_body(skel, &mut pose, l, r, params);
+        if body.torso_moved {
+            joints.extend(crate::pose::torso::spine_joints(skel));
+        }
+        body.arm(side).unwrap_or(ArmSolve::INVALID)
+    } else {
+        chain.solve(skel, &mut pose, target, params)
+    };
     let world = pose.world_positions(skel);
     joints.sort_unstable();
     Ok(IkReport {
