@@ -18,6 +18,7 @@ fn demo_clip(assets: &Assets) -> Arc<Clip> {
         .unwrap()
         .plan(&doc, assets)
         .unwrap()
+        .motion
         .clip
 }
 

@@ -17,4 +17,5 @@ pub mod plan;
 pub mod pose;
 pub mod profile;
 pub mod realize;
+pub mod server;
 pub mod skeleton;

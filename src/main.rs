@@ -6,7 +6,20 @@ use std::process::ExitCode;
 
 use clap::Parser;
 
+/// Rust ignores SIGPIPE, which turns `gestus schedule x.xml | head` into a panic inside
+/// `println!`; the default action ends the process quietly, as for any other filter.
+#[cfg(unix)]
+fn default_sigpipe() {
+    // SAFETY: called first in `main`, before any other thread exists; `SIG_DFL` is a
+    // valid disposition for SIGPIPE.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
+}
+
 fn main() -> ExitCode {
+    #[cfg(unix)]
+    default_sigpipe();
     let args = cli::Cli::parse();
     match cli::run(args) {
         Ok(()) => ExitCode::SUCCESS,

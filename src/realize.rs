@@ -8,7 +8,10 @@ use std::sync::Arc;
 
 use glam::Vec3;
 
-use crate::bml::{self, Document, Feedback, Schedule, ScheduleConfig};
+use crate::bml::{
+    self, Behaviour, Block, Document, Feedback, PhaseDurations, Schedule, ScheduleConfig,
+    ScheduledBehaviour, TimingModel,
+};
 use crate::engine::{Clip, ClipError, Ease, Engine, Recording};
 use crate::expressivity::ease::segment_ease;
 use crate::expressivity::frames::{follow_paths, FollowStats};
@@ -34,6 +37,14 @@ pub struct Assets {
 }
 
 impl Assets {
+    /// Adds the agent's baseline expressivity to every behaviour of `block`; done once,
+    /// before scheduling, since timing depends on it.
+    pub fn apply_baseline(&self, block: &mut Block) {
+        for b in &mut block.behaviours {
+            b.expressivity = self.expressivity.effective(b.expressivity);
+        }
+    }
+
     /// The built-in body, lexicons and settings.
     pub fn builtin() -> Assets {
         Assets {
@@ -97,10 +108,9 @@ impl Realization {
     }
 }
 
-/// A document planned into a clip, ready to play.
+/// Scheduled behaviours turned into motion: targets, keyframes, key postures, a clip.
 #[derive(Debug)]
-pub struct Planned {
-    pub schedule: Schedule,
+pub struct Motion {
     pub plan_warnings: Vec<PlanWarning>,
     pub gathered: Gathered,
     pub postures: KeyPostures,
@@ -111,9 +121,54 @@ pub struct Planned {
     /// The key postures on a timeline: the whole animation in the key-posture mode (and
     /// what crowds play), the base frames of the per-frame IK mode.
     pub clip: Arc<Clip>,
+}
+
+/// The lexicon-aware phase durations [`Planner::plan`] schedules with, owning their
+/// assets: for a streaming [`bml::Realizer`].
+#[derive(Debug, Clone)]
+pub struct AssetTiming {
+    assets: Arc<Assets>,
+    /// The wrist at rest in sector coordinates (zero for a body without arms).
+    rest: Vec3,
+}
+
+impl AssetTiming {
+    pub fn new(assets: Arc<Assets>) -> AssetTiming {
+        let skel = &assets.skeleton;
+        let rest = GestureSpace::of(skel).map_or(Vec3::ZERO, |space| {
+            (rest_wrists(skel)[0] - space.origin) / space.unit
+        });
+        AssetTiming { assets, rest }
+    }
+}
+
+impl TimingModel for AssetTiming {
+    fn phase_durations(&self, behaviour: &Behaviour) -> PhaseDurations {
+        let a = &self.assets;
+        let timing = ExpressiveTiming {
+            lexicon: &a.lexicon,
+            config: &a.expressivity,
+            strokes: &a.strokes,
+            rest: self.rest,
+        };
+        timing.phase_durations(behaviour)
+    }
+}
+
+/// A document planned into a clip, ready to play.
+#[derive(Debug)]
+pub struct Planned {
+    pub schedule: Schedule,
+    pub motion: Motion,
     /// When the document's last block ends (seconds; at least the clip's duration).
     pub end: f32,
 }
+
+/// Planned keys closer than this (seconds) to the start of a clip that begins at a given
+/// pose are dropped: that pose is the first key.
+const SPLICE: f32 = 1e-3;
+/// Seconds to return to rest when a clip that begins at a given pose has nothing to play.
+const RETRACT: f32 = 0.6;
 
 /// The stages from BML to a clip, with their per-skeleton lookups made once: build one
 /// per asset set and plan any number of documents with it.
@@ -139,21 +194,49 @@ impl Planner {
     /// Schedules, targets, builds the wrist paths, gathers and solves the key postures of
     /// `doc` (the wrist paths sampled into path keys), and lays them on a clip.
     pub fn plan(&self, doc: &Document, assets: &Assets) -> Result<Planned, RealizeError> {
+        let mut doc = doc.clone();
+        for block in &mut doc.blocks {
+            assets.apply_baseline(block);
+        }
+        let timing = self.expressive_timing(assets);
+        let schedule = bml::schedule(&doc, &timing, &assets.schedule);
+        let motion = self.motion(&schedule.behaviours, assets, None)?;
+        let end = schedule
+            .blocks
+            .iter()
+            .map(|b| b.end as f32)
+            .fold(motion.clip.duration(), f32::max)
+            .max(0.0);
+        Ok(Planned {
+            schedule,
+            motion,
+            end,
+        })
+    }
+
+    /// The lexicon-aware timing [`Planner::plan`] schedules with.
+    fn expressive_timing<'a>(&self, assets: &'a Assets) -> ExpressiveTiming<'a> {
+        ExpressiveTiming {
+            lexicon: &assets.lexicon,
+            config: &assets.expressivity,
+            strokes: &assets.strokes,
+            rest: (self.rest[0] - self.space.origin) / self.space.unit,
+        }
+    }
+
+    /// Targets, gathers and solves already scheduled behaviours (times relative to the
+    /// clip start) and lays the key postures on a clip. With `from`, the clip starts at
+    /// that pose, so installing it on an agent that is moving never makes it jump; if
+    /// nothing is left to play it then returns to rest.
+    pub fn motion(
+        &self,
+        behaviours: &[ScheduledBehaviour],
+        assets: &Assets,
+        from: Option<&Pose>,
+    ) -> Result<Motion, RealizeError> {
         let skel = &assets.skeleton;
         let cfg = &assets.expressivity;
-        // The agent's baseline expressivity joins every behaviour before timing.
-        let mut doc = doc.clone();
-        for b in doc.blocks.iter_mut().flat_map(|k| k.behaviours.iter_mut()) {
-            b.expressivity = cfg.effective(b.expressivity);
-        }
         let space = &self.space;
-        let timing = ExpressiveTiming {
-            lexicon: &assets.lexicon,
-            config: cfg,
-            strokes: &assets.strokes,
-            rest: (self.rest[0] - space.origin) / space.unit,
-        };
-        let schedule = bml::schedule(&doc, &timing, &assets.schedule);
         let ctx = Targeting {
             lexicon: &assets.lexicon,
             torso: &assets.torso,
@@ -161,7 +244,7 @@ impl Planner {
             space,
             expressivity: cfg,
         };
-        let mut motion = plan::plan(&schedule.behaviours, &ctx);
+        let mut motion = plan::plan(behaviours, &ctx);
         let paths = Side::BOTH.map(|side| {
             let track = motion.track(BodyPart::arm(side));
             WristTrajectory::from_track(track, self.rest[side as usize], side, space.unit)
@@ -190,25 +273,23 @@ impl Planner {
             keys.push((*t, p, ease));
         }
         let rest_pose = Pose::rest(skel);
-        if keys.is_empty() {
+        if let Some(start) = from {
+            keys.retain(|k| k.0 > SPLICE);
+            keys.insert(0, (0.0, start, Ease::Linear));
+            if keys.len() == 1 {
+                keys.push((RETRACT, &rest_pose, Ease::InOutSine));
+            }
+        } else if keys.is_empty() {
             keys.push((0.0, &rest_pose, Ease::Linear));
         }
         let clip = Arc::new(Clip::new(skel.len(), &keys)?);
-        let end = schedule
-            .blocks
-            .iter()
-            .map(|b| b.end as f32)
-            .fold(clip.duration(), f32::max)
-            .max(0.0);
-        Ok(Planned {
-            schedule,
+        Ok(Motion {
             plan_warnings: motion.warnings,
             gathered,
             postures,
             paths,
             path_keys,
             clip,
-            end,
         })
     }
 }
@@ -222,22 +303,22 @@ pub fn realize(doc: &Document, assets: &Assets, fps: f32) -> Result<Realization,
     let skel = &assets.skeleton;
     let frames = (planned.end * fps).round() as usize + 1;
     let mut engine = Engine::new(Arc::clone(skel));
-    let agent = engine.add_agent(Arc::clone(&planned.clip));
+    let agent = engine.add_agent(Arc::clone(&planned.motion.clip));
     let mut recording = Recording::with_capacity(fps, skel.len(), frames);
     engine.play(frames, 1.0 / fps, |e| recording.capture(e, agent));
     let mode = assets.expressivity.mode;
     let mut follow = FollowStats::default();
     if mode == RealizationMode::PerFrameIk {
-        (recording, follow) = follow_paths(skel, &recording, &planned.paths);
+        (recording, follow) = follow_paths(skel, &recording, &planned.motion.paths);
     }
     Ok(Realization {
         schedule: planned.schedule,
-        plan_warnings: planned.plan_warnings,
-        gathered: planned.gathered,
-        postures: planned.postures,
-        paths: planned.paths,
+        plan_warnings: planned.motion.plan_warnings,
+        gathered: planned.motion.gathered,
+        postures: planned.motion.postures,
+        paths: planned.motion.paths,
         mode,
-        path_keys: planned.path_keys,
+        path_keys: planned.motion.path_keys,
         follow,
         recording,
     })

@@ -6,6 +6,7 @@ mod ik;
 mod plot;
 mod realize;
 mod schedule;
+mod serve;
 
 use std::path::{Path, PathBuf};
 
@@ -25,7 +26,7 @@ pub struct Cli {
 
 #[derive(Subcommand, Debug)]
 enum Command {
-    /// Realize the built-in demo scene into DIR (BVH, BAP, JSON).
+    /// Realize the built-in demo scene into DIR (BVH, BAP, JSON, GLB, GIF, PNG).
     Demo {
         #[arg(long, default_value = "out")]
         out: PathBuf,
@@ -43,6 +44,8 @@ enum Command {
     Plot(plot::PlotArgs),
     /// Run a crowd of agents fed varied BML blocks, and report frame timings.
     Crowd(crowd::CrowdArgs),
+    /// Run the realizer server: BML in, feedback and frames out, over TCP.
+    Serve(serve::ServeArgs),
 }
 
 pub fn run(cli: Cli) -> Result<()> {
@@ -53,6 +56,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Ik(args) => ik::run(&args),
         Command::Plot(args) => plot::run(&args),
         Command::Crowd(args) => crowd::run(&args),
+        Command::Serve(args) => serve::run(&args),
     }
 }
 

@@ -20,7 +20,7 @@ const DEMO_BML: &str = include_str!("../../data/bml/demo.xml");
 pub struct RealizeArgs {
     /// BML file, or `-` for stdin.
     input: String,
-    /// Output file; the format follows the extension (.bvh, .bap, .json). Repeatable.
+    /// Output file; the format follows the extension (.bvh, .bap, .json, .glb, .gif, .png). Repeatable.
     #[arg(short = 'o', long = "output")]
     outputs: Vec<PathBuf>,
     /// Frames per second.
@@ -42,7 +42,11 @@ pub struct RealizeArgs {
 
 pub fn run(args: &RealizeArgs) -> Result<()> {
     let (_, doc) = super::read_bml(&args.input)?;
-    let assets = assets(args)?;
+    let assets = load_assets(
+        args.skeleton.as_deref(),
+        args.lexicon.as_deref(),
+        args.config.as_deref(),
+    )?;
     let r = realize(&doc, &assets, args.fps)?;
     let name = Path::new(&args.input)
         .file_stem()
@@ -59,7 +63,7 @@ pub fn demo(dir: &Path) -> Result<()> {
     let assets = Assets::builtin();
     let r = realize(&doc, &assets, 25.0)?;
     std::fs::create_dir_all(dir).with_context(|| format!("{}: cannot create", dir.display()))?;
-    let outputs: Vec<PathBuf> = ["bvh", "bap", "json"]
+    let outputs: Vec<PathBuf> = ["bvh", "bap", "json", "glb", "gif", "png"]
         .iter()
         .map(|ext| dir.join(format!("demo.{ext}")))
         .collect();
@@ -69,15 +73,20 @@ pub fn demo(dir: &Path) -> Result<()> {
     report(&r, &outputs, false)
 }
 
-fn assets(args: &RealizeArgs) -> Result<Assets> {
+/// The built-in assets with the given files swapped in (shared with `serve`).
+pub(super) fn load_assets(
+    skeleton: Option<&Path>,
+    lexicon: Option<&Path>,
+    config: Option<&Path>,
+) -> Result<Assets> {
     let mut assets = Assets::builtin();
-    if args.skeleton.is_some() {
-        assets.skeleton = super::load_skeleton(args.skeleton.as_deref())?;
+    if skeleton.is_some() {
+        assets.skeleton = super::load_skeleton(skeleton)?;
     }
-    if let Some(path) = &args.lexicon {
+    if let Some(path) = lexicon {
         assets.lexicon = lexicon::load(path)?;
     }
-    if let Some(path) = &args.config {
+    if let Some(path) = config {
         assets.gathering = GatherConfig::load(path)?;
     }
     Ok(assets)
@@ -86,7 +95,7 @@ fn assets(args: &RealizeArgs) -> Result<Assets> {
 fn write_output(path: &Path, name: &str, assets: &Assets, r: &Realization) -> Result<()> {
     let Some(format) = Format::of(path) else {
         bail!(
-            "{}: unknown output format (use .bvh, .bap or .json)",
+            "{}: unknown output format (use .bvh, .bap, .json, .glb, .gif or .png)",
             path.display()
         );
     };
@@ -97,6 +106,9 @@ fn write_output(path: &Path, name: &str, assets: &Assets, r: &Realization) -> Re
         Format::Bvh => export::bvh::write(&mut w, skel, &r.recording),
         Format::Bap => export::bap::write(&mut w, name, skel, &r.recording),
         Format::Json => export::json::write(&mut w, skel, &r.recording, &r.feedback()),
+        Format::Glb => export::gltf::write(&mut w, skel, &r.recording),
+        Format::Gif => export::preview::gif::write(&mut w, skel, &r.recording),
+        Format::Png => export::preview::sheet::write(&mut w, skel, &r.postures.keys),
     }
     .and_then(|()| std::io::Write::flush(&mut w))
     .with_context(|| format!("{}: cannot write", path.display()))

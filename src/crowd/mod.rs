@@ -176,7 +176,7 @@ impl Crowd {
                     agent,
                     clip: doc
                         .and_then(|d| planner.plan(&d, assets).ok())
-                        .map(|p| (p.clip, p.end)),
+                        .map(|p| (p.motion.clip, p.end)),
                 })
                 .collect()
         };

@@ -2,7 +2,9 @@
 
 pub mod bap;
 pub mod bvh;
+pub mod gltf;
 pub mod json;
+pub mod preview;
 
 use std::path::Path;
 
@@ -12,6 +14,11 @@ pub enum Format {
     Bvh,
     Bap,
     Json,
+    Glb,
+    /// Animated preview (front and side views).
+    Gif,
+    /// Contact sheet of the key postures.
+    Png,
 }
 
 impl Format {
@@ -22,6 +29,9 @@ impl Format {
             "bvh" => Some(Format::Bvh),
             "bap" => Some(Format::Bap),
             "json" => Some(Format::Json),
+            "glb" => Some(Format::Glb),
+            "gif" => Some(Format::Gif),
+            "png" => Some(Format::Png),
             _ => None,
         }
     }

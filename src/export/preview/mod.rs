@@ -1,0 +1,291 @@
+//! Pictures of the animation for people, pure Rust on the CPU (tiny-skia): an animated
+//! GIF of every frame ([`gif`]) and a PNG contact sheet of the key postures ([`sheet`]).
+//!
+//! Both draw the same stick figure in two orthographic views side by side: **front**
+//! (the camera faces the character, whose left is on the picture's right) and **side**
+//! (seen from the character's right, facing right). Limbs of the left side are red,
+//! of the right side blue, the spine and head dark; the head carries a nose tick so that
+//! nods and shakes show. Drawing is aliased on purpose: every pixel is one of the
+//! [`PALETTE`] colours, so GIF frames need no quantisation.
+
+mod digits;
+pub mod gif;
+pub mod sheet;
+
+use glam::{Quat, Vec3};
+use tiny_skia::{Color, Paint, PathBuilder, Pixmap, Rect, Stroke, Transform};
+
+use crate::pose::fk;
+use crate::skeleton::Skeleton;
+
+/// The colours of every preview, as RGB; indices are [`Ink`] values.
+pub const PALETTE: [[u8; 3]; 6] = [
+    [246, 244, 238], // paper
+    [196, 192, 182], // floor and separators
+    [58, 62, 70],    // spine and head
+    [200, 70, 50],   // left limbs
+    [44, 108, 180],  // right limbs
+    [24, 24, 24],    // text
+];
+
+/// A palette entry.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[repr(u8)]
+pub enum Ink {
+    Paper = 0,
+    Rule = 1,
+    Trunk = 2,
+    Left = 3,
+    Right = 4,
+    Text = 5,
+}
+
+impl Ink {
+    fn paint(self) -> Paint<'static> {
+        let [r, g, b] = PALETTE[self as usize];
+        let mut paint = Paint::default();
+        paint.set_color_rgba8(r, g, b, 255);
+        paint.anti_alias = false;
+        paint
+    }
+}
+
+/// The two views of every preview.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum View {
+    Front,
+    Side,
+}
+
+/// Bone widths in metres: limbs and trunk, and the short bones of hands and feet.
+const LIMB_WIDTH: f32 = 0.03;
+const FINGER_WIDTH: f32 = 0.01;
+/// Bones shorter than this (metres) are drawn with [`FINGER_WIDTH`].
+const SHORT_BONE: f32 = 0.06;
+/// Head circle radius, its centre above the skull base, and the nose length (metres).
+const HEAD_RADIUS: f32 = 0.09;
+const HEAD_ABOVE: f32 = 0.09;
+const NOSE: f32 = 0.12;
+const HEAD_JOINT: &str = "skullbase";
+/// Room above the tallest rest joint, as a share of the figure's height.
+const HEADROOM: f32 = 0.25;
+/// Pixels between the lowest rest joint and the view's bottom edge.
+const FLOOR_MARGIN: f32 = 2.0;
+
+/// One skeleton's figure: the per-frame pose buffers (sized once) and the framing.
+pub struct Figure<'a> {
+    skel: &'a Skeleton,
+    rot: Vec<Quat>,
+    pos: Vec<Vec3>,
+    /// Rest position of the root: the framing's centre, so root motion shows.
+    centre: Vec3,
+    /// Height of the lowest rest joint (the floor line), metres.
+    floor: f32,
+    /// Height that a view shows, metres.
+    extent: f32,
+    head: Option<usize>,
+}
+
+impl<'a> Figure<'a> {
+    pub fn new(skel: &'a Skeleton) -> Figure<'a> {
+        let rest = skel.rest_positions();
+        let top = rest.iter().map(|p| p.y).fold(f32::MIN, f32::max);
+        let floor = rest.iter().map(|p| p.y).fold(f32::MAX, f32::min);
+        let height = if top > floor { top - floor } else { 1.0 };
+        Figure {
+            skel,
+            rot: vec![Quat::IDENTITY; skel.len()],
+            pos: vec![Vec3::ZERO; skel.len()],
+            centre: rest.first().copied().unwrap_or(Vec3::ZERO),
+            floor: if floor.is_finite() { floor } else { 0.0 },
+            extent: height * (1.0 + HEADROOM),
+            head: skel.joint(HEAD_JOINT),
+        }
+    }
+
+    /// Poses the figure: forward kinematics of local rotations and the root position.
+    pub fn set_pose(&mut self, local: &[Quat], root: Vec3) {
+        fk::local_to_world(self.skel, local, root, &mut self.rot, &mut self.pos);
+    }
+
+    /// Pixel position of world point `p` in a `w`×`h` view: the rest root centred, the
+    /// lowest rest joint on the floor line.
+    fn project(&self, p: Vec3, view: View, w: f32, h: f32) -> (f32, f32) {
+        let floor_y = h - FLOOR_MARGIN;
+        let scale = floor_y / self.extent;
+        let across = match view {
+            View::Front => p.x - self.centre.x,
+            View::Side => p.z - self.centre.z,
+        };
+        (
+            w * 0.5 + across * scale,
+            floor_y - (p.y - self.floor) * scale,
+        )
+    }
+
+    /// Draws the posed figure in `view` over the whole of `pixmap` (one view; whatever
+    /// leaves it is clipped), on paper with a floor line.
+    pub fn draw(&self, pixmap: &mut Pixmap, view: View) {
+        let (w, h) = (pixmap.width() as f32, pixmap.height() as f32);
+        let [r, g, b] = PALETTE[Ink::Paper as usize];
+        pixmap.fill(Color::from_rgba8(r, g, b, 255));
+        let project = |p: Vec3| self.project(p, view, w, h);
+        let floor_y = h - FLOOR_MARGIN;
+        let scale = floor_y / self.extent;
+        fill(pixmap, Ink::Rule, 0.0, floor_y, w, 1.0);
+        // Far side first: seen from the right (side view), the left limbs are behind.
+        for ink in [Ink::Left, Ink::Trunk, Ink::Right] {
+            for j in 1..self.skel.len() {
+                if side_ink(&self.skel.names[j]) != ink {
+                    continue;
+                }
+                let p = self.pos[self.skel.parents[j] as usize];
+                let length = (self.pos[j] - p).length();
+                let width = if length < SHORT_BONE {
+                    FINGER_WIDTH
+                } else {
+                    LIMB_WIDTH
+                };
+                line(pixmap, ink, project(p), project(self.pos[j]), width * scale);
+            }
+        }
+        if let Some(h) = self.head {
+            let centre = self.pos[h] + self.rot[h] * Vec3::new(0.0, HEAD_ABOVE, 0.0);
+            let nose = centre + self.rot[h] * Vec3::new(0.0, 0.0, NOSE);
+            let (cx, cy) = project(centre);
+            if let Some(circle) = PathBuilder::from_circle(cx, cy, HEAD_RADIUS * scale) {
+                let stroke = Stroke {
+                    width: (LIMB_WIDTH * scale * 0.6).max(1.0),
+                    ..Stroke::default()
+                };
+                pixmap.stroke_path(
+                    &circle,
+                    &Ink::Trunk.paint(),
+                    &stroke,
+                    Transform::identity(),
+                    None,
+                );
+            }
+            line(
+                pixmap,
+                Ink::Trunk,
+                (cx, cy),
+                project(nose),
+                LIMB_WIDTH * scale * 0.6,
+            );
+        }
+    }
+}
+
+/// Which ink a bone gets, by its child joint's H-ANIM side prefix.
+fn side_ink(name: &str) -> Ink {
+    if name.starts_with("l_") {
+        Ink::Left
+    } else if name.starts_with("r_") {
+        Ink::Right
+    } else {
+        Ink::Trunk
+    }
+}
+
+/// A round-capped segment; non-finite ends (a NaN pose) draw nothing.
+fn line(pixmap: &mut Pixmap, ink: Ink, a: (f32, f32), b: (f32, f32), width: f32) {
+    let mut pb = PathBuilder::new();
+    pb.move_to(a.0, a.1);
+    pb.line_to(b.0, b.1);
+    let Some(path) = pb.finish() else { return };
+    let stroke = Stroke {
+        width: width.max(1.0),
+        line_cap: tiny_skia::LineCap::Round,
+        ..Stroke::default()
+    };
+    pixmap.stroke_path(&path, &ink.paint(), &stroke, Transform::identity(), None);
+}
+
+/// A filled rectangle (nothing if empty or non-finite).
+fn fill(pixmap: &mut Pixmap, ink: Ink, x: f32, y: f32, w: f32, h: f32) {
+    if let Some(rect) = Rect::from_xywh(x, y, w, h) {
+        pixmap.fill_rect(rect, &ink.paint(), Transform::identity(), None);
+    }
+}
+
+/// Copies a view drawn by [`Figure::draw`] into `canvas` at (`x`, `y`).
+fn place(canvas: &mut Pixmap, view: &Pixmap, x: u32, y: u32) {
+    canvas.draw_pixmap(
+        x as i32,
+        y as i32,
+        view.as_ref(),
+        &tiny_skia::PixmapPaint::default(),
+        Transform::identity(),
+        None,
+    );
+}
+
+/// A blank picture of `w`×`h` pixels on paper.
+fn paper(w: u32, h: u32) -> Pixmap {
+    let mut pixmap = Pixmap::new(w, h).expect("preview sizes are non-zero constants");
+    let [r, g, b] = PALETTE[Ink::Paper as usize];
+    pixmap.fill(Color::from_rgba8(r, g, b, 255));
+    pixmap
+}
+
+/// The palette index of every pixel (all pixels are opaque palette colours).
+fn indexed(pixmap: &Pixmap, out: &mut Vec<u8>) {
+    out.clear();
+    // Runs of one colour are the common case: try the previous pixel's entry first.
+    let mut last = 0u8;
+    out.extend(pixmap.pixels().iter().map(|p| {
+        let rgb = [p.red(), p.green(), p.blue()];
+        if PALETTE[last as usize] != rgb {
+            last = PALETTE.iter().position(|c| *c == rgb).unwrap_or(0) as u8;
+        }
+        last
+    }));
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::skeleton::JointLimits;
+
+    /// A body with its root at the hips (as Greta's): a foot below, a head above.
+    fn hips_rooted() -> Skeleton {
+        Skeleton {
+            name: "test".into(),
+            names: vec!["HumanoidRoot".into(), "l_ankle".into(), "skullbase".into()],
+            parents: vec![crate::skeleton::NO_PARENT, 0, 0],
+            offsets: vec![
+                Vec3::ZERO,
+                Vec3::new(0.1, -0.9, 0.0),
+                Vec3::new(0.0, 0.7, 0.05),
+            ],
+            limits: vec![JointLimits::FREE; 3],
+            bap: vec![[0; 3]; 3],
+            mass: vec![1.0; 3],
+        }
+    }
+
+    #[test]
+    fn the_rest_pose_fits_the_view_feet_on_the_floor() {
+        let skel = hips_rooted();
+        let mut figure = Figure::new(&skel);
+        figure.set_pose(&[Quat::IDENTITY; 3], Vec3::ZERO);
+        let (w, h) = (90.0, 130.0);
+        for view in [View::Front, View::Side] {
+            for (j, p) in figure.pos.iter().enumerate() {
+                let (x, y) = figure.project(*p, view, w, h);
+                assert!(
+                    (0.0..w).contains(&x) && (0.0..h).contains(&y),
+                    "joint {j}: {x},{y}"
+                );
+            }
+            let (_, foot) = figure.project(figure.pos[1], view, w, h);
+            assert!((foot - (h - FLOOR_MARGIN)).abs() < 1e-3, "foot at {foot}");
+            // Head room above the head: the head circle fits too.
+            let (_, head) = figure.project(figure.pos[2], view, w, h);
+            let radius = HEAD_RADIUS * (h - FLOOR_MARGIN) / figure.extent;
+            let above = HEAD_ABOVE * (h - FLOOR_MARGIN) / figure.extent;
+            assert!(head - above - radius > 0.0, "the head leaves the view");
+        }
+    }
+}
