@@ -251,3 +251,41 @@ fn ik_reports_the_chain_by_forward_kinematics() {
         Some(2)
     );
 }
+
+#[test]
+fn greta_files_play_with_the_imported_greta_lexicon() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data");
+    let (bml, gestuary) = (
+        root.join("bml/greta/BML-1-Welcome_490.xml"),
+        root.join("greta/gestuary_camille.xml"),
+    );
+    if !bml.exists() || !gestuary.exists() {
+        eprintln!("skipped: {} not found", root.display());
+        return;
+    }
+    let missing = |extra: &[&str]| {
+        let mut args = vec!["realize", bml.to_str().unwrap(), "--json"];
+        args.extend_from_slice(extra);
+        let out = gestus(&args);
+        assert!(out.status.success(), "{}", stderr(&out));
+        let s: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        assert!(s["frames"].as_u64().unwrap() > 50);
+        s["warnings"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter(|w| w["type"] == "CANNOT_CREATE_BEHAVIOR")
+            .count()
+    };
+    let ours = missing(&[]);
+    let greta = missing(&[
+        "--lexicon",
+        gestuary.to_str().unwrap(),
+        "--mode",
+        "key-postures",
+    ]);
+    assert!(
+        greta < ours,
+        "Greta's own lexicon knows more of its lexemes ({greta} vs {ours} missing)"
+    );
+}

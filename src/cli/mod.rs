@@ -1,6 +1,7 @@
 //! Subcommands. Each prints text by default and one JSON document with `--json`;
 //! diagnostics go to stderr. Errors return exit status 1 (clap's usage errors: 2).
 
+mod assets;
 mod crowd;
 mod ik;
 mod plot;

@@ -8,12 +8,10 @@
 use std::path::PathBuf;
 
 use anyhow::{Context, Result};
-use clap::{Args, ValueEnum};
+use clap::Args;
 use glam::{Vec2, Vec3};
 use serde_json::json;
 
-use gestus::expressivity::{ExpressivityConfig, RealizationMode};
-use gestus::lexicon::greta::{import, GretaSources};
 use gestus::realize::{realize, Assets, Realization};
 use gestus::skeleton::Side;
 
@@ -27,12 +25,6 @@ const GRID: [u8; 3] = [225, 225, 225];
 const AXIS: [u8; 3] = [120, 120, 120];
 const KEY: [u8; 3] = [160, 160, 160];
 
-#[derive(Clone, Copy, Debug, ValueEnum)]
-enum Mode {
-    KeyPostures,
-    PerFrameIk,
-}
-
 /// Draw the wrist trajectories (front and side views) and wrist speed of a BML input.
 #[derive(Args, Debug)]
 pub struct PlotArgs {
@@ -44,15 +36,8 @@ pub struct PlotArgs {
     /// Frames per second of the sampled trajectories.
     #[arg(long, default_value_t = 50.0)]
     fps: f32,
-    /// Realisation mode (default: the expressivity config's).
-    #[arg(long, value_enum)]
-    mode: Option<Mode>,
-    /// Expressivity config (RON, see data/config/expressivity.ron).
-    #[arg(long)]
-    expressivity: Option<PathBuf>,
-    /// A Greta gestuary to import (its companion files are read from its folder).
-    #[arg(long)]
-    greta: Option<PathBuf>,
+    #[command(flatten)]
+    assets: super::assets::AssetArgs,
     /// Print a JSON summary (peak speeds, extents) instead of text.
     #[arg(long)]
     json: bool,
@@ -60,21 +45,7 @@ pub struct PlotArgs {
 
 pub fn run(args: &PlotArgs) -> Result<()> {
     let (_, doc) = super::read_bml(&args.input)?;
-    let mut assets = Assets::builtin();
-    if let Some(p) = &args.expressivity {
-        assets.expressivity = ExpressivityConfig::load(p)?;
-    }
-    if let Some(m) = args.mode {
-        assets.expressivity.mode = match m {
-            Mode::KeyPostures => RealizationMode::KeyPostures,
-            Mode::PerFrameIk => RealizationMode::PerFrameIk,
-        };
-    }
-    if let Some(p) = &args.greta {
-        let imported = import(&GretaSources::from_dir_of(p)?, &assets.skeleton)?;
-        assets.lexicon = imported.lexicon;
-        assets.torso.extend(imported.torso);
-    }
+    let assets = args.assets.load()?;
     let r = realize(&doc, &assets, args.fps)?;
     let wrists = Side::BOTH.map(|s| wrist_track(&assets, &r, s));
     let image = draw(&r, &wrists);

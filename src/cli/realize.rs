@@ -8,10 +8,11 @@ use anyhow::{bail, Context, Result};
 use clap::Args;
 use serde_json::json;
 
+use gestus::bml;
 use gestus::export::{self, Format};
-use gestus::gather::GatherConfig;
 use gestus::realize::{realize, Assets, Realization};
-use gestus::{bml, lexicon};
+
+use super::assets::AssetArgs;
 
 /// The demo scene, compiled in.
 const DEMO_BML: &str = include_str!("../../data/bml/demo.xml");
@@ -26,15 +27,8 @@ pub struct RealizeArgs {
     /// Frames per second.
     #[arg(long, default_value_t = 25.0)]
     fps: f32,
-    /// Skeleton: gestus RON (.ron) or Greta XML (.xml).
-    #[arg(long)]
-    skeleton: Option<PathBuf>,
-    /// Gesture lexicon (RON).
-    #[arg(long)]
-    lexicon: Option<PathBuf>,
-    /// Gathering config (RON, see data/config/gathering.ron).
-    #[arg(long)]
-    config: Option<PathBuf>,
+    #[command(flatten)]
+    assets: AssetArgs,
     /// Print the run summary as JSON.
     #[arg(long)]
     json: bool,
@@ -42,11 +36,7 @@ pub struct RealizeArgs {
 
 pub fn run(args: &RealizeArgs) -> Result<()> {
     let (_, doc) = super::read_bml(&args.input)?;
-    let assets = load_assets(
-        args.skeleton.as_deref(),
-        args.lexicon.as_deref(),
-        args.config.as_deref(),
-    )?;
+    let assets = args.assets.load()?;
     let r = realize(&doc, &assets, args.fps)?;
     let name = Path::new(&args.input)
         .file_stem()
@@ -71,25 +61,6 @@ pub fn demo(dir: &Path) -> Result<()> {
         write_output(out, "demo", &assets, &r)?;
     }
     report(&r, &outputs, false)
-}
-
-/// The built-in assets with the given files swapped in (shared with `serve`).
-pub(super) fn load_assets(
-    skeleton: Option<&Path>,
-    lexicon: Option<&Path>,
-    config: Option<&Path>,
-) -> Result<Assets> {
-    let mut assets = Assets::builtin();
-    if skeleton.is_some() {
-        assets.skeleton = super::load_skeleton(skeleton)?;
-    }
-    if let Some(path) = lexicon {
-        assets.lexicon = lexicon::load(path)?;
-    }
-    if let Some(path) = config {
-        assets.gathering = GatherConfig::load(path)?;
-    }
-    Ok(assets)
 }
 
 fn write_output(path: &Path, name: &str, assets: &Assets, r: &Realization) -> Result<()> {

@@ -1,7 +1,6 @@
 //! `gestus serve`: the realizer server on a TCP address (protocol in the README).
 
 use std::io::Write;
-use std::path::PathBuf;
 use std::time::Duration;
 
 use anyhow::{Context, Result};
@@ -29,26 +28,15 @@ pub struct ServeArgs {
     /// Stop cleanly after this many wall-clock seconds (default: run until killed).
     #[arg(long)]
     seconds: Option<f64>,
-    /// Skeleton: gestus RON (.ron) or Greta XML (.xml).
-    #[arg(long)]
-    skeleton: Option<PathBuf>,
-    /// Gesture lexicon (RON).
-    #[arg(long)]
-    lexicon: Option<PathBuf>,
-    /// Gathering config (RON).
-    #[arg(long)]
-    config: Option<PathBuf>,
+    #[command(flatten)]
+    assets: super::assets::AssetArgs,
     /// Print `{"listening": "ADDR"}` (one JSON document) instead of text.
     #[arg(long)]
     json: bool,
 }
 
 pub fn run(args: &ServeArgs) -> Result<()> {
-    let assets = super::realize::load_assets(
-        args.skeleton.as_deref(),
-        args.lexicon.as_deref(),
-        args.config.as_deref(),
-    )?;
+    let assets = args.assets.load()?;
     let cfg = ServerConfig {
         fps: args.fps,
         time_scale: args.time_scale,

@@ -1,0 +1,76 @@
+//! The asset options every realising command shares: body, lexicon, configs, mode.
+
+use std::path::PathBuf;
+
+use anyhow::Result;
+use clap::{Args, ValueEnum};
+
+use gestus::expressivity::{ExpressivityConfig, RealizationMode};
+use gestus::gather::GatherConfig;
+use gestus::lexicon::{self, greta};
+use gestus::realize::Assets;
+
+/// The realisation mode (`data/config/expressivity.ron` documents both).
+#[derive(Clone, Copy, Debug, ValueEnum)]
+pub enum Mode {
+    /// Mass-spring IK at key postures, slerp between them (the paper).
+    KeyPostures,
+    /// IK every frame on the TCB wrist path.
+    PerFrameIk,
+}
+
+#[derive(Args, Debug, Default)]
+pub struct AssetArgs {
+    /// Skeleton: gestus RON (.ron) or Greta XML (.xml).
+    #[arg(long)]
+    skeleton: Option<PathBuf>,
+    /// Gesture lexicon: gestus RON (.ron), or a Greta gestuary (.xml) imported with the
+    /// Greta hand shapes, rest poses, head and torso lexicons found beside it.
+    #[arg(long, alias = "greta")]
+    lexicon: Option<PathBuf>,
+    /// Gathering config (RON, see data/config/gathering.ron).
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// Expressivity config (RON, see data/config/expressivity.ron).
+    #[arg(long)]
+    expressivity: Option<PathBuf>,
+    /// Realisation mode (default: the expressivity config's).
+    #[arg(long, value_enum)]
+    mode: Option<Mode>,
+}
+
+impl AssetArgs {
+    /// The built-in assets with the given files and choices swapped in.
+    pub fn load(&self) -> Result<Assets> {
+        let mut assets = Assets::builtin();
+        if self.skeleton.is_some() {
+            assets.skeleton = super::load_skeleton(self.skeleton.as_deref())?;
+        }
+        if let Some(path) = &self.lexicon {
+            if path.extension().and_then(|e| e.to_str()) == Some("xml") {
+                let imported =
+                    greta::import(&greta::GretaSources::from_dir_of(path)?, &assets.skeleton)?;
+                for note in &imported.notes {
+                    eprintln!("note: {note}");
+                }
+                assets.lexicon = imported.lexicon;
+                assets.torso.extend(imported.torso);
+            } else {
+                assets.lexicon = lexicon::load(path)?;
+            }
+        }
+        if let Some(path) = &self.config {
+            assets.gathering = GatherConfig::load(path)?;
+        }
+        if let Some(path) = &self.expressivity {
+            assets.expressivity = ExpressivityConfig::load(path)?;
+        }
+        if let Some(mode) = self.mode {
+            assets.expressivity.mode = match mode {
+                Mode::KeyPostures => RealizationMode::KeyPostures,
+                Mode::PerFrameIk => RealizationMode::PerFrameIk,
+            };
+        }
+        Ok(assets)
+    }
+}
