@@ -12,11 +12,11 @@ use glam::{Quat, Vec3};
 
 use super::chain::{ArmChain, ChainBase, AC, ELBOW, SC, SHOULDER, WRIST};
 use super::lanes_chain::ChainLanes;
-use super::lanes_math::{F8, M8, Q4, V3};
 use super::mass_spring::{Springs, DAMPING, HOLD_STIFFNESS};
 use super::swivel::openness_swivel;
 use super::{ArmSolve, IkParams, REACHED_TOLERANCE};
 use crate::engine::lanes::{QuatLanes, LANES};
+use crate::engine::lanes::{F8, M8, Q4, V3};
 use crate::skeleton::{Side, Skeleton};
 
 /// Per-lane solve parameters (`mass_spring::Springs` without the target, plus the swivel).
@@ -186,7 +186,10 @@ impl ArmBatch {
         });
         let sc_pos = c.offsets[SC];
         let ac = sc_pos + warm[SC].rotate(c.offsets[AC]);
-        let mut particles = [ac, ac + warm[SC].mul(warm[AC]).rotate(c.offsets[SHOULDER])];
+        let mut particles = [
+            ac,
+            ac + warm[SC].mul_quat(warm[AC]).rotate(c.offsets[SHOULDER]),
+        ];
         let steps = self.relax(t, &mut particles, iterations, valid);
 
         let (mut best, limited) = c.finish(&warm, t, &particles, self.springs.phi);
@@ -277,7 +280,7 @@ impl ArmBatch {
             let ([q_sc, q_ac], limited) = c.clavicle(&[ac_n, sh_n]);
             if limited.any() {
                 let ac_l = sc + q_sc.rotate(c.offsets[AC]);
-                let sh_l = ac_l + q_sc.mul(q_ac).rotate(c.offsets[SHOULDER]);
+                let sh_l = ac_l + q_sc.mul_quat(q_ac).rotate(c.offsets[SHOULDER]);
                 ac_n = limited.select3(ac_l, ac_n);
                 sh_n = limited.select3(sh_l, sh_n);
             }
@@ -302,7 +305,7 @@ fn wrist_error(c: &ChainLanes, rotations: &[Q4; 5], t: V3) -> F8 {
     let (mut r, mut p) = (Q4::IDENTITY, V3::ZERO);
     for (offset, q) in c.offsets.iter().zip(rotations) {
         p = p + r.rotate(*offset);
-        r = r.mul(*q);
+        r = r.mul_quat(*q);
     }
     (p - t).length()
 }

@@ -10,12 +10,12 @@
 use glam::{Quat, Vec3};
 
 use super::chain::{ArmChain, AC, ELBOW, SC, SHOULDER, WRIST};
-use super::lanes_math::{F8, M8, Q4, V3};
 use super::limits::{
     LIMIT_SLACK, SWIVEL_BISECTIONS, SWIVEL_REFINEMENTS, SWIVEL_STEP, SWIVEL_STEPS,
 };
 use super::swivel::home;
 use crate::engine::lanes::LANES;
+use crate::engine::lanes::{F8, M8, Q4, V3};
 
 /// One joint's XYZ Euler range per lane.
 #[derive(Debug, Clone, Copy)]
@@ -147,7 +147,7 @@ impl ChainLanes {
     fn elbow_twist(&self, q: Q4) -> (Q4, M8) {
         let flip = q.w.lt(0.0);
         let (y, w) = (flip.select(-q.y, q.y), flip.select(-q.w, q.w));
-        let angle = 2.0 * super::lanes_math::atan2(y, w);
+        let angle = 2.0 * crate::engine::lanes::atan2(y, w);
         let lim = &self.limits[ELBOW];
         let clamped = angle.clamp(lim.min.y, lim.max.y);
         (
@@ -173,7 +173,7 @@ impl ChainLanes {
     /// the chain rotations and where a limit bound.
     pub fn finish(&self, warm: &[Q4; 5], t: V3, particles: &[V3; 2], phi: F8) -> ([Q4; 5], M8) {
         let ([q_sc, q_ac], clavicle_limited) = self.clavicle(particles);
-        let parent = q_sc.mul(q_ac);
+        let parent = q_sc.mul_quat(q_ac);
         let shoulder =
             self.rest[SC] + q_sc.rotate(self.offsets[AC]) + parent.rotate(self.offsets[SHOULDER]);
         let to = t - shoulder;
@@ -193,7 +193,7 @@ impl ChainLanes {
             q_sc,
             q_ac,
             q_sh,
-            Q4::from_rotation_x(-flexion).mul(twist),
+            Q4::from_rotation_x(-flexion).mul_quat(twist),
             warm[WRIST],
         ];
         (
@@ -292,11 +292,11 @@ impl TwoBoneLanes {
         let k = u.length_squared() + f.length_squared() + 2.0 * u.x * f.x;
         let a = 2.0 * (u.y * f.y + u.z * f.z);
         let b = 2.0 * (u.y * f.z - u.z * f.y);
-        let longest = super::lanes_math::atan2(b, a);
+        let longest = crate::engine::lanes::atan2(b, a);
         let straightest = longest.clamp(self.flexion[0], self.flexion[1]);
         let r = (a * a + b * b).sqrt().max(1e-12);
         let c = ((d * d - k) / r).clamp(-1.0, 1.0);
-        (longest + super::lanes_math::acos(c)).clamp(straightest, self.flexion[1])
+        (longest + crate::engine::lanes::acos(c)).clamp(straightest, self.flexion[1])
     }
 }
 
@@ -336,7 +336,7 @@ impl Closer {
     /// The shoulder rotation (in its parent's frame) with the elbow at swivel `phi`.
     #[inline(always)]
     fn at(&self, phi: F8) -> Q4 {
-        let (s, c) = super::lanes_math::sin_cos(phi);
+        let (s, c) = crate::engine::lanes::sin_cos(phi);
         let w = self.reference.scale(c) + self.n_cross_reference.scale(s);
         let n = self.n;
         let h = n.cross(w).scale(self.hinge_sign);
@@ -349,6 +349,6 @@ impl Closer {
             col(l0.y, l1.y, l2.y),
             col(l0.z, l1.z, l2.z),
         );
-        self.parent_inv.mul(rot.normalize()).normalize()
+        self.parent_inv.mul_quat(rot.normalize()).normalize()
     }
 }

@@ -24,8 +24,6 @@
 mod batch;
 mod chain;
 mod lanes_chain;
-mod lanes_math;
-mod lanes_trig;
 mod limits;
 mod mass_spring;
 mod swivel;

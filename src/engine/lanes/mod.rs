@@ -10,6 +10,14 @@
 // Indexing every component array by the lane number is the SoA idiom that vectorises.
 #![allow(clippy::needless_range_loop)]
 
+mod scalar;
+mod trig;
+mod vector;
+
+pub use scalar::{F8, M8};
+pub use trig::{acos, atan2, sin_cos};
+pub use vector::{Q4, V3};
+
 use bytemuck::{Pod, Zeroable};
 use glam::{Quat, Vec3};
 

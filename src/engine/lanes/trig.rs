@@ -4,7 +4,7 @@
 
 use std::f32::consts::{FRAC_PI_2, FRAC_PI_4, PI, TAU};
 
-use super::lanes_math::F8;
+use super::scalar::F8;
 
 /// `atan(x)` for `x ∈ [0, 1]` (Cephes `atanf` with its reduction at tan(π/8)).
 #[inline(always)]
@@ -80,7 +80,7 @@ pub fn sin_cos(x: F8) -> (F8, F8) {
 
 #[cfg(test)]
 mod tests {
-    use super::super::lanes_math::lanes;
+    use super::super::scalar::lanes;
     use super::*;
     use crate::engine::lanes::LANES;
 
