@@ -19,6 +19,7 @@ use crate::engine::Engine;
 pub struct CrowdConfig {
     pub budget_ms: Option<f32>,
     pub planning_share: f32,
+    pub path_keys_per_second: f32,
     pub intervals: Vec<u32>,
     pub max_hold_frames: u32,
     pub min_frames_per_level: u32,
@@ -53,6 +54,15 @@ impl CrowdConfig {
         }
         if !(c.planning_share.is_finite() && (0.0..=1.0).contains(&c.planning_share)) {
             return bad("planning_share", "planning_share must lie in [0, 1]");
+        }
+        if !(c.path_keys_per_second.is_finite()
+            && c.path_keys_per_second > 0.0
+            && c.path_keys_per_second <= 200.0)
+        {
+            return bad(
+                "path_keys_per_second",
+                "path_keys_per_second must lie in (0, 200]",
+            );
         }
         if c.intervals.first() != Some(&1) || c.intervals.windows(2).any(|w| w[1] <= w[0]) {
             return bad("intervals", "intervals must start at 1 and increase");

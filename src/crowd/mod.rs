@@ -90,6 +90,10 @@ impl Crowd {
         significance: Vec<f32>,
         cfg: CrowdConfig,
     ) -> Result<Crowd, RealizeError> {
+        // Crowd agents sample their wrist paths at the crowd's own rate.
+        let mut assets = Arc::unwrap_or_clone(assets);
+        assets.expressivity.path_keys_per_second = cfg.path_keys_per_second;
+        let assets = Arc::new(assets);
         let planner = Planner::new(&assets)?;
         let skel = Arc::clone(&assets.skeleton);
         let agents = significance.len();

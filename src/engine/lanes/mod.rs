@@ -73,7 +73,12 @@ impl QuatLanes16 {
 
     /// Stores a unit quaternion in `lane`.
     pub fn set(&mut self, lane: usize, q: Quat) {
-        let fix = |v: f32| (v.clamp(-1.0, 1.0) * Q16).round() as i16;
+        // Round half away from zero by hand: `f32::round` is a libm call on the baseline
+        // target, and this runs for every joint whenever an agent passes a key.
+        let fix = |v: f32| {
+            let x = v.clamp(-1.0, 1.0) * Q16;
+            (x + 0.5f32.copysign(x)) as i16
+        };
         self.x[lane] = fix(q.x);
         self.y[lane] = fix(q.y);
         self.z[lane] = fix(q.z);
