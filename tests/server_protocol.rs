@@ -462,3 +462,112 @@ fn an_unknown_lexeme_is_warned_once_even_when_replanned() {
     assert_eq!(warnings[0]["characterId"], "ann");
     server.shutdown();
 }
+
+/// Largest joint rotation between consecutive frames, degrees.
+fn largest_step(frames: &[Vec<glam::Quat>]) -> f32 {
+    frames
+        .windows(2)
+        .flat_map(|w| {
+            w[0].iter()
+                .zip(&w[1])
+                .map(|(a, b)| a.angle_between(*b).to_degrees())
+        })
+        .fold(0.0, f32::max)
+}
+
+#[test]
+fn interrupting_retracts_smoothly_and_characters_are_routed_apart() {
+    let server = server(8192);
+    let mut c = Client::connect(&server);
+    c.send(json!({"op": "hello", "feedback": "json"}));
+    let mut names = std::collections::HashMap::new();
+    for name in ["a", "b"] {
+        c.send(json!({"op": "subscribe", "character": name, "frames": "binary"}));
+        c.until(|kind, payload| {
+            if kind != protocol::TYPE_INFO {
+                return false;
+            }
+            let v: Value = serde_json::from_slice(payload).unwrap();
+            let hit = v["kind"] == "subscribed";
+            if hit {
+                names.insert(v["handle"].as_u64().unwrap() as u32, name);
+            }
+            hit
+        });
+    }
+    let wave = format!(
+        r#"<bml xmlns="{NS}" id="w" characterId="a"><gesture id="g" lexeme="WAVE" start="0" repetition="6"/></bml>"#
+    );
+    c.send(json!({"op": "bml", "xml": wave}));
+    let mut frames: std::collections::HashMap<&str, Vec<Vec<glam::Quat>>> = Default::default();
+    let (mut interrupted_at, mut ended_at, mut after_end) = (None, None, 0);
+    // Until one second (25 frames) after the block's end: the retraction must be done.
+    while after_end < 25 {
+        let (kind, payload) = c.recv().expect("connection open");
+        match kind {
+            protocol::TYPE_BINARY => {
+                let (head, rest) = payload.split_at(16);
+                let h: FrameHeader = bytemuck::pod_read_unaligned(head);
+                let rot = (0..h.joints as usize)
+                    .map(|j| {
+                        glam::Quat::from_array(bytemuck::pod_read_unaligned(
+                            &rest[j * 16..j * 16 + 16],
+                        ))
+                    })
+                    .collect();
+                let name = names[&h.handle];
+                frames.entry(name).or_default().push(rot);
+                if name == "a" && ended_at.is_some() {
+                    after_end += 1;
+                }
+            }
+            protocol::TYPE_FEEDBACK => {
+                let v: Value = serde_json::from_slice(&payload).unwrap();
+                assert_ne!(v["kind"], "warning", "{v}");
+                // Mid-gesture, arm raised: interrupt.
+                if v["id"] == "w:g:stroke" && interrupted_at.is_none() {
+                    interrupted_at = Some(frames.get("a").map_or(0, Vec::len));
+                    c.send(json!({"op": "interrupt", "block": "w", "character": "a"}));
+                }
+                if v["id"] == "w:end" {
+                    ended_at = Some(frames["a"].len());
+                }
+            }
+            _ => {}
+        }
+    }
+    let a = &frames["a"];
+    let (cut, end) = (interrupted_at.unwrap(), ended_at.unwrap());
+    let skel = Assets::builtin().skeleton;
+    let shoulder = skel.joint("r_shoulder").unwrap();
+    assert!(
+        a[cut][shoulder]
+            .angle_between(glam::Quat::IDENTITY)
+            .to_degrees()
+            > 30.0,
+        "arm raised when interrupted"
+    );
+    // No pose jump at any frame around the interruption, and back at rest after it.
+    let playing = largest_step(&a[..cut]);
+    let retracting = largest_step(&a[cut.saturating_sub(1)..]);
+    assert!(
+        retracting < 15.0,
+        "a joint turned {retracting}° in one frame (playing: {playing}°)"
+    );
+    let last = a.last().unwrap();
+    assert!(
+        last[shoulder]
+            .angle_between(glam::Quat::IDENTITY)
+            .to_degrees()
+            < 2.0,
+        "not back at rest"
+    );
+    assert!(end > cut, "the block ended after the interruption");
+    // Character b got no BML: it stood at rest in every frame.
+    let b = &frames["b"];
+    assert!(b.len() > 10);
+    assert!(b
+        .iter()
+        .all(|f| f[shoulder].angle_between(glam::Quat::IDENTITY) < 1e-4));
+    server.shutdown();
+}
