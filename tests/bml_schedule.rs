@@ -422,3 +422,23 @@ fn schedule_json_matches_the_interface() {
         }
     }
 }
+
+#[test]
+fn scheduled_behaviours_carry_where_they_were_written_but_json_does_not() {
+    let text = format!(
+        "<bml {NS} id=\"a\">\n  <head id=\"h1\" lexeme=\"NOD\"/>\n    <gaze id=\"z1\" target=\"x\"/>\n</bml>\n<bml {NS} id=\"b\"><wait id=\"w\" end=\"1\"/></bml>"
+    );
+    let s = run(&text);
+    let at = |block: &str, id: &str| {
+        let p = s.behaviour(block, id).unwrap().pos;
+        (p.line, p.column)
+    };
+    assert_eq!(at("a", "h1"), (2, 3));
+    assert_eq!(at("a", "z1"), (3, 5));
+    assert_eq!(at("b", "w").0, 5);
+    assert_eq!(s.behaviour("a", "z1").unwrap().pos.to_string(), "3:5");
+    let v = serde_json::to_value(&s).unwrap();
+    for b in v["behaviours"].as_array().unwrap() {
+        assert!(b.get("pos").is_none() && b.get("line").is_none(), "{b}");
+    }
+}

@@ -89,35 +89,102 @@ impl Problem<'_> {
     }
 }
 
-/// A reference resolved to a point, or why it cannot be.
-fn resolve(
-    p: &Problem,
-    index: &[(&str, usize)],
-    t: &TimeRef,
-) -> Result<(usize, f64), (WarningType, String)> {
-    let block = p.block;
-    match t {
-        // Negative start times clamp to block start (pipeline.md §1), before solving, so
-        // that what refers to them stays consistent.
-        TimeRef::Absolute(v) => Ok((ZERO, v.max(0.0))),
-        TimeRef::Sync(r) => match index.binary_search_by(|(id, _)| (*id).cmp(r.behaviour.as_str()))
-        {
-            Ok(found) => match block.behaviours[index[found].1].sync_index(&r.sync) {
-                Some(k) => Ok((p.first[index[found].1] + k, r.offset)),
-                None => Err((
-                    WarningType::NoSuchTarget,
-                    format!("'{}' has no sync point '{}'", r.behaviour, r.sync),
-                )),
-            },
-            Err(_) if block.dropped.iter().any(|d| d.id == r.behaviour) => Err((
-                WarningType::ImpossibleToSchedule,
-                format!("refers to '{}', which could not be created", r.behaviour),
-            )),
-            Err(_) => Err((
-                WarningType::NoSuchTarget,
-                format!("no behaviour '{}'", r.behaviour),
-            )),
-        },
+/// Finds sync points by behaviour id and sync name, with sorted indices built once per
+/// block (references are looked up many times; a long speech has hundreds of markers).
+struct Points<'b> {
+    block: &'b Block,
+    /// `(id, behaviour)`, sorted.
+    ids: Vec<(&'b str, usize)>,
+    /// `(behaviour, marker id, index among its sync points)`, sorted.
+    markers: Vec<(usize, &'b str, usize)>,
+}
+
+impl<'b> Points<'b> {
+    fn new(block: &'b Block) -> Self {
+        let mut ids: Vec<(&str, usize)> = block
+            .behaviours
+            .iter()
+            .enumerate()
+            .map(|(i, b)| (b.id.as_str(), i))
+            .collect();
+        ids.sort_unstable();
+        let mut markers = Vec::new();
+        for (bi, b) in block.behaviours.iter().enumerate() {
+            if let BehaviourKind::Speech(s) = &b.kind {
+                markers.extend(
+                    s.markers
+                        .iter()
+                        .enumerate()
+                        .map(|(k, m)| (bi, m.id.as_str(), k + 1)),
+                );
+            }
+        }
+        markers.sort_unstable();
+        Points {
+            block,
+            ids,
+            markers,
+        }
+    }
+
+    /// Index of sync point `name` of behaviour `b` (as [`Behaviour::sync_index`]).
+    fn sync_index(&self, b: usize, name: &str) -> Option<usize> {
+        let behaviour = &self.block.behaviours[b];
+        let names = behaviour.kind.sync_names();
+        if name == names[0] {
+            return Some(0);
+        }
+        let markers = match &behaviour.kind {
+            BehaviourKind::Speech(s) => s.markers.len(),
+            _ => 0,
+        };
+        if markers > 0 {
+            let at = self
+                .markers
+                .partition_point(|&(mb, id, _)| (mb, id) < (b, name));
+            match self.markers.get(at) {
+                Some(&(mb, id, k)) if mb == b && id == name => return Some(k),
+                _ => {}
+            }
+        }
+        names[1..]
+            .iter()
+            .position(|n| *n == name)
+            .map(|k| markers + 1 + k)
+    }
+
+    /// A reference resolved to a point, or why it cannot be.
+    fn resolve(&self, first: &[usize], t: &TimeRef) -> Result<(usize, f64), (WarningType, String)> {
+        match t {
+            // Negative start times clamp to block start (pipeline.md §1), before solving, so
+            // that what refers to them stays consistent.
+            TimeRef::Absolute(v) => Ok((ZERO, v.max(0.0))),
+            TimeRef::Sync(r) => {
+                match self
+                    .ids
+                    .binary_search_by(|(id, _)| (*id).cmp(r.behaviour.as_str()))
+                {
+                    Ok(found) => {
+                        let b = self.ids[found].1;
+                        match self.sync_index(b, &r.sync) {
+                            Some(k) => Ok((first[b] + k, r.offset)),
+                            None => Err((
+                                WarningType::NoSuchTarget,
+                                format!("'{}' has no sync point '{}'", r.behaviour, r.sync),
+                            )),
+                        }
+                    }
+                    Err(_) if self.block.dropped.iter().any(|d| d.id == r.behaviour) => Err((
+                        WarningType::ImpossibleToSchedule,
+                        format!("refers to '{}', which could not be created", r.behaviour),
+                    )),
+                    Err(_) => Err((
+                        WarningType::NoSuchTarget,
+                        format!("no behaviour '{}'", r.behaviour),
+                    )),
+                }
+            }
+        }
     }
 }
 
@@ -138,14 +205,7 @@ pub(super) fn problem<'b>(
         inequalities: Vec::new(),
         invalid: vec![None; n],
     };
-    // Sorted ids: cheaper to build and search than a hash map for block-sized sets.
-    let mut index: Vec<(&str, usize)> = block
-        .behaviours
-        .iter()
-        .enumerate()
-        .map(|(i, b)| (b.id.as_str(), i))
-        .collect();
-    index.sort_unstable();
+    let index = Points::new(block);
     for (bi, b) in block.behaviours.iter().enumerate() {
         p.first.push(p.owner_of.len());
         let count = b.sync_points().count();
@@ -159,8 +219,8 @@ pub(super) fn problem<'b>(
     for (bi, b) in block.behaviours.iter().enumerate() {
         for s in &b.syncs {
             // The parser only keeps sync attributes this kind has.
-            let a = p.first[bi] + b.sync_index(&s.sync).unwrap_or(0);
-            match resolve(&p, &index, &s.time) {
+            let a = p.first[bi] + index.sync_index(bi, &s.sync).unwrap_or(0);
+            match index.resolve(&p.first, &s.time) {
                 Ok((target, delta)) => p.edges.push(Edge {
                     a,
                     b: target,
@@ -172,23 +232,22 @@ pub(super) fn problem<'b>(
         }
     }
     for (ci, c) in block.constraints.iter().enumerate() {
-        let id = format!("{}:{}", block.id, c.id);
         let mut warn = |pos: SourcePos, (ty, text): (WarningType, String)| {
             warnings.push(Feedback::warning(
                 ty,
-                id.clone(),
+                format!("{}:{}", block.id, c.id),
                 format!("{text}; sync ignored"),
                 pos,
             ));
         };
         let mut points = Vec::new();
         for (t, pos) in &c.syncs {
-            match resolve(&p, &index, t) {
+            match index.resolve(&p.first, t) {
                 Ok(x) => points.push((x, t.behaviour().map(|_| p.owner_of[x.0]))),
                 Err(e) => warn(*pos, e),
             }
         }
-        let reference = match c.reference.as_ref().map(|r| resolve(&p, &index, r)) {
+        let reference = match c.reference.as_ref().map(|r| index.resolve(&p.first, r)) {
             Some(Ok(r)) => Some(r),
             Some(Err(e)) => {
                 warn(c.pos, e);

@@ -45,6 +45,19 @@ impl Classes {
         (root, total)
     }
 
+    /// Points every point straight at its root, so that [`Classes::get`] can be used
+    /// while no more unions happen (propagation looks points up many times).
+    pub fn flatten(&mut self) {
+        for i in 0..self.parent.len() {
+            self.find(i);
+        }
+    }
+
+    /// Root of `i` and `t(i) - t(root)`, after [`Classes::flatten`].
+    fn get(&self, i: usize) -> (usize, f64) {
+        (self.parent[i], self.offset[i])
+    }
+
     /// Joins `t(a) = t(b) + delta`; false if the classes already disagree.
     pub fn union(&mut self, a: usize, b: usize, delta: f64) -> bool {
         let (ra, da) = self.find(a);
@@ -73,8 +86,12 @@ pub(super) struct Workspace {
     /// Behaviours to time, with their group, by priority: speech (fixed timing), pinned,
     /// flexible, and flexible ones whose defaults would decide points of untimed others.
     queues: [VecDeque<(usize, usize)>; 4],
-    /// Reused by `fill`: known times, indices of known points, filled times.
-    scratch: (Vec<Option<f64>>, Vec<usize>, Vec<f64>),
+    /// Reused by `fill`: the times of one behaviour's points, and which were known.
+    times: Vec<f64>,
+    known: Vec<usize>,
+    /// Floating group of each behaviour, and the shift that places each group.
+    group_of: Vec<usize>,
+    shift: Vec<f64>,
 }
 
 /// Gives classes times, behaviour by behaviour, from the timed classes outwards.
@@ -97,13 +114,14 @@ impl<'a> Propagation<'a> {
         pinned: &'a [bool],
         ws: &'a mut Workspace,
     ) -> Self {
+        ws.classes.flatten();
         // Bucket behaviours by the class root of each of their points (counting sort).
         let n = p.owner_of.len();
         ws.member_start.clear();
         ws.member_start.resize(n + 2, 0);
         for b in (0..active.len()).filter(|&b| active[b]) {
             for i in p.points(b) {
-                let root = ws.classes.find(i).0;
+                let root = ws.classes.get(i).0;
                 ws.member_start[root + 2] += 1;
             }
         }
@@ -116,7 +134,7 @@ impl<'a> Propagation<'a> {
         ws.members.resize(ws.member_start[n + 1], 0);
         for b in (0..active.len()).filter(|&b| active[b]) {
             for i in p.points(b) {
-                let root = ws.classes.find(i).0;
+                let root = ws.classes.get(i).0;
                 let slot = &mut ws.member_start[root + 1];
                 ws.members[*slot] = b;
                 *slot += 1;
@@ -136,7 +154,7 @@ impl<'a> Propagation<'a> {
             pinned,
             ws,
         };
-        let (root, d) = s.ws.classes.find(ZERO);
+        let (root, d) = s.ws.classes.get(ZERO);
         s.set(root, -d, 0, 0);
         s
     }
@@ -162,9 +180,9 @@ impl<'a> Propagation<'a> {
 
     /// Whether timing `b` now would give an untimed class, shared with another untimed
     /// behaviour, a time from `b`'s default durations.
-    fn imposes(&mut self, b: usize) -> bool {
+    fn imposes(&self, b: usize) -> bool {
         self.p.points(b).any(|i| {
-            let root = self.ws.classes.find(i).0;
+            let root = self.ws.classes.get(i).0;
             if self.ws.value[root].is_some() {
                 return false;
             }
@@ -172,11 +190,6 @@ impl<'a> Propagation<'a> {
                 .iter()
                 .any(|&o| o != b && !self.ws.resolved[o])
         })
-    }
-
-    fn time(&mut self, point: usize) -> Option<f64> {
-        let (root, d) = self.ws.classes.find(point);
-        self.ws.value[root].map(|v| v + d)
     }
 
     /// The next behaviour to time: a queued one, else the first untimed one, which starts
@@ -207,7 +220,8 @@ impl<'a> Propagation<'a> {
     }
 
     pub fn run(mut self) -> Result<Vec<f64>, Conflict> {
-        let mut group_of = vec![0usize; self.active.len()];
+        self.ws.group_of.clear();
+        self.ws.group_of.resize(self.active.len(), 0);
         let mut groups = 1;
         let mut next_free = 0;
         while let Some((b, group)) = self.next_behaviour(&mut next_free, &mut groups) {
@@ -224,16 +238,20 @@ impl<'a> Propagation<'a> {
                 });
             }
             self.ws.resolved[b] = true;
-            group_of[b] = group;
+            self.ws.group_of[b] = group;
             self.fill(b, group)?;
         }
         // Place each floating group so that its earliest point is at block start.
-        let mut shift = vec![f64::NEG_INFINITY; groups];
+        let ws = &mut *self.ws;
+        let (group_of, shift) = (&ws.group_of, &mut ws.shift);
+        shift.clear();
+        shift.resize(groups, f64::NEG_INFINITY);
         shift[0] = 0.0;
         let mut t = vec![0.0; self.p.owner_of.len()];
         for b in (0..self.active.len()).filter(|&b| self.active[b]) {
             for i in self.p.points(b) {
-                t[i] = self.time(i).unwrap_or(0.0);
+                let (root, d) = ws.classes.get(i);
+                t[i] = ws.value[root].map_or(0.0, |v| v + d);
             }
             let g = group_of[b];
             if g > 0 {
@@ -274,49 +292,48 @@ impl<'a> Propagation<'a> {
     fn fill(&mut self, b: usize, group: usize) -> Result<(), Conflict> {
         let pts = self.p.points(b);
         let phases = &self.p.phases[pts.start..pts.end - 1];
-        // Scratch buffers reused across behaviours (taken, so `self` stays borrowable).
-        let (mut t, mut pinned, mut times) = std::mem::take(&mut self.ws.scratch);
-        t.clear();
-        for i in pts.clone() {
-            let v = self.time(i);
-            t.push(v);
+        let ws = &mut *self.ws;
+        let (times, known) = (&mut ws.times, &mut ws.known);
+        times.clear();
+        known.clear();
+        for (k, i) in pts.clone().enumerate() {
+            let (root, d) = ws.classes.get(i);
+            match ws.value[root] {
+                Some(v) => {
+                    times.push(v + d);
+                    known.push(k);
+                }
+                None => times.push(0.0),
+            }
         }
-        if t.iter().all(Option::is_none) {
-            t[0] = Some(0.0); // the first behaviour of a floating group
+        if known.is_empty() {
+            known.push(0); // the first behaviour of a floating group, at 0
         }
-        pinned.clear();
-        pinned.extend((0..t.len()).filter(|&k| t[k].is_some()));
         let out_of_order = || Conflict::Drop {
             behaviour: b,
             ty: WarningType::ImpossibleToSchedule,
             reason: "its sync points would be out of order".into(),
         };
-        times.clear();
-        times.resize(t.len(), 0.0);
-        for w in pinned.windows(2) {
+        for w in known.windows(2) {
             let (k0, k1) = (w[0], w[1]);
-            let (t0, t1) = (t[k0].unwrap_or(0.0), t[k1].unwrap_or(0.0));
+            let (t0, t1) = (times[k0], times[k1]);
             if t1 < t0 - EPS {
                 return Err(out_of_order());
             }
             // Stretch or squeeze the default phases between two timed points.
             let total: f64 = phases[k0..k1].iter().sum();
-            let mut acc = 0.0;
-            for k in k0..=k1 {
+            let mut acc = phases[k0];
+            for k in k0 + 1..k1 {
                 let frac = if total > 0.0 {
                     acc / total
                 } else {
                     (k - k0) as f64 / (k1 - k0) as f64
                 };
                 times[k] = t0 + (t1 - t0) * frac;
-                if k < k1 {
-                    acc += phases[k];
-                }
+                acc += phases[k];
             }
         }
-        let (first, last) = (pinned[0], pinned[pinned.len() - 1]);
-        times[first] = t[first].unwrap_or(0.0);
-        times[last] = t[last].unwrap_or(0.0);
+        let (first, last) = (known[0], known[known.len() - 1]);
         for k in (0..first).rev() {
             times[k] = times[k + 1] - phases[k];
         }
@@ -334,14 +351,14 @@ impl<'a> Propagation<'a> {
         }
         let depth = self.ws.depth[b] + 1;
         for (k, i) in pts.enumerate() {
-            let (root, d) = self.ws.classes.find(i);
+            let (root, d) = self.ws.classes.get(i);
+            let tk = self.ws.times[k];
             match self.ws.value[root] {
-                Some(v) if (v + d - times[k]).abs() > EPS => return Err(out_of_order()),
+                Some(v) if (v + d - tk).abs() > EPS => return Err(out_of_order()),
                 Some(_) => {}
-                None => self.set(root, times[k] - d, group, depth),
+                None => self.set(root, tk - d, group, depth),
             }
         }
-        self.ws.scratch = (t, pinned, times);
         Ok(())
     }
 }

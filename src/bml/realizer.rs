@@ -125,11 +125,11 @@ impl<T: TimingModel> Realizer<T> {
         } else {
             None
         };
-        let solution = match rejected {
+        let mut solution = match rejected {
             None => solve_block(block, &self.timing, self.cfg.words_per_minute()),
             Some(_) => Solution::failed(block, "rejected"),
         };
-        feedback.extend(solution.warnings);
+        feedback.append(&mut solution.warnings);
         let mut interrupted = Vec::new();
         let start = match block.composition {
             Composition::Merge => now,
@@ -153,10 +153,12 @@ impl<T: TimingModel> Realizer<T> {
         if let Some((ty, text)) = rejected {
             feedback.push(Feedback::warning(ty, block.id.clone(), text, block.pos));
         }
-        let mut behaviours = Vec::new();
+        let mut behaviours = Vec::with_capacity(block.behaviours.len());
         if !failed {
-            for (b, times) in block.behaviours.iter().zip(&solution.times) {
-                let Some(times) = times else { continue };
+            for (i, b) in block.behaviours.iter().enumerate() {
+                let Some(times) = solution.times(i) else {
+                    continue;
+                };
                 behaviours.push(ScheduledBehaviour {
                     block: block.id.clone(),
                     id: b.id.clone(),
@@ -170,6 +172,7 @@ impl<T: TimingModel> Realizer<T> {
                         .map(|(n, &t)| (n.to_string(), start + t))
                         .collect(),
                     interrupted_at: None,
+                    pos: b.pos,
                 });
             }
         }

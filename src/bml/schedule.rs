@@ -5,6 +5,7 @@ use super::ast::{BehaviourKind, Document, Expressivity};
 use super::feedback::Feedback;
 use super::realizer::Realizer;
 use super::timing::TimingModel;
+use super::SourcePos;
 use serde::ser::{SerializeMap, SerializeStruct};
 use serde::{Serialize, Serializer};
 
@@ -79,6 +80,9 @@ pub struct ScheduledBehaviour {
     pub syncs: Vec<(String, f64)>,
     /// When its block was interrupted: from then on it retracts to rest.
     pub interrupted_at: Option<f64>,
+    /// Where the behaviour was written, for warnings about it further down the pipeline
+    /// (not in the schedule JSON).
+    pub pos: SourcePos,
 }
 
 impl ScheduledBehaviour {

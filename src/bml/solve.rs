@@ -26,9 +26,13 @@ pub(super) const EPS: f64 = 1e-6;
 /// The block-start point.
 pub(super) const ZERO: usize = 0;
 
-/// One block's solution: times per behaviour (`None`: dropped), in `Block::behaviours` order.
+/// One block's solution: the times of every sync point, behaviour by behaviour.
 pub(super) struct Solution {
-    pub times: Vec<Option<Vec<f64>>>,
+    /// Times of all points; behaviour `b`'s are `times[first[b]..first[b + 1]]`.
+    times: Vec<f64>,
+    first: Vec<usize>,
+    /// Behaviours scheduled (the others were dropped), in `Block::behaviours` order.
+    scheduled: Vec<bool>,
     pub warnings: Vec<Feedback>,
     /// Why the whole block fails (a `<required>` part cannot be met, or it was refused).
     pub failed: Option<String>,
@@ -38,10 +42,17 @@ impl Solution {
     /// A block that fails without being solved.
     pub fn failed(block: &Block, why: &str) -> Solution {
         Solution {
-            times: vec![None; block.behaviours.len()],
+            times: Vec::new(),
+            first: Vec::new(),
+            scheduled: vec![false; block.behaviours.len()],
             warnings: Vec::new(),
             failed: Some(why.to_string()),
         }
+    }
+
+    /// The times of behaviour `b`'s sync points, in sync order; `None` if it was dropped.
+    pub fn times(&self, b: usize) -> Option<&[f64]> {
+        self.scheduled[b].then(|| &self.times[self.first[b]..self.first[b + 1]])
     }
 }
 
@@ -70,7 +81,7 @@ fn solve_once(
     active: &[bool],
     may_clamp: &[bool],
     pinned: &[bool],
-    extra: &[Edge],
+    extra: [&[Edge]; 2],
     ws: &mut Workspace,
 ) -> Result<Vec<f64>, Conflict> {
     let classes = &mut ws.classes;
@@ -88,7 +99,7 @@ fn solve_once(
             classes.union(i, i - 1, p.phases[i - 1]);
         }
     }
-    for e in p.edges.iter().chain(extra) {
+    for e in p.edges.iter().chain(extra[0]).chain(extra[1]) {
         match e.owner {
             Owner::Behaviour(b) if !active[b] => continue,
             Owner::Behaviour(b) if !live(e.b) => {
@@ -150,6 +161,7 @@ pub(super) fn solve_block(
         p: &p,
         active: vec![true; block.behaviours.len()],
         pins: Vec::new(),
+        is_pinned: vec![false; block.behaviours.len()],
         may_clamp: vec![false; block.behaviours.len()],
         ws: Workspace::default(),
         warnings,
@@ -166,28 +178,26 @@ pub(super) fn solve_block(
             s.drop(b, *ty, reason);
         }
     }
-    let times = s.solve_with_inequalities();
-    let times = match (&s.failed, times) {
-        (None, Some(t)) => block
-            .behaviours
-            .iter()
-            .enumerate()
-            .map(|(b, _)| s.active[b].then(|| t[p.points(b)].to_vec()))
-            .collect(),
-        _ => vec![None; block.behaviours.len()],
+    let (times, scheduled) = match (s.solve_with_inequalities(), &s.failed) {
+        (Some(t), None) => (t, s.active),
+        _ => (Vec::new(), vec![false; block.behaviours.len()]),
     };
+    let (warnings, failed) = (s.warnings, s.failed);
     Solution {
         times,
-        warnings: s.warnings,
-        failed: s.failed,
+        first: p.first,
+        scheduled,
+        warnings,
+        failed,
     }
 }
 
 struct Solver<'a> {
     p: &'a Problem<'a>,
     active: Vec<bool>,
-    /// Starts pinned at block start (see [`Conflict::StartsEarly`]).
+    /// Starts pinned at block start (see [`Conflict::StartsEarly`]), and which are.
     pins: Vec<Edge>,
+    is_pinned: Vec<bool>,
     /// Flexible behaviours that could not be pinned and are clamped instead.
     may_clamp: Vec<bool>,
     ws: Workspace,
@@ -254,23 +264,16 @@ impl Solver<'_> {
     fn attempt(&mut self, extra: &[Edge]) -> Result<Vec<f64>, Conflict> {
         let pinned = self.pins.len();
         loop {
-            let edges: Vec<Edge> = extra.iter().chain(&self.pins).copied().collect();
-            let mut is_pinned = vec![false; self.active.len()];
-            for e in &self.pins {
-                if let Owner::Pin(b) = e.owner {
-                    is_pinned[b] = true;
-                }
-            }
             let result = solve_once(
                 self.p,
                 &self.active,
                 &self.may_clamp,
-                &is_pinned,
-                &edges,
+                &self.is_pinned,
+                [extra, &self.pins],
                 &mut self.ws,
             );
             match result {
-                Err(Conflict::StartsEarly { behaviour, .. }) if !is_pinned[behaviour] => {
+                Err(Conflict::StartsEarly { behaviour, .. }) if !self.is_pinned[behaviour] => {
                     let start = self.p.first[behaviour];
                     self.pins.push(Edge {
                         a: start,
@@ -278,15 +281,22 @@ impl Solver<'_> {
                         delta: 0.0,
                         owner: Owner::Pin(behaviour),
                     });
+                    self.is_pinned[behaviour] = true;
                 }
                 // Its own timing puts it before block start: a flexible behaviour is
                 // clamped (pipeline.md §1), a speech cannot be.
                 Err(Conflict::PinFails(b)) if !self.p.rigid[b] => {
                     self.pins.retain(|e| e.owner != Owner::Pin(b));
+                    self.is_pinned[b] = false;
                     self.may_clamp[b] = true;
                 }
                 Err(e) => {
-                    self.pins.truncate(pinned);
+                    let keep = pinned.min(self.pins.len());
+                    for e in self.pins.drain(keep..) {
+                        if let Owner::Pin(b) = e.owner {
+                            self.is_pinned[b] = false;
+                        }
+                    }
                     return Err(e);
                 }
                 ok => return ok,
