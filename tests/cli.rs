@@ -197,7 +197,16 @@ fn unknown_lexemes_warn_and_the_rest_plays() {
     assert!(out.status.success(), "{}", stderr(&out));
     let s: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let warnings = s["warnings"].as_array().unwrap();
-    assert!(warnings.iter().any(|w| w["id"] == "b1:g1"), "{warnings:?}");
+    let unknown = warnings
+        .iter()
+        .find(|w| w["id"] == "b1:g1")
+        .expect("a warning for g1");
+    // The warning names where the behaviour was written.
+    assert_eq!(
+        (unknown["line"].as_u64(), unknown["column"].as_u64()),
+        (Some(2), Some(9)),
+        "{unknown}"
+    );
     assert!(s["frames"].as_u64().unwrap() > 10);
 }
 

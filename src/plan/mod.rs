@@ -168,7 +168,7 @@ pub fn plan(behaviours: &[ScheduledBehaviour], ctx: &Targeting) -> MotionPlan {
             plan.warnings.push(PlanWarning {
                 id,
                 text,
-                pos: SourcePos::default(),
+                pos: b.pos,
             });
         }
     }
