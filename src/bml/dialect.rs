@@ -83,6 +83,23 @@ pub fn is_speech_annotation(name: &str) -> bool {
 /// Where one expressivity value goes.
 pub type ExpressivityField = fn(&mut Expressivity) -> &mut f32;
 
+/// Namespace of gestus's own expressivity attributes on behaviours: `spc`, `tmp`, `fld`,
+/// `pwr`, `rep`, `opn`, `ten`, each in [-1, 1], e.g.
+/// `<gesture xmlns:gx="urn:gestus:expressivity" id="g1" lexeme="BEAT" gx:pwr="0.8"/>`.
+/// BML 1.0 allows extension attributes in other namespaces, so other realizers ignore them.
+pub const EXPRESSIVITY_NS: &str = "urn:gestus:expressivity";
+
+/// Where an attribute of [`EXPRESSIVITY_NS`] goes (`spc` for Greta's `SPC.value`, …).
+pub fn expressivity_attribute(name: &str) -> Option<ExpressivityField> {
+    EXPRESSIVITY_FIELDS
+        .iter()
+        .find(|(tag, _)| {
+            tag.strip_suffix(".value")
+                .is_some_and(|t| t.eq_ignore_ascii_case(name))
+        })
+        .map(|(_, field)| *field)
+}
+
 /// The expressivity elements of a Greta description and where each goes.
 pub const EXPRESSIVITY_FIELDS: [(&str, ExpressivityField); 7] = [
     ("SPC.value", |e| &mut e.spc),

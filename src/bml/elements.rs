@@ -101,6 +101,7 @@ pub(super) fn read_behaviour(
             r.read_description(&mut behaviour, child);
         }
     }
+    r.read_expressivity_attributes(&mut behaviour, &mut attrs);
     for (a, used) in &attrs.list {
         let known =
             a.namespace().is_none() && dialect::known_behaviour_attribute(r.cx.dialect, a.name());
@@ -460,6 +461,23 @@ impl Reader<'_, '_> {
                     );
                 }
             }
+        }
+    }
+
+    /// gestus's own form: expressivity as attributes in the [`dialect::EXPRESSIVITY_NS`]
+    /// namespace (`gx:spc="0.5" gx:pwr="-0.3"`), each checked and clamped to [-1, 1].
+    /// Read after the Greta description so an attribute on the element wins.
+    fn read_expressivity_attributes(&mut self, b: &mut Behaviour, attrs: &mut Attrs) {
+        for (a, used) in attrs.list.iter_mut() {
+            if a.namespace() != Some(dialect::EXPRESSIVITY_NS) {
+                continue;
+            }
+            let Some(field) = dialect::expressivity_attribute(a.name()) else {
+                continue;
+            };
+            *used = true;
+            *field(&mut b.expressivity) =
+                self.checked_number(a.value(), a.name(), 0.0, -1.0, 1.0, a.range().start);
         }
     }
 
