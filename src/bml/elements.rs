@@ -46,16 +46,14 @@ pub(super) fn read_behaviour(
     let id = node
         .attribute("id")
         .map(str::trim)
-        .filter(|s| !s.is_empty())
-        .map(str::to_string);
+        .filter(|s| !s.is_empty());
     let mut attrs = Attrs {
         list: node.attributes().map(|a| (a, false)).collect(),
     };
     attrs.take("id");
-    let label = id.clone().unwrap_or_else(|| name.to_string());
     let mut r = Reader {
         cx,
-        id: &label,
+        id: id.unwrap_or(name),
         ok: true,
     };
     let Some(kind) = r.kind(name, node, &mut attrs) else {
@@ -63,7 +61,7 @@ pub(super) fn read_behaviour(
         return None;
     };
     let id = match id {
-        Some(id) => id,
+        Some(id) => id.to_string(),
         // BML 1.0 requires an id; Greta's planner leaves it out of some gazes.
         None if r.cx.dialect != Dialect::Bml1 => {
             let id = format!("{name}{}", r.cx.behaviour_count() + 1);
@@ -86,7 +84,7 @@ pub(super) fn read_behaviour(
         }
     };
     let mut behaviour = Behaviour {
-        id: id.clone(),
+        id,
         kind,
         required,
         expressivity: Expressivity::default(),
@@ -107,7 +105,7 @@ pub(super) fn read_behaviour(
         if !used && !known {
             r.cx.warn(
                 WarningType::CustomAttributeNotSupported,
-                Some(&id),
+                Some(&behaviour.id),
                 format!("attribute '{}' not supported on <{name}>", a.name()),
                 a.range().start,
             );
@@ -121,7 +119,7 @@ pub(super) fn read_behaviour(
     if r.ok && !behaviour.kind.is_animated() && !silent {
         r.cx.warn(
             WarningType::BehaviorTypeNotSupported,
-            Some(&id),
+            Some(&behaviour.id),
             format!("<{name}> is scheduled but not animated"),
             at,
         );
@@ -129,7 +127,10 @@ pub(super) fn read_behaviour(
     Some(if r.ok {
         Ok(behaviour)
     } else {
-        Err(Dropped { id, required })
+        Err(Dropped {
+            id: behaviour.id,
+            required,
+        })
     })
 }
 
@@ -362,7 +363,12 @@ impl Reader<'_, '_> {
     }
 
     /// `ids`: marker ids so far (a set: a long speech has hundreds).
-    fn speech_content(&mut self, node: Node, spec: &mut SpeechSpec, ids: &mut BTreeSet<String>) {
+    fn speech_content<'a>(
+        &mut self,
+        node: Node<'a, '_>,
+        spec: &mut SpeechSpec,
+        ids: &mut BTreeSet<&'a str>,
+    ) {
         for c in node.children() {
             if c.is_text() {
                 for word in c.text().unwrap_or("").split_whitespace() {
@@ -385,7 +391,7 @@ impl Reader<'_, '_> {
         }
     }
 
-    fn marker(&mut self, c: Node, spec: &mut SpeechSpec, ids: &mut BTreeSet<String>) {
+    fn marker<'a>(&mut self, c: Node<'a, '_>, spec: &mut SpeechSpec, ids: &mut BTreeSet<&'a str>) {
         let at = c.range().start;
         let id = c
             .attribute(if c.tag_name().name() == "mark" {
@@ -427,7 +433,7 @@ impl Reader<'_, '_> {
             }
             None => None,
         };
-        ids.insert(id.to_string());
+        ids.insert(id);
         spec.markers.push(SpeechMarker {
             id: id.to_string(),
             offset: spec.text.len(),

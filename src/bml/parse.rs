@@ -1,7 +1,7 @@
 //! XML text → [`Document`]: finds the `<bml>` blocks, reads block attributes,
 //! `<required>` and `<constraint>`; behaviour elements are read by `elements`.
 
-use super::ast::{Block, Constraint, ConstraintKind, Dialect, Document, Dropped};
+use super::ast::{Block, Constraint, ConstraintKind, Dialect, Document};
 use super::dialect;
 use super::elements;
 use super::feedback::{Feedback, WarningType};
@@ -44,16 +44,21 @@ pub fn parse(text: &str, origin: &str) -> Result<Document, BmlError> {
             "DTDs and entity declarations are not accepted".into(),
         ));
     }
-    let body = blank_xml_declaration(text);
     let mut prefixes: Vec<String> = Vec::new();
     loop {
-        let mut head = format!("<{WRAPPER}");
+        // One buffer: wrapper head, the sender's text, wrapper end.
+        let mut wrapped = String::with_capacity(text.len() + 2 * WRAPPER.len() + 5);
+        wrapped.push('<');
+        wrapped.push_str(WRAPPER);
         for p in &prefixes {
-            head.push_str(&format!(" xmlns:{p}=\"urn:gestus:undeclared:{p}\""));
+            wrapped.push_str(&format!(" xmlns:{p}=\"urn:gestus:undeclared:{p}\""));
         }
-        head.push('>');
-        let wrapped = format!("{head}{body}</{WRAPPER}>");
-        let shift = head.len() as u32;
+        wrapped.push('>');
+        let shift = wrapped.len() as u32;
+        push_blanking_xml_declaration(&mut wrapped, text);
+        wrapped.push_str("</");
+        wrapped.push_str(WRAPPER);
+        wrapped.push('>');
         let opts = ParsingOptions {
             allow_dtd: false,
             nodes_limit: MAX_XML_NODES,
@@ -111,20 +116,24 @@ fn find_dtd(text: &str) -> Option<usize> {
     })
 }
 
-/// Replaces a leading `<?xml …?>` by spaces (keeping positions) so the text can be wrapped.
-fn blank_xml_declaration(text: &str) -> String {
+/// Appends `text` with a leading `<?xml …?>` replaced by spaces (keeping positions), so
+/// that it can be wrapped.
+fn push_blanking_xml_declaration(out: &mut String, text: &str) {
     let trimmed = text.trim_start_matches('\u{feff}');
     let lead = text.len() - trimmed.len();
     if trimmed.starts_with("<?xml") {
         if let Some(end) = trimmed.find("?>") {
-            let blank: String = trimmed[..end + 2]
-                .chars()
-                .map(|c| if c == '\n' { '\n' } else { ' ' })
-                .collect();
-            return format!("{}{blank}{}", " ".repeat(lead.min(1)), &trimmed[end + 2..]);
+            out.push_str(&" ".repeat(lead.min(1)));
+            out.extend(
+                trimmed[..end + 2]
+                    .chars()
+                    .map(|c| if c == '\n' { '\n' } else { ' ' }),
+            );
+            out.push_str(&trimmed[end + 2..]);
+            return;
         }
     }
-    trimmed.to_string()
+    out.push_str(trimmed);
 }
 
 fn pos_of_byte(text: &str, at: usize) -> SourcePos {
@@ -366,28 +375,33 @@ impl BlockCtx<'_> {
                     return;
                 }
                 let id = match &result {
-                    Ok(b) => b.id.clone(),
-                    Err(d) => d.id.clone(),
+                    Ok(b) => &b.id,
+                    Err(d) => &d.id,
                 };
-                let unique = unique_id(&id, &self.ids);
-                self.ids.insert(unique.clone());
-                if unique != id {
+                let unique = unique_id(id, &self.ids);
+                if let Some(renamed) = &unique {
                     self.warn(
                         WarningType::ParsingFailure,
-                        Some(&id),
-                        format!("duplicate behaviour id '{id}', this one renamed '{unique}'"),
+                        Some(id),
+                        format!("duplicate behaviour id '{id}', this one renamed '{renamed}'"),
                         child.range().start,
                     );
                 }
                 match result {
                     Ok(mut b) => {
-                        b.id = unique;
+                        if let Some(renamed) = unique {
+                            b.id = renamed;
+                        }
+                        self.ids.insert(b.id.clone());
                         block.behaviours.push(b);
                     }
-                    Err(Dropped { required, .. }) => block.dropped.push(Dropped {
-                        id: unique,
-                        required,
-                    }),
+                    Err(mut d) => {
+                        if let Some(renamed) = unique {
+                            d.id = renamed;
+                        }
+                        self.ids.insert(d.id.clone());
+                        block.dropped.push(d);
+                    }
                 }
             }
         }
@@ -475,15 +489,14 @@ impl BlockCtx<'_> {
     }
 }
 
-/// `id`, or `id#2`, `id#3`… if `taken` already holds it.
-fn unique_id(id: &str, taken: &BTreeSet<String>) -> String {
+/// `None` if `id` is free, else the first of `id#2`, `id#3`… that is.
+fn unique_id(id: &str, taken: &BTreeSet<String>) -> Option<String> {
     if !taken.contains(id) {
-        return id.to_string();
+        return None;
     }
     (2..)
         .map(|n| format!("{id}#{n}"))
         .find(|c| !taken.contains(c))
-        .unwrap_or_default()
 }
 
 #[cfg(test)]

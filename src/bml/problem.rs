@@ -89,6 +89,14 @@ impl Problem<'_> {
     }
 }
 
+/// How many speech markers `b` has (they sit between its `start` and `end`).
+fn markers(b: &Behaviour) -> usize {
+    match &b.kind {
+        BehaviourKind::Speech(s) => s.markers.len(),
+        _ => 0,
+    }
+}
+
 /// Finds sync points by behaviour id and sync name, with sorted indices built once per
 /// block (references are looked up many times; a long speech has hundreds of markers).
 struct Points<'b> {
@@ -134,10 +142,7 @@ impl<'b> Points<'b> {
         if name == names[0] {
             return Some(0);
         }
-        let markers = match &behaviour.kind {
-            BehaviourKind::Speech(s) => s.markers.len(),
-            _ => 0,
-        };
+        let markers = markers(behaviour);
         if markers > 0 {
             let at = self
                 .markers
@@ -195,20 +200,27 @@ pub(super) fn problem<'b>(
     warnings: &mut Vec<Feedback>,
 ) -> Problem<'b> {
     let n = block.behaviours.len();
+    let points = 1 + block
+        .behaviours
+        .iter()
+        .map(|b| b.kind.sync_names().len() + markers(b))
+        .sum::<usize>();
     let mut p = Problem {
         block,
         first: Vec::with_capacity(n + 1),
-        owner_of: vec![usize::MAX],
-        phases: vec![0.0],
+        owner_of: Vec::with_capacity(points),
+        phases: Vec::with_capacity(points),
         rigid: Vec::with_capacity(n),
-        edges: Vec::new(),
+        edges: Vec::with_capacity(block.behaviours.iter().map(|b| b.syncs.len()).sum()),
         inequalities: Vec::new(),
         invalid: vec![None; n],
     };
+    p.owner_of.push(usize::MAX);
+    p.phases.push(0.0);
     let index = Points::new(block);
     for (bi, b) in block.behaviours.iter().enumerate() {
         p.first.push(p.owner_of.len());
-        let count = b.sync_points().count();
+        let count = b.kind.sync_names().len() + markers(b);
         p.owner_of.extend(std::iter::repeat_n(bi, count));
         let (phases, rigid) = default_phases(b, count, timing, words_per_minute);
         p.phases.extend(phases);
