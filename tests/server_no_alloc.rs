@@ -2,36 +2,17 @@
 //! schedule, a counting global allocator sees no allocation in any thread of the server
 //! (engine loop, writer, reader, acceptor) while a hundred frames go out.
 
-use std::alloc::{GlobalAlloc, Layout, System};
 use std::io::{Read, Write};
 use std::net::TcpStream;
-use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Duration;
 
 use gestus::realize::Assets;
 use gestus::server::protocol;
 use gestus::server::{Server, ServerConfig};
 
-struct Counting;
-
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
+#[path = "support/counting_alloc.rs"]
+mod counting_alloc;
+use counting_alloc::allocations;
 
 /// Reads one message into `buf` (grown only while warming up); returns its type.
 fn recv(stream: &mut TcpStream, buf: &mut Vec<u8>) -> u8 {
@@ -66,11 +47,11 @@ fn streaming_frames_allocates_nothing() {
     while frames < 50 {
         frames += usize::from(recv(&mut stream, &mut buf) == protocol::TYPE_BINARY);
     }
-    let before = ALLOCATIONS.load(Ordering::SeqCst);
+    let before = allocations();
     for _ in 0..100 {
         assert_eq!(recv(&mut stream, &mut buf), protocol::TYPE_BINARY);
     }
-    let during = ALLOCATIONS.load(Ordering::SeqCst) - before;
+    let during = allocations() - before;
     server.shutdown();
     assert_eq!(during, 0, "100 streamed frames allocated {during} times");
 }

@@ -55,21 +55,7 @@ pub(super) fn gesture(
         })?;
     let space = ctx.space;
     let form = ctx.strokes.get(&lex.lexeme);
-    let sync = |name: &str| b.sync(name).map(|t| t as f32);
-    let names = [
-        "start",
-        "ready",
-        "strokeStart",
-        "stroke",
-        "strokeEnd",
-        "relax",
-        "end",
-    ];
-    let mut t = [0.0f32; 7];
-    for (slot, name) in t.iter_mut().zip(names) {
-        *slot = sync(name).ok_or_else(|| format!("gesture lacks sync point {name}"))?;
-    }
-    let [start, ready, stroke_start, stroke, stroke_end, relax, end] = t;
+    let [start, ready, stroke_start, stroke, stroke_end, relax, end] = super::gesture_syncs(b)?;
     let e = b.expressivity;
     for &side in sides(spec.mode, lex.hands.sides()) {
         let target = |key: &HandKey| hand_target(key, side, e, space);

@@ -89,27 +89,6 @@ impl TorsoLexicon {
     }
 }
 
-/// The sync times of a gesture-like behaviour (start … end).
-fn gesture_syncs(b: &ScheduledBehaviour) -> Result<[f32; 7], String> {
-    let names = [
-        "start",
-        "ready",
-        "strokeStart",
-        "stroke",
-        "strokeEnd",
-        "relax",
-        "end",
-    ];
-    let mut t = [0.0f32; 7];
-    for (slot, name) in t.iter_mut().zip(names) {
-        *slot = b
-            .sync(name)
-            .ok_or_else(|| format!("{} lacks sync point {name}", b.kind.element_name()))?
-            as f32;
-    }
-    Ok(t)
-}
-
 fn key(b: &ScheduledBehaviour, time: f32, value: PartValue) -> PartKey {
     PartKey {
         time,
@@ -127,7 +106,7 @@ fn pattern_keys(
     pattern: &[Vec3],
     wrap: fn(Vec3) -> PartValue,
 ) -> Result<Vec<PartKey>, String> {
-    let [start, ready, s0, _, s1, relax, end] = gesture_syncs(b)?;
+    let [start, ready, s0, _, s1, relax, end] = super::gesture_syncs(b)?;
     let mut keys = vec![key(b, ready, wrap(pattern[0]))];
     let steps = (pattern.len() - 1).max(1) as f32;
     for (i, &v) in pattern.iter().enumerate() {
