@@ -103,8 +103,8 @@ pub struct Budget {
     cfg: CrowdConfig,
     /// Level per pack (index into `cfg.intervals`).
     level: Vec<u8>,
-    /// Frame of each pack's last level change.
-    changed: Vec<u32>,
+    /// Frame of each pack's last level change (None: never changed).
+    changed: Vec<Option<u32>>,
     /// Packs from least to most significant.
     order: Vec<usize>,
     pack_cost: Ema,
@@ -119,7 +119,7 @@ impl Budget {
         order.sort_by(|&a, &b| significance[a].total_cmp(&significance[b]));
         Budget {
             level: vec![0; significance.len()],
-            changed: vec![0; significance.len()],
+            changed: vec![None; significance.len()],
             order,
             cfg,
             pack_cost: Ema::default(),
@@ -186,27 +186,35 @@ impl Budget {
     /// Adjusts levels for the next frame and applies them to `engine`; returns the
     /// number of packs whose level changed.
     pub fn adjust(&mut self, frame: u32, engine: &mut Engine) -> usize {
-        let Some(budget) = self.budget_s() else {
+        let Some(frame_budget) = self.budget_s() else {
             return 0;
         };
+        // Planning has its own share (see `arrival_allowance`); the packs and the rest of
+        // the frame get what is left.
+        let budget = frame_budget * f64::from(1.0 - self.cfg.planning_share);
         let top = (self.cfg.intervals.len() - 1) as u8;
         let mut predicted = self.predicted_s();
         let cost = self.pack_cost.get();
         let rate = |l: u8| 1.0 / f64::from(self.cfg.intervals[l as usize]);
-        let may_change = |p: usize, changed: &[u32]| {
-            frame.wrapping_sub(changed[p]) >= self.cfg.min_frames_per_level
+        let may_change = |p: usize, changed: &[Option<u32>]| {
+            changed[p].is_none_or(|c| frame.wrapping_sub(c) >= self.cfg.min_frames_per_level)
         };
         let mut changes = 0;
         if predicted > budget {
-            // Least significant first, one level at a time.
+            // Least significant first, each pack down the whole ladder before the next
+            // one is touched, so the most significant keep full quality as long as
+            // possible; an overrun is fixed at once, only restoring waits out the throttle.
             for &p in &self.order {
                 if predicted <= budget {
                     break;
                 }
-                if self.level[p] < top && may_change(p, &self.changed) {
+                while predicted > budget
+                    && self.level[p] < top
+                    && (self.changed[p] == Some(frame) || may_change(p, &self.changed))
+                {
                     predicted -= cost * (rate(self.level[p]) - rate(self.level[p] + 1));
                     self.level[p] += 1;
-                    self.changed[p] = frame;
+                    self.changed[p] = Some(frame);
                     changes += 1;
                 }
             }
@@ -223,7 +231,7 @@ impl Budget {
                 }
                 predicted = next;
                 self.level[p] -= 1;
-                self.changed[p] = frame;
+                self.changed[p] = Some(frame);
                 changes += 1;
             }
         }
@@ -277,38 +285,49 @@ mod tests {
         let significance: Vec<f32> = (0..10).map(|p| p as f32).collect();
         let cfg = CrowdConfig {
             smoothing: 1.0,
+            planning_share: 0.0,
             ..config(Some(6.0))
         };
-        // 10 packs at 1 ms each against a 6 ms budget: 8 packs drop to half rate.
+        // With half the frame reserved for planning the packs get 3 ms: all ten degrade.
+        let mut shared = Budget::new(
+            CrowdConfig {
+                planning_share: 0.5,
+                ..cfg.clone()
+            },
+            &significance,
+        );
+        shared.observe(0.010, 10, 0.0, 0, 0.0);
+        assert!(
+            shared.adjust(100, &mut engine(10)) > 10,
+            "packs drop several levels at once"
+        );
+        assert!(shared.predicted_s() <= 0.003 + 1e-9);
+        // 10 packs at 1 ms each against a 6 ms budget.
         let mut b = Budget::new(cfg, &significance);
         b.observe(0.010, 10, 0.0, 0, 0.0);
-        assert_eq!(b.adjust(100, &mut e), 8);
-        assert!(b.predicted_s() <= 0.006 + 1e-9);
-        assert!((0..8).all(|p| b.level(p) == 1) && b.level(8) == 0 && b.level(9) == 0);
-        assert_eq!(e.interval(0), 2);
-        assert_eq!(e.interval(9), 1);
+        // The least significant packs go down the whole ladder (1 → 1/8 saves 0.875 ms
+        // each) before the next is touched: four of them, then one level of pack 4.
+        assert_eq!(b.adjust(100, &mut e), 13);
+        assert!((b.predicted_s() - 0.006).abs() < 1e-9);
+        let levels: Vec<u8> = (0..10).map(|p| b.level(p)).collect();
+        assert_eq!(levels, [3, 3, 3, 3, 1, 0, 0, 0, 0, 0]);
+        assert_eq!((e.interval(0), e.interval(4), e.interval(9)), (8, 2, 1));
         // Cheaper packs (0.7 ms): there is room, but changes are throttled at first.
         b.observe(0.0007 * 6.0, 6, 0.0, 0, 0.0);
         assert_eq!(b.adjust(102, &mut e), 0);
-        // Then exactly one pack fits under the headroom (4.2 + 0.35 <= 4.8 < 4.9 ms):
-        // the most significant degraded one.
-        assert_eq!(b.adjust(200, &mut e), 1);
-        assert_eq!((b.level(7), b.level(6)), (0, 1));
-        assert_eq!(b.degraded_packs(), 7);
-        // The camera moves: pack 0 now matters most and is restored next.
+        // Then the most significant degraded packs come back a level each while the
+        // prediction stays under the headroom (4.2 → 4.55 → 4.64 → 4.73 ms ≤ 4.8 ms).
+        assert_eq!(b.adjust(200, &mut e), 3);
+        let levels: Vec<u8> = (0..10).map(|p| b.level(p)).collect();
+        assert_eq!(levels, [3, 3, 2, 2, 0, 0, 0, 0, 0, 0]);
+        assert_eq!(b.degraded_packs(), 4);
+        // The camera moves: pack 0 now matters most and is restored first.
         let mut moved = significance.clone();
         moved[0] = 100.0;
         b.set_significance(&moved);
         b.observe(0.0006 * 6.0, 6, 0.0, 0, 0.0);
-        assert_eq!(
-            b.adjust(300, &mut e),
-            3,
-            "room for three at 0.6 ms per pack"
-        );
-        assert_eq!(
-            (b.level(0), b.level(6), b.level(5), b.level(1)),
-            (0, 0, 0, 1)
-        );
+        assert_eq!(b.adjust(300, &mut e), 4);
+        assert_eq!(b.level(0), 2);
     }
 
     #[test]

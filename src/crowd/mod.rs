@@ -224,9 +224,15 @@ impl Crowd {
         );
         self.budget.adjust(self.frame, &mut self.engine);
         self.frame = self.frame.wrapping_add(1);
+        // Agents of degraded packs, plus waiting agents whose pack is at full rate.
         let agents = self.due.len();
-        report.degraded_agents =
-            (self.budget.degraded_packs() * LANES + report.deferred).min(agents);
+        let in_degraded = self.budget.degraded_packs() * LANES;
+        let budget = &self.budget;
+        let waiting = self.arrivals[take..]
+            .iter()
+            .filter(|&&a| budget.level(a / LANES) == 0)
+            .count();
+        report.degraded_agents = (in_degraded + waiting).min(agents);
         report.frame_s = start.elapsed().as_secs_f64();
         if let Some(b) = self.budget.config().budget_ms {
             profile::plot_budget(
