@@ -247,7 +247,7 @@ pub enum BehaviourKind {
 }
 
 /// Sync points of gestures, pointing, heads and Greta torso/shoulder movements.
-const GESTURE_SYNCS: &[&str] = &[
+pub const GESTURE_SYNCS: [&str; 7] = [
     "start",
     "ready",
     "strokeStart",
@@ -291,7 +291,7 @@ impl BehaviourKind {
             | BehaviourKind::Pointing(_)
             | BehaviourKind::Head(_)
             | BehaviourKind::Torso(_)
-            | BehaviourKind::Shoulder(_) => GESTURE_SYNCS,
+            | BehaviourKind::Shoulder(_) => &GESTURE_SYNCS,
             BehaviourKind::Gaze(_) | BehaviourKind::Posture(_) => HOLD_SYNCS,
             BehaviourKind::FaceLexeme(_) | BehaviourKind::FaceFacs { .. } => FACE_SYNCS,
             BehaviourKind::HeadDirectionShift { .. }

@@ -40,7 +40,7 @@ pub use schedule::{
 };
 pub use speech::{speech_timeline, SpeechTimeline};
 pub use time::{SyncRef, TimeRef};
-pub use timing::{DefaultTiming, PhaseDurations, TimingModel};
+pub use timing::{fitts_movement_time, DefaultTiming, PhaseDurations, TimingModel};
 
 use std::fmt;
 

@@ -7,13 +7,11 @@
 use glam::Vec3;
 
 use super::{ExpressivityConfig, StrokePaths};
-use crate::bml::{Behaviour, BehaviourKind, DefaultTiming, PhaseDurations, TimingModel};
+use crate::bml::{self, Behaviour, BehaviourKind, DefaultTiming, PhaseDurations, TimingModel};
 use crate::lexicon::{HandKey, Lexicon};
 use crate::plan::{resolve_gesture, spatial_scale};
 use crate::skeleton::Side;
 
-/// Fitts' law lower bound on distance, arm lengths (Greta).
-const MIN_DISTANCE: f32 = 0.1;
 /// Extra distance when the hand shape changes during a phase, arm lengths (Greta).
 const SHAPE_CHANGE: f32 = 0.2;
 /// Stroke hold as a fraction of the stroke movement (Greta).
@@ -21,11 +19,10 @@ const STROKE_HOLD: f64 = 0.5;
 /// Hand shape of an arm at rest.
 const REST_SHAPE: &str = "relaxed";
 
-/// Movement time of one phase (Greta's form of Fitts' law).
-pub fn fitts_movement_time(distance: f32, tmp: f32, pwr: f32) -> f64 {
-    let d = f64::from(distance.max(MIN_DISTANCE));
-    let (tmp, pwr) = (f64::from(tmp), f64::from(pwr));
-    0.09 + (0.2 + 1.6 * (1.0 - tmp)) * (1.0 - 0.3 * pwr) * 0.3 * (1.0 + d).log2()
+/// Movement time of one phase by Fitts' law (`bml::fitts_movement_time`), in the `f32`
+/// units of the lexicon.
+fn fitts_movement_time(distance: f32, tmp: f32, pwr: f32) -> f64 {
+    bml::fitts_movement_time(f64::from(distance), f64::from(tmp), f64::from(pwr))
 }
 
 /// Lexicon-aware timing.
@@ -73,23 +70,5 @@ impl TimingModel for ExpressiveTiming<'_> {
             _ => None,
         }
         .unwrap_or_else(|| DefaultTiming.phase_durations(b))
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn fitts_is_slower_for_longer_and_faster_for_tmp_and_pwr() {
-        let base = fitts_movement_time(1.0, 0.0, 0.0);
-        assert!((base - (0.09 + 1.8 * 0.3)).abs() < 1e-9);
-        assert!(fitts_movement_time(2.0, 0.0, 0.0) > base);
-        assert!(fitts_movement_time(1.0, 1.0, 0.0) < base);
-        assert!(fitts_movement_time(1.0, 0.0, 1.0) < base);
-        assert_eq!(
-            fitts_movement_time(0.0, 0.0, 0.0),
-            fitts_movement_time(MIN_DISTANCE, 0.0, 0.0)
-        );
     }
 }

@@ -261,17 +261,8 @@ fn value_at(track: &[PartKey], t: f32) -> Option<PartValue> {
 
 /// The sync times of a gesture-like behaviour (start … end).
 pub(super) fn gesture_syncs(b: &ScheduledBehaviour) -> Result<[f32; 7], String> {
-    let names = [
-        "start",
-        "ready",
-        "strokeStart",
-        "stroke",
-        "strokeEnd",
-        "relax",
-        "end",
-    ];
     let mut t = [0.0f32; 7];
-    for (slot, name) in t.iter_mut().zip(names) {
+    for (slot, name) in t.iter_mut().zip(crate::bml::GESTURE_SYNCS) {
         *slot = b
             .sync(name)
             .ok_or_else(|| format!("{} lacks sync point {name}", b.kind.element_name()))?
