@@ -196,7 +196,8 @@ pub struct Constraint {
 
 /// The seven expressivity parameters (Greta `<SPC.value>` …), each finite in [-1, 1];
 /// 0 is neutral.
-#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Expressivity {
     pub spc: f32,
     pub tmp: f32,

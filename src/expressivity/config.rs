@@ -18,25 +18,13 @@ pub enum RealizationMode {
     PerFrameIk,
 }
 
-/// An agent's baseline expressivity, added to every behaviour's own values.
-#[derive(Debug, Clone, Copy, PartialEq, Default, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Baseline {
-    pub spc: f32,
-    pub tmp: f32,
-    pub fld: f32,
-    pub pwr: f32,
-    pub rep: f32,
-    pub opn: f32,
-    pub ten: f32,
-}
-
 /// Every field is required: a config file states all its choices.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ExpressivityConfig {
     pub mode: RealizationMode,
-    pub baseline: Baseline,
+    /// The agent's own expressivity, added to every behaviour's values.
+    pub baseline: Expressivity,
     /// Wrist path keys per second sampled into the key postures (Greta: 10).
     pub path_keys_per_second: f32,
     /// Extra stroke repetitions at REP = 1 (REP ≤ 0 adds none).

@@ -23,7 +23,7 @@ pub mod tcb;
 pub mod timing;
 pub mod trajectory;
 
-pub use config::{Baseline, ExpressivityConfig, RealizationMode};
+pub use config::{ExpressivityConfig, RealizationMode};
 pub use path::{PathForm, Sinus, StrokePaths};
 pub use tcb::{Tcb, TcbSpline};
 pub use trajectory::WristTrajectory;
