@@ -4,6 +4,10 @@
 
 use std::process::Command;
 
+#[path = "support/cli.rs"]
+mod cli;
+use cli::{gestus_ok, temp_dir};
+
 #[test]
 fn bvhio_reads_the_demo_with_the_json_world_positions() {
     let probe = Command::new("python3")
@@ -13,16 +17,8 @@ fn bvhio_reads_the_demo_with_the_json_world_positions() {
         eprintln!("skipped: python3 with bvhio not available (pip install bvhio)");
         return;
     }
-    let dir = std::env::temp_dir().join(format!("gestus-bvhio-{}", std::process::id()));
-    let out = Command::new(env!("CARGO_BIN_EXE_gestus"))
-        .args(["demo", "--out", dir.to_str().unwrap()])
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let dir = temp_dir("bvhio");
+    gestus_ok(&["demo", "--out", dir.to_str().unwrap()]);
     let script = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/bvhio_check.py");
     let check = Command::new("python3")
         .arg(script)

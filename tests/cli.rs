@@ -1,37 +1,9 @@
 //! The `gestus` binary as scripts drive it: files written, JSON contracts, exit codes.
 
 use std::path::Path;
-use std::process::{Command, Output, Stdio};
-
-fn gestus(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_gestus"))
-        .args(args)
-        .output()
-        .expect("runs")
-}
-
-fn gestus_stdin(args: &[&str], input: &str) -> Output {
-    let mut child = Command::new(env!("CARGO_BIN_EXE_gestus"))
-        .args(args)
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("runs");
-    std::io::Write::write_all(child.stdin.as_mut().unwrap(), input.as_bytes()).unwrap();
-    child.wait_with_output().unwrap()
-}
-
-fn temp_dir(name: &str) -> std::path::PathBuf {
-    let dir = std::env::temp_dir().join(format!("gestus-cli-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
+#[path = "support/cli.rs"]
+mod cli;
+use cli::{gestus, gestus_stdin, stderr, temp_dir};
 
 #[test]
 fn demo_writes_every_format_with_consistent_frames() {

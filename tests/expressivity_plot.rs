@@ -1,16 +1,13 @@
 //! `gestus plot` writes a PNG of the wrist trajectories and reports what it drew; bad
 //! input is exit status 1 with a located message.
 
-use std::process::Command;
-
-fn gestus() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_gestus"))
-}
+#[path = "support/cli.rs"]
+mod cli;
+use cli::{gestus, gestus_ok, stderr, temp_dir};
 
 #[test]
 fn plot_writes_a_png_and_a_summary() {
-    let dir = std::env::temp_dir().join(format!("gestus-plot-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = temp_dir("plot");
     let bml = dir.join("beat.xml");
     let png = dir.join("beat.png");
     std::fs::write(
@@ -18,23 +15,15 @@ fn plot_writes_a_png_and_a_summary() {
         r#"<bml xmlns="http://www.bml-initiative.org/bml/bml-1.0" id="b"><gesture id="g" lexeme="BALL" start="0.2"/></bml>"#,
     )
     .unwrap();
-    let out = gestus()
-        .args([
-            "plot",
-            bml.to_str().unwrap(),
-            "-o",
-            png.to_str().unwrap(),
-            "--json",
-            "--fps",
-            "25",
-        ])
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let out = gestus_ok(&[
+        "plot",
+        bml.to_str().unwrap(),
+        "-o",
+        png.to_str().unwrap(),
+        "--json",
+        "--fps",
+        "25",
+    ]);
     let summary: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let peak = summary["peak_speed"].as_array().unwrap();
     assert!(peak.iter().all(|v| v.as_f64().unwrap() > 0.1), "{summary}");
@@ -50,15 +39,8 @@ fn plot_writes_a_png_and_a_summary() {
         "<bml id=\"b\">\n  <gesture id=\"g\" lexeme=\"BEAT\"\n</bml>",
     )
     .unwrap();
-    let bad = gestus()
-        .args(["plot", bml.to_str().unwrap(), "-o", png.to_str().unwrap()])
-        .output()
-        .unwrap();
+    let bad = gestus(&["plot", bml.to_str().unwrap(), "-o", png.to_str().unwrap()]);
     assert_eq!(bad.status.code(), Some(1));
-    assert!(
-        String::from_utf8_lossy(&bad.stderr).contains("beat.xml:"),
-        "{}",
-        String::from_utf8_lossy(&bad.stderr)
-    );
+    assert!(stderr(&bad).contains("beat.xml:"), "{}", stderr(&bad));
     std::fs::remove_dir_all(&dir).ok();
 }

@@ -1,7 +1,9 @@
 //! Previews decode, have the promised layout, and show motion: GIF frames change where
 //! the figure is (both views), the contact sheet has one stamped cell per key posture.
 
-use std::process::Command;
+#[path = "support/cli.rs"]
+mod cli;
+use cli::{gestus_ok, temp_dir};
 
 use gestus::bml;
 use gestus::engine::Recording;
@@ -144,22 +146,18 @@ fn a_nan_pose_renders_without_panicking() {
 
 #[test]
 fn realize_writes_gif_and_png_by_extension() {
-    let dir = std::env::temp_dir().join(format!("gestus-preview-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = temp_dir("preview");
     let input = dir.join("wave.xml");
     std::fs::write(&input, WAVE).unwrap();
     let (g, p) = (dir.join("w.gif"), dir.join("w.PNG"));
-    let out = Command::new(env!("CARGO_BIN_EXE_gestus"))
-        .arg("realize")
-        .arg(&input)
-        .args(["-o", g.to_str().unwrap(), "-o", p.to_str().unwrap()])
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    gestus_ok(&[
+        "realize",
+        input.to_str().unwrap(),
+        "-o",
+        g.to_str().unwrap(),
+        "-o",
+        p.to_str().unwrap(),
+    ]);
     assert!(gif_frames(&std::fs::read(&g).unwrap()).2.len() > 10);
     let png = std::fs::read(&p).unwrap();
     assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
@@ -168,16 +166,8 @@ fn realize_writes_gif_and_png_by_extension() {
 
 #[test]
 fn demo_writes_glb_gif_and_png_besides_the_text_formats() {
-    let dir = std::env::temp_dir().join(format!("gestus-preview-demo-{}", std::process::id()));
-    let out = Command::new(env!("CARGO_BIN_EXE_gestus"))
-        .args(["demo", "--out", dir.to_str().unwrap()])
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let dir = temp_dir("preview-demo");
+    let out = gestus_ok(&["demo", "--out", dir.to_str().unwrap()]);
     let stdout = String::from_utf8_lossy(&out.stdout);
     for ext in ["bvh", "bap", "json", "glb", "gif", "png"] {
         let path = dir.join(format!("demo.{ext}"));
