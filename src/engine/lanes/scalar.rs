@@ -12,9 +12,21 @@ use super::{Lane, LANES};
 #[repr(C, align(32))]
 pub struct F8(pub Lane);
 
-/// One flag per lane (the result of a lane comparison).
+/// One flag per lane (the result of a lane comparison), stored as an all-ones or all-zeros
+/// word like a SIMD compare's result, so that comparisons and selects stay vector
+/// instructions (`bool` lanes compile to one scalar compare and branch per lane).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct M8(pub [bool; LANES]);
+#[repr(C, align(32))]
+pub struct M8([u32; LANES]);
+
+#[inline(always)]
+fn flag(b: bool) -> u32 {
+    if b {
+        !0
+    } else {
+        0
+    }
+}
 
 #[inline(always)]
 pub(super) fn lanes<T>(f: impl FnMut(usize) -> T) -> [T; LANES] {
@@ -64,7 +76,7 @@ macro_rules! f8_cmp {
         #[inline(always)]
         pub fn $name(self, o: impl Into<F8>) -> M8 {
             let o = o.into();
-            M8(lanes(|i| self.0[i] $op o.0[i]))
+            M8(lanes(|i| flag(self.0[i] $op o.0[i])))
         }
     };
 }
@@ -127,11 +139,12 @@ impl F8 {
     }
     #[inline(always)]
     pub fn is_finite(self) -> M8 {
-        M8(lanes(|i| self.0[i].is_finite()))
+        // Exponent not all ones (glam's and std's test, on the bits).
+        M8(lanes(|i| flag(self.0[i].to_bits() & 0x7f80_0000 != 0x7f80_0000)))
     }
     #[inline(always)]
     pub fn is_sign_negative(self) -> M8 {
-        M8(lanes(|i| self.0[i].is_sign_negative()))
+        M8(lanes(|i| flag((self.0[i].to_bits() as i32) < 0)))
     }
     f8_cmp!(lt, <);
     f8_cmp!(le, <=);
@@ -140,21 +153,33 @@ impl F8 {
 }
 
 impl M8 {
-    pub const NONE: M8 = M8([false; LANES]);
-    pub const ALL: M8 = M8([true; LANES]);
+    pub const NONE: M8 = M8([0; LANES]);
+    pub const ALL: M8 = M8([!0; LANES]);
 
+    /// The flag of `lane`.
+    #[inline(always)]
+    pub fn get(self, lane: usize) -> bool {
+        self.0[lane] != 0
+    }
+    #[inline(always)]
+    pub fn set(&mut self, lane: usize, on: bool) {
+        self.0[lane] = flag(on);
+    }
     #[inline(always)]
     pub fn any(self) -> bool {
-        self.0.iter().any(|&b| b)
+        self.0.iter().fold(0, |a, &m| a | m) != 0
     }
     #[inline(always)]
     pub fn all(self) -> bool {
-        self.0.iter().all(|&b| b)
+        self.0.iter().fold(!0, |a, &m| a & m) != 0
     }
-    /// `a` where the flag is set, else `b`.
+    /// `a` where the flag is set, else `b` (a bitwise blend).
     #[inline(always)]
     pub fn select(self, a: F8, b: F8) -> F8 {
-        F8(lanes(|i| if self.0[i] { a.0[i] } else { b.0[i] }))
+        F8(lanes(|i| {
+            let m = self.0[i];
+            f32::from_bits((a.0[i].to_bits() & m) | (b.0[i].to_bits() & !m))
+        }))
     }
     #[inline(always)]
     pub fn select3(self, a: V3, b: V3) -> V3 {

@@ -322,10 +322,11 @@ impl Q4 {
         let (c2x, c2y, c2z) = (xz + wy, yz - wx, 1.0 - (xx + yy));
         let cy = (c0x * c0x + c1x * c1x).sqrt();
         let regular = cy.gt(16.0 * f32::EPSILON);
+        // Both branches as one atan2 each on selected arguments (z: atan2(0, 1) = 0).
         V3 {
-            x: -regular.select(atan2(c2y, c2z), atan2(-c1z, c1y)),
+            x: -atan2(regular.select(c2y, -c1z), regular.select(c2z, c1y)),
             y: -atan2(-c2x, cy),
-            z: -regular.select(atan2(c1x, c0x), F8::ZERO),
+            z: -atan2(regular.select(c1x, F8::ZERO), regular.select(c0x, F8::ONE)),
         }
     }
     /// glam's `Quat::from_euler(EulerRot::XYZ, e.x, e.y, e.z)`.

@@ -100,7 +100,7 @@ impl ArmBatch {
     /// Makes `lane` a live `side` arm. A lane that changes side or was empty restarts from
     /// the rest pose (its warm start belonged to another arm).
     pub fn set_arm(&mut self, lane: usize, side: Side, params: &IkParams) {
-        if self.side[lane] != side || !self.live.0[lane] {
+        if self.side[lane] != side || !self.live.get(lane) {
             self.side[lane] = side;
             let chains = self.side.map(|s| &self.chains[side_index(s)]);
             self.consts = ChainLanes::new(chains);
@@ -108,13 +108,13 @@ impl ArmBatch {
                 q.set(lane, Quat::IDENTITY);
             }
         }
-        self.live.0[lane] = true;
+        self.live.set(lane, true);
         self.set_params(lane, params);
     }
 
     /// Empties `lane`: it is skipped by [`ArmBatch::solve`] (partial packs).
     pub fn remove(&mut self, lane: usize) {
-        self.live.0[lane] = false;
+        self.live.set(lane, false);
     }
 
     /// Changes the expressivity parameters of `lane` (sanitized).
@@ -209,7 +209,7 @@ impl ArmBatch {
         }
         let mut out = [ArmSolve::INVALID; LANES];
         for lane in 0..LANES {
-            if !valid.0[lane] {
+            if !valid.get(lane) {
                 continue;
             }
             let p = &self.params[lane];
@@ -232,7 +232,7 @@ impl ArmBatch {
                     reached: e <= REACHED_TOLERANCE,
                     error: e,
                     iterations: steps[lane],
-                    limited: limited.0[lane],
+                    limited: limited.get(lane),
                     invalid_input: false,
                 }
             };
@@ -291,8 +291,8 @@ impl ArmBatch {
             // A stopped lane never changes again, so its `prev` no longer matters.
             prev = [ac, sh];
             *particles = [active.select3(ac_n, ac), active.select3(sh_n, sh)];
-            for (n, a) in steps.iter_mut().zip(active.0) {
-                *n += a as u32;
+            for (lane, n) in steps.iter_mut().enumerate() {
+                *n += active.get(lane) as u32;
             }
             active = active & !moved.le(tol2);
         }
