@@ -6,6 +6,7 @@
 //! left and right arms, and some are partial.
 
 use gestus::engine::lanes::LANES;
+use gestus::engine::Kernel;
 use gestus::pose::ik::{ArmBatch, ArmChain, ArmSolve, ChainBase, IkParams};
 use gestus::skeleton::{JointLimits, Side, Skeleton};
 use glam::{Quat, Vec3};
@@ -235,10 +236,11 @@ fn non_finite_input_is_rejected_per_lane() {
     }
 }
 
+/// Also across kernels: the AVX2 build (without FMA) rounds as the baseline build does.
 #[test]
-fn same_input_same_bits_on_one_or_two_threads() {
+fn same_input_same_bits_on_one_or_two_threads_and_either_kernel() {
     let skel = Skeleton::default_body();
-    let run = |packs: usize, threads: usize| -> Vec<u32> {
+    let run = |packs: usize, threads: usize, kernel: Kernel| -> Vec<u32> {
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
             .build()
@@ -246,6 +248,7 @@ fn same_input_same_bits_on_one_or_two_threads() {
         let mut batches: Vec<ArmBatch> = (0..packs)
             .map(|p| {
                 let mut b = ArmBatch::new(&skel).unwrap();
+                b.set_kernel(kernel);
                 let chain = b.chain(Side::Right).clone();
                 let s = chain.forward(&[Quat::IDENTITY; 5]).1[2];
                 let base = ChainBase {
@@ -280,6 +283,7 @@ fn same_input_same_bits_on_one_or_two_threads() {
             .flat_map(|q| q.to_array().map(f32::to_bits))
             .collect()
     };
-    let one = run(16, 1);
-    assert!(one == run(16, 2));
+    let one = run(16, 1, Kernel::detect());
+    assert!(one == run(16, 2, Kernel::detect()));
+    assert!(one == run(16, 1, Kernel::Baseline));
 }

@@ -161,6 +161,15 @@ impl Kernel {
         Kernel::Baseline
     }
 
+    /// `self` if this CPU runs it, else [`Kernel::Baseline`].
+    pub fn or_baseline(self) -> Kernel {
+        if self == Kernel::detect() {
+            self
+        } else {
+            Kernel::Baseline
+        }
+    }
+
     fn run(self, pack: &mut Pack, agents: &mut [Agent], dt: f32, skel: &Skeleton) {
         match self {
             #[cfg(target_arch = "x86_64")]
@@ -254,11 +263,7 @@ impl Engine {
     /// Chooses the per-pack kernel (for comparisons); a kernel the CPU lacks falls back
     /// to the baseline.
     pub fn set_kernel(&mut self, kernel: Kernel) {
-        self.kernel = if kernel == Kernel::detect() {
-            kernel
-        } else {
-            Kernel::Baseline
-        };
+        self.kernel = kernel.or_baseline();
     }
 
     pub fn kernel(&self) -> Kernel {

@@ -16,6 +16,7 @@ use super::mass_spring::{Springs, DAMPING, HOLD_STIFFNESS};
 use super::swivel::openness_swivel;
 use super::{ArmSolve, IkParams, REACHED_TOLERANCE};
 use crate::engine::lanes::{QuatLanes, LANES};
+use crate::engine::Kernel;
 use crate::engine::lanes::{F8, M8, Q4, V3};
 use crate::skeleton::{Side, Skeleton};
 
@@ -47,6 +48,7 @@ pub struct ArmBatch {
     target: V3,
     /// Warm start in, solution out: local rotations, sternoclavicular first.
     rotations: [Q4; 5],
+    kernel: Kernel,
 }
 
 fn side_index(side: Side) -> usize {
@@ -85,11 +87,18 @@ impl ArmBatch {
             base_pos: V3::ZERO,
             target: V3::ZERO,
             rotations: [Q4::IDENTITY; 5],
+            kernel: Kernel::detect(),
         };
         for lane in 0..LANES {
             batch.set_params(lane, &params);
         }
         Some(batch)
+    }
+
+    /// Chooses the build [`ArmBatch::solve`] runs (for comparisons); a kernel the CPU lacks
+    /// falls back to the baseline.
+    pub fn set_kernel(&mut self, kernel: Kernel) {
+        self.kernel = kernel.or_baseline();
     }
 
     /// The chain of `side` (for the base frame of an agent's pose).
@@ -165,7 +174,30 @@ impl ArmBatch {
     /// Solves every live lane with at most `iterations` relaxation steps (a lane stops
     /// earlier when its particles move less than its tolerance). Empty lanes and lanes with
     /// non-finite input report [`ArmSolve::INVALID`] and keep their rotations.
+    ///
+    /// Runs the AVX2 build of the solve when the CPU has it (as the engine's
+    /// [`Kernel`] does); without FMA both builds round alike, so the result is the same.
     pub fn solve(&mut self, iterations: u32) -> [ArmSolve; LANES] {
+        match self.kernel {
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: `kernel` is `Kernel::detect()`, which picks `Avx2` only on a CPU with it.
+            Kernel::Avx2 => unsafe { self.solve_avx2(iterations) },
+            _ => self.solve_lanes(iterations),
+        }
+    }
+
+    /// [`ArmBatch::solve`] compiled for AVX2: each 8-lane operation is one 256-bit
+    /// instruction instead of two 128-bit ones, and the lanes fit the 16 registers better.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn solve_avx2(&mut self, iterations: u32) -> [ArmSolve; LANES] {
+        self.solve_lanes(iterations)
+    }
+
+    /// The solve itself; everything it calls is inlined so that it takes the caller's
+    /// target features.
+    #[inline(always)]
+    fn solve_lanes(&mut self, iterations: u32) -> [ArmSolve; LANES] {
         let c = &self.consts;
         // Input checks as in `ArmChain::local_target`; bad lanes compute on the rest wrist.
         let rot_ok = self.base_rot.is_finite() & self.base_rot.length_squared().gt(1e-12);
@@ -245,6 +277,7 @@ impl ArmBatch {
 
     /// Stage 1 (`mass_spring::relax`) for every lane in `active`: each lane stops after the
     /// step in which no particle moved more than its tolerance. Returns the steps per lane.
+    #[inline(always)]
     fn relax(&self, t: V3, particles: &mut [V3; 2], budget: u32, mut active: M8) -> [u32; LANES] {
         let (c, s) = (&self.consts, &self.springs);
         let sc = c.rest[SC];
@@ -301,6 +334,7 @@ impl ArmBatch {
 }
 
 /// Wrist-to-target distance by FK of the chain rotations (`ArmChain::outcome`).
+#[inline(always)]
 fn wrist_error(c: &ChainLanes, rotations: &[Q4; 5], t: V3) -> F8 {
     let (mut r, mut p) = (Q4::IDENTITY, V3::ZERO);
     for (offset, q) in c.offsets.iter().zip(rotations) {
