@@ -140,7 +140,9 @@ impl F8 {
     #[inline(always)]
     pub fn is_finite(self) -> M8 {
         // Exponent not all ones (glam's and std's test, on the bits).
-        M8(lanes(|i| flag(self.0[i].to_bits() & 0x7f80_0000 != 0x7f80_0000)))
+        M8(lanes(|i| {
+            flag(self.0[i].to_bits() & 0x7f80_0000 != 0x7f80_0000)
+        }))
     }
     #[inline(always)]
     pub fn is_sign_negative(self) -> M8 {

@@ -291,27 +291,42 @@ impl Q4 {
         let x_big = low & dif10.le(0.0);
         let y_big = low & !dif10.le(0.0);
         let z_big = !low & sum10.le(0.0);
-        let pick =
-            |x: F8, y: F8, z: F8, w: F8| x_big.select(x, y_big.select(y, z_big.select(z, w)));
-        let four = pick(
+        // A macro, not a closure: closures are not always inlined (see `scalar::lanes`).
+        macro_rules! pick {
+            ($x:expr, $y:expr, $z:expr, $w:expr) => {
+                x_big.select($x, y_big.select($y, z_big.select($z, $w)))
+            };
+        }
+        let four = pick!(
             (1.0 - m22) - dif10,
             (1.0 - m22) + dif10,
             (1.0 + m22) - sum10,
-            (1.0 + m22) + sum10,
+            (1.0 + m22) + sum10
         );
         let inv = 0.5 / four.sqrt();
         let (s01, s12, s20) = (m01 + m10, m12 + m21, m20 + m02);
         let (d12, d20, d01) = (m12 - m21, m20 - m02, m01 - m10);
         Q4 {
-            x: pick(four, s01, s20, d12) * inv,
-            y: pick(s01, four, s12, d20) * inv,
-            z: pick(s20, s12, four, d01) * inv,
-            w: pick(d12, d20, d01, four) * inv,
+            x: pick!(four, s01, s20, d12) * inv,
+            y: pick!(s01, four, s12, d20) * inv,
+            z: pick!(s20, s12, four, d01) * inv,
+            w: pick!(d12, d20, d01, four) * inv,
         }
     }
     /// glam's `to_euler(EulerRot::XYZ)`.
     #[inline(always)]
     pub fn to_euler_xyz(self) -> V3 {
+        let [x, y, z] = self.euler_xyz_directions();
+        V3 {
+            x: atan2(x.1, x.0),
+            y: atan2(y.1, y.0),
+            z: atan2(z.1, z.0),
+        }
+    }
+    /// The XYZ Euler angles as directions `(c, s)`, the angle being `atan2(s, c)`: what a
+    /// range test on the angles needs without the arctangents.
+    #[inline(always)]
+    pub fn euler_xyz_directions(self) -> [(F8, F8); 3] {
         let (x, y, z, w) = (self.x, self.y, self.z, self.w);
         let (x2, y2, z2) = (x + x, y + y, z + z);
         let (xx, xy, xz) = (x * x2, x * y2, x * z2);
@@ -321,13 +336,13 @@ impl Q4 {
         let (c1y, c1z) = (1.0 - (xx + zz), yz + wx);
         let (c2x, c2y, c2z) = (xz + wy, yz - wx, 1.0 - (xx + yy));
         let cy = (c0x * c0x + c1x * c1x).sqrt();
+        // Near the gimbal lock glam takes X from the second column and sets Z to zero.
         let regular = cy.gt(16.0 * f32::EPSILON);
-        // Both branches as one atan2 each on selected arguments (z: atan2(0, 1) = 0).
-        V3 {
-            x: -atan2(regular.select(c2y, -c1z), regular.select(c2z, c1y)),
-            y: -atan2(-c2x, cy),
-            z: -atan2(regular.select(c1x, F8::ZERO), regular.select(c0x, F8::ONE)),
-        }
+        [
+            (regular.select(c2z, c1y), regular.select(-c2y, c1z)),
+            (cy, c2x),
+            (regular.select(c0x, F8::ONE), -regular.select(c1x, F8::ZERO)),
+        ]
     }
     /// glam's `Quat::from_euler(EulerRot::XYZ, e.x, e.y, e.z)`.
     #[inline(always)]

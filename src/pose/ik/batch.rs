@@ -16,8 +16,8 @@ use super::mass_spring::{Springs, DAMPING, HOLD_STIFFNESS};
 use super::swivel::openness_swivel;
 use super::{ArmSolve, IkParams, REACHED_TOLERANCE};
 use crate::engine::lanes::{QuatLanes, LANES};
-use crate::engine::Kernel;
 use crate::engine::lanes::{F8, M8, Q4, V3};
+use crate::engine::Kernel;
 use crate::skeleton::{Side, Skeleton};
 
 /// Per-lane solve parameters (`mass_spring::Springs` without the target, plus the swivel).

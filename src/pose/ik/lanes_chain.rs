@@ -1,7 +1,8 @@
 //! Stages 2 and 3 of the arm solve for [`LANES`] arms at once: the clavicle rebuild with
 //! limits, the elbow twist, and the closure on the swivel circle with the outward swivel
 //! search, each the lane form of its scalar reference in `limits.rs`, `swivel.rs` and
-//! `chain.rs` (same formulas, same order of candidates).
+//! `chain.rs` (same formulas, same order of candidates; the limit test decides on the
+//! directions whose angles the Euler angles are, see `ArcLanes`).
 //!
 //! Early exits become masks: every lane runs the same instructions, a lane whose answer is
 //! known keeps it through `select`, and a loop stops early only once every lane is done (so
@@ -17,37 +18,93 @@ use super::swivel::home;
 use crate::engine::lanes::LANES;
 use crate::engine::lanes::{F8, M8, Q4, V3};
 
+/// One Euler angle's range per lane (with [`LIMIT_SLACK`]) as a test on the direction
+/// whose angle it is: the range is an arc of the circle, and a direction lies on it by the
+/// signs of two cross products. This decides what `atan2` and two comparisons decide, for
+/// a tenth of the instructions (the tests run at every relaxation step and swivel tried).
+#[derive(Debug, Clone, Copy)]
+struct ArcLanes {
+    /// `(cos, sin)` of the arc's ends.
+    from: (F8, F8),
+    to: (F8, F8),
+    /// Arcs longer than a half turn, the whole circle, and empty ranges.
+    wide: M8,
+    full: M8,
+    empty: M8,
+}
+
+impl ArcLanes {
+    /// The arc `[lo − LIMIT_SLACK, hi + LIMIT_SLACK]` of each lane, cut to the `[−π, π]`
+    /// that angles from `atan2` lie in.
+    fn new(lo: F8, hi: F8) -> ArcLanes {
+        use std::f32::consts::PI;
+        let lo = (lo - LIMIT_SLACK).max(-PI);
+        let hi = (hi + LIMIT_SLACK).min(PI);
+        let mut arc = ArcLanes {
+            from: (lo.map(f32::cos), lo.map(f32::sin)),
+            to: (hi.map(f32::cos), hi.map(f32::sin)),
+            wide: M8::NONE,
+            full: M8::NONE,
+            empty: M8::NONE,
+        };
+        for lane in 0..LANES {
+            let (lo, hi) = (lo.0[lane], hi.0[lane]);
+            arc.wide.set(lane, hi - lo > PI);
+            arc.full.set(lane, lo <= -PI && hi >= PI);
+            // Also a NaN bound: nothing compares within it.
+            arc.empty.set(lane, !(lo <= hi));
+        }
+        arc
+    }
+
+    /// Whether the angle of the direction `(c, s)` lies on the arc.
+    #[inline(always)]
+    fn contains(&self, (c, s): (F8, F8)) -> M8 {
+        // Counter-clockwise from `from`, and `to` counter-clockwise from it.
+        let after_from = (self.from.0 * s - self.from.1 * c).ge(0.0);
+        let before_to = (c * self.to.1 - s * self.to.0).ge(0.0);
+        let on = (after_from & before_to) | (self.wide & (after_from | before_to));
+        (on | self.full) & !self.empty
+    }
+}
+
 /// One joint's XYZ Euler range per lane.
 #[derive(Debug, Clone, Copy)]
 pub(super) struct LimitLanes {
-    pub min: V3,
-    pub max: V3,
+    min: V3,
+    max: V3,
+    arcs: [ArcLanes; 3],
 }
 
 impl LimitLanes {
-    /// The Euler angles of `q` and whether they lie within the range (with [`LIMIT_SLACK`]).
+    fn new(min: V3, max: V3) -> LimitLanes {
+        LimitLanes {
+            min,
+            max,
+            arcs: [
+                ArcLanes::new(min.x, max.x),
+                ArcLanes::new(min.y, max.y),
+                ArcLanes::new(min.z, max.z),
+            ],
+        }
+    }
+
+    /// Whether the Euler angles of `q` lie within the range (with [`LIMIT_SLACK`]).
     #[inline(always)]
-    fn test(&self, q: Q4) -> (V3, M8) {
-        let e = q.to_euler_xyz();
-        let lo = |a: F8, m: F8| a.ge(m - LIMIT_SLACK);
-        let hi = |a: F8, m: F8| a.le(m + LIMIT_SLACK);
-        let inside = lo(e.x, self.min.x)
-            & lo(e.y, self.min.y)
-            & lo(e.z, self.min.z)
-            & hi(e.x, self.max.x)
-            & hi(e.y, self.max.y)
-            & hi(e.z, self.max.z);
-        (e, inside)
+    fn contains(&self, q: Q4) -> M8 {
+        let [x, y, z] = q.euler_xyz_directions();
+        self.arcs[0].contains(x) & self.arcs[1].contains(y) & self.arcs[2].contains(z)
     }
 
     /// `limits::clamp`: `q` where it is in range, else its clamped Euler angles; the mask
     /// says which lanes were clamped.
     #[inline(always)]
     pub fn clamp(&self, q: Q4) -> (Q4, M8) {
-        let (e, inside) = self.test(q);
+        let inside = self.contains(q);
         if inside.all() {
             return (q, M8::NONE);
         }
+        let e = q.to_euler_xyz();
         let c = V3 {
             x: e.x.clamp(self.min.x, self.max.x),
             y: e.y.clamp(self.min.y, self.max.y),
@@ -61,7 +118,8 @@ impl LimitLanes {
 
     /// `limits::violation`: the summed excess of the Euler angles of `q` (radians).
     #[inline(always)]
-    fn violation(&self, e: V3) -> F8 {
+    fn violation(&self, q: Q4) -> F8 {
+        let e = q.to_euler_xyz();
         let ex = |v: F8, lo: F8, hi: F8| (lo - v).max(0.0) + (v - hi).max(0.0);
         ex(e.x, self.min.x, self.max.x)
             + ex(e.y, self.min.y, self.max.y)
@@ -105,10 +163,7 @@ impl ChainLanes {
             }
             q
         };
-        let limits = |k: usize| LimitLanes {
-            min: v(&|c| c.limits[k].min),
-            max: v(&|c| c.limits[k].max),
-        };
+        let limits = |k: usize| LimitLanes::new(v(&|c| c.limits[k].min), v(&|c| c.limits[k].max));
         ChainLanes {
             offsets: std::array::from_fn(|k| v(&|c| c.offsets[k])),
             limits: std::array::from_fn(limits),
@@ -217,26 +272,22 @@ impl ChainLanes {
         let close = Closer::new(self, two, parent, n, d);
         let lim = &self.limits[SHOULDER];
         let preferred = close.at(phi);
-        let (e, inside) = lim.test(preferred);
+        let inside = lim.contains(preferred);
         if inside.all() {
             return (preferred, close.flexion, M8::NONE);
         }
         // Outward scan, alternating sides, outward first; `done` lanes keep their answer.
+        let sides = [self.side_sign, -self.side_sign];
         let mut done = inside;
-        let mut least = (lim.violation(e), phi);
         let (mut bad, mut good, mut best) = (phi, phi, preferred);
         'scan: for k in 1..=SWIVEL_STEPS {
-            for dir in [self.side_sign, -self.side_sign] {
+            for dir in sides {
                 let hit = phi + dir * (k as f32 * SWIVEL_STEP);
                 let found = close.at(hit);
-                let (e, ok) = lim.test(found);
-                let first = ok & !done;
+                let first = lim.contains(found) & !done;
                 bad = first.select(hit - dir * SWIVEL_STEP, bad);
                 good = first.select(hit, good);
                 best = first.select4(found, best);
-                let v = lim.violation(e);
-                let lower = !ok & !done & v.lt(least.0);
-                least = (lower.select(v, least.0), lower.select(hit, least.1));
                 done = done | first;
                 if done.all() {
                     break 'scan;
@@ -248,7 +299,7 @@ impl ChainLanes {
             for _ in 0..SWIVEL_BISECTIONS {
                 let mid = (bad + good) * 0.5;
                 let c = close.at(mid);
-                let ok = lim.test(c).1 & found;
+                let ok = lim.contains(c) & found;
                 good = ok.select(mid, good);
                 best = ok.select4(c, best);
                 bad = (found & !ok).select(mid, bad);
@@ -257,21 +308,37 @@ impl ChainLanes {
         let shoulder = if done.all() {
             best
         } else {
-            // No swivel in range for some lanes: a ternary search on the violation.
-            let viol = |phi: F8| lim.violation(lim.test(close.at(phi)).0);
-            let (mut lo, mut hi) = (least.1 - SWIVEL_STEP, least.1 + SWIVEL_STEP);
-            for _ in 0..SWIVEL_REFINEMENTS {
-                let third = (hi - lo) * (1.0 / 3.0);
-                let (a, b) = (lo + third, hi - third);
-                let left = viol(a).lt(viol(b));
-                hi = left.select(b, hi);
-                lo = left.select(lo, a);
-            }
-            let (clamped, _) = lim.clamp(close.at((lo + hi) * 0.5));
-            done.select4(best, clamped)
+            done.select4(best, least_violating(lim, &close, phi, &sides, done))
         };
         (inside.select4(preferred, shoulder), close.flexion, !inside)
     }
+}
+
+/// For lanes not `done` (no swivel step in range: the scan tried every one), the
+/// least-violating step, refined by a ternary search on the violation, and clamped. Rare
+/// (near the Euler gimbal lock), so kept out of line and out of the common path's code.
+#[cold]
+#[inline(never)]
+fn least_violating(lim: &LimitLanes, close: &Closer, phi: F8, sides: &[F8; 2], done: M8) -> Q4 {
+    let viol = |phi: F8| lim.violation(close.at(phi));
+    let mut least = (viol(phi), phi);
+    for k in 1..=SWIVEL_STEPS {
+        for &dir in sides {
+            let hit = phi + dir * (k as f32 * SWIVEL_STEP);
+            let v = viol(hit);
+            let lower = !done & v.lt(least.0);
+            least = (lower.select(v, least.0), lower.select(hit, least.1));
+        }
+    }
+    let (mut lo, mut hi) = (least.1 - SWIVEL_STEP, least.1 + SWIVEL_STEP);
+    for _ in 0..SWIVEL_REFINEMENTS {
+        let third = (hi - lo) * (1.0 / 3.0);
+        let (a, b) = (lo + third, hi - third);
+        let left = viol(a).lt(viol(b));
+        hi = left.select(b, hi);
+        lo = left.select(lo, a);
+    }
+    lim.clamp(close.at((lo + hi) * 0.5)).0
 }
 
 /// `chain::TwoBone` per lane.
@@ -345,12 +412,75 @@ impl Closer {
         let b = n.cross(h);
         let [l0, l1, l2] = self.local;
         // world · localᵀ, column by column.
-        let col = |a: F8, b1: F8, c: F8| n.scale(a) + h.scale(b1) + b.scale(c);
         let rot = Q4::from_cols(
-            col(l0.x, l1.x, l2.x),
-            col(l0.y, l1.y, l2.y),
-            col(l0.z, l1.z, l2.z),
+            n.scale(l0.x) + h.scale(l1.x) + b.scale(l2.x),
+            n.scale(l0.y) + h.scale(l1.y) + b.scale(l2.y),
+            n.scale(l0.z) + h.scale(l1.z) + b.scale(l2.z),
         );
         self.parent_inv.mul_quat(rot.normalize()).normalize()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::skeleton::JointLimits;
+    use std::f32::consts::PI;
+
+    /// The arc test agrees with the angle test of `JointLimits::contains` (the scalar
+    /// reference) for every rotation whose Euler angles are not within rounding of a
+    /// bound, on narrow, wide, whole-circle, empty and ±π-touching ranges.
+    #[test]
+    fn arc_test_decides_as_the_euler_angle_test() {
+        let mut s = 0x1234_5678_u32;
+        let mut next = move || {
+            s ^= s << 13;
+            s ^= s >> 17;
+            s ^= s << 5;
+            (s as f32 / u32::MAX as f32) * 2.0 - 1.0
+        };
+        let ranges = [
+            (-0.3, 0.8),
+            (-2.5, 1.9),
+            (-PI, PI),
+            (-4.0, 4.0),
+            (0.5, -0.5),
+            (-PI, -1.0),
+            (2.0, PI),
+            (-1.0, 1.0),
+        ];
+        let (mut checked, mut inside) = (0, 0);
+        for _ in 0..4000 {
+            let mut lim = [JointLimits::FREE; LANES];
+            let mut q = Q4::IDENTITY;
+            let (mut min, mut max) = (V3::ZERO, V3::ZERO);
+            for (lane, l) in lim.iter_mut().enumerate() {
+                let mut pick = || ranges[((next() + 1.0) * 4.0) as usize % ranges.len()];
+                let (x, y, z) = (pick(), pick(), pick());
+                *l = JointLimits {
+                    min: Vec3::new(x.0, y.0.clamp(-1.5, 1.5), z.0),
+                    max: Vec3::new(x.1, y.1.clamp(-1.5, 1.5), z.1),
+                };
+                min.set(lane, l.min);
+                max.set(lane, l.max);
+                let r = Quat::from_xyzw(next(), next(), next(), next()).normalize();
+                q.set(lane, r);
+            }
+            let got = LimitLanes::new(min, max).contains(q);
+            for (lane, l) in lim.iter().enumerate() {
+                let r = q.get(lane);
+                let (x, y, z) = r.to_euler(glam::EulerRot::XYZ);
+                let e = Vec3::new(x, y, z);
+                let near = |b: Vec3| (e - b).abs().min_element() < 1e-3;
+                if near(l.min) || near(l.max) || (e.abs() - PI).abs().min_element() < 1e-4 {
+                    continue;
+                }
+                let want = l.contains(r, LIMIT_SLACK);
+                assert_eq!(got.get(lane), want, "{l:?} {e}");
+                checked += 1;
+                inside += want as usize;
+            }
+        }
+        assert!(checked > 30_000 && inside > 2000, "{checked} {inside}");
     }
 }
