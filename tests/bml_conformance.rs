@@ -302,8 +302,8 @@ fn check_file(name: &str, text: &str) -> Result<(), String> {
     };
     let s = schedule(&doc, &DefaultTiming, &ScheduleConfig::default());
     for b in &s.behaviours {
-        if b.syncs.windows(2).any(|w| w[1].1 < w[0].1) {
-            return Err(format!("{} sync points out of order: {:?}", b.id, b.syncs));
+        if b.times.windows(2).any(|w| w[1] < w[0]) {
+            return Err(format!("{} sync points out of order: {:?}", b.id, b.times));
         }
     }
     let warned = |id: &str, ty: WarningType| {

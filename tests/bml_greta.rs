@@ -43,7 +43,7 @@ fn every_greta_file_schedules() {
         );
         for b in &s.behaviours {
             assert!(
-                b.syncs.windows(2).all(|w| w[0].1 <= w[1].1),
+                b.times.windows(2).all(|w| w[0] <= w[1]),
                 "{name}: {} out of order",
                 b.id
             );
@@ -55,7 +55,7 @@ fn every_greta_file_schedules() {
             .behaviours
             .iter()
             .filter(|b| matches!(b.kind, BehaviourKind::Speech(_)))
-            .map(|b| b.syncs.len() - 2)
+            .map(|b| b.times.len() - 2)
             .sum();
         assert_eq!(scheduled_markers, markers, "{name}: speech markers");
     }

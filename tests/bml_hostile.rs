@@ -19,15 +19,15 @@ fn try_schedule(text: &str) -> Option<Schedule> {
 fn check(s: &Schedule) {
     for b in &s.behaviours {
         assert!(
-            b.syncs.iter().all(|(_, t)| t.is_finite() && *t >= 0.0),
+            b.times.iter().all(|t| t.is_finite() && *t >= 0.0),
             "{:?}",
-            b.syncs
+            b.times
         );
         assert!(
-            b.syncs.windows(2).all(|w| w[0].1 <= w[1].1),
+            b.times.windows(2).all(|w| w[0] <= w[1]),
             "{} out of order: {:?}",
             b.id,
-            b.syncs
+            b.times
         );
     }
     let progress: Vec<_> = s

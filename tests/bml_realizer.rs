@@ -275,8 +275,8 @@ fn a_custom_timing_model_sets_default_durations_and_garbage_is_sanitised() {
     let h = s.behaviour("a", "h").unwrap();
     assert_eq!((h.start(), h.end()), (0.0, 6.0));
     let x = s.behaviour("a", "x").unwrap();
-    assert!(x.syncs.iter().all(|(_, t)| t.is_finite()));
-    assert!(x.syncs.windows(2).all(|w| w[0].1 <= w[1].1));
+    assert!(x.times.iter().all(|t| t.is_finite()));
+    assert!(x.times.windows(2).all(|w| w[0] <= w[1]));
 }
 
 #[test]

@@ -117,7 +117,7 @@ fn core_elements_parse_into_typed_behaviours() {
     assert_eq!(s.behaviours.len(), 14);
     for beh in &s.behaviours {
         let kind = &b.behaviours.iter().find(|x| x.id == beh.id).unwrap().kind;
-        let names: Vec<_> = beh.syncs.iter().map(|(n, _)| n.as_str()).collect();
+        let names: Vec<_> = beh.syncs().map(|(n, _)| n).collect();
         if !matches!(kind, BehaviourKind::Speech(_)) {
             assert_eq!(names, kind.sync_names(), "{}", beh.id);
         }
@@ -157,12 +157,12 @@ fn stretching_between_two_fixed_points_keeps_phase_order_and_proportions() {
     let s = run(&bml(r#"<gesture id="g" lexeme="BEAT" start="1" end="5"/>"#));
     let b = &s.behaviours[0];
     assert_eq!((b.start(), b.end()), (1.0, 5.0));
-    assert!(b.syncs.windows(2).all(|w| w[0].1 <= w[1].1));
+    assert!(b.times.windows(2).all(|w| w[0] <= w[1]));
     // An unconstrained gesture takes its Fitts' law duration; stretching scales every phase.
     let free = run(&bml(r#"<gesture id="g" lexeme="BEAT"/>"#));
     let f = &free.behaviours[0];
     let scale = 4.0 / f.end();
-    for ((_, x), (_, y)) in b.syncs.iter().zip(&f.syncs) {
+    for (x, y) in b.times.iter().zip(&f.times) {
         assert!((x - (1.0 + y * scale)).abs() < 1e-9);
     }
 }
@@ -356,7 +356,7 @@ fn feedback_reports_every_sync_point_once_in_time_order() {
         .iter()
         .filter(|f| f.kind == FeedbackKind::SyncPointProgress)
         .collect();
-    let expected: usize = s.behaviours.iter().map(|b| b.syncs.len()).sum();
+    let expected: usize = s.behaviours.iter().map(|b| b.times.len()).sum();
     assert_eq!(progress.len(), expected);
     let mut ids: Vec<_> = progress.iter().map(|f| f.id.clone()).collect();
     ids.sort();

@@ -17,8 +17,8 @@ fuzz_target!(|data: &[u8]| {
     };
     let s = schedule(&doc, &DefaultTiming, &ScheduleConfig::default());
     for b in &s.behaviours {
-        assert!(b.syncs.iter().all(|(_, t)| t.is_finite() && *t >= 0.0));
-        assert!(b.syncs.windows(2).all(|w| w[0].1 <= w[1].1));
+        assert!(b.times.iter().all(|t| t.is_finite() && *t >= 0.0));
+        assert!(b.times.windows(2).all(|w| w[0] <= w[1]));
     }
     // The same blocks streamed into a realizer at staggered times, one interrupted.
     let mut r = Realizer::new(DefaultTiming, ScheduleConfig::default());

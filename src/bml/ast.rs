@@ -144,19 +144,10 @@ pub struct Behaviour {
 }
 
 impl Behaviour {
-    /// The sync points of this behaviour in their required order; speech markers sit
-    /// between `start` and `end`.
+    /// The sync points of this behaviour in their required order (see
+    /// [`BehaviourKind::sync_points`]).
     pub fn sync_points(&self) -> impl Iterator<Item = &str> + '_ {
-        let names = self.kind.sync_names();
-        let markers: &[SpeechMarker] = match &self.kind {
-            BehaviourKind::Speech(s) => &s.markers,
-            _ => &[],
-        };
-        names[..1]
-            .iter()
-            .copied()
-            .chain(markers.iter().map(|m| m.id.as_str()))
-            .chain(names[1..].iter().copied())
+        self.kind.sync_points()
     }
 
     /// Index of a sync point by name, in [`Behaviour::sync_points`] order.
@@ -285,7 +276,7 @@ impl BehaviourKind {
     }
 
     /// The standard sync points of this kind in order (speech markers come on top, see
-    /// [`Behaviour::sync_points`]).
+    /// [`BehaviourKind::sync_points`]).
     pub fn sync_names(&self) -> &'static [&'static str] {
         match self {
             BehaviourKind::Gesture(_)
@@ -302,6 +293,35 @@ impl BehaviourKind {
             | BehaviourKind::FaceShift(_)
             | BehaviourKind::Speech(_)
             | BehaviourKind::Wait => SHIFT_SYNCS,
+        }
+    }
+
+    /// The speech markers of this behaviour (none for other kinds).
+    pub(super) fn markers(&self) -> &[SpeechMarker] {
+        match self {
+            BehaviourKind::Speech(s) => &s.markers,
+            _ => &[],
+        }
+    }
+
+    /// The sync points of this kind in their required order: the standard ones, with
+    /// speech markers between `start` and `end`.
+    pub fn sync_points(&self) -> impl Iterator<Item = &str> + '_ {
+        let names = self.sync_names();
+        names[..1]
+            .iter()
+            .copied()
+            .chain(self.markers().iter().map(|m| m.id.as_str()))
+            .chain(names[1..].iter().copied())
+    }
+
+    /// The name of sync point `index` in [`BehaviourKind::sync_points`] order.
+    pub fn sync_point(&self, index: usize) -> Option<&str> {
+        let (names, markers) = (self.sync_names(), self.markers());
+        match index {
+            0 => Some(names[0]),
+            i if i <= markers.len() => Some(&markers[i - 1].id),
+            i => names.get(i - markers.len()).copied(),
         }
     }
 

@@ -91,10 +91,7 @@ impl Problem<'_> {
 
 /// How many speech markers `b` has (they sit between its `start` and `end`).
 fn markers(b: &Behaviour) -> usize {
-    match &b.kind {
-        BehaviourKind::Speech(s) => s.markers.len(),
-        _ => 0,
-    }
+    b.kind.markers().len()
 }
 
 /// Finds sync points by behaviour id and sync name, with sorted indices built once per

@@ -51,7 +51,8 @@ impl LiveBlock {
             Event::End => Feedback::block_progress(&b.id, "end", time, b.start),
             Event::Sync { behaviour, sync } => {
                 let beh = &self.behaviours[behaviour];
-                Feedback::sync_point(&b.id, &beh.id, &beh.syncs[sync].0, time, b.start)
+                let name = beh.kind.sync_point(sync).unwrap_or_default();
+                Feedback::sync_point(&b.id, &beh.id, name, time, b.start)
             }
         };
         fb.for_character(b.character.as_deref())
@@ -166,11 +167,7 @@ impl<T: TimingModel> Realizer<T> {
                     expressivity: b.expressivity,
                     intensity: b.intensity,
                     reference: b.reference.clone(),
-                    syncs: b
-                        .sync_points()
-                        .zip(times)
-                        .map(|(n, &t)| (n.to_string(), start + t))
-                        .collect(),
+                    times: times.iter().map(|t| start + t).collect(),
                     interrupted_at: None,
                     pos: b.pos,
                 });
@@ -193,14 +190,14 @@ impl<T: TimingModel> Realizer<T> {
             interrupted_at: None,
         };
         let mut events =
-            Vec::with_capacity(2 + behaviours.iter().map(|b| b.syncs.len()).sum::<usize>());
+            Vec::with_capacity(2 + behaviours.iter().map(|b| b.times.len()).sum::<usize>());
         if !failed {
             feedback.push(Feedback::prediction(&block.id, start, end).for_character(character));
             events.push((start, Event::Start));
             for (bi, b) in behaviours.iter().enumerate() {
-                events.extend(b.syncs.iter().enumerate().map(|(si, s)| {
+                events.extend(b.times.iter().enumerate().map(|(si, &t)| {
                     (
-                        s.1,
+                        t,
                         Event::Sync {
                             behaviour: bi,
                             sync: si,

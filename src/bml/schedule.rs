@@ -76,8 +76,9 @@ pub struct ScheduledBehaviour {
     pub intensity: f32,
     /// Greta lexicon reference (`category=lexeme`).
     pub reference: Option<String>,
-    /// Sync point names (speech markers by id) and global times, in sync order.
-    pub syncs: Vec<(String, f64)>,
+    /// Global times of the sync points, in [`BehaviourKind::sync_points`] order (the names
+    /// come from the kind: a closed set per kind, and speech markers by id).
+    pub times: Vec<f64>,
     /// When its block was interrupted: from then on it retracts to rest.
     pub interrupted_at: Option<f64>,
     /// Where the behaviour was written, for warnings about it further down the pipeline
@@ -86,28 +87,33 @@ pub struct ScheduledBehaviour {
 }
 
 impl ScheduledBehaviour {
+    /// Sync point names and global times, in sync order.
+    pub fn syncs(&self) -> impl Iterator<Item = (&str, f64)> + '_ {
+        self.kind.sync_points().zip(self.times.iter().copied())
+    }
+
     /// The global time of a sync point.
     pub fn sync(&self, name: &str) -> Option<f64> {
-        self.syncs.iter().find(|(n, _)| n == name).map(|&(_, t)| t)
+        self.syncs().find(|&(n, _)| n == name).map(|(_, t)| t)
     }
 
     pub fn start(&self) -> f64 {
-        self.syncs.first().map_or(0.0, |s| s.1)
+        self.times.first().copied().unwrap_or(0.0)
     }
 
     pub fn end(&self) -> f64 {
-        self.syncs.last().map_or(0.0, |s| s.1)
+        self.times.last().copied().unwrap_or(0.0)
     }
 }
 
 /// Sync points as a JSON object in sync order.
-struct Syncs<'a>(&'a [(String, f64)]);
+struct Syncs<'a>(&'a ScheduledBehaviour);
 
 impl Serialize for Syncs<'_> {
     fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
-        let mut m = s.serialize_map(Some(self.0.len()))?;
-        for (name, t) in self.0 {
-            m.serialize_entry(name, t)?;
+        let mut m = s.serialize_map(Some(self.0.times.len()))?;
+        for (name, t) in self.0.syncs() {
+            m.serialize_entry(name, &t)?;
         }
         m.end()
     }
@@ -123,7 +129,7 @@ impl Serialize for ScheduledBehaviour {
             Some(l) => st.serialize_field("lexeme", l)?,
             None => st.skip_field("lexeme")?,
         }
-        st.serialize_field("syncs", &Syncs(&self.syncs))?;
+        st.serialize_field("syncs", &Syncs(self))?;
         if self.expressivity.is_neutral() {
             st.skip_field("expressivity")?;
         } else {

@@ -18,7 +18,7 @@ pub fn run(input: &str, json: bool) -> Result<()> {
         );
     }
     for b in &schedule.behaviours {
-        let syncs: Vec<String> = b.syncs.iter().map(|(n, t)| format!("{n}={t:.3}")).collect();
+        let syncs: Vec<String> = b.syncs().map(|(n, t)| format!("{n}={t:.3}")).collect();
         println!(
             "  {}:{} {} {}",
             b.block,

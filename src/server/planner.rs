@@ -72,8 +72,8 @@ pub fn run(assets: Assets, jobs: Receiver<Job>, done: SyncSender<Built>) {
 /// The behaviours on the clip's clock (global time minus `epoch`).
 fn shifted(mut behaviours: Vec<ScheduledBehaviour>, epoch: f64) -> Vec<ScheduledBehaviour> {
     for b in &mut behaviours {
-        for sync in &mut b.syncs {
-            sync.1 -= epoch;
+        for t in &mut b.times {
+            *t -= epoch;
         }
     }
     behaviours
