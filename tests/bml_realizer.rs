@@ -149,10 +149,7 @@ fn replace_interrupts_running_and_pending_blocks() {
         .collect();
     assert_eq!(
         stopped,
-        [
-            ("a", vec!["g".to_string()]),
-            ("later", vec!["h".to_string()])
-        ]
+        [("a", vec!["g".into()]), ("later", vec!["h".into()])]
     );
     play(&mut r, 1.0, 6.0, &mut out);
     check_stream(&out);
@@ -181,7 +178,7 @@ fn interrupt_by_id() {
     let i = r.interrupt("a", 0.5).unwrap();
     assert_eq!(
         (i.at, i.behaviours.as_slice()),
-        (0.5, ["h".to_string()].as_slice())
+        (0.5, ["h".into()].as_slice())
     );
     assert!(
         r.interrupt("a", 0.6).is_none(),
@@ -286,7 +283,7 @@ fn live_blocks_are_bounded() {
     let mut last = None;
     for i in 0..=gestus::bml::limits::MAX_LIVE_BLOCKS {
         let mut b = wait.clone();
-        b.id = format!("b{i}");
+        b.id = format!("b{i}").into();
         last = Some(r.submit(&b, 0.0));
     }
     // Nothing has finished playing, so the one past the limit is refused.

@@ -42,7 +42,7 @@ fn python_client_submits_the_demo_and_receives_feedback_and_frames() {
     let _ = server.kill();
     let _ = server.wait();
     let demo = std::fs::read_to_string(format!("{root}/data/bml/demo.xml")).unwrap();
-    let blocks: Vec<String> = gestus::bml::parse(&demo, "demo")
+    let blocks: Vec<gestus::bml::Id> = gestus::bml::parse(&demo, "demo")
         .unwrap()
         .blocks
         .into_iter()

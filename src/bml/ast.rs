@@ -2,7 +2,7 @@
 
 use super::feedback::Feedback;
 use super::time::TimeRef;
-use super::SourcePos;
+use super::{Id, SourcePos};
 
 /// Declares an enum of BML attribute values with its textual form (matched without case,
 /// since dialects differ in case).
@@ -104,9 +104,9 @@ impl Document {
 /// One `<bml>` block.
 #[derive(Clone, Debug)]
 pub struct Block {
-    pub id: String,
+    pub id: Id,
     /// `characterId` (BML 1.0) or `character` (Greta): the agent this block drives.
-    pub character: Option<String>,
+    pub character: Option<Id>,
     pub composition: Composition,
     pub dialect: Dialect,
     pub behaviours: Vec<Behaviour>,
@@ -122,14 +122,14 @@ pub struct Block {
 /// when it was required, and drop behaviours that refer to it).
 #[derive(Clone, Debug)]
 pub struct Dropped {
-    pub id: String,
+    pub id: Id,
     pub required: bool,
 }
 
 /// One behaviour with its timing as written.
 #[derive(Clone, Debug)]
 pub struct Behaviour {
-    pub id: String,
+    pub id: Id,
     pub kind: BehaviourKind,
     /// Inside `<required>`: if it cannot be scheduled, the block fails.
     pub required: bool,
@@ -137,7 +137,7 @@ pub struct Behaviour {
     /// Greta `<intensity>` (1 when absent).
     pub intensity: f32,
     /// Greta `<reference>` (`category=lexeme`): the lexicon key the planner looked up.
-    pub reference: Option<String>,
+    pub reference: Option<Id>,
     /// Sync-point attributes (`start="..."`, `stroke="beh:sync+0.2"`), in source order.
     pub syncs: Vec<SyncSpec>,
     pub pos: SourcePos,
@@ -159,7 +159,7 @@ impl Behaviour {
 /// A sync-point attribute: `sync` is at `time`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SyncSpec {
-    pub sync: String,
+    pub sync: Id,
     pub time: TimeRef,
     pub pos: SourcePos,
 }
@@ -176,7 +176,7 @@ pub enum ConstraintKind {
 #[derive(Clone, Debug)]
 pub struct Constraint {
     /// `block:constraintId` style id for warnings (the `<constraint id>`, or a generated one).
-    pub id: String,
+    pub id: Id,
     pub kind: ConstraintKind,
     /// The `ref` of before/after (`None` for synchronize).
     pub reference: Option<TimeRef>,
@@ -213,14 +213,14 @@ pub enum BehaviourKind {
     Pointing(PointingSpec),
     Head(HeadSpec),
     HeadDirectionShift {
-        target: Option<String>,
+        target: Option<Id>,
     },
     Gaze(GazeSpec),
     GazeShift(GazeSpec),
     Posture(PostureSpec),
     PostureShift(PostureSpec),
     Locomotion {
-        target: String,
+        target: Id,
         manner: Option<String>,
     },
     FaceLexeme(FaceSpec),
@@ -352,23 +352,23 @@ impl BehaviourKind {
 
 #[derive(Clone, Debug, PartialEq)]
 pub struct GestureSpec {
-    pub lexeme: String,
+    pub lexeme: Id,
     /// `None`: the lexicon's default hands.
     pub mode: Option<HandMode>,
     pub repetition: u32,
-    pub target: Option<String>,
+    pub target: Option<Id>,
 }
 
 #[derive(Clone, Debug, PartialEq)]
 pub struct PointingSpec {
-    pub target: String,
+    pub target: Id,
     pub mode: Option<HandMode>,
 }
 
 #[derive(Clone, Debug, PartialEq)]
 pub struct HeadSpec {
     /// NOD, SHAKE, TILT … or a lexicon name (Greta `Down_Aside_Right`).
-    pub lexeme: String,
+    pub lexeme: Id,
     /// Scale of the movement, 0..=1 (default 0.5 as in BML 1.0).
     pub amount: f32,
     pub repetition: u32,
@@ -376,7 +376,7 @@ pub struct HeadSpec {
 
 #[derive(Clone, Debug, PartialEq)]
 pub struct GazeSpec {
-    pub target: Option<String>,
+    pub target: Option<Id>,
     pub influence: Option<GazeInfluence>,
     /// Degrees away from the target (BML 1.0 unit).
     pub offset_angle: f32,
@@ -392,13 +392,13 @@ pub struct PostureSpec {
 
 #[derive(Clone, Debug, PartialEq)]
 pub struct FaceSpec {
-    pub lexeme: String,
+    pub lexeme: Id,
     pub amount: f32,
 }
 
 #[derive(Clone, Debug, PartialEq)]
 pub struct TorsoSpec {
-    pub lexeme: String,
+    pub lexeme: Id,
 }
 
 /// Speech: plain text with marker positions (BML `<sync id>`, Greta `<tm id>`, SSML `<mark name>`).
@@ -410,7 +410,7 @@ pub struct SpeechSpec {
 
 #[derive(Clone, Debug, PartialEq)]
 pub struct SpeechMarker {
-    pub id: String,
+    pub id: Id,
     /// Byte offset of the marker in [`SpeechSpec::text`].
     pub offset: usize,
     /// Explicit time from speech start (`<sync time>` / `<tm time>`): wins over the estimate.

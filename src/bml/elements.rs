@@ -7,6 +7,7 @@ use super::feedback::WarningType;
 use super::limits::MAX_SPEECH_MARKERS;
 use super::parse::BlockCtx;
 use super::time::{canonical_sync_name, parse_seconds, TimeRef};
+use super::Id;
 use roxmltree::Node;
 use std::collections::BTreeSet;
 
@@ -61,7 +62,7 @@ pub(super) fn read_behaviour(
         return None;
     };
     let id = match id {
-        Some(id) => id.to_string(),
+        Some(id) => Id::from(id),
         // BML 1.0 requires an id; Greta's planner leaves it out of some gazes.
         None if r.cx.dialect != Dialect::Bml1 => {
             let id = format!("{name}{}", r.cx.behaviour_count() + 1);
@@ -71,7 +72,7 @@ pub(super) fn read_behaviour(
                 format!("<{name}> without id, named '{id}'"),
                 at,
             );
-            id
+            id.into()
         }
         None => {
             r.cx.warn(
@@ -148,9 +149,9 @@ impl Reader<'_, '_> {
     }
 
     /// A required attribute; its absence means the behaviour cannot be created.
-    fn required(&mut self, attrs: &mut Attrs, names: &[&str], node: Node) -> String {
+    fn required(&mut self, attrs: &mut Attrs, names: &[&str], node: Node) -> Id {
         if let Some((v, _)) = names.iter().find_map(|n| attrs.take(n)) {
-            return v.to_string();
+            return v.into();
         }
         self.ok = false;
         let text = format!(
@@ -159,7 +160,7 @@ impl Reader<'_, '_> {
             names[0]
         );
         self.warn(WarningType::CannotCreateBehavior, text, node.range().start);
-        String::new()
+        Id::default()
     }
 
     /// An enumerated attribute; an unknown value is warned about and ignored.
@@ -231,7 +232,7 @@ impl Reader<'_, '_> {
 
     fn gaze(&mut self, attrs: &mut Attrs) -> GazeSpec {
         GazeSpec {
-            target: attrs.take("target").map(|(v, _)| v.to_string()),
+            target: attrs.take("target").map(|(v, _)| v.into()),
             influence: self.enumerated(attrs, "influence", GazeInfluence::from_bml),
             offset_angle: self.number(attrs, "offsetAngle", 0.0, -360.0, 360.0),
             offset_direction: self.enumerated(attrs, "offsetDirection", OffsetDirection::from_bml),
@@ -254,7 +255,7 @@ impl Reader<'_, '_> {
                 lexeme: self.required(attrs, lexeme_names, node),
                 mode: self.enumerated(attrs, "mode", HandMode::from_bml),
                 repetition: self.repetition(attrs, &["repetition", "repeats"]),
-                target: attrs.take("target").map(|(v, _)| v.to_string()),
+                target: attrs.take("target").map(|(v, _)| v.into()),
             }),
             "pointing" => BehaviourKind::Pointing(PointingSpec {
                 target: self.required(attrs, &["target"], node),
@@ -266,7 +267,7 @@ impl Reader<'_, '_> {
                 repetition: self.repetition(attrs, &["repetition", "repeats"]),
             }),
             "headDirectionShift" => BehaviourKind::HeadDirectionShift {
-                target: attrs.take("target").map(|(v, _)| v.to_string()),
+                target: attrs.take("target").map(|(v, _)| v.into()),
             },
             "gaze" => BehaviourKind::Gaze(self.gaze(attrs)),
             "gazeShift" => BehaviourKind::GazeShift(self.gaze(attrs)),
@@ -301,7 +302,7 @@ impl Reader<'_, '_> {
                     .children()
                     .find(|c| c.tag_name().name() == "lexeme")
                     .and_then(|c| c.attribute("lexeme"))
-                    .map(str::to_string);
+                    .map(Id::from);
                 let lexeme = match lexeme {
                     Some(l) => l,
                     None => self.required(attrs, &["lexeme"], node),
@@ -436,7 +437,7 @@ impl Reader<'_, '_> {
         };
         ids.insert(id);
         spec.markers.push(SpeechMarker {
-            id: id.to_string(),
+            id: id.into(),
             offset: spec.text.len(),
             time,
         });
@@ -453,7 +454,7 @@ impl Reader<'_, '_> {
             *used = true;
             match TimeRef::parse(a.value()) {
                 Ok(time) => b.syncs.push(SyncSpec {
-                    sync: sync.to_string(),
+                    sync: sync.into(),
                     time,
                     pos: (self.cx.pos)(a.range().start),
                 }),
@@ -498,7 +499,7 @@ impl Reader<'_, '_> {
             let text = c.text().unwrap_or("").trim();
             let at = c.range().start;
             if name == "reference" {
-                b.reference = Some(text.to_string());
+                b.reference = Some(text.into());
             } else if name == "intensity" {
                 b.intensity = self.checked_number(text, name, 1.0, 0.0, 10.0, at);
             } else if let Some((_, field)) = dialect::EXPRESSIVITY_FIELDS

@@ -1,7 +1,7 @@
 //! Feedback the realizer reports: warnings, block and sync-point progress, predictions;
 //! as JSON objects (`interface.md`) and as BML 1.0 feedback XML.
 
-use super::SourcePos;
+use super::{Id, SourcePos};
 use serde::Serialize;
 use std::fmt::Write;
 
@@ -54,7 +54,7 @@ pub struct Feedback {
     #[serde(rename = "type", skip_serializing_if = "Option::is_none")]
     pub warning: Option<WarningType>,
     /// `bml1`, `bml1:start`, `bml1:beh1`, `bml1:beh1:stroke`.
-    pub id: String,
+    pub id: Id,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub text: Option<String>,
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -73,11 +73,11 @@ pub struct Feedback {
     #[serde(skip_serializing_if = "Option::is_none")]
     pub end: Option<f64>,
     #[serde(rename = "characterId", skip_serializing_if = "Option::is_none")]
-    pub character: Option<String>,
+    pub character: Option<Id>,
 }
 
 impl Feedback {
-    fn new(kind: FeedbackKind, id: String) -> Feedback {
+    fn new(kind: FeedbackKind, id: Id) -> Feedback {
         Feedback {
             kind,
             warning: None,
@@ -96,7 +96,7 @@ impl Feedback {
     /// A warning about `id` (`block` or `block:behaviour`) at a source position.
     pub fn warning(
         ty: WarningType,
-        id: impl Into<String>,
+        id: impl Into<Id>,
         text: impl Into<String>,
         pos: SourcePos,
     ) -> Feedback {
@@ -111,8 +111,8 @@ impl Feedback {
 
     /// `block:start` or `block:end` passed at global `time`.
     ///
-    /// Ids are joined by hand: this runs for every sync point played, and `format!` costs
-    /// several times more.
+    /// Ids are joined by hand into an inline [`Id`]: this runs for every sync point
+    /// played, and `format!` into a heap string costs several times more.
     pub fn block_progress(block: &str, sync: &str, time: f64, block_start: f64) -> Feedback {
         Feedback {
             time: Some(time),
@@ -144,20 +144,20 @@ impl Feedback {
         Feedback {
             start: Some(start),
             end: Some(end),
-            ..Feedback::new(FeedbackKind::Prediction, block.to_string())
+            ..Feedback::new(FeedbackKind::Prediction, block.into())
         }
     }
 
     /// Sets the agent this feedback concerns.
     pub fn for_character(mut self, character: Option<&str>) -> Feedback {
-        self.character = character.map(str::to_string);
+        self.character = character.map(Id::from);
         self
     }
 }
 
 /// `a:b:c`.
-fn colon_join(parts: &[&str]) -> String {
-    let mut id = String::with_capacity(parts.iter().map(|p| p.len() + 1).sum());
+fn colon_join(parts: &[&str]) -> Id {
+    let mut id = Id::with_capacity(parts.iter().map(|p| p.len() + 1).sum());
     for (i, p) in parts.iter().enumerate() {
         if i > 0 {
             id.push(':');

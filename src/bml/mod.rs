@@ -44,6 +44,11 @@ pub use timing::{fitts_movement_time, DefaultTiming, PhaseDurations, TimingModel
 
 use std::fmt;
 
+/// An identifier or short name from BML (block, behaviour, sync point, lexeme, character):
+/// kept inline up to 24 bytes, so copying ids into schedules and feedback, which happens
+/// for every sync point played, allocates nothing.
+pub type Id = compact_str::CompactString;
+
 /// A 1-based line and column in the source text.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, PartialOrd, Ord, serde::Serialize)]
 pub struct SourcePos {

@@ -10,7 +10,9 @@ use super::limits::{
     MAX_NESTING_DEPTH, MAX_XML_NODES,
 };
 use super::time::TimeRef;
+use super::Id;
 use super::{BmlError, SourcePos};
+use compact_str::format_compact;
 use roxmltree::{Node, ParsingOptions};
 use std::collections::BTreeSet;
 
@@ -215,10 +217,10 @@ fn read_document(doc: &roxmltree::Document, shift: u32) -> Result<Document, Read
                 ));
                 continue;
             }
-            Some(id) => id.to_string(),
+            Some(id) => Id::from(id),
             // BML 1.0 requires the id; Greta's planner sometimes leaves it out.
             None if dialect != Dialect::Bml1 => {
-                let id = format!("bml{}", index + 1);
+                let id = format_compact!("bml{}", index + 1);
                 out.warnings.push(Feedback::warning(
                     WarningType::ParsingFailure,
                     id.clone(),
@@ -266,20 +268,20 @@ fn check_depth<'a, 'i>(doc: &'a roxmltree::Document<'i>) -> Result<(), Node<'a, 
 
 /// State while reading one block: its id and dialect, and the warnings so far.
 pub(super) struct BlockCtx<'p> {
-    pub id: String,
+    pub id: Id,
     pub dialect: Dialect,
     pub block_ns: Option<&'p str>,
     pub warnings: Vec<Feedback>,
     pub pos: &'p dyn Fn(usize) -> SourcePos,
     /// Behaviour ids used so far in this block (ordered: no hashing for a few dozen ids).
-    ids: BTreeSet<String>,
+    ids: BTreeSet<Id>,
 }
 
 impl BlockCtx<'_> {
     /// Warns about `sub` (a behaviour id, or `None` for the block itself).
     pub fn warn(&mut self, ty: WarningType, sub: Option<&str>, text: impl Into<String>, at: usize) {
         let id = match sub {
-            Some(s) => format!("{}:{s}", self.id),
+            Some(s) => format_compact!("{}:{s}", self.id),
             None => self.id.clone(),
         };
         self.warnings
@@ -331,7 +333,7 @@ impl BlockCtx<'_> {
             match (a.namespace(), a.name()) {
                 (None, "id") => {}
                 (None, "characterId") | (None, "character") => {
-                    block.character = Some(a.value().to_string())
+                    block.character = Some(a.value().into())
                 }
                 (None, "composition") => match dialect::composition(a.value()) {
                     Some(c) => block.composition = c,
@@ -429,8 +431,8 @@ impl BlockCtx<'_> {
                 return;
             }
             let id = match &base {
-                Some(b) => format!("{b}.{}", i + 1),
-                None => format!("constraint{}", block.constraints.len() + 1),
+                Some(b) => format_compact!("{b}.{}", i + 1),
+                None => format_compact!("constraint{}", block.constraints.len() + 1),
             };
             let reference = match child.attribute_node("ref") {
                 Some(a) => match TimeRef::parse(a.value()) {
@@ -490,12 +492,12 @@ impl BlockCtx<'_> {
 }
 
 /// `None` if `id` is free, else the first of `id#2`, `id#3`… that is.
-fn unique_id(id: &str, taken: &BTreeSet<String>) -> Option<String> {
+fn unique_id(id: &str, taken: &BTreeSet<Id>) -> Option<Id> {
     if !taken.contains(id) {
         return None;
     }
     (2..)
-        .map(|n| format!("{id}#{n}"))
+        .map(|n| format_compact!("{id}#{n}"))
         .find(|c| !taken.contains(c))
 }
 

@@ -8,6 +8,7 @@ use super::limits::MAX_LIVE_BLOCKS;
 use super::schedule::{BlockStatus, Schedule, ScheduleConfig, ScheduledBehaviour, ScheduledBlock};
 use super::solve::{solve_block, Solution};
 use super::timing::TimingModel;
+use super::Id;
 
 /// What submitting a block did.
 #[derive(Clone, Debug, PartialEq)]
@@ -22,9 +23,9 @@ pub struct Submitted {
 /// A block stopped at `at`: the behaviours that were playing or pending must retract to rest.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Interruption {
-    pub block: String,
+    pub block: Id,
     pub at: f64,
-    pub behaviours: Vec<String>,
+    pub behaviours: Vec<Id>,
 }
 
 /// A progress event of one block.
@@ -137,7 +138,7 @@ impl<T: TimingModel> Realizer<T> {
             Composition::Append => self.character_end(character).max(now),
             Composition::Replace => {
                 if solution.failed.is_none() {
-                    let running: Vec<String> = self
+                    let running: Vec<Id> = self
                         .blocks
                         .iter()
                         .filter(|b| {
@@ -275,7 +276,7 @@ impl<T: TimingModel> Realizer<T> {
             live.cursor = 0;
         }
         Some(Interruption {
-            block: id.to_string(),
+            block: id.into(),
             at: now,
             behaviours: stopped,
         })

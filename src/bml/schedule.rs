@@ -5,7 +5,7 @@ use super::ast::{BehaviourKind, Document, Expressivity};
 use super::feedback::Feedback;
 use super::realizer::Realizer;
 use super::timing::TimingModel;
-use super::SourcePos;
+use super::{Id, SourcePos};
 use serde::ser::{SerializeMap, SerializeStruct};
 use serde::{Serialize, Serializer};
 
@@ -54,12 +54,12 @@ pub enum BlockStatus {
 /// A block placed on the global timeline.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct ScheduledBlock {
-    pub id: String,
+    pub id: Id,
     pub start: f64,
     pub end: f64,
     pub status: BlockStatus,
     #[serde(rename = "characterId", skip_serializing_if = "Option::is_none")]
-    pub character: Option<String>,
+    pub character: Option<Id>,
     /// When it was interrupted (its behaviours retract to rest from then on).
     #[serde(rename = "interrupted", skip_serializing_if = "Option::is_none")]
     pub interrupted_at: Option<f64>,
@@ -68,14 +68,14 @@ pub struct ScheduledBlock {
 /// A behaviour with its sync points at global times, in order.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ScheduledBehaviour {
-    pub block: String,
-    pub id: String,
+    pub block: Id,
+    pub id: Id,
     pub kind: BehaviourKind,
     pub expressivity: Expressivity,
     /// Greta `<intensity>` (1 when absent).
     pub intensity: f32,
     /// Greta lexicon reference (`category=lexeme`).
-    pub reference: Option<String>,
+    pub reference: Option<Id>,
     /// Global times of the sync points, in [`BehaviourKind::sync_points`] order (the names
     /// come from the kind: a closed set per kind, and speech markers by id).
     pub times: Vec<f64>,

@@ -1,6 +1,7 @@
 //! Time values of BML attributes: a number of seconds or `behaviour:sync±offset`.
 
 use super::limits::MAX_TIME;
+use super::Id;
 
 /// A time as written: absolute seconds from block start, or relative to another sync point.
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
@@ -12,8 +13,8 @@ pub enum TimeRef {
 /// `behaviour:sync` plus `offset` seconds.
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct SyncRef {
-    pub behaviour: String,
-    pub sync: String,
+    pub behaviour: Id,
+    pub sync: Id,
     pub offset: f64,
 }
 
@@ -62,8 +63,8 @@ impl TimeRef {
             return Err(format!("{t:?}: expected behaviour:sync±offset"));
         }
         Ok(TimeRef::Sync(SyncRef {
-            behaviour: behaviour.to_string(),
-            sync: canonical_sync_name(sync).to_string(),
+            behaviour: behaviour.into(),
+            sync: canonical_sync_name(sync).into(),
             offset,
         }))
     }

@@ -9,7 +9,7 @@
 use std::sync::mpsc::{Receiver, SyncSender};
 use std::sync::Arc;
 
-use crate::bml::{Feedback, ScheduledBehaviour, WarningType};
+use crate::bml::{Feedback, Id, ScheduledBehaviour, WarningType};
 use crate::engine::{AgentId, Clip};
 use crate::pose::Pose;
 use crate::realize::{Assets, Planner};
@@ -24,7 +24,7 @@ pub struct Job {
     /// The agent's pose at the epoch.
     pub current: Pose,
     /// Blocks planned for the first time: their planning warnings are reported (once).
-    pub fresh: Vec<String>,
+    pub fresh: Vec<Id>,
 }
 
 /// A built clip (its time 0 is the job's epoch), or `None` if planning gave

@@ -20,7 +20,7 @@ use super::connection::{ClientId, Outbox, Outgoing};
 use super::planner::{Built, Job};
 use super::protocol::{self, FeedbackFormat, FrameFormat, FrameHeader, Request};
 use super::ServerConfig;
-use crate::bml::{self, Feedback, Realizer, ScheduleConfig, SourcePos};
+use crate::bml::{self, Feedback, Id, Realizer, ScheduleConfig, SourcePos};
 use crate::engine::{AgentId, Clip, Ease, Engine};
 use crate::export::bap;
 use crate::pose::Pose;
@@ -79,7 +79,7 @@ struct Character {
     /// A clip is being built.
     building: bool,
     /// Blocks scheduled since the last planning job.
-    fresh: Vec<String>,
+    fresh: Vec<Id>,
     /// Clients that receive this character's feedback.
     audience: Vec<ClientId>,
     subscribers: Vec<(ClientId, FrameFormat)>,
@@ -281,9 +281,10 @@ impl Stage {
         }
         for mut block in doc.blocks {
             let name = character
-                .clone()
+                .as_deref()
+                .map(Id::from)
                 .or_else(|| block.character.clone())
-                .unwrap_or_else(|| DEFAULT_CHARACTER.to_owned());
+                .unwrap_or_else(|| DEFAULT_CHARACTER.into());
             let Some(c) = self.character(client, &name) else {
                 continue;
             };
