@@ -155,16 +155,21 @@ impl Feedback {
     }
 }
 
-/// `a:b:c`.
+/// `a:b:c`, joined on the stack when it fits (ids of sync points nearly always do).
 fn colon_join(parts: &[&str]) -> Id {
-    let mut id = Id::with_capacity(parts.iter().map(|p| p.len() + 1).sum());
+    let mut buf = [0u8; 64];
+    let mut len = 0;
     for (i, p) in parts.iter().enumerate() {
-        if i > 0 {
-            id.push(':');
-        }
-        id.push_str(p);
+        let sep = usize::from(i > 0);
+        let Some(slot) = buf.get_mut(len..len + sep + p.len()) else {
+            return Id::from(parts.join(":"));
+        };
+        slot[..sep].fill(b':');
+        slot[sep..].copy_from_slice(p.as_bytes());
+        len += sep + p.len();
     }
-    id
+    // Valid UTF-8: whole `str`s joined by ASCII colons.
+    Id::from_utf8(&buf[..len]).unwrap_or_default()
 }
 
 const BML_NS: &str = "http://www.bml-initiative.org/bml/bml-1.0";
@@ -250,6 +255,15 @@ pub fn feedback_xml(fb: &Feedback) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn ids_join_with_colons_at_any_length() {
+        assert_eq!(colon_join(&["bml1", "g1", "stroke"]), "bml1:g1:stroke");
+        assert_eq!(colon_join(&["b", ""]), "b:");
+        let long = "x".repeat(70);
+        assert_eq!(colon_join(&["bml1", &long]), format!("bml1:{long}"));
+        assert_eq!(colon_join(&["é", "ü"]), "é:ü");
+    }
 
     #[test]
     fn json_omits_absent_fields_and_names_the_warning_type() {

@@ -299,7 +299,13 @@ impl<T: TimingModel> Realizer<T> {
                 b.cursor += 1;
             }
         }
-        out[first..].sort_by(|a, b| a.time.unwrap_or(0.0).total_cmp(&b.time.unwrap_or(0.0)));
+        let by_time = |a: &Feedback, b: &Feedback| {
+            a.time.unwrap_or(0.0).total_cmp(&b.time.unwrap_or(0.0))
+        };
+        // Each block's events are in order already: only interleaved blocks need sorting.
+        if !out[first..].is_sorted_by(|a, b| by_time(a, b).is_le()) {
+            out[first..].sort_by(by_time);
+        }
     }
 
     /// The schedule of every block still known.
