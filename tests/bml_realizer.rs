@@ -301,3 +301,137 @@ fn live_blocks_are_bounded() {
     assert_eq!(r.submit(&b, 1.0).block.status, gestus::bml::BlockStatus::Ok);
     assert!(r.schedule().blocks.len() <= gestus::bml::limits::MAX_LIVE_BLOCKS);
 }
+
+/// A speech block `a` submitted at 0, with markers m1 and m2 late in its text.
+fn speaking() -> (Realizer<DefaultTiming>, f64) {
+    let mut r = realizer();
+    r.submit(
+        &block(
+            "a",
+            "",
+            r#"<speech id="s1"><text>One two three four <sync id="m1"/> five six seven eight nine ten <sync id="m2"/> eleven.</text></speech>"#,
+        ),
+        0.0,
+    );
+    let m2 = r
+        .schedule()
+        .behaviour("a", "s1")
+        .unwrap()
+        .sync("m2")
+        .unwrap();
+    assert!(m2 > 1.5, "m2 at {m2}");
+    (r, m2)
+}
+
+fn warning_about<'a>(sub: &'a gestus::bml::Submitted, id: &str) -> Option<&'a Feedback> {
+    sub.feedback
+        .iter()
+        .find(|f| f.kind == FeedbackKind::Warning && f.id == id)
+}
+
+#[test]
+fn a_block_syncs_to_a_point_of_a_block_already_playing() {
+    let (mut r, m2) = speaking();
+    let mut out = Vec::new();
+    play(&mut r, 0.0, 1.0, &mut out);
+    let sub = r.submit(
+        &block(
+            "b",
+            "",
+            r#"<gesture id="g" lexeme="BEAT" stroke="a:s1:m2"/>
+               <head id="h" lexeme="NOD" stroke="a:s1:m2+0.25"/>
+               <head id="k" lexeme="NOD" start="b:g:end"/>"#,
+        ),
+        1.0,
+    );
+    assert_eq!(sub.block.start, 1.0);
+    assert!(
+        !sub.feedback.iter().any(|f| f.kind == FeedbackKind::Warning),
+        "{:?}",
+        sub.feedback
+    );
+    let s = r.schedule();
+    let stroke = |id: &str| s.behaviour("b", id).unwrap().sync("stroke").unwrap();
+    assert!(
+        (stroke("g") - m2).abs() < 1e-9,
+        "g stroke {} vs m2 {m2}",
+        stroke("g")
+    );
+    assert!((stroke("h") - (m2 + 0.25)).abs() < 1e-9);
+    // A reference naming its own block is a local one.
+    let g_end = s.behaviour("b", "g").unwrap().end();
+    assert!((s.behaviour("b", "k").unwrap().start() - g_end).abs() < 1e-9);
+    play(&mut r, 1.0, 8.0, &mut out);
+    check_stream(&out);
+    let at = |id: &str| out.iter().find(|f| f.id == id).unwrap().time.unwrap();
+    assert!((at("b:g:stroke") - at("a:s1:m2")).abs() < 1e-9);
+}
+
+#[test]
+fn cross_block_constraints_order_behaviours_after_another_block() {
+    let (mut r, _) = speaking();
+    let end = r.schedule().behaviour("a", "s1").unwrap().end();
+    let sub = r.submit(
+        &block(
+            "b",
+            "",
+            r#"<head id="h" lexeme="NOD"/>
+               <constraint><after ref="a:s1:end+0.5"><sync ref="h:start"/></after></constraint>"#,
+        ),
+        0.5,
+    );
+    assert!(sub.feedback.iter().all(|f| f.kind != FeedbackKind::Warning));
+    let h = r.schedule().behaviour("b", "h").unwrap().start();
+    assert!(h >= end + 0.5 - 1e-9, "h starts {h}, a ends {end}");
+}
+
+#[test]
+fn bad_cross_block_references_drop_only_their_behaviour() {
+    use gestus::bml::WarningType::{ImpossibleToSchedule, NoSuchTarget};
+    let (mut r, m2) = speaking();
+    let late = m2 + 0.5;
+    let sub = r.submit(
+        &block(
+            "b",
+            "",
+            r#"<gesture id="past" lexeme="BEAT" stroke="a:s1:m1"/>
+               <gesture id="noblock" lexeme="BEAT" stroke="zz:s1:m1"/>
+               <gesture id="nobeh" lexeme="BEAT" stroke="a:s9:m1"/>
+               <gesture id="nosync" lexeme="BEAT" stroke="a:s1:m7"/>
+               <head id="ok" lexeme="NOD" start="1"/>"#,
+        ),
+        late,
+    );
+    for (id, ty) in [
+        ("b:past", ImpossibleToSchedule),
+        ("b:noblock", NoSuchTarget),
+        ("b:nobeh", NoSuchTarget),
+        ("b:nosync", NoSuchTarget),
+    ] {
+        let w = warning_about(&sub, id).unwrap_or_else(|| panic!("no warning for {id}"));
+        assert_eq!(w.warning, Some(ty), "{w:?}");
+    }
+    let s = r.schedule();
+    assert!(s.behaviour("b", "past").is_none() && s.behaviour("b", "nosync").is_none());
+    assert!((s.behaviour("b", "ok").unwrap().start() - (late + 1.0)).abs() < 1e-9);
+}
+
+#[test]
+fn a_point_an_interruption_cancelled_cannot_be_synced_to() {
+    let (mut r, m2) = speaking();
+    r.interrupt("a", 0.5).unwrap();
+    let sub = r.submit(
+        &block(
+            "b",
+            "",
+            r#"<gesture id="g" lexeme="BEAT" stroke="a:s1:m2"/>"#,
+        ),
+        0.6,
+    );
+    let w = warning_about(&sub, "b:g").expect("warning");
+    assert_eq!(
+        w.warning,
+        Some(gestus::bml::WarningType::ImpossibleToSchedule)
+    );
+    assert!(m2 > 0.6 && r.schedule().behaviour("b", "g").is_none());
+}

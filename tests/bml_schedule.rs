@@ -442,3 +442,21 @@ fn scheduled_behaviours_carry_where_they_were_written_but_json_does_not() {
         assert!(b.get("pos").is_none() && b.get("line").is_none(), "{b}");
     }
 }
+
+#[test]
+fn later_blocks_of_a_document_may_sync_to_the_end_of_earlier_ones() {
+    let s = run(&format!(
+        r#"<bml {NS} id="one"><head id="h" lexeme="NOD" start="0" end="1"/></bml>
+           <bml {NS} id="two">
+             <head id="k" lexeme="SHAKE" start="one:h:end+0.4"/>
+             <head id="early" lexeme="NOD" start="one:h:start"/>
+           </bml>"#
+    ));
+    let two = s.block("two").unwrap();
+    assert!((two.start - 1.0).abs() < 1e-9);
+    assert!((s.behaviour("two", "k").unwrap().start() - 1.4).abs() < 1e-9);
+    // one:h:start passed before block two began.
+    assert!(s.behaviour("two", "early").is_none());
+    let w = warnings(&s, WarningType::ImpossibleToSchedule);
+    assert!(w.iter().any(|f| f.id == "two:early"), "{w:?}");
+}

@@ -452,7 +452,7 @@ impl Reader<'_, '_> {
                 continue;
             }
             *used = true;
-            match TimeRef::parse(a.value()) {
+            match TimeRef::parse(a.value()).map(|t| t.within(&self.cx.id)) {
                 Ok(time) => b.syncs.push(SyncSpec {
                     sync: sync.into(),
                     time,

@@ -15,6 +15,8 @@
 //! Times in a block are solved by `solve` (equalities with a weighted union-find,
 //! propagation of default durations, inequalities tightened on demand); a behaviour that
 //! cannot be met is dropped with a warning, a failed `<required>` fails its block.
+//! A reference to another block (`bml1:s1:m3`) is looked up among the blocks the realizer
+//! has scheduled and enters the solve as a fixed time.
 
 mod ast;
 mod dialect;

@@ -435,7 +435,7 @@ impl BlockCtx<'_> {
                 None => format_compact!("constraint{}", block.constraints.len() + 1),
             };
             let reference = match child.attribute_node("ref") {
-                Some(a) => match TimeRef::parse(a.value()) {
+                Some(a) => match TimeRef::parse(a.value()).map(|t| t.within(&self.id)) {
                     Ok(t) => Some(t),
                     Err(e) => {
                         self.warn(
@@ -461,15 +461,17 @@ impl BlockCtx<'_> {
             let mut syncs = Vec::new();
             for s in child.children().filter(Node::is_element) {
                 match (s.tag_name().name(), s.attribute_node("ref")) {
-                    ("sync", Some(a)) => match TimeRef::parse(a.value()) {
-                        Ok(t) => syncs.push((t, (self.pos)(a.range().start))),
-                        Err(e) => self.warn(
-                            WarningType::ParsingFailure,
-                            Some(&id),
-                            format!("sync ref: {e}; ignored"),
-                            a.range().start,
-                        ),
-                    },
+                    ("sync", Some(a)) => {
+                        match TimeRef::parse(a.value()).map(|t| t.within(&self.id)) {
+                            Ok(t) => syncs.push((t, (self.pos)(a.range().start))),
+                            Err(e) => self.warn(
+                                WarningType::ParsingFailure,
+                                Some(&id),
+                                format!("sync ref: {e}; ignored"),
+                                a.range().start,
+                            ),
+                        }
+                    }
                     ("sync", None) => self.warn(
                         WarningType::ParsingFailure,
                         Some(&id),

@@ -6,9 +6,13 @@ use super::feedback::{Feedback, WarningType};
 use super::limits::MAX_TIME;
 use super::solve::{EPS, ZERO};
 use super::speech::speech_timeline;
-use super::time::TimeRef;
+use super::time::{SyncRef, TimeRef};
 use super::timing::TimingModel;
 use super::SourcePos;
+
+/// The block-relative time of a sync point of another, already scheduled block
+/// (`block:behaviour:sync`, offset not included), or why it cannot be used.
+pub(super) type OtherBlocks<'a> = &'a dyn Fn(&SyncRef) -> Result<f64, (WarningType, String)>;
 
 /// `t(a) = t(b) + delta`, stated by `owner`.
 #[derive(Clone, Copy, Debug)]
@@ -98,6 +102,7 @@ fn markers(b: &Behaviour) -> usize {
 /// block (references are looked up many times; a long speech has hundreds of markers).
 struct Points<'b> {
     block: &'b Block,
+    other: OtherBlocks<'b>,
     /// `(id, behaviour)`, sorted.
     ids: Vec<(&'b str, usize)>,
     /// `(behaviour, marker id, index among its sync points)`, sorted.
@@ -105,7 +110,7 @@ struct Points<'b> {
 }
 
 impl<'b> Points<'b> {
-    fn new(block: &'b Block) -> Self {
+    fn new(block: &'b Block, other: OtherBlocks<'b>) -> Self {
         let mut ids: Vec<(&str, usize)> = block
             .behaviours
             .iter()
@@ -127,6 +132,7 @@ impl<'b> Points<'b> {
         markers.sort_unstable();
         Points {
             block,
+            other,
             ids,
             markers,
         }
@@ -161,6 +167,20 @@ impl<'b> Points<'b> {
             // Negative start times clamp to block start (pipeline.md §1), before solving, so
             // that what refers to them stays consistent.
             TimeRef::Absolute(v) => Ok((ZERO, v.max(0.0))),
+            // Another block's point is a fixed time, which must not have passed.
+            TimeRef::Sync(r @ SyncRef { block: Some(b), .. }) => {
+                let t = (self.other)(r)? + r.offset;
+                if t < -EPS {
+                    return Err((
+                        WarningType::ImpossibleToSchedule,
+                        format!(
+                            "'{b}:{}:{}' is {:.3} s before this block starts",
+                            r.behaviour, r.sync, -t
+                        ),
+                    ));
+                }
+                Ok((ZERO, t))
+            }
             TimeRef::Sync(r) => {
                 match self
                     .ids
@@ -194,6 +214,7 @@ pub(super) fn problem<'b>(
     block: &'b Block,
     timing: &dyn TimingModel,
     words_per_minute: f64,
+    other: OtherBlocks<'b>,
     warnings: &mut Vec<Feedback>,
 ) -> Problem<'b> {
     let n = block.behaviours.len();
@@ -214,7 +235,7 @@ pub(super) fn problem<'b>(
     };
     p.owner_of.push(usize::MAX);
     p.phases.push(0.0);
-    let index = Points::new(block);
+    let index = Points::new(block, other);
     for (bi, b) in block.behaviours.iter().enumerate() {
         p.first.push(p.owner_of.len());
         let count = b.kind.sync_names().len() + markers(b);

@@ -7,6 +7,7 @@ use super::feedback::{Feedback, WarningType};
 use super::limits::MAX_LIVE_BLOCKS;
 use super::schedule::{BlockStatus, Schedule, ScheduleConfig, ScheduledBehaviour, ScheduledBlock};
 use super::solve::{solve_block, Solution};
+use super::time::SyncRef;
 use super::timing::TimingModel;
 use super::Id;
 
@@ -99,6 +100,37 @@ impl<T: TimingModel> Realizer<T> {
             .fold(f64::NEG_INFINITY, f64::max)
     }
 
+    /// The global time of sync point `block:behaviour:sync` (`r` without its offset) of a
+    /// block scheduled earlier, for any character.
+    fn sync_time(&self, r: &SyncRef) -> Result<f64, (WarningType, String)> {
+        let id = r.block.as_deref().unwrap_or_default();
+        let Some(live) = self.blocks.iter().rev().find(|b| b.scheduled.id == id) else {
+            return Err((
+                WarningType::NoSuchTarget,
+                format!("no scheduled block '{id}'"),
+            ));
+        };
+        let Some(b) = live.behaviours.iter().find(|b| b.id == r.behaviour) else {
+            return Err((
+                WarningType::NoSuchTarget,
+                format!("block '{id}' has no scheduled behaviour '{}'", r.behaviour),
+            ));
+        };
+        let Some(t) = b.sync(&r.sync) else {
+            return Err((
+                WarningType::NoSuchTarget,
+                format!("'{id}:{}' has no sync point '{}'", r.behaviour, r.sync),
+            ));
+        };
+        match b.interrupted_at {
+            Some(at) if at < t => Err((
+                WarningType::ImpossibleToSchedule,
+                format!("'{id}:{}' was interrupted before '{}'", r.behaviour, r.sync),
+            )),
+            _ => Ok(t),
+        }
+    }
+
     /// Schedules `block`, arriving at global time `now`. Only this block is solved; what
     /// already plays keeps its times, except what a REPLACE interrupts.
     pub fn submit(&mut self, block: &Block, now: f64) -> Submitted {
@@ -127,30 +159,26 @@ impl<T: TimingModel> Realizer<T> {
         } else {
             None
         };
+        let start = match block.composition {
+            Composition::Merge | Composition::Replace => now,
+            Composition::Append => self.character_end(character).max(now),
+        };
+        let other = |r: &SyncRef| self.sync_time(r).map(|t| t - start);
         let mut solution = match rejected {
-            None => solve_block(block, &self.timing, self.cfg.words_per_minute()),
+            None => solve_block(block, &self.timing, self.cfg.words_per_minute(), &other),
             Some(_) => Solution::failed(block, "rejected"),
         };
         feedback.append(&mut solution.warnings);
         let mut interrupted = Vec::new();
-        let start = match block.composition {
-            Composition::Merge => now,
-            Composition::Append => self.character_end(character).max(now),
-            Composition::Replace => {
-                if solution.failed.is_none() {
-                    let running: Vec<Id> = self
-                        .blocks
-                        .iter()
-                        .filter(|b| {
-                            b.scheduled.character.as_deref() == character && b.scheduled.end > now
-                        })
-                        .map(|b| b.scheduled.id.clone())
-                        .collect();
-                    interrupted.extend(running.iter().filter_map(|id| self.interrupt(id, now)));
-                }
-                now
-            }
-        };
+        if block.composition == Composition::Replace && solution.failed.is_none() {
+            let running: Vec<Id> = self
+                .blocks
+                .iter()
+                .filter(|b| b.scheduled.character.as_deref() == character && b.scheduled.end > now)
+                .map(|b| b.scheduled.id.clone())
+                .collect();
+            interrupted.extend(running.iter().filter_map(|id| self.interrupt(id, now)));
+        }
         let failed = solution.failed.is_some();
         if let Some((ty, text)) = rejected {
             feedback.push(Feedback::warning(ty, block.id.clone(), text, block.pos));
@@ -299,9 +327,8 @@ impl<T: TimingModel> Realizer<T> {
                 b.cursor += 1;
             }
         }
-        let by_time = |a: &Feedback, b: &Feedback| {
-            a.time.unwrap_or(0.0).total_cmp(&b.time.unwrap_or(0.0))
-        };
+        let by_time =
+            |a: &Feedback, b: &Feedback| a.time.unwrap_or(0.0).total_cmp(&b.time.unwrap_or(0.0));
         // Each block's events are in order already: only interleaved blocks need sorting.
         if !out[first..].is_sorted_by(|a, b| by_time(a, b).is_le()) {
             out[first..].sort_by(by_time);

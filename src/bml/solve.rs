@@ -17,7 +17,7 @@
 
 use super::ast::Block;
 use super::feedback::{Feedback, WarningType};
-use super::problem::{problem, Edge, Owner, Problem};
+use super::problem::{problem, Edge, OtherBlocks, Owner, Problem};
 use super::propagate::{Propagation, Workspace};
 use super::timing::TimingModel;
 
@@ -154,9 +154,10 @@ pub(super) fn solve_block(
     block: &Block,
     timing: &dyn TimingModel,
     words_per_minute: f64,
+    other: OtherBlocks,
 ) -> Solution {
     let mut warnings = Vec::new();
-    let p = problem(block, timing, words_per_minute, &mut warnings);
+    let p = problem(block, timing, words_per_minute, other, &mut warnings);
     let mut s = Solver {
         p: &p,
         active: vec![true; block.behaviours.len()],
