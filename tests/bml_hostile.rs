@@ -166,7 +166,11 @@ fn time_value(n: usize) -> impl Strategy<Value = String> {
     prop_oneof![
         (0.0f64..10.0).prop_map(|t| format!("{t:.2}")),
         (-5.0f64..5.0).prop_map(|t| format!("{t:.2}")),
-        (0..n + 1, syncs, -3.0f64..3.0).prop_map(|(b, s, o)| format!("b{b}:{s}{o:+.2}")),
+        // A reference may name its own block.
+        (0..n + 1, syncs, -3.0f64..3.0, any::<bool>()).prop_map(|(b, s, o, own)| {
+            let block = if own { "bml1:" } else { "" };
+            format!("{block}b{b}:{s}{o:+.2}")
+        }),
         prop::sample::select(vec!["NaN", "inf", "", "x:y:z", "1e400", "b0:"])
             .prop_map(str::to_string),
     ]
