@@ -22,7 +22,10 @@ fn without_a_budget_every_agent_gets_full_quality_deterministically() {
     for _ in 0..120 {
         let ra = a.frame(1.0 / 30.0);
         let rb = b.frame(1.0 / 30.0);
-        assert_eq!((ra.engine.held, ra.deferred, ra.degraded_agents), (0, 0, 0));
+        assert_eq!(
+            (ra.engine.held(), ra.deferred, ra.degraded_agents),
+            (0, 0, 0)
+        );
         assert_eq!(ra.arrivals, rb.arrivals);
         planned += ra.arrivals;
         // A generous budget changes nothing: the same poses to the bit.

@@ -3,7 +3,7 @@
 use std::sync::Arc;
 
 use gestus::engine::scalar::ScalarAgent;
-use gestus::engine::{Clip, Ease, Engine};
+use gestus::engine::{Clip, Ease, Engine, Rate, Work};
 use gestus::pose::Pose;
 use gestus::skeleton::Skeleton;
 use glam::{EulerRot, Quat};
@@ -114,16 +114,16 @@ fn reduced_update_rate_holds_then_catches_up_exactly() {
         full.add_agent(Arc::clone(&clip));
         lod.add_agent(Arc::clone(&clip));
     }
-    lod.set_interval(1, 3);
+    lod.set_rate(1, Rate::Hold(3));
     let wrist = skel.joint("r_wrist").unwrap();
     let mut updates = 0;
     for _ in 0..90 {
         let before = lod.world_position(9, wrist);
         let f = full.step(1.0 / 60.0);
         let l = lod.step(1.0 / 60.0);
-        assert_eq!(f.updated, 2);
+        assert_eq!(f.sampled(), 2);
         assert!(l.max_held <= 2, "held {} frames", l.max_held);
-        if l.updated == 2 {
+        if l.sampled() == 2 {
             updates += 1;
             // Agent 9 lives in pack 1: after an update it is where full rate is.
             assert!((lod.time(9) - full.time(9)).abs() < 1e-4);
@@ -133,7 +133,7 @@ fn reduced_update_rate_holds_then_catches_up_exactly() {
                     < 1e-4
             );
         } else {
-            assert_eq!(l.held, 1);
+            assert_eq!(l.held(), 1);
             assert_eq!(
                 lod.world_position(9, wrist),
                 before,
@@ -147,7 +147,151 @@ fn reduced_update_rate_holds_then_catches_up_exactly() {
                 < 1e-6
         );
     }
-    assert_eq!(updates, 30);
+    // Pack 1 (phase 1) samples at once, then at every frame f with (f + 1) % 3 == 0.
+    assert_eq!(updates, 31);
+}
+
+/// Angle between two rotations, radians: that of `a⁻¹·b`, in f64 and by `atan2`, which
+/// (unlike `acos` of the dot product) resolves tiny angles.
+fn angle(a: Quat, b: Quat) -> f32 {
+    let r = a.as_dquat().conjugate() * b.as_dquat();
+    (2.0 * r.xyz().length().atan2(r.w.abs())) as f32
+}
+
+#[test]
+fn interpolated_packs_move_continuously_between_full_quality_samples() {
+    let skel = Arc::new(Skeleton::default_body());
+    let mut full = Engine::new(Arc::clone(&skel));
+    let mut lod = Engine::new(Arc::clone(&skel));
+    for i in 0..14 {
+        let clip = Arc::new(random_clip(&skel, 8, 500 + i));
+        full.add_agent(Arc::clone(&clip));
+        lod.add_agent(clip);
+    }
+    // Pack 1 goes through interpolation, full rate and a hold, and back; pack 0 stays.
+    let schedule = [
+        (0, Rate::Interpolate(4)),
+        (50, Rate::Full),
+        (70, Rate::Hold(3)),
+        (90, Rate::Interpolate(2)),
+        (120, Rate::Interpolate(5)),
+    ];
+    let (n, frames, dt) = (skel.len(), 180, 1.0 / 60.0);
+    let lanes = 8..14;
+    // Local rotations of pack 1's agents per frame, and what pack 1 did.
+    let (mut f_rot, mut l_rot, mut work) = (Vec::new(), Vec::new(), Vec::new());
+    for frame in 0..frames {
+        if let Some(&(_, rate)) = schedule.iter().find(|(f, _)| *f == frame) {
+            lod.set_rate(1, rate);
+        }
+        full.step(dt);
+        let s = lod.step(dt);
+        // Pack 0 samples every frame, so what else happened was pack 1.
+        let w = [Work::SampleAhead, Work::Blend, Work::Hold]
+            .into_iter()
+            .find(|&w| s.packs[w as usize] == 1)
+            .unwrap_or(Work::Sample);
+        work.push(w);
+        for a in 0..8 {
+            for j in 0..n {
+                // Full rate is untouched by another pack's level, to the bit.
+                assert_eq!(lod.world_position(a, j), full.world_position(a, j));
+            }
+        }
+        for a in lanes.clone() {
+            for j in 0..n {
+                let p = lod.world_position(a, j);
+                assert!(p.is_finite() && lod.local_rotation(a, j).is_finite());
+                if j > 0 {
+                    let len = p.distance(lod.world_position(a, skel.parents[j] as usize));
+                    assert!((len - skel.offsets[j].length()).abs() < 1e-5, "bone {j}");
+                }
+                f_rot.push(full.local_rotation(a, j));
+                l_rot.push(lod.local_rotation(a, j));
+            }
+        }
+    }
+    let per_frame = lanes.len() * n;
+    let at = |rot: &[Quat], frame: usize, k: usize| rot[frame * per_frame + k];
+    let samples: Vec<usize> = (0..frames)
+        .filter(|&f| work[f] != Work::Blend && work[f] != Work::Hold)
+        .collect();
+    assert!(work.contains(&Work::Blend) && work.contains(&Work::Hold));
+    let (mut worst_off, mut blended) = (0.0f32, 0);
+    for span in samples.windows(2) {
+        let (a, b) = (span[0], span[1]);
+        for k in 0..per_frame {
+            // At a sample the pose is full quality's (an interpolating pack's pose was
+            // sampled ahead for exactly this frame).
+            let d = angle(at(&l_rot, b, k), at(&f_rot, b, k));
+            assert!(d < 1e-4, "frame {b}: {d} rad off");
+            if work[a + 1] != Work::Blend {
+                continue;
+            }
+            // Between samples the pose lies on the arc between full quality's poses at
+            // the ends, so it is never further from full quality's pose than full
+            // quality moves over the span; and it moves in steps no larger than full
+            // quality's largest step there (5% for nlerp's uneven spacing).
+            let steps: Vec<f32> = (a + 1..=b)
+                .map(|f| angle(at(&f_rot, f, k), at(&f_rot, f - 1, k)))
+                .collect();
+            let path: f32 = steps.iter().sum();
+            let largest = steps.iter().copied().fold(0.0, f32::max);
+            for f in a + 1..b {
+                let off = angle(at(&l_rot, f, k), at(&f_rot, f, k));
+                worst_off = worst_off.max(off);
+                assert!(off <= path + 1e-4, "frame {f}: {off} rad off, path {path}");
+                let step = angle(at(&l_rot, f, k), at(&l_rot, f - 1, k));
+                assert!(
+                    step <= 1.05 * largest + 1e-4,
+                    "frame {f}: step {step} rad, full quality at most {largest}"
+                );
+                blended += 1;
+            }
+        }
+    }
+    assert!(
+        blended > 10_000 && worst_off > 0.0,
+        "{blended} blended poses"
+    );
+}
+
+#[test]
+fn seeking_one_agent_of_a_blending_pack_leaves_the_others_blending() {
+    let skel = Arc::new(Skeleton::default_body());
+    let clips: Vec<Arc<Clip>> = (0..8)
+        .map(|i| Arc::new(random_clip(&skel, 6, 900 + i)))
+        .collect();
+    let (mut a, mut b) = (
+        Engine::new(Arc::clone(&skel)),
+        Engine::new(Arc::clone(&skel)),
+    );
+    for c in &clips {
+        a.add_agent(Arc::clone(c));
+        b.add_agent(Arc::clone(c));
+    }
+    a.set_rate(0, Rate::Interpolate(4));
+    b.set_rate(0, Rate::Interpolate(4));
+    for frame in 0..40 {
+        if frame == 13 {
+            // Mid-blend (pack 0 samples at frames 0, 4, 8, 12, 16, …).
+            b.set_clip(3, Arc::clone(&clips[0]));
+        }
+        a.step(1.0 / 60.0);
+        let s = b.step(1.0 / 60.0);
+        for lane in (0..8).filter(|&l| l != 3) {
+            for j in 0..skel.len() {
+                assert_eq!(a.world_position(lane, j), b.world_position(lane, j));
+            }
+        }
+        if (13..16).contains(&frame) {
+            // The restarted agent holds its new start pose until the pack samples.
+            assert_eq!(s.packs[Work::Blend as usize], 1);
+            for (j, q) in clips[0].posture(0).iter().enumerate() {
+                assert!(angle(b.local_rotation(3, j), *q) < 1e-3);
+            }
+        }
+    }
 }
 
 #[test]

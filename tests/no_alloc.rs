@@ -2,7 +2,7 @@
 
 use std::sync::Arc;
 
-use gestus::engine::{Clip, Ease, Engine};
+use gestus::engine::{Clip, Ease, Engine, Rate};
 use gestus::pose::Pose;
 use gestus::skeleton::Skeleton;
 
@@ -31,6 +31,11 @@ fn engine_steps_do_not_allocate() {
     for _ in 0..37 {
         engine.add_agent(Arc::clone(&clip));
     }
+    // Every kind of pack work, timed: full rate, interpolating and holding packs.
+    engine.set_timed(true);
+    engine.set_rate(1, Rate::Interpolate(4));
+    engine.set_rate(2, Rate::Hold(4));
+    engine.set_rate(3, Rate::Interpolate(2));
     // Warm up: the rayon pool starts (`play` also sizes every worker's FK scratch).
     engine.play(10, 1.0 / 60.0, |_| {});
     let mut counts = Vec::with_capacity(200);

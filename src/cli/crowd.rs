@@ -114,7 +114,7 @@ pub fn run(args: &CrowdArgs) -> Result<()> {
             degraded += r.degraded_agents;
             arrivals += r.arrivals;
             max_held = max_held.max(r.engine.max_held);
-            updated += r.engine.updated;
+            updated += r.engine.posed();
             migrated += r.engine.migrated;
             if f % every == 0 {
                 invalid += crowd.invalid_poses();

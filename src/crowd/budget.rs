@@ -1,17 +1,26 @@
 //! Fixed per-frame time budgets: measure, smooth, predict, and degrade the least
 //! significant packs first when a frame would overrun; restore them when there is room.
 //!
-//! Costs are exponential moving averages of measured seconds: per pack update (the
-//! sample + FK pass), per planned block arrival, and the rest of the frame. The
-//! prediction for the next frame is `rest + Σ_packs pack_cost / interval`. Level changes
-//! are throttled per pack (`min_frames_per_level`) so quality does not flicker.
+//! Costs are exponential moving averages of measured seconds: the thread time of one
+//! pack's frame for each kind of engine work (sample, sample ahead, blend, hold: timed
+//! per pack, so a held pack's small cost is not charged to the sampled ones), the
+//! output copy per posed pack, the sample + FK pass's overhead beyond its packs' work,
+//! each planned block arrival, and the rest of the frame. The prediction for the next
+//! frame is `rest + overhead + Σ_packs cost(level)`, where a level's cost is its work per
+//! frame averaged over its interval, divided by the worker threads, plus its output.
+//! Level changes are throttled per pack (`min_frames_per_level`) so quality does not
+//! flicker.
 
 use std::path::Path;
 
 use serde::Deserialize;
 
+use super::FrameReport;
 use crate::diag::{from_ron, InputError};
-use crate::engine::Engine;
+use crate::engine::{Engine, Rate, Work};
+
+/// The most levels a ladder may have.
+const MAX_LEVELS: usize = 16;
 
 /// Crowd settings (`data/config/crowd.ron` documents each field).
 #[derive(Debug, Clone, PartialEq, Deserialize)]
@@ -20,7 +29,7 @@ pub struct CrowdConfig {
     pub budget_ms: Option<f32>,
     pub planning_share: f32,
     pub path_keys_per_second: f32,
-    pub intervals: Vec<u32>,
+    pub levels: Vec<Rate>,
     pub max_hold_frames: u32,
     pub min_frames_per_level: u32,
     pub restore_headroom: f32,
@@ -35,6 +44,19 @@ impl Default for CrowdConfig {
         )
         .expect("the built-in crowd config is valid (checked by tests)")
     }
+}
+
+/// Whether `levels` is a ladder: full rate first, then interpolating rates, then holding
+/// ones, each kind at increasing intervals above 1.
+fn is_ladder(levels: &[Rate]) -> bool {
+    let rank = |r: &Rate| match *r {
+        Rate::Full => (0, 1),
+        Rate::Interpolate(n) => (1, n),
+        Rate::Hold(n) => (2, n),
+    };
+    levels.first() == Some(&Rate::Full)
+        && levels[1..].iter().all(|r| r.interval() > 1)
+        && levels.windows(2).all(|w| rank(&w[0]) < rank(&w[1]))
 }
 
 impl CrowdConfig {
@@ -64,13 +86,17 @@ impl CrowdConfig {
                 "path_keys_per_second must lie in (0, 200]",
             );
         }
-        if c.intervals.first() != Some(&1) || c.intervals.windows(2).any(|w| w[1] <= w[0]) {
-            return bad("intervals", "intervals must start at 1 and increase");
-        }
-        if c.intervals.iter().any(|&i| i > c.max_hold_frames + 1) {
+        if !is_ladder(&c.levels) || c.levels.len() > MAX_LEVELS {
             return bad(
-                "intervals",
-                "an interval above max_hold_frames + 1 would hold packs too long",
+                "levels",
+                "levels must start at Full, then Interpolate(n) and Hold(n) at increasing n > 1 (16 levels at most)",
+            );
+        }
+        let holds_too_long = |r: &Rate| matches!(*r, Rate::Hold(n) if n > c.max_hold_frames + 1);
+        if c.levels.iter().any(holds_too_long) {
+            return bad(
+                "levels",
+                "a Hold(n) above max_hold_frames + 1 would hold packs too long",
             );
         }
         if !(c.restore_headroom.is_finite() && (0.1..=1.0).contains(&c.restore_headroom)) {
@@ -101,13 +127,20 @@ impl Ema {
 #[derive(Debug, Clone)]
 pub struct Budget {
     cfg: CrowdConfig,
-    /// Level per pack (index into `cfg.intervals`).
+    /// Level per pack (index into `cfg.levels`).
     level: Vec<u8>,
     /// Frame of each pack's last level change (None: never changed).
     changed: Vec<Option<u32>>,
     /// Packs from least to most significant.
     order: Vec<usize>,
-    pack_cost: Ema,
+    /// Thread seconds of one pack's frame, per [`Work`].
+    work_cost: [Ema; 4],
+    /// Seconds of the output pass per posed pack.
+    output_cost: Ema,
+    /// Seconds of the sample + FK pass beyond its packs' work spread over the threads.
+    pass_overhead: Ema,
+    /// Worker threads of the last frame.
+    threads: f64,
     arrival_cost: Ema,
     rest_cost: Ema,
 }
@@ -122,7 +155,10 @@ impl Budget {
             changed: vec![None; significance.len()],
             order,
             cfg,
-            pack_cost: Ema::default(),
+            work_cost: [Ema::default(); 4],
+            output_cost: Ema::default(),
+            pass_overhead: Ema::default(),
+            threads: 1.0,
             arrival_cost: Ema::default(),
             rest_cost: Ema::default(),
         }
@@ -142,22 +178,27 @@ impl Budget {
         self.cfg.budget_ms.map(|b| f64::from(b) / 1e3)
     }
 
-    /// Records a frame: the sample+FK pass took `pass_s` for `updated` packs, planning
-    /// took `plan_s` for `arrivals` blocks, and everything else `rest_s`.
-    pub fn observe(
-        &mut self,
-        pass_s: f64,
-        updated: usize,
-        plan_s: f64,
-        arrivals: usize,
-        rest_s: f64,
-    ) {
+    /// Records a frame: its passes' times and engine work (timed per pack) in `r`, run
+    /// on `threads` worker threads, and `rest_s` for everything outside the passes and
+    /// planning.
+    pub fn observe(&mut self, r: &FrameReport, threads: usize, rest_s: f64) {
         let w = f64::from(self.cfg.smoothing);
-        if updated > 0 {
-            self.pack_cost.add(pass_s / updated as f64, w);
+        let e = &r.engine;
+        self.threads = threads.max(1) as f64;
+        for work in Work::ALL {
+            let (n, ns) = (e.packs[work as usize], e.busy_ns[work as usize]);
+            if n > 0 {
+                self.work_cost[work as usize].add(ns as f64 * 1e-9 / n as f64, w);
+            }
         }
-        if arrivals > 0 {
-            self.arrival_cost.add(plan_s / arrivals as f64, w);
+        let busy_s = e.busy_ns.iter().sum::<u64>() as f64 * 1e-9;
+        self.pass_overhead
+            .add((r.pass_s[2] - busy_s / self.threads).max(0.0), w);
+        if e.posed() > 0 {
+            self.output_cost.add(r.pass_s[3] / e.posed() as f64, w);
+        }
+        if r.arrivals > 0 {
+            self.arrival_cost.add(r.pass_s[1] / r.arrivals as f64, w);
         }
         self.rest_cost.add(rest_s, w);
     }
@@ -173,14 +214,50 @@ impl Budget {
         }
     }
 
-    /// Predicted seconds of the sample+FK pass and the rest at the current levels.
+    /// Thread seconds of one pack's frame doing `work`. A kind not measured yet costs as
+    /// much as a sample (a hold nothing), so the first guesses are safe.
+    fn work_s(&self, work: Work) -> f64 {
+        let sample = self.work_cost[Work::Sample as usize].get();
+        let default = if work == Work::Hold { 0.0 } else { sample };
+        self.work_cost[work as usize].0.unwrap_or(default)
+    }
+
+    /// Predicted seconds per frame of one pack at `level` (its work averaged over its
+    /// interval, spread over the threads, plus its output copy).
+    fn level_s(&self, level: u8) -> f64 {
+        let rate = self.cfg.levels[usize::from(level)];
+        let n = f64::from(rate.interval());
+        let (work, posed) = match rate {
+            Rate::Full => (self.work_s(Work::Sample), 1.0),
+            Rate::Interpolate(_) => (
+                (self.work_s(Work::SampleAhead) + (n - 1.0) * self.work_s(Work::Blend)) / n,
+                1.0,
+            ),
+            Rate::Hold(_) => (
+                (self.work_s(Work::Sample) + (n - 1.0) * self.work_s(Work::Hold)) / n,
+                1.0 / n,
+            ),
+        };
+        work / self.threads + posed * self.output_cost.get()
+    }
+
+    /// [`Budget::level_s`] of every level.
+    fn level_costs(&self) -> [f64; MAX_LEVELS] {
+        std::array::from_fn(|l| {
+            if l < self.cfg.levels.len() {
+                self.level_s(l as u8)
+            } else {
+                0.0
+            }
+        })
+    }
+
+    /// Predicted seconds of the sample+FK and output passes and the rest at the current
+    /// levels.
     pub fn predicted_s(&self) -> f64 {
-        let per_frame: f64 = self
-            .level
-            .iter()
-            .map(|&l| 1.0 / f64::from(self.cfg.intervals[l as usize]))
-            .sum();
-        self.rest_cost.get() + self.pack_cost.get() * per_frame
+        let cost = self.level_costs();
+        let packs: f64 = self.level.iter().map(|&l| cost[usize::from(l)]).sum();
+        self.rest_cost.get() + self.pass_overhead.get() + packs
     }
 
     /// Adjusts levels for the next frame and applies them to `engine`; returns the
@@ -192,10 +269,10 @@ impl Budget {
         // Planning has its own share (see `arrival_allowance`); the packs and the rest of
         // the frame get what is left.
         let budget = frame_budget * f64::from(1.0 - self.cfg.planning_share);
-        let top = (self.cfg.intervals.len() - 1) as u8;
+        let top = (self.cfg.levels.len() - 1) as u8;
         let mut predicted = self.predicted_s();
-        let cost = self.pack_cost.get();
-        let rate = |l: u8| 1.0 / f64::from(self.cfg.intervals[l as usize]);
+        let cost = self.level_costs();
+        let cost = |l: u8| cost[usize::from(l)];
         let may_change = |p: usize, changed: &[Option<u32>]| {
             changed[p].is_none_or(|c| frame.wrapping_sub(c) >= self.cfg.min_frames_per_level)
         };
@@ -212,7 +289,7 @@ impl Budget {
                     && self.level[p] < top
                     && (self.changed[p] == Some(frame) || may_change(p, &self.changed))
                 {
-                    predicted -= cost * (rate(self.level[p]) - rate(self.level[p] + 1));
+                    predicted -= cost(self.level[p]) - cost(self.level[p] + 1);
                     self.level[p] += 1;
                     self.changed[p] = Some(frame);
                     changes += 1;
@@ -225,7 +302,7 @@ impl Budget {
                 if self.level[p] == 0 || !may_change(p, &self.changed) {
                     continue;
                 }
-                let next = predicted + cost * (rate(self.level[p] - 1) - rate(self.level[p]));
+                let next = predicted + cost(self.level[p] - 1) - cost(self.level[p]);
                 if next > room {
                     break;
                 }
@@ -237,7 +314,7 @@ impl Budget {
         }
         if changes > 0 {
             for (p, &l) in self.level.iter().enumerate() {
-                engine.set_interval(p, self.cfg.intervals[l as usize]);
+                engine.set_rate(p, self.cfg.levels[usize::from(l)]);
             }
         }
         changes
@@ -256,7 +333,7 @@ impl Budget {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::engine::{Clip, Engine};
+    use crate::engine::{Clip, Engine, FrameStats};
     use crate::pose::Pose;
     use crate::skeleton::Skeleton;
     use std::sync::Arc;
@@ -279,6 +356,28 @@ mod tests {
         }
     }
 
+    /// A frame of `packs` per kind of work taking `busy_ms` thread milliseconds per kind,
+    /// on two threads with a sample + FK pass overhead of 0.3 ms, 0.1 ms of output per
+    /// posed pack and 1 ms for the rest.
+    fn observe(b: &mut Budget, packs: [usize; 4], busy_ms: [f64; 4]) {
+        let engine = FrameStats {
+            packs,
+            busy_ns: busy_ms.map(|m| (m * 1e6).round() as u64),
+            ..FrameStats::default()
+        };
+        let pass_ms = busy_ms.iter().sum::<f64>() / 2.0 + 0.3;
+        let r = FrameReport {
+            pass_s: [0.0, 0.0, pass_ms * 1e-3, engine.posed() as f64 * 0.1e-3],
+            engine,
+            ..FrameReport::default()
+        };
+        b.observe(&r, 2, 1e-3);
+    }
+
+    fn levels(b: &Budget) -> Vec<u8> {
+        (0..10).map(|p| b.level(p)).collect()
+    }
+
     #[test]
     fn overruns_degrade_least_significant_first_and_room_restores() {
         let mut e = engine(10);
@@ -296,45 +395,74 @@ mod tests {
             },
             &significance,
         );
-        shared.observe(0.010, 10, 0.0, 0, 0.0);
+        observe(&mut shared, [10, 0, 0, 0], [10.0, 0.0, 0.0, 0.0]);
         assert!(
             shared.adjust(100, &mut engine(10)) > 10,
             "packs drop several levels at once"
         );
         assert!(shared.predicted_s() <= 0.003 + 1e-9);
-        // 10 packs at 1 ms each against a 6 ms budget.
+        // 10 packs sampled at 1 ms of thread time each on 2 threads, plus 0.1 ms output:
+        // 0.6 ms per pack, 7.3 ms with the rest, against a 6 ms budget.
         let mut b = Budget::new(cfg, &significance);
-        b.observe(0.010, 10, 0.0, 0, 0.0);
-        // The least significant packs go down the whole ladder (1 → 1/8 saves 0.875 ms
-        // each) before the next is touched: four of them, then one level of pack 4.
-        assert_eq!(b.adjust(100, &mut e), 13);
-        assert!((b.predicted_s() - 0.006).abs() < 1e-9);
-        let levels: Vec<u8> = (0..10).map(|p| b.level(p)).collect();
-        assert_eq!(levels, [3, 3, 3, 3, 1, 0, 0, 0, 0, 0]);
-        assert_eq!((e.interval(0), e.interval(4), e.interval(9)), (8, 2, 1));
-        // Cheaper packs (0.7 ms): there is room, but changes are throttled at first.
-        b.observe(0.0007 * 6.0, 6, 0.0, 0, 0.0);
+        observe(&mut b, [10, 0, 0, 0], [10.0, 0.0, 0.0, 0.0]);
+        assert!((b.predicted_s() - 7.3e-3).abs() < 1e-9);
+        // Blends are not measured yet, so they are priced as samples and save nothing:
+        // the least significant packs go down the whole ladder (Hold(4) saves 0.45 ms,
+        // Hold(8) 0.075 ms more) before the next is touched.
+        assert_eq!(b.adjust(100, &mut e), 11);
+        assert!((b.predicted_s() - 5.8e-3).abs() < 1e-9);
+        assert_eq!(levels(&b), [4, 4, 3, 0, 0, 0, 0, 0, 0, 0]);
+        assert_eq!(
+            (e.rate(0), e.rate(2), e.rate(9)),
+            (Rate::Hold(8), Rate::Hold(4), Rate::Full)
+        );
+        // Cheaper samples (0.4 ms), holds measured at 0.02 ms: 3.575 ms predicted. There
+        // is room, but changes are throttled at first.
+        observe(&mut b, [7, 0, 0, 3], [2.8, 0.0, 0.0, 0.06]);
+        assert!((b.predicted_s() - 3.575e-3).abs() < 1e-9);
         assert_eq!(b.adjust(102, &mut e), 0);
         // Then the most significant degraded packs come back a level each while the
-        // prediction stays under the headroom (4.2 → 4.55 → 4.64 → 4.73 ms ≤ 4.8 ms).
+        // prediction stays under the headroom (3.575 → 3.865 ms ≤ 4.8 ms).
         assert_eq!(b.adjust(200, &mut e), 3);
-        let levels: Vec<u8> = (0..10).map(|p| b.level(p)).collect();
-        assert_eq!(levels, [3, 3, 2, 2, 0, 0, 0, 0, 0, 0]);
-        assert_eq!(b.degraded_packs(), 4);
+        assert_eq!(levels(&b), [3, 3, 2, 0, 0, 0, 0, 0, 0, 0]);
+        assert!((b.predicted_s() - 3.865e-3).abs() < 1e-9);
+        assert_eq!(b.degraded_packs(), 3);
         // The camera moves: pack 0 now matters most and is restored first.
         let mut moved = significance.clone();
         moved[0] = 100.0;
         b.set_significance(&moved);
-        b.observe(0.0006 * 6.0, 6, 0.0, 0, 0.0);
-        assert_eq!(b.adjust(300, &mut e), 4);
-        assert_eq!(b.level(0), 2);
+        assert_eq!(b.adjust(300, &mut e), 3);
+        assert_eq!(levels(&b), [2, 2, 1, 0, 0, 0, 0, 0, 0, 0]);
+    }
+
+    #[test]
+    fn each_kind_of_work_is_priced_by_its_own_measurement() {
+        let mut b = Budget::new(
+            CrowdConfig {
+                smoothing: 1.0,
+                ..config(Some(8.0))
+            },
+            &[0.0; 10],
+        );
+        // Thread ms per pack: sample 1, sample ahead 1.2, blend 0.5, hold 0.02.
+        observe(&mut b, [4, 2, 2, 2], [4.0, 2.4, 1.0, 0.04]);
+        let ms = |l: u8| b.level_s(l) * 1e3;
+        let close = |a: f64, e: f64| (a - e).abs() < 1e-9;
+        // Per frame: work averaged over the interval / 2 threads + output when posed.
+        assert!(close(ms(0), 1.0 / 2.0 + 0.1));
+        assert!(close(ms(1), (1.2 + 0.5) / 2.0 / 2.0 + 0.1));
+        assert!(close(ms(2), (1.2 + 3.0 * 0.5) / 4.0 / 2.0 + 0.1));
+        assert!(close(ms(4), (1.0 + 7.0 * 0.02) / 8.0 / 2.0 + 0.1 / 8.0));
+        // The frame observed (all packs at full rate in the budget's view) is predicted
+        // from those costs, not from the pass time divided by the sampled packs.
+        assert!(close(b.predicted_s() * 1e3, 1.0 + 0.3 + 10.0 * ms(0)));
     }
 
     #[test]
     fn without_a_budget_nothing_degrades() {
         let mut e = engine(4);
         let mut b = Budget::new(config(None), &[0.0; 4]);
-        b.observe(10.0, 4, 10.0, 3, 10.0);
+        observe(&mut b, [4, 0, 0, 0], [40.0, 0.0, 0.0, 0.0]);
         assert_eq!(b.adjust(1000, &mut e), 0);
         assert_eq!(b.degraded_packs(), 0);
         assert_eq!(b.arrival_allowance(), usize::MAX);
@@ -343,12 +471,17 @@ mod tests {
     #[test]
     fn config_ranges_are_checked() {
         let text = include_str!("../../data/config/crowd.ron");
+        let levels = "levels: [Full, Interpolate(2), Interpolate(4), Hold(4), Hold(8)]";
         for (from, to) in [
-            ("intervals: [1, 2, 4, 8]", "intervals: [2, 4]"),
+            (levels, "levels: [Interpolate(2), Hold(4)]"),
+            (levels, "levels: [Full, Hold(4), Interpolate(8)]"),
+            (levels, "levels: [Full, Hold(4), Hold(2)]"),
+            (levels, "levels: [Full, Interpolate(1)]"),
             ("smoothing: 0.1", "smoothing: 0"),
             ("budget_ms: None", "budget_ms: Some(-1)"),
             ("max_hold_frames: 7", "max_hold_frames: 2"),
         ] {
+            assert!(text.contains(from), "{from}");
             let e = CrowdConfig::from_ron_str(&text.replace(from, to), "c.ron").unwrap_err();
             assert!(e.line > 1, "{from}: {e}");
         }

@@ -10,7 +10,7 @@
 //! Passes 3 and 4 allocate nothing. Passes 1 and 2 build new clips, so they allocate,
 //! but only for arriving blocks. Under a budget ([`Budget`]), arrivals beyond the
 //! planning share wait (most significant agents go first) and the least significant
-//! packs update at lower rates.
+//! packs sample at lower rates, blending between samples, then holding.
 
 mod budget;
 pub mod feed;
@@ -99,6 +99,7 @@ impl Crowd {
         let agents = significance.len();
         let rest = Arc::new(Clip::hold(&Pose::rest(&skel)));
         let mut engine = Engine::new(Arc::clone(&skel));
+        engine.set_timed(cfg.budget_ms.is_some());
         for _ in 0..agents {
             engine.add_agent(Arc::clone(&rest));
         }
@@ -214,14 +215,9 @@ impl Crowd {
         let t4 = Instant::now();
 
         report.pass_s = [t1 - t0, t2 - t1, t3 - t2, t4 - t3].map(|d| d.as_secs_f64());
-        let rest = (t0 - start).as_secs_f64() + report.pass_s[0] + report.pass_s[3];
-        self.budget.observe(
-            report.pass_s[2],
-            report.engine.updated,
-            report.pass_s[1],
-            report.arrivals,
-            rest,
-        );
+        let rest = (t0 - start).as_secs_f64() + report.pass_s[0];
+        self.budget
+            .observe(&report, rayon::current_num_threads(), rest);
         self.budget.adjust(self.frame, &mut self.engine);
         self.frame = self.frame.wrapping_add(1);
         // Agents of degraded packs, plus waiting agents whose pack is at full rate.

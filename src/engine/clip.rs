@@ -2,6 +2,7 @@
 
 use glam::{Quat, Vec3};
 
+use super::lanes::quantize;
 use crate::pose::Pose;
 
 /// How a segment's parameter runs from 0 to 1 (pipeline.md §6.2: easing changes frame
@@ -41,12 +42,14 @@ impl Ease {
 /// A sequence of full-body key postures with their times (seconds from the clip start).
 ///
 /// Rotations are stored key-major (`rotations[k * joints + j]`) so that passing a key
-/// copies one contiguous posture into the hot segment buffers.
+/// copies one contiguous posture into the hot segment buffers, and a second time in the
+/// engine's 16-bit fixed point, so that the copy converts nothing.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Clip {
     joints: usize,
     times: Vec<f32>,
     rotations: Vec<Quat>,
+    fixed: Vec<[i16; 4]>,
     roots: Vec<Vec3>,
     /// Ease of the segment that ends at key k (index 0 unused).
     ease: Vec<Ease>,
@@ -75,6 +78,7 @@ impl Clip {
             joints,
             times: Vec::with_capacity(keys.len()),
             rotations: Vec::with_capacity(keys.len() * joints),
+            fixed: Vec::new(),
             roots: Vec::with_capacity(keys.len()),
             ease: Vec::with_capacity(keys.len()),
         };
@@ -96,6 +100,7 @@ impl Clip {
             clip.roots.push(pose.root);
             clip.ease.push(*ease);
         }
+        clip.fixed = clip.rotations.iter().map(|&q| quantize(q)).collect();
         Ok(clip)
     }
 
@@ -124,6 +129,11 @@ impl Clip {
     /// The rotations of key `k`.
     pub fn posture(&self, k: usize) -> &[Quat] {
         &self.rotations[k * self.joints..(k + 1) * self.joints]
+    }
+
+    /// The rotations of key `k` in the engine's fixed point ([`super::QuatLanes16`]).
+    pub fn posture_fixed(&self, k: usize) -> &[[i16; 4]] {
+        &self.fixed[k * self.joints..(k + 1) * self.joints]
     }
 
     pub fn root(&self, k: usize) -> Vec3 {

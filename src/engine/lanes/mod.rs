@@ -63,6 +63,17 @@ pub struct QuatLanes16 {
 /// Fixed-point scale of [`QuatLanes16`].
 const Q16: f32 = 32767.0;
 
+/// A unit quaternion's components `[x, y, z, w]` in [`QuatLanes16`]'s fixed point.
+pub fn quantize(q: Quat) -> [i16; 4] {
+    // Round half away from zero by hand: `f32::round` is a libm call on the baseline
+    // target.
+    let fix = |v: f32| {
+        let x = v.clamp(-1.0, 1.0) * Q16;
+        (x + 0.5f32.copysign(x)) as i16
+    };
+    [fix(q.x), fix(q.y), fix(q.z), fix(q.w)]
+}
+
 impl QuatLanes16 {
     pub const IDENTITY: QuatLanes16 = QuatLanes16 {
         x: [0; LANES],
@@ -71,18 +82,13 @@ impl QuatLanes16 {
         w: [32767; LANES],
     };
 
-    /// Stores a unit quaternion in `lane`.
-    pub fn set(&mut self, lane: usize, q: Quat) {
-        // Round half away from zero by hand: `f32::round` is a libm call on the baseline
-        // target, and this runs for every joint whenever an agent passes a key.
-        let fix = |v: f32| {
-            let x = v.clamp(-1.0, 1.0) * Q16;
-            (x + 0.5f32.copysign(x)) as i16
-        };
-        self.x[lane] = fix(q.x);
-        self.y[lane] = fix(q.y);
-        self.z[lane] = fix(q.z);
-        self.w[lane] = fix(q.w);
+    /// Stores a [`quantize`]d quaternion in `lane`.
+    #[inline(always)]
+    pub fn set(&mut self, lane: usize, [x, y, z, w]: [i16; 4]) {
+        self.x[lane] = x;
+        self.y[lane] = y;
+        self.z[lane] = z;
+        self.w[lane] = w;
     }
 
     /// The lanes widened to `f32` (not renormalised: slerp normalises its result).
@@ -160,16 +166,31 @@ pub fn slerp(a: &QuatLanes, b: &QuatLanes, t: &Lane, out: &mut QuatLanes) {
         let dot = a.x[i] * b.x[i] + a.y[i] * b.y[i] + a.z[i] * b.z[i] + a.w[i] * b.w[i];
         let sign = 1.0f32.copysign(dot);
         let ct = corrected_t(t[i], dot.abs());
-        let (wa, wb) = (1.0 - ct, ct * sign);
-        let x = a.x[i] * wa + b.x[i] * wb;
-        let y = a.y[i] * wa + b.y[i] * wb;
-        let z = a.z[i] * wa + b.z[i] * wb;
-        let w = a.w[i] * wa + b.w[i] * wb;
-        let inv = 1.0 / (x * x + y * y + z * z + w * w).sqrt();
-        out.x[i] = x * inv;
-        out.y[i] = y * inv;
-        out.z[i] = z * inv;
-        out.w[i] = w * inv;
+        weighted_unit(a, b, i, 1.0 - ct, ct * sign, out);
+    }
+}
+
+/// `out = a·wa + b·wb` in lane `i`, normalised.
+#[inline(always)]
+fn weighted_unit(a: &QuatLanes, b: &QuatLanes, i: usize, wa: f32, wb: f32, out: &mut QuatLanes) {
+    let x = a.x[i] * wa + b.x[i] * wb;
+    let y = a.y[i] * wa + b.y[i] * wb;
+    let z = a.z[i] * wa + b.z[i] * wb;
+    let w = a.w[i] * wa + b.w[i] * wb;
+    let inv = 1.0 / (x * x + y * y + z * z + w * w).sqrt();
+    out.x[i] = x * inv;
+    out.y[i] = y * inv;
+    out.z[i] = z * inv;
+    out.w[i] = w * inv;
+}
+
+/// `out = normalize(a + (±b − a)·t)` per lane, `b` on `a`'s side (shortest arc): a
+/// point on the arc from `a` to `b`, for `t` in [0, 1] (`t = 1` gives `b`).
+#[inline(always)]
+pub fn nlerp(a: &QuatLanes, b: &QuatLanes, t: f32, out: &mut QuatLanes) {
+    for i in 0..LANES {
+        let dot = a.x[i] * b.x[i] + a.y[i] * b.y[i] + a.z[i] * b.z[i] + a.w[i] * b.w[i];
+        weighted_unit(a, b, i, 1.0 - t, t.copysign(dot), out);
     }
 }
 

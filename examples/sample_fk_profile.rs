@@ -1,0 +1,69 @@
+//! A fixed workload for instruction-count profiles of the sample + FK pass (the one
+//! `benches/sample_fk.rs` times): `valgrind --tool=callgrind` on
+//! `sample_fk_profile soa|scalar AGENTS FRAMES`, one thread, demo clip.
+
+use std::sync::Arc;
+
+use gestus::engine::scalar::ScalarAgent;
+use gestus::engine::Engine;
+use gestus::realize::{Assets, Planner};
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let usage = "usage: sample_fk_profile soa|scalar AGENTS FRAMES";
+    let (Some(mode), Some(agents), Some(frames)) = (
+        args.get(1),
+        args.get(2).and_then(|a| a.parse::<usize>().ok()),
+        args.get(3).and_then(|a| a.parse::<usize>().ok()),
+    ) else {
+        eprintln!("{usage}");
+        std::process::exit(2);
+    };
+    let assets = Assets::builtin();
+    let doc = gestus::bml::parse(include_str!("../data/bml/demo.xml"), "demo.xml").unwrap();
+    let clip = Planner::new(&assets)
+        .unwrap()
+        .plan(&doc, &assets)
+        .unwrap()
+        .motion
+        .clip;
+    let skel = Arc::clone(&assets.skeleton);
+    let offset = |i: usize| (i as f32 * 0.37) % clip.duration().max(1.0);
+    let dt = 1.0 / 60.0;
+    match mode.as_str() {
+        "soa" => {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(1)
+                .build()
+                .unwrap();
+            let mut engine = Engine::new(Arc::clone(&skel));
+            for i in 0..agents {
+                let a = engine.add_agent(Arc::clone(&clip));
+                engine.seek(a, offset(i));
+            }
+            pool.install(|| {
+                (0..frames).for_each(|_| {
+                    let _ = engine.step(dt);
+                })
+            });
+            println!("{:?}", engine.world_position(agents - 1, skel.len() - 1));
+        }
+        "scalar" => {
+            let mut all: Vec<ScalarAgent> = (0..agents)
+                .map(|i| {
+                    let mut s = ScalarAgent::new(&skel, Arc::clone(&clip));
+                    s.step(&skel, offset(i));
+                    s
+                })
+                .collect();
+            for _ in 0..frames {
+                all.iter_mut().for_each(|a| a.step(&skel, dt));
+            }
+            println!("{:?}", all[agents - 1].world_pos[skel.len() - 1]);
+        }
+        _ => {
+            eprintln!("{usage}");
+            std::process::exit(2);
+        }
+    }
+}
