@@ -1,16 +1,18 @@
 //! A fixed workload for instruction-count profiles of the sample + FK pass (the one
 //! `benches/sample_fk.rs` times): `valgrind --tool=callgrind` on
-//! `sample_fk_profile soa|scalar AGENTS FRAMES`, one thread, demo clip.
+//! `sample_fk_profile soa|scalar|interpolate-N|hold-N AGENTS FRAMES`, one thread, demo
+//! clip; `interpolate-N` and `hold-N` run every pack at that reduced rate. Subtract a
+//! 1-frame run to leave out the setup.
 
 use std::sync::Arc;
 
 use gestus::engine::scalar::ScalarAgent;
-use gestus::engine::Engine;
+use gestus::engine::{Engine, Rate};
 use gestus::realize::{Assets, Planner};
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
-    let usage = "usage: sample_fk_profile soa|scalar AGENTS FRAMES";
+    let usage = "usage: sample_fk_profile soa|scalar|interpolate-N|hold-N AGENTS FRAMES";
     let (Some(mode), Some(agents), Some(frames)) = (
         args.get(1),
         args.get(2).and_then(|a| a.parse::<usize>().ok()),
@@ -30,25 +32,14 @@ fn main() {
     let skel = Arc::clone(&assets.skeleton);
     let offset = |i: usize| (i as f32 * 0.37) % clip.duration().max(1.0);
     let dt = 1.0 / 60.0;
-    match mode.as_str() {
-        "soa" => {
-            let pool = rayon::ThreadPoolBuilder::new()
-                .num_threads(1)
-                .build()
-                .unwrap();
-            let mut engine = Engine::new(Arc::clone(&skel));
-            for i in 0..agents {
-                let a = engine.add_agent(Arc::clone(&clip));
-                engine.seek(a, offset(i));
-            }
-            pool.install(|| {
-                (0..frames).for_each(|_| {
-                    let _ = engine.step(dt);
-                })
-            });
-            println!("{:?}", engine.world_position(agents - 1, skel.len() - 1));
-        }
-        "scalar" => {
+    let rate = match mode.split_once('-') {
+        None => (mode == "soa").then_some(Rate::Full),
+        Some(("interpolate", n)) => n.parse().ok().map(Rate::Interpolate),
+        Some(("hold", n)) => n.parse().ok().map(Rate::Hold),
+        Some(_) => None,
+    };
+    match (mode.as_str(), rate) {
+        ("scalar", _) => {
             let mut all: Vec<ScalarAgent> = (0..agents)
                 .map(|i| {
                     let mut s = ScalarAgent::new(&skel, Arc::clone(&clip));
@@ -60,6 +51,26 @@ fn main() {
                 all.iter_mut().for_each(|a| a.step(&skel, dt));
             }
             println!("{:?}", all[agents - 1].world_pos[skel.len() - 1]);
+        }
+        (_, Some(rate)) => {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(1)
+                .build()
+                .unwrap();
+            let mut engine = Engine::new(Arc::clone(&skel));
+            for i in 0..agents {
+                let a = engine.add_agent(Arc::clone(&clip));
+                engine.seek(a, offset(i));
+            }
+            for p in 0..engine.packs() {
+                engine.set_rate(p, rate);
+            }
+            pool.install(|| {
+                (0..frames).for_each(|_| {
+                    let _ = engine.step(dt);
+                })
+            });
+            println!("{:?}", engine.world_position(agents - 1, skel.len() - 1));
         }
         _ => {
             eprintln!("{usage}");

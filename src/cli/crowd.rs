@@ -8,6 +8,7 @@ use clap::Args;
 use serde_json::json;
 
 use gestus::crowd::{Crowd, CrowdConfig, PASSES};
+use gestus::engine::Work;
 use gestus::realize::Assets;
 
 #[derive(Args, Debug)]
@@ -102,6 +103,7 @@ pub fn run(args: &CrowdArgs) -> Result<()> {
     let (mut degraded, mut arrivals, mut invalid, mut validated, mut max_held) =
         (0usize, 0usize, 0usize, 0usize, 0u32);
     let (mut updated, mut migrated) = (0usize, 0usize);
+    let (mut reduced, mut waiting, mut pack_work) = (0usize, 0usize, [0usize; 4]);
     let wall = std::time::Instant::now();
     pool.install(|| {
         crowd.engine().prepare_workers();
@@ -112,6 +114,11 @@ pub fn run(args: &CrowdArgs) -> Result<()> {
                 p.push(s);
             }
             degraded += r.degraded_agents;
+            reduced += r.reduced_rate_agents;
+            waiting += r.deferred;
+            for (w, n) in pack_work.iter_mut().zip(r.engine.packs) {
+                *w += n;
+            }
             arrivals += r.arrivals;
             max_held = max_held.max(r.engine.max_held);
             updated += r.engine.posed();
@@ -135,7 +142,13 @@ pub fn run(args: &CrowdArgs) -> Result<()> {
         "frame_ms": ms_summary(frame_s),
         "pass_ms": PASSES.iter().zip(pass_s).map(|(n, s)| (n.to_string(), ms_summary(s))).collect::<serde_json::Map<_, _>>(),
         "agent_frames_per_s": agent_frames / busy.max(1e-9),
-        "degraded": {"agent_frames": degraded, "fraction": degraded as f64 / agent_frames},
+        "degraded": {
+            "agent_frames": degraded,
+            "fraction": degraded as f64 / agent_frames,
+            "reduced_rate_fraction": reduced as f64 / agent_frames,
+            "waiting_fraction": waiting as f64 / agent_frames,
+        },
+        "pack_frames": Work::ALL.iter().zip(pack_work).map(|(w, n)| (format!("{w:?}").to_lowercase(), json!(n))).collect::<serde_json::Map<_, _>>(),
         "blocks_planned": arrivals,
         "invalid_poses": invalid,
         "validated_frames": validated,
@@ -160,8 +173,10 @@ pub fn run(args: &CrowdArgs) -> Result<()> {
             );
         }
         println!(
-            "  {arrivals} blocks planned; degraded {:.2}% of agent-frames; {invalid} invalid poses in {validated} checked frames; longest hold {max_held} frames",
-            100.0 * degraded as f64 / agent_frames
+            "  {arrivals} blocks planned; degraded {:.2}% of agent-frames ({:.2}% at a reduced rate, {:.2}% waiting for a block); {invalid} invalid poses in {validated} checked frames; longest hold {max_held} frames",
+            100.0 * degraded as f64 / agent_frames,
+            100.0 * reduced as f64 / agent_frames,
+            100.0 * waiting as f64 / agent_frames,
         );
     }
     Ok(())

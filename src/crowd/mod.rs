@@ -48,6 +48,8 @@ pub struct FrameReport {
     pub deferred: usize,
     /// Agents below full quality this frame (reduced update rate or waiting block).
     pub degraded_agents: usize,
+    /// Agents whose pack is below full rate next frame (part of `degraded_agents`).
+    pub reduced_rate_agents: usize,
     pub engine: FrameStats,
 }
 
@@ -228,6 +230,7 @@ impl Crowd {
             .iter()
             .filter(|&&a| budget.level(a / LANES) == 0)
             .count();
+        report.reduced_rate_agents = in_degraded.min(agents);
         report.degraded_agents = (in_degraded + waiting).min(agents);
         report.frame_s = start.elapsed().as_secs_f64();
         if let Some(b) = self.budget.config().budget_ms {

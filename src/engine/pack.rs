@@ -291,7 +291,8 @@ fn run_pass(
                 advance(pack, agents, 0.0, Some(ahead));
             } else {
                 advance(pack, agents, dt, Some(ahead));
-                pack.local.copy_from_slice(&pack.next);
+                // The sample ahead becomes the pose; the old pose's buffer takes the next.
+                std::mem::swap(&mut pack.local, &mut pack.next);
                 pack.root = pack.root_next;
             }
             pack.seg.slerp_into(&mut pack.next, &mut pack.root_next);
