@@ -270,7 +270,7 @@ impl Engine {
         }
     }
 
-    /// Writes the world joint positions of every agent updated by the last step into
+    /// Writes the world joint positions of every agent posed by the last step into
     /// `out`, agent-major (`out[a * joints + j]`), packs in parallel: the frame output a
     /// renderer reads. Packs that held this frame (level of detail) are skipped, since
     /// their poses have not changed: keep passing the same buffer.
