@@ -2,7 +2,7 @@
 
 use super::feedback::Feedback;
 use super::time::TimeRef;
-use super::SourcePos;
+use super::{Id, SourcePos};
 
 /// Declares an enum of BML attribute values with its textual form (matched without case,
 /// since dialects differ in case).
@@ -104,9 +104,9 @@ impl Document {
 /// One `<bml>` block.
 #[derive(Clone, Debug)]
 pub struct Block {
-    pub id: String,
+    pub id: Id,
     /// `characterId` (BML 1.0) or `character` (Greta): the agent this block drives.
-    pub character: Option<String>,
+    pub character: Option<Id>,
     pub composition: Composition,
     pub dialect: Dialect,
     pub behaviours: Vec<Behaviour>,
@@ -122,14 +122,14 @@ pub struct Block {
 /// when it was required, and drop behaviours that refer to it).
 #[derive(Clone, Debug)]
 pub struct Dropped {
-    pub id: String,
+    pub id: Id,
     pub required: bool,
 }
 
 /// One behaviour with its timing as written.
 #[derive(Clone, Debug)]
 pub struct Behaviour {
-    pub id: String,
+    pub id: Id,
     pub kind: BehaviourKind,
     /// Inside `<required>`: if it cannot be scheduled, the block fails.
     pub required: bool,
@@ -137,26 +137,17 @@ pub struct Behaviour {
     /// Greta `<intensity>` (1 when absent).
     pub intensity: f32,
     /// Greta `<reference>` (`category=lexeme`): the lexicon key the planner looked up.
-    pub reference: Option<String>,
+    pub reference: Option<Id>,
     /// Sync-point attributes (`start="..."`, `stroke="beh:sync+0.2"`), in source order.
     pub syncs: Vec<SyncSpec>,
     pub pos: SourcePos,
 }
 
 impl Behaviour {
-    /// The sync points of this behaviour in their required order; speech markers sit
-    /// between `start` and `end`.
+    /// The sync points of this behaviour in their required order (see
+    /// [`BehaviourKind::sync_points`]).
     pub fn sync_points(&self) -> impl Iterator<Item = &str> + '_ {
-        let names = self.kind.sync_names();
-        let markers: &[SpeechMarker] = match &self.kind {
-            BehaviourKind::Speech(s) => &s.markers,
-            _ => &[],
-        };
-        names[..1]
-            .iter()
-            .copied()
-            .chain(markers.iter().map(|m| m.id.as_str()))
-            .chain(names[1..].iter().copied())
+        self.kind.sync_points()
     }
 
     /// Index of a sync point by name, in [`Behaviour::sync_points`] order.
@@ -168,7 +159,7 @@ impl Behaviour {
 /// A sync-point attribute: `sync` is at `time`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SyncSpec {
-    pub sync: String,
+    pub sync: Id,
     pub time: TimeRef,
     pub pos: SourcePos,
 }
@@ -185,7 +176,7 @@ pub enum ConstraintKind {
 #[derive(Clone, Debug)]
 pub struct Constraint {
     /// `block:constraintId` style id for warnings (the `<constraint id>`, or a generated one).
-    pub id: String,
+    pub id: Id,
     pub kind: ConstraintKind,
     /// The `ref` of before/after (`None` for synchronize).
     pub reference: Option<TimeRef>,
@@ -222,14 +213,14 @@ pub enum BehaviourKind {
     Pointing(PointingSpec),
     Head(HeadSpec),
     HeadDirectionShift {
-        target: Option<String>,
+        target: Option<Id>,
     },
     Gaze(GazeSpec),
     GazeShift(GazeSpec),
     Posture(PostureSpec),
     PostureShift(PostureSpec),
     Locomotion {
-        target: String,
+        target: Id,
         manner: Option<String>,
     },
     FaceLexeme(FaceSpec),
@@ -285,7 +276,7 @@ impl BehaviourKind {
     }
 
     /// The standard sync points of this kind in order (speech markers come on top, see
-    /// [`Behaviour::sync_points`]).
+    /// [`BehaviourKind::sync_points`]).
     pub fn sync_names(&self) -> &'static [&'static str] {
         match self {
             BehaviourKind::Gesture(_)
@@ -302,6 +293,35 @@ impl BehaviourKind {
             | BehaviourKind::FaceShift(_)
             | BehaviourKind::Speech(_)
             | BehaviourKind::Wait => SHIFT_SYNCS,
+        }
+    }
+
+    /// The speech markers of this behaviour (none for other kinds).
+    pub(super) fn markers(&self) -> &[SpeechMarker] {
+        match self {
+            BehaviourKind::Speech(s) => &s.markers,
+            _ => &[],
+        }
+    }
+
+    /// The sync points of this kind in their required order: the standard ones, with
+    /// speech markers between `start` and `end`.
+    pub fn sync_points(&self) -> impl Iterator<Item = &str> + '_ {
+        let names = self.sync_names();
+        names[..1]
+            .iter()
+            .copied()
+            .chain(self.markers().iter().map(|m| m.id.as_str()))
+            .chain(names[1..].iter().copied())
+    }
+
+    /// The name of sync point `index` in [`BehaviourKind::sync_points`] order.
+    pub fn sync_point(&self, index: usize) -> Option<&str> {
+        let (names, markers) = (self.sync_names(), self.markers());
+        match index {
+            0 => Some(names[0]),
+            i if i <= markers.len() => Some(&markers[i - 1].id),
+            i => names.get(i - markers.len()).copied(),
         }
     }
 
@@ -332,23 +352,23 @@ impl BehaviourKind {
 
 #[derive(Clone, Debug, PartialEq)]
 pub struct GestureSpec {
-    pub lexeme: String,
+    pub lexeme: Id,
     /// `None`: the lexicon's default hands.
     pub mode: Option<HandMode>,
     pub repetition: u32,
-    pub target: Option<String>,
+    pub target: Option<Id>,
 }
 
 #[derive(Clone, Debug, PartialEq)]
 pub struct PointingSpec {
-    pub target: String,
+    pub target: Id,
     pub mode: Option<HandMode>,
 }
 
 #[derive(Clone, Debug, PartialEq)]
 pub struct HeadSpec {
     /// NOD, SHAKE, TILT … or a lexicon name (Greta `Down_Aside_Right`).
-    pub lexeme: String,
+    pub lexeme: Id,
     /// Scale of the movement, 0..=1 (default 0.5 as in BML 1.0).
     pub amount: f32,
     pub repetition: u32,
@@ -356,7 +376,7 @@ pub struct HeadSpec {
 
 #[derive(Clone, Debug, PartialEq)]
 pub struct GazeSpec {
-    pub target: Option<String>,
+    pub target: Option<Id>,
     pub influence: Option<GazeInfluence>,
     /// Degrees away from the target (BML 1.0 unit).
     pub offset_angle: f32,
@@ -372,13 +392,13 @@ pub struct PostureSpec {
 
 #[derive(Clone, Debug, PartialEq)]
 pub struct FaceSpec {
-    pub lexeme: String,
+    pub lexeme: Id,
     pub amount: f32,
 }
 
 #[derive(Clone, Debug, PartialEq)]
 pub struct TorsoSpec {
-    pub lexeme: String,
+    pub lexeme: Id,
 }
 
 /// Speech: plain text with marker positions (BML `<sync id>`, Greta `<tm id>`, SSML `<mark name>`).
@@ -390,7 +410,7 @@ pub struct SpeechSpec {
 
 #[derive(Clone, Debug, PartialEq)]
 pub struct SpeechMarker {
-    pub id: String,
+    pub id: Id,
     /// Byte offset of the marker in [`SpeechSpec::text`].
     pub offset: usize,
     /// Explicit time from speech start (`<sync time>` / `<tm time>`): wins over the estimate.

@@ -15,6 +15,8 @@
 //! Times in a block are solved by `solve` (equalities with a weighted union-find,
 //! propagation of default durations, inequalities tightened on demand); a behaviour that
 //! cannot be met is dropped with a warning, a failed `<required>` fails its block.
+//! A reference to another block (`bml1:s1:m3`) is looked up among the blocks the realizer
+//! has scheduled and enters the solve as a fixed time.
 
 mod ast;
 mod dialect;
@@ -43,6 +45,11 @@ pub use time::{SyncRef, TimeRef};
 pub use timing::{fitts_movement_time, DefaultTiming, PhaseDurations, TimingModel};
 
 use std::fmt;
+
+/// An identifier or short name from BML (block, behaviour, sync point, lexeme, character):
+/// kept inline up to 24 bytes, so copying ids into schedules and feedback, which happens
+/// for every sync point played, allocates nothing.
+pub type Id = compact_str::CompactString;
 
 /// A 1-based line and column in the source text.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, PartialOrd, Ord, serde::Serialize)]

@@ -7,7 +7,9 @@ use super::feedback::{Feedback, WarningType};
 use super::limits::MAX_LIVE_BLOCKS;
 use super::schedule::{BlockStatus, Schedule, ScheduleConfig, ScheduledBehaviour, ScheduledBlock};
 use super::solve::{solve_block, Solution};
+use super::time::SyncRef;
 use super::timing::TimingModel;
+use super::Id;
 
 /// What submitting a block did.
 #[derive(Clone, Debug, PartialEq)]
@@ -22,9 +24,9 @@ pub struct Submitted {
 /// A block stopped at `at`: the behaviours that were playing or pending must retract to rest.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Interruption {
-    pub block: String,
+    pub block: Id,
     pub at: f64,
-    pub behaviours: Vec<String>,
+    pub behaviours: Vec<Id>,
 }
 
 /// A progress event of one block.
@@ -51,7 +53,8 @@ impl LiveBlock {
             Event::End => Feedback::block_progress(&b.id, "end", time, b.start),
             Event::Sync { behaviour, sync } => {
                 let beh = &self.behaviours[behaviour];
-                Feedback::sync_point(&b.id, &beh.id, &beh.syncs[sync].0, time, b.start)
+                let name = beh.kind.sync_point(sync).unwrap_or_default();
+                Feedback::sync_point(&b.id, &beh.id, name, time, b.start)
             }
         };
         fb.for_character(b.character.as_deref())
@@ -97,6 +100,37 @@ impl<T: TimingModel> Realizer<T> {
             .fold(f64::NEG_INFINITY, f64::max)
     }
 
+    /// The global time of sync point `block:behaviour:sync` (`r` without its offset) of a
+    /// block scheduled earlier, for any character.
+    fn sync_time(&self, r: &SyncRef) -> Result<f64, (WarningType, String)> {
+        let id = r.block.as_deref().unwrap_or_default();
+        let Some(live) = self.blocks.iter().rev().find(|b| b.scheduled.id == id) else {
+            return Err((
+                WarningType::NoSuchTarget,
+                format!("no scheduled block '{id}'"),
+            ));
+        };
+        let Some(b) = live.behaviours.iter().find(|b| b.id == r.behaviour) else {
+            return Err((
+                WarningType::NoSuchTarget,
+                format!("block '{id}' has no scheduled behaviour '{}'", r.behaviour),
+            ));
+        };
+        let Some(t) = b.sync(&r.sync) else {
+            return Err((
+                WarningType::NoSuchTarget,
+                format!("'{id}:{}' has no sync point '{}'", r.behaviour, r.sync),
+            ));
+        };
+        match b.interrupted_at {
+            Some(at) if at < t => Err((
+                WarningType::ImpossibleToSchedule,
+                format!("'{id}:{}' was interrupted before '{}'", r.behaviour, r.sync),
+            )),
+            _ => Ok(t),
+        }
+    }
+
     /// Schedules `block`, arriving at global time `now`. Only this block is solved; what
     /// already plays keeps its times, except what a REPLACE interrupts.
     pub fn submit(&mut self, block: &Block, now: f64) -> Submitted {
@@ -125,30 +159,26 @@ impl<T: TimingModel> Realizer<T> {
         } else {
             None
         };
+        let start = match block.composition {
+            Composition::Merge | Composition::Replace => now,
+            Composition::Append => self.character_end(character).max(now),
+        };
+        let other = |r: &SyncRef| self.sync_time(r).map(|t| t - start);
         let mut solution = match rejected {
-            None => solve_block(block, &self.timing, self.cfg.words_per_minute()),
+            None => solve_block(block, &self.timing, self.cfg.words_per_minute(), &other),
             Some(_) => Solution::failed(block, "rejected"),
         };
         feedback.append(&mut solution.warnings);
         let mut interrupted = Vec::new();
-        let start = match block.composition {
-            Composition::Merge => now,
-            Composition::Append => self.character_end(character).max(now),
-            Composition::Replace => {
-                if solution.failed.is_none() {
-                    let running: Vec<String> = self
-                        .blocks
-                        .iter()
-                        .filter(|b| {
-                            b.scheduled.character.as_deref() == character && b.scheduled.end > now
-                        })
-                        .map(|b| b.scheduled.id.clone())
-                        .collect();
-                    interrupted.extend(running.iter().filter_map(|id| self.interrupt(id, now)));
-                }
-                now
-            }
-        };
+        if block.composition == Composition::Replace && solution.failed.is_none() {
+            let running: Vec<Id> = self
+                .blocks
+                .iter()
+                .filter(|b| b.scheduled.character.as_deref() == character && b.scheduled.end > now)
+                .map(|b| b.scheduled.id.clone())
+                .collect();
+            interrupted.extend(running.iter().filter_map(|id| self.interrupt(id, now)));
+        }
         let failed = solution.failed.is_some();
         if let Some((ty, text)) = rejected {
             feedback.push(Feedback::warning(ty, block.id.clone(), text, block.pos));
@@ -166,11 +196,7 @@ impl<T: TimingModel> Realizer<T> {
                     expressivity: b.expressivity,
                     intensity: b.intensity,
                     reference: b.reference.clone(),
-                    syncs: b
-                        .sync_points()
-                        .zip(times)
-                        .map(|(n, &t)| (n.to_string(), start + t))
-                        .collect(),
+                    times: times.iter().map(|t| start + t).collect(),
                     interrupted_at: None,
                     pos: b.pos,
                 });
@@ -193,14 +219,14 @@ impl<T: TimingModel> Realizer<T> {
             interrupted_at: None,
         };
         let mut events =
-            Vec::with_capacity(2 + behaviours.iter().map(|b| b.syncs.len()).sum::<usize>());
+            Vec::with_capacity(2 + behaviours.iter().map(|b| b.times.len()).sum::<usize>());
         if !failed {
             feedback.push(Feedback::prediction(&block.id, start, end).for_character(character));
             events.push((start, Event::Start));
             for (bi, b) in behaviours.iter().enumerate() {
-                events.extend(b.syncs.iter().enumerate().map(|(si, s)| {
+                events.extend(b.times.iter().enumerate().map(|(si, &t)| {
                     (
-                        s.1,
+                        t,
                         Event::Sync {
                             behaviour: bi,
                             sync: si,
@@ -278,7 +304,7 @@ impl<T: TimingModel> Realizer<T> {
             live.cursor = 0;
         }
         Some(Interruption {
-            block: id.to_string(),
+            block: id.into(),
             at: now,
             behaviours: stopped,
         })
@@ -301,7 +327,12 @@ impl<T: TimingModel> Realizer<T> {
                 b.cursor += 1;
             }
         }
-        out[first..].sort_by(|a, b| a.time.unwrap_or(0.0).total_cmp(&b.time.unwrap_or(0.0)));
+        let by_time =
+            |a: &Feedback, b: &Feedback| a.time.unwrap_or(0.0).total_cmp(&b.time.unwrap_or(0.0));
+        // Each block's events are in order already: only interleaved blocks need sorting.
+        if !out[first..].is_sorted_by(|a, b| by_time(a, b).is_le()) {
+            out[first..].sort_by(by_time);
+        }
     }
 
     /// The schedule of every block still known.

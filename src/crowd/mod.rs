@@ -10,7 +10,7 @@
 //! Passes 3 and 4 allocate nothing. Passes 1 and 2 build new clips, so they allocate,
 //! but only for arriving blocks. Under a budget ([`Budget`]), arrivals beyond the
 //! planning share wait (most significant agents go first) and the least significant
-//! packs update at lower rates.
+//! packs sample at lower rates, blending between samples, then holding.
 
 mod budget;
 pub mod feed;
@@ -48,6 +48,8 @@ pub struct FrameReport {
     pub deferred: usize,
     /// Agents below full quality this frame (reduced update rate or waiting block).
     pub degraded_agents: usize,
+    /// Agents whose pack is below full rate next frame (part of `degraded_agents`).
+    pub reduced_rate_agents: usize,
     pub engine: FrameStats,
 }
 
@@ -99,6 +101,7 @@ impl Crowd {
         let agents = significance.len();
         let rest = Arc::new(Clip::hold(&Pose::rest(&skel)));
         let mut engine = Engine::new(Arc::clone(&skel));
+        engine.set_timed(cfg.budget_ms.is_some());
         for _ in 0..agents {
             engine.add_agent(Arc::clone(&rest));
         }
@@ -214,14 +217,9 @@ impl Crowd {
         let t4 = Instant::now();
 
         report.pass_s = [t1 - t0, t2 - t1, t3 - t2, t4 - t3].map(|d| d.as_secs_f64());
-        let rest = (t0 - start).as_secs_f64() + report.pass_s[0] + report.pass_s[3];
-        self.budget.observe(
-            report.pass_s[2],
-            report.engine.updated,
-            report.pass_s[1],
-            report.arrivals,
-            rest,
-        );
+        let rest = (t0 - start).as_secs_f64() + report.pass_s[0];
+        self.budget
+            .observe(&report, rayon::current_num_threads(), rest);
         self.budget.adjust(self.frame, &mut self.engine);
         self.frame = self.frame.wrapping_add(1);
         // Agents of degraded packs, plus waiting agents whose pack is at full rate.
@@ -232,6 +230,7 @@ impl Crowd {
             .iter()
             .filter(|&&a| budget.level(a / LANES) == 0)
             .count();
+        report.reduced_rate_agents = in_degraded.min(agents);
         report.degraded_agents = (in_degraded + waiting).min(agents);
         report.frame_s = start.elapsed().as_secs_f64();
         if let Some(b) = self.budget.config().budget_ms {
