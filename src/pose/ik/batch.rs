@@ -195,8 +195,9 @@ impl ArmBatch {
     }
 
     /// The solve itself; everything it calls is inlined so that it takes the caller's
-    /// target features.
-    #[inline(always)]
+    /// target features. Unoptimised builds keep the calls of the large stages: inlined
+    /// without optimisation, their temporaries would overflow a test thread's stack.
+    #[cfg_attr(not(debug_assertions), inline(always))]
     fn solve_lanes(&mut self, iterations: u32) -> [ArmSolve; LANES] {
         let c = &self.consts;
         // Input checks as in `ArmChain::local_target`; bad lanes compute on the rest wrist.
@@ -277,7 +278,7 @@ impl ArmBatch {
 
     /// Stage 1 (`mass_spring::relax`) for every lane in `active`: each lane stops after the
     /// step in which no particle moved more than its tolerance. Returns the steps per lane.
-    #[inline(always)]
+    #[cfg_attr(not(debug_assertions), inline(always))]
     fn relax(&self, t: V3, particles: &mut [V3; 2], budget: u32, mut active: M8) -> [u32; LANES] {
         let (c, s) = (&self.consts, &self.springs);
         let sc = c.rest[SC];
@@ -334,7 +335,7 @@ impl ArmBatch {
 }
 
 /// Wrist-to-target distance by FK of the chain rotations (`ArmChain::outcome`).
-#[inline(always)]
+#[cfg_attr(not(debug_assertions), inline(always))]
 fn wrist_error(c: &ChainLanes, rotations: &[Q4; 5], t: V3) -> F8 {
     let (mut r, mut p) = (Q4::IDENTITY, V3::ZERO);
     for (offset, q) in c.offsets.iter().zip(rotations) {

@@ -226,7 +226,7 @@ impl ChainLanes {
 
     /// Stage 3 from relaxed particles (`ArmChain::finish` without a wrist orientation):
     /// the chain rotations and where a limit bound.
-    #[inline(always)]
+    #[cfg_attr(not(debug_assertions), inline(always))]
     pub fn finish(&self, warm: &[Q4; 5], t: V3, particles: &[V3; 2], phi: F8) -> ([Q4; 5], M8) {
         let ([q_sc, q_ac], clavicle_limited) = self.clavicle(particles);
         let parent = q_sc.mul_quat(q_ac);
@@ -260,7 +260,7 @@ impl ChainLanes {
 
     /// `limits::close_within_limits`: the shoulder rotation and elbow flexion closing the
     /// arm toward `n` at `d`, the swivel as near `phi` as the shoulder's limits allow.
-    #[inline(always)]
+    #[cfg_attr(not(debug_assertions), inline(always))]
     fn close_within_limits(
         &self,
         two: &TwoBoneLanes,
