@@ -52,7 +52,8 @@ impl ArcLanes {
             arc.wide.set(lane, hi - lo > PI);
             arc.full.set(lane, lo <= -PI && hi >= PI);
             // Also a NaN bound: nothing compares within it.
-            arc.empty.set(lane, lo.partial_cmp(&hi).is_none_or(|o| o.is_gt()));
+            arc.empty
+                .set(lane, lo.partial_cmp(&hi).is_none_or(|o| o.is_gt()));
         }
         arc
     }
