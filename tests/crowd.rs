@@ -62,3 +62,19 @@ fn a_tight_budget_degrades_but_never_breaks_or_freezes_poses() {
     let packs = c.engine().packs();
     assert!(c.budget().level(0) <= c.budget().level(packs - 1));
 }
+
+#[test]
+fn a_tight_budget_still_plans_a_block_every_frame() {
+    // Planning gets a quarter of 0.01 ms: every frame's deadline has passed before its
+    // second block, yet the first always plans, most significant agents first.
+    let mut c = crowd(400, Some(0.01));
+    let mut pressed = 0;
+    for f in 0..60 {
+        let r = c.frame(1.0 / 60.0);
+        if r.arrivals + r.deferred > 0 {
+            assert!(r.arrivals >= 1, "frame {f}: nothing planned");
+        }
+        pressed += usize::from(r.deferred > 0);
+    }
+    assert!(pressed > 10, "only {pressed} frames had blocks waiting");
+}

@@ -8,7 +8,9 @@
 //! each planned block arrival, and the rest of the frame. The prediction for the next
 //! frame is `rest + overhead + Σ_packs cost(level)`, where a level's cost is its work per
 //! frame averaged over its interval, divided by the worker threads, plus its output.
-//! Level changes are throttled per pack (`min_frames_per_level`) so quality does not
+//! It must fit the budget less a margin for the spread of frames around their
+//! predictions (their mean overrun plus `overrun_margin` standard deviations), so that
+//! slow frames fit too. Level changes are throttled per pack (`min_frames_per_level`) so quality does not
 //! flicker.
 
 use std::path::Path;
@@ -33,6 +35,7 @@ pub struct CrowdConfig {
     pub max_hold_frames: u32,
     pub min_frames_per_level: u32,
     pub restore_headroom: f32,
+    pub overrun_margin: f32,
     pub smoothing: f32,
 }
 
@@ -102,6 +105,9 @@ impl CrowdConfig {
         if !(c.restore_headroom.is_finite() && (0.1..=1.0).contains(&c.restore_headroom)) {
             return bad("restore_headroom", "restore_headroom must lie in [0.1, 1]");
         }
+        if !(c.overrun_margin.is_finite() && (0.0..=5.0).contains(&c.overrun_margin)) {
+            return bad("overrun_margin", "overrun_margin must lie in [0, 5]");
+        }
         if !(c.smoothing.is_finite() && c.smoothing > 0.0 && c.smoothing <= 1.0) {
             return bad("smoothing", "smoothing must lie in (0, 1]");
         }
@@ -143,6 +149,11 @@ pub struct Budget {
     threads: f64,
     arrival_cost: Ema,
     rest_cost: Ema,
+    /// The levels' prediction for the frame now running, and how far frames ran over
+    /// their predictions: mean and mean square (seconds).
+    predicted: Option<f64>,
+    error: Ema,
+    error_sq: Ema,
 }
 
 impl Budget {
@@ -161,6 +172,9 @@ impl Budget {
             threads: 1.0,
             arrival_cost: Ema::default(),
             rest_cost: Ema::default(),
+            predicted: None,
+            error: Ema::default(),
+            error_sq: Ema::default(),
         }
     }
 
@@ -183,6 +197,12 @@ impl Budget {
     /// planning.
     pub fn observe(&mut self, r: &FrameReport, threads: usize, rest_s: f64) {
         let w = f64::from(self.cfg.smoothing);
+        if let Some(p) = self.predicted {
+            // What the prediction covers: the rest, the sample + FK and output passes.
+            let error = rest_s + r.pass_s[2] + r.pass_s[3] - p;
+            self.error.add(error, w);
+            self.error_sq.add(error * error, w);
+        }
         let e = &r.engine;
         self.threads = threads.max(1) as f64;
         for work in Work::ALL {
@@ -204,7 +224,8 @@ impl Budget {
     }
 
     /// How many block arrivals fit into the planning share this frame (all without a
-    /// budget; at least one so planning never starves).
+    /// budget or a measurement: the planning deadline bounds those; at least one so
+    /// planning never starves).
     pub fn arrival_allowance(&self) -> usize {
         match (self.budget_s(), self.arrival_cost.0) {
             (Some(b), Some(c)) if c > 0.0 => {
@@ -212,6 +233,21 @@ impl Budget {
             }
             _ => usize::MAX,
         }
+    }
+
+    /// Seconds of each frame for planning arrivals (none without a budget).
+    pub fn planning_s(&self) -> Option<f64> {
+        self.budget_s()
+            .map(|b| b * f64::from(self.cfg.planning_share))
+    }
+
+    /// Seconds held back from the budget for the spread of frame times around their
+    /// prediction: the mean overrun plus `overrun_margin` standard deviations, so that
+    /// the slow frames fit, not only the average one.
+    fn margin_s(&self) -> f64 {
+        let mean = self.error.get();
+        let sd = (self.error_sq.get() - mean * mean).max(0.0).sqrt();
+        (mean + f64::from(self.cfg.overrun_margin) * sd).max(0.0)
     }
 
     /// Thread seconds of one pack's frame doing `work`. A kind not measured yet costs as
@@ -267,8 +303,9 @@ impl Budget {
             return 0;
         };
         // Planning has its own share (see `arrival_allowance`); the packs and the rest of
-        // the frame get what is left.
-        let budget = frame_budget * f64::from(1.0 - self.cfg.planning_share);
+        // the frame get what is left, less the margin for the spread of frame times.
+        let budget =
+            (frame_budget * f64::from(1.0 - self.cfg.planning_share) - self.margin_s()).max(0.0);
         let top = (self.cfg.levels.len() - 1) as u8;
         let mut predicted = self.predicted_s();
         let cost = self.level_costs();
@@ -317,6 +354,7 @@ impl Budget {
                 engine.set_rate(p, self.cfg.levels[usize::from(l)]);
             }
         }
+        self.predicted = Some(self.predicted_s());
         changes
     }
 
@@ -360,6 +398,11 @@ mod tests {
     /// on two threads with a sample + FK pass overhead of 0.3 ms, 0.1 ms of output per
     /// posed pack and 1 ms for the rest.
     fn observe(b: &mut Budget, packs: [usize; 4], busy_ms: [f64; 4]) {
+        observe_with_rest(b, packs, busy_ms, 1.0);
+    }
+
+    /// As [`observe`], with `rest_ms` for the rest.
+    fn observe_with_rest(b: &mut Budget, packs: [usize; 4], busy_ms: [f64; 4], rest_ms: f64) {
         let engine = FrameStats {
             packs,
             busy_ns: busy_ms.map(|m| (m * 1e6).round() as u64),
@@ -371,7 +414,7 @@ mod tests {
             engine,
             ..FrameReport::default()
         };
-        b.observe(&r, 2, 1e-3);
+        b.observe(&r, 2, rest_ms * 1e-3);
     }
 
     fn levels(b: &Budget) -> Vec<u8> {
@@ -459,6 +502,52 @@ mod tests {
     }
 
     #[test]
+    fn the_spread_of_frame_times_is_held_back_from_the_budget() {
+        // Ten packs sampled at 1 ms of thread time each: 7.8 ms predicted with a rest of
+        // 1.5 ms, under the 8 ms budget. The calm crowd's rest is always 1.5 ms; the
+        // noisy one's swings between 0.5 and 2.5 ms, the same on average.
+        let cfg = CrowdConfig {
+            planning_share: 0.0,
+            ..config(Some(8.0))
+        };
+        let (mut calm, mut noisy) = (
+            Budget::new(cfg.clone(), &[0.0; 10]),
+            Budget::new(cfg, &[0.0; 10]),
+        );
+        let (mut e_calm, mut e_noisy) = (engine(10), engine(10));
+        for frame in 0..60 {
+            let swing = if frame % 2 == 0 { -1.0 } else { 1.0 };
+            observe_with_rest(&mut calm, [10, 0, 0, 0], [10.0, 0.0, 0.0, 0.0], 1.5);
+            observe_with_rest(
+                &mut noisy,
+                [10, 0, 0, 0],
+                [10.0, 0.0, 0.0, 0.0],
+                1.5 + swing,
+            );
+            calm.adjust(frame, &mut e_calm);
+            noisy.adjust(frame, &mut e_noisy);
+        }
+        assert!(calm.margin_s() < 1e-9, "{}", calm.margin_s());
+        assert_eq!(calm.degraded_packs(), 0);
+        assert!(noisy.margin_s() > 1e-3, "{}", noisy.margin_s());
+        assert!(noisy.degraded_packs() > 0);
+    }
+
+    #[test]
+    fn arrivals_fit_the_planning_share() {
+        let mut b = Budget::new(config(Some(8.0)), &[0.0; 4]);
+        assert_eq!(b.planning_s(), Some(2e-3));
+        // One arrival planned in 0.5 ms: a quarter of 8 ms holds four.
+        let r = FrameReport {
+            pass_s: [0.0, 0.5e-3, 0.0, 0.0],
+            arrivals: 1,
+            ..FrameReport::default()
+        };
+        b.observe(&r, 2, 0.0);
+        assert_eq!(b.arrival_allowance(), 4);
+    }
+
+    #[test]
     fn without_a_budget_nothing_degrades() {
         let mut e = engine(4);
         let mut b = Budget::new(config(None), &[0.0; 4]);
@@ -478,6 +567,7 @@ mod tests {
             (levels, "levels: [Full, Hold(4), Hold(2)]"),
             (levels, "levels: [Full, Interpolate(1)]"),
             ("smoothing: 0.1", "smoothing: 0"),
+            ("overrun_margin: 2.0", "overrun_margin: -1.0"),
             ("budget_ms: None", "budget_ms: Some(-1)"),
             ("max_hold_frames: 7", "max_hold_frames: 2"),
         ] {

@@ -16,7 +16,7 @@ mod budget;
 pub mod feed;
 
 use std::sync::Arc;
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 use glam::Vec3;
 use rayon::prelude::*;
@@ -77,10 +77,19 @@ fn pack_significance(agents: &[f32]) -> Vec<f32> {
         .collect()
 }
 
-/// One parsed and planned arrival.
+/// One arrival after the plan pass.
 struct Arrival {
     agent: usize,
-    clip: Option<(Arc<Clip>, f32)>,
+    outcome: Outcome,
+}
+
+enum Outcome {
+    /// The clip and when it ends.
+    Planned(Arc<Clip>, f32),
+    /// The block could not be parsed or planned: the agent waits for its next one.
+    Failed,
+    /// The planning share of the frame was spent before its turn: it waits a frame.
+    Late,
 }
 
 impl Crowd {
@@ -175,35 +184,55 @@ impl Crowd {
                 .collect()
         };
         let t1 = Instant::now();
+        // The allowance is a guess from the mean block; the deadline keeps a run of
+        // costly blocks inside the planning share too (no block but the first, so that
+        // planning never starves, starts after it).
+        let deadline = self
+            .budget
+            .planning_s()
+            .map(|s| t1 + Duration::from_secs_f64(s));
         let planned: Vec<Arrival> = {
             zone!("plan");
             let (planner, assets) = (&self.planner, &*self.assets);
             docs.into_par_iter()
-                .map(|(agent, doc)| Arrival {
-                    agent,
-                    clip: doc
-                        .and_then(|d| planner.plan(&d, assets).ok())
-                        .map(|p| (p.motion.clip, p.end)),
+                .enumerate()
+                .map(|(i, (agent, doc))| {
+                    let outcome = if i > 0 && deadline.is_some_and(|d| Instant::now() >= d) {
+                        Outcome::Late
+                    } else {
+                        match doc.and_then(|d| planner.plan(&d, assets).ok()) {
+                            Some(p) => Outcome::Planned(p.motion.clip, p.end),
+                            None => Outcome::Failed,
+                        }
+                    };
+                    Arrival { agent, outcome }
                 })
                 .collect()
         };
         for a in &planned {
-            self.blocks[a.agent] += 1;
-            // A block that failed to plan is skipped: the agent waits for the next one.
-            let pause = PAUSE.0
-                + (PAUSE.1 - PAUSE.0)
-                    * ((a.agent * 31 + self.blocks[a.agent] as usize * 17) % 100) as f32
-                    / 100.0;
-            match &a.clip {
-                Some((clip, end)) => {
+            let pause = |blocks: u32| {
+                PAUSE.0
+                    + (PAUSE.1 - PAUSE.0) * ((a.agent * 31 + blocks as usize * 17) % 100) as f32
+                        / 100.0
+            };
+            match &a.outcome {
+                Outcome::Planned(clip, end) => {
+                    self.blocks[a.agent] += 1;
                     self.engine.set_clip(a.agent, Arc::clone(clip));
-                    self.due[a.agent] = end + pause;
+                    self.due[a.agent] = end + pause(self.blocks[a.agent]);
                     profile::message("block start");
                 }
-                None => self.due[a.agent] = self.engine.time(a.agent) + pause,
+                Outcome::Failed => {
+                    self.blocks[a.agent] += 1;
+                    self.due[a.agent] = self.engine.time(a.agent) + pause(self.blocks[a.agent]);
+                }
+                Outcome::Late => report.deferred += 1,
             }
         }
-        report.arrivals = planned.len();
+        report.arrivals = planned
+            .iter()
+            .filter(|a| !matches!(a.outcome, Outcome::Late))
+            .count();
         let t2 = Instant::now();
         report.engine = {
             zone!("sample_fk");
@@ -226,9 +255,15 @@ impl Crowd {
         let agents = self.due.len();
         let in_degraded = self.budget.degraded_packs() * LANES;
         let budget = &self.budget;
+        let late = planned
+            .iter()
+            .filter(|a| matches!(a.outcome, Outcome::Late))
+            .map(|a| a.agent);
         let waiting = self.arrivals[take..]
             .iter()
-            .filter(|&&a| budget.level(a / LANES) == 0)
+            .copied()
+            .chain(late)
+            .filter(|&a| budget.level(a / LANES) == 0)
             .count();
         report.reduced_rate_agents = in_degraded.min(agents);
         report.degraded_agents = (in_degraded + waiting).min(agents);
