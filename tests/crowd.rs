@@ -78,3 +78,18 @@ fn a_tight_budget_still_plans_a_block_every_frame() {
     }
     assert!(pressed > 10, "only {pressed} frames had blocks waiting");
 }
+
+#[test]
+fn calibration_degrades_before_the_first_frame_and_changes_nothing_else() {
+    let mut tight = crowd(96, Some(0.01));
+    tight.calibrate();
+    assert!(tight.budget().degraded_packs() > 0);
+    let (mut plain, mut calibrated) = (crowd(40, None), crowd(40, None));
+    calibrated.calibrate();
+    assert_eq!(calibrated.budget().degraded_packs(), 0);
+    for _ in 0..60 {
+        plain.frame(1.0 / 30.0);
+        calibrated.frame(1.0 / 30.0);
+        assert_eq!(plain.output(), calibrated.output());
+    }
+}

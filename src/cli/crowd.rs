@@ -107,6 +107,7 @@ pub fn run(args: &CrowdArgs) -> Result<()> {
     let wall = std::time::Instant::now();
     pool.install(|| {
         crowd.engine().prepare_workers();
+        crowd.calibrate();
         for f in 0..frames {
             let r = crowd.frame(dt);
             frame_s.push(r.frame_s);

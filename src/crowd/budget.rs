@@ -567,7 +567,7 @@ mod tests {
             (levels, "levels: [Full, Hold(4), Hold(2)]"),
             (levels, "levels: [Full, Interpolate(1)]"),
             ("smoothing: 0.1", "smoothing: 0"),
-            ("overrun_margin: 2.0", "overrun_margin: -1.0"),
+            ("overrun_margin: 3.0", "overrun_margin: -1.0"),
             ("budget_ms: None", "budget_ms: Some(-1)"),
             ("max_hold_frames: 7", "max_hold_frames: 2"),
         ] {

@@ -153,6 +153,28 @@ impl Crowd {
         &self.output
     }
 
+    /// Measures a frame's costs before the first frame: one sample + FK step at the
+    /// current time and an output pass, planning nothing. With a budget, what does not fit
+    /// is degraded before the first frame instead of after it overran (the step runs
+    /// cold, so the start is cautious and the packs climb back as they fit). Run it on
+    /// the thread pool the frames will use.
+    pub fn calibrate(&mut self) {
+        zone!("calibrate");
+        let t0 = Instant::now();
+        let engine = self.engine.step(0.0);
+        let t1 = Instant::now();
+        self.engine.write_world(&mut self.output);
+        let t2 = Instant::now();
+        let report = FrameReport {
+            pass_s: [0.0, 0.0, (t1 - t0).as_secs_f64(), (t2 - t1).as_secs_f64()],
+            engine,
+            ..FrameReport::default()
+        };
+        self.budget
+            .observe(&report, rayon::current_num_threads(), 0.0);
+        self.budget.adjust(self.frame, &mut self.engine);
+    }
+
     /// Runs one frame of `dt` seconds.
     pub fn frame(&mut self, dt: f32) -> FrameReport {
         zone!("crowd frame");
