@@ -26,12 +26,17 @@ fn sample_fk(c: &mut Criterion) {
     let assets = Assets::builtin();
     let skel = Arc::clone(&assets.skeleton);
     let clip = demo_clip(&assets);
-    let one_thread = rayon::ThreadPoolBuilder::new()
-        .num_threads(1)
-        .build()
-        .unwrap();
+    // Both variants run their loop on a worker of their own pool, as the engine's frame
+    // loop does (`Engine::play`): stepping from outside a pool injects every step into it.
+    let pool = |threads| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+    };
+    let (one_thread, two_threads) = (pool(1), pool(2));
     let mut group = c.benchmark_group("sample_fk");
-    for n in [1usize, 256, 4096] {
+    for n in [1usize, 256, 1024, 4096] {
         group.throughput(Throughput::Elements(n as u64));
         let mut engine = Engine::new(Arc::clone(&skel));
         let mut scalar = Vec::with_capacity(n);
@@ -45,7 +50,7 @@ fn sample_fk(c: &mut Criterion) {
             scalar.push(s);
         }
         group.bench_with_input(BenchmarkId::new("soa", n), &n, |b, _| {
-            b.iter(|| engine.step(DT))
+            two_threads.install(|| b.iter(|| engine.step(DT)))
         });
         group.bench_with_input(BenchmarkId::new("soa_1thread", n), &n, |b, _| {
             one_thread.install(|| b.iter(|| engine.step(DT)))
