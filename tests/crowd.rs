@@ -93,3 +93,24 @@ fn calibration_degrades_before_the_first_frame_and_changes_nothing_else() {
         assert_eq!(plain.output(), calibrated.output());
     }
 }
+
+#[test]
+fn one_or_two_threads_give_the_same_crowd() {
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        let mut c = crowd(40, None);
+        pool.install(|| {
+            let mut planned = 0;
+            for _ in 0..90 {
+                planned += c.frame(1.0 / 30.0).arrivals;
+            }
+            (planned, c.output().to_vec())
+        })
+    };
+    let (one, two) = (run(1), run(2));
+    assert!(one.0 >= 40, "{} blocks planned", one.0);
+    assert_eq!(one, two);
+}
