@@ -233,19 +233,25 @@ pub fn fk_step(
     }
 }
 
+/// A deterministic xorshift stream in [-1, 1), for tests.
+#[cfg(test)]
+pub(crate) fn signed_noise(seed: u32) -> impl FnMut() -> f32 {
+    let mut s = seed;
+    move || {
+        s ^= s << 13;
+        s ^= s >> 17;
+        s ^= s << 5;
+        (s as f32 / u32::MAX as f32) * 2.0 - 1.0
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
 
     /// A deterministic stream of unit quaternions covering all angles.
     fn quats(n: usize) -> Vec<Quat> {
-        let mut s = 0x9e37_79b9_u32;
-        let mut next = move || {
-            s ^= s << 13;
-            s ^= s >> 17;
-            s ^= s << 5;
-            (s as f32 / u32::MAX as f32) * 2.0 - 1.0
-        };
+        let mut next = crate::engine::lanes::signed_noise(0x9e37_79b9_u32);
         (0..n)
             .map(|_| Quat::from_xyzw(next(), next(), next(), next()).normalize())
             .collect()

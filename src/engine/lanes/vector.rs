@@ -391,13 +391,7 @@ mod tests {
 
     #[test]
     fn rotations_match_glam() {
-        let mut s = 0x2545_f491_u32;
-        let mut next = move || {
-            s ^= s << 13;
-            s ^= s >> 17;
-            s ^= s << 5;
-            (s as f32 / u32::MAX as f32) * 2.0 - 1.0
-        };
+        let mut next = crate::engine::lanes::signed_noise(0x2545_f491_u32);
         for _ in 0..500 {
             let mut q = Q4::IDENTITY;
             let (mut a, mut b) = (V3::ZERO, V3::ZERO);

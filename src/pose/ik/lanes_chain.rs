@@ -433,13 +433,7 @@ mod tests {
     /// bound, on narrow, wide, whole-circle, empty and ±π-touching ranges.
     #[test]
     fn arc_test_decides_as_the_euler_angle_test() {
-        let mut s = 0x1234_5678_u32;
-        let mut next = move || {
-            s ^= s << 13;
-            s ^= s >> 17;
-            s ^= s << 5;
-            (s as f32 / u32::MAX as f32) * 2.0 - 1.0
-        };
+        let mut next = crate::engine::lanes::signed_noise(0x1234_5678_u32);
         let ranges = [
             (-0.3, 0.8),
             (-2.5, 1.9),
