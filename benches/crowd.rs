@@ -97,5 +97,9 @@ fn crowd_frame(c: &mut Criterion) {
     group.finish();
 }
 
+/// The binary's allocator, so that what allocates is timed as `gestus` runs it.
+#[global_allocator]
+static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 criterion_group!(benches, sampling_kernel, crowd_frame);
 criterion_main!(benches);

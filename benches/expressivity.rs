@@ -37,5 +37,9 @@ fn modes(c: &mut Criterion) {
     });
 }
 
+/// The binary's allocator, so that what allocates is timed as `gestus` runs it.
+#[global_allocator]
+static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 criterion_group!(benches, modes);
 criterion_main!(benches);

@@ -315,5 +315,9 @@ fn bench(c: &mut Criterion) {
     g.finish();
 }
 
+/// The binary's allocator, so that what allocates is timed as `gestus` runs it.
+#[global_allocator]
+static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 criterion_group!(benches, bench);
 criterion_main!(benches);

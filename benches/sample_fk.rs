@@ -69,5 +69,9 @@ fn sample_fk(c: &mut Criterion) {
     group.finish();
 }
 
+/// The binary's allocator, so that what allocates is timed as `gestus` runs it.
+#[global_allocator]
+static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 criterion_group!(benches, sample_fk);
 criterion_main!(benches);

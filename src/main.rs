@@ -6,6 +6,10 @@ use std::process::ExitCode;
 
 use clap::Parser;
 
+/// Planning allocates per block on every worker; see Cargo.toml for why not glibc's.
+#[global_allocator]
+static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 /// Rust ignores SIGPIPE, which turns `gestus schedule x.xml | head` into a panic inside
 /// `println!`; the default action ends the process quietly, as for any other filter.
 #[cfg(unix)]

@@ -295,6 +295,54 @@ fn seeking_one_agent_of_a_blending_pack_leaves_the_others_blending() {
 }
 
 #[test]
+fn a_clip_started_for_the_next_step_plays_as_one_set_now() {
+    // Three packs: one sampling every frame, one interpolating, one holding; clips change
+    // mid-blend and mid-hold. Restarting inside the step gives the same poses, to the bit.
+    let skel = Arc::new(Skeleton::default_body());
+    let clips: Vec<Arc<Clip>> = (0..6)
+        .map(|i| Arc::new(random_clip(&skel, 5, 300 + i)))
+        .collect();
+    let (mut now, mut next) = (
+        Engine::new(Arc::clone(&skel)),
+        Engine::new(Arc::clone(&skel)),
+    );
+    for a in 0..24 {
+        now.add_agent(Arc::clone(&clips[a % 6]));
+        next.add_agent(Arc::clone(&clips[a % 6]));
+    }
+    for e in [&mut now, &mut next] {
+        e.set_rate(1, Rate::Interpolate(4));
+        e.set_rate(2, Rate::Hold(4));
+    }
+    let mut world = [
+        vec![glam::Vec3::ZERO; 24 * skel.len()],
+        vec![glam::Vec3::ZERO; 24 * skel.len()],
+    ];
+    for frame in 0..40 {
+        if frame % 7 == 5 {
+            for a in [frame % 8, 8 + frame % 8, 16 + frame % 8] {
+                let clip = &clips[(a + frame) % 6];
+                now.set_clip(a, Arc::clone(clip));
+                next.start_clip(a, Arc::clone(clip));
+                assert_eq!(next.time(a), 0.0);
+            }
+        }
+        let (a, b) = world.split_at_mut(1);
+        assert_eq!(
+            now.step_into(1.0 / 60.0, &mut a[0]).packs,
+            next.step_into(1.0 / 60.0, &mut b[0]).packs
+        );
+        assert_eq!(world[0], world[1], "frame {frame}");
+        for agent in 0..24 {
+            assert_eq!(now.time(agent), next.time(agent));
+            for j in 0..skel.len() {
+                assert_eq!(now.world_position(agent, j), next.world_position(agent, j));
+            }
+        }
+    }
+}
+
+#[test]
 fn every_kernel_computes_the_same_poses() {
     use gestus::engine::Kernel;
     let skel = Arc::new(Skeleton::default_body());

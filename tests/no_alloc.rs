@@ -41,11 +41,13 @@ fn engine_steps_do_not_allocate() {
     let mut counts = Vec::with_capacity(200);
     // Two seconds of frames: every agent passes every key. Counted between frames, inside
     // the loop, so that entering the pool once is not charged to the frames.
-    // The output pass (world positions of every agent) is part of each frame too.
+    // Each frame writes the world positions of every agent too.
     let mut world = vec![glam::Vec3::ZERO; engine.agents() * skel.len()];
-    engine.play(120, 1.0 / 60.0, |e| {
-        e.write_world(&mut world);
-        counts.push(allocations());
+    rayon::scope(|_| {
+        for _ in 0..120 {
+            engine.step_into(1.0 / 60.0, &mut world);
+            counts.push(allocations());
+        }
     });
     let during = counts.last().unwrap() - counts[0];
     assert_eq!(during, 0, "119 engine steps allocated {during} times");

@@ -2,16 +2,17 @@
 //! significant packs first when a frame would overrun; restore them when there is room.
 //!
 //! Costs are exponential moving averages of measured seconds: the thread time of one
-//! pack's frame for each kind of engine work (sample, sample ahead, blend, hold: timed
-//! per pack, so a held pack's small cost is not charged to the sampled ones), the
-//! output copy per posed pack, the sample + FK pass's overhead beyond its packs' work,
-//! each planned block arrival, and the rest of the frame. The prediction for the next
-//! frame is `rest + overhead + Σ_packs cost(level)`, where a level's cost is its work per
-//! frame averaged over its interval, divided by the worker threads, plus its output.
-//! It must fit the budget less a margin for the spread of frames around their
-//! predictions (their mean overrun plus `overrun_margin` standard deviations), so that
-//! slow frames fit too. Level changes are throttled per pack (`min_frames_per_level`) so quality does not
-//! flicker.
+//! pack's frame for each kind of engine work (sample, sample ahead, blend, hold, each
+//! with its output copy: timed per pack, so a held pack's small cost is not charged to
+//! the sampled ones), the overhead of running the block tasks and the sample + FK pass
+//! together beyond their work spread over the threads, each planned block's share of
+//! the frame (its task's thread time over the threads), and the rest. The prediction for
+//! the next frame but its planning is `rest + overhead + Σ_packs cost(level)`, where a
+//! level's cost is its work per frame averaged over its interval, divided by the worker
+//! threads. It must fit the budget less the planning share and a margin for the spread
+//! of frames around their predictions (their mean overrun plus `overrun_margin` standard
+//! deviations), so that slow frames fit too. Level changes are throttled per pack
+//! (`min_frames_per_level`) so quality does not flicker.
 
 use std::path::Path;
 
@@ -141,9 +142,8 @@ pub struct Budget {
     order: Vec<usize>,
     /// Thread seconds of one pack's frame, per [`Work`].
     work_cost: [Ema; 4],
-    /// Seconds of the output pass per posed pack.
-    output_cost: Ema,
-    /// Seconds of the sample + FK pass beyond its packs' work spread over the threads.
+    /// Wall seconds of the block tasks and the sample + FK pass beyond their work spread
+    /// over the threads.
     pass_overhead: Ema,
     /// Worker threads of the last frame.
     threads: f64,
@@ -167,7 +167,6 @@ impl Budget {
             order,
             cfg,
             work_cost: [Ema::default(); 4],
-            output_cost: Ema::default(),
             pass_overhead: Ema::default(),
             threads: 1.0,
             arrival_cost: Ema::default(),
@@ -193,13 +192,15 @@ impl Budget {
     }
 
     /// Records a frame: its passes' times and engine work (timed per pack) in `r`, run
-    /// on `threads` worker threads, and `rest_s` for everything outside the passes and
-    /// planning.
+    /// on `threads` worker threads, and `rest_s` for everything outside the passes.
     pub fn observe(&mut self, r: &FrameReport, threads: usize, rest_s: f64) {
         let w = f64::from(self.cfg.smoothing);
+        // Planning's share of the frame (ingest and plan run beside sample + FK).
+        let planning_s = r.pass_s[0] + r.pass_s[1];
+        let step_s = r.plan_and_step_s - planning_s;
         if let Some(p) = self.predicted {
-            // What the prediction covers: the rest, the sample + FK and output passes.
-            let error = rest_s + r.pass_s[2] + r.pass_s[3] - p;
+            // What the prediction covers: all but planning.
+            let error = rest_s + step_s - p;
             self.error.add(error, w);
             self.error_sq.add(error * error, w);
         }
@@ -213,12 +214,9 @@ impl Budget {
         }
         let busy_s = e.busy_ns.iter().sum::<u64>() as f64 * 1e-9;
         self.pass_overhead
-            .add((r.pass_s[2] - busy_s / self.threads).max(0.0), w);
-        if e.posed() > 0 {
-            self.output_cost.add(r.pass_s[3] / e.posed() as f64, w);
-        }
+            .add((step_s - busy_s / self.threads).max(0.0), w);
         if r.arrivals > 0 {
-            self.arrival_cost.add(r.pass_s[1] / r.arrivals as f64, w);
+            self.arrival_cost.add(planning_s / r.arrivals as f64, w);
         }
         self.rest_cost.add(rest_s, w);
     }
@@ -258,23 +256,19 @@ impl Budget {
         self.work_cost[work as usize].0.unwrap_or(default)
     }
 
-    /// Predicted seconds per frame of one pack at `level` (its work averaged over its
-    /// interval, spread over the threads, plus its output copy).
+    /// Predicted seconds per frame of one pack at `level`: its work averaged over its
+    /// interval, spread over the threads.
     fn level_s(&self, level: u8) -> f64 {
         let rate = self.cfg.levels[usize::from(level)];
         let n = f64::from(rate.interval());
-        let (work, posed) = match rate {
-            Rate::Full => (self.work_s(Work::Sample), 1.0),
-            Rate::Interpolate(_) => (
-                (self.work_s(Work::SampleAhead) + (n - 1.0) * self.work_s(Work::Blend)) / n,
-                1.0,
-            ),
-            Rate::Hold(_) => (
-                (self.work_s(Work::Sample) + (n - 1.0) * self.work_s(Work::Hold)) / n,
-                1.0 / n,
-            ),
+        let work = match rate {
+            Rate::Full => self.work_s(Work::Sample),
+            Rate::Interpolate(_) => {
+                (self.work_s(Work::SampleAhead) + (n - 1.0) * self.work_s(Work::Blend)) / n
+            }
+            Rate::Hold(_) => (self.work_s(Work::Sample) + (n - 1.0) * self.work_s(Work::Hold)) / n,
         };
-        work / self.threads + posed * self.output_cost.get()
+        work / self.threads
     }
 
     /// [`Budget::level_s`] of every level.
@@ -288,8 +282,8 @@ impl Budget {
         })
     }
 
-    /// Predicted seconds of the sample+FK and output passes and the rest at the current
-    /// levels.
+    /// Predicted seconds of the frame but its planning (the sample + FK pass, its
+    /// overhead, and the rest) at the current levels.
     pub fn predicted_s(&self) -> f64 {
         let cost = self.level_costs();
         let packs: f64 = self.level.iter().map(|&l| cost[usize::from(l)]).sum();
@@ -395,8 +389,8 @@ mod tests {
     }
 
     /// A frame of `packs` per kind of work taking `busy_ms` thread milliseconds per kind,
-    /// on two threads with a sample + FK pass overhead of 0.3 ms, 0.1 ms of output per
-    /// posed pack and 1 ms for the rest.
+    /// on two threads with a sample + FK pass overhead of 0.3 ms and 1 ms for the rest,
+    /// planning nothing.
     fn observe(b: &mut Budget, packs: [usize; 4], busy_ms: [f64; 4]) {
         observe_with_rest(b, packs, busy_ms, 1.0);
     }
@@ -410,7 +404,8 @@ mod tests {
         };
         let pass_ms = busy_ms.iter().sum::<f64>() / 2.0 + 0.3;
         let r = FrameReport {
-            pass_s: [0.0, 0.0, pass_ms * 1e-3, engine.posed() as f64 * 0.1e-3],
+            pass_s: [0.0, 0.0, pass_ms * 1e-3],
+            plan_and_step_s: pass_ms * 1e-3,
             engine,
             ..FrameReport::default()
         };
@@ -428,9 +423,9 @@ mod tests {
         let cfg = CrowdConfig {
             smoothing: 1.0,
             planning_share: 0.0,
-            ..config(Some(6.0))
+            ..config(Some(5.1))
         };
-        // With half the frame reserved for planning the packs get 3 ms: all ten degrade.
+        // With half the frame reserved for planning the packs get 2.55 ms: nine degrade.
         let mut shared = Budget::new(
             CrowdConfig {
                 planning_share: 0.5,
@@ -443,32 +438,33 @@ mod tests {
             shared.adjust(100, &mut engine(10)) > 10,
             "packs drop several levels at once"
         );
-        assert!(shared.predicted_s() <= 0.003 + 1e-9);
-        // 10 packs sampled at 1 ms of thread time each on 2 threads, plus 0.1 ms output:
-        // 0.6 ms per pack, 7.3 ms with the rest, against a 6 ms budget.
+        assert!(shared.predicted_s() <= 0.00255 + 1e-9);
+        assert_eq!(shared.degraded_packs(), 9);
+        // 10 packs sampled at 1 ms of thread time each on 2 threads: 0.5 ms per pack,
+        // 6.3 ms with the overhead and the rest, against a 5.1 ms budget.
         let mut b = Budget::new(cfg, &significance);
         observe(&mut b, [10, 0, 0, 0], [10.0, 0.0, 0.0, 0.0]);
-        assert!((b.predicted_s() - 7.3e-3).abs() < 1e-9);
+        assert!((b.predicted_s() - 6.3e-3).abs() < 1e-9);
         // Blends are not measured yet, so they are priced as samples and save nothing:
-        // the least significant packs go down the whole ladder (Hold(4) saves 0.45 ms,
-        // Hold(8) 0.075 ms more) before the next is touched.
+        // the least significant packs go down the whole ladder (Hold(4) saves 0.375 ms,
+        // Hold(8) 0.0625 ms more) before the next is touched.
         assert_eq!(b.adjust(100, &mut e), 11);
-        assert!((b.predicted_s() - 5.8e-3).abs() < 1e-9);
+        assert!((b.predicted_s() - 5.05e-3).abs() < 1e-9);
         assert_eq!(levels(&b), [4, 4, 3, 0, 0, 0, 0, 0, 0, 0]);
         assert_eq!(
             (e.rate(0), e.rate(2), e.rate(9)),
             (Rate::Hold(8), Rate::Hold(4), Rate::Full)
         );
-        // Cheaper samples (0.4 ms), holds measured at 0.02 ms: 3.575 ms predicted. There
+        // Cheaper samples (0.4 ms), holds measured at 0.02 ms: 2.825 ms predicted. There
         // is room, but changes are throttled at first.
         observe(&mut b, [7, 0, 0, 3], [2.8, 0.0, 0.0, 0.06]);
-        assert!((b.predicted_s() - 3.575e-3).abs() < 1e-9);
+        assert!((b.predicted_s() - 2.825e-3).abs() < 1e-9);
         assert_eq!(b.adjust(102, &mut e), 0);
         // Then the most significant degraded packs come back a level each while the
-        // prediction stays under the headroom (3.575 → 3.865 ms ≤ 4.8 ms).
+        // prediction stays under the headroom (2.825 → 3.015 ms ≤ 4.08 ms).
         assert_eq!(b.adjust(200, &mut e), 3);
         assert_eq!(levels(&b), [3, 3, 2, 0, 0, 0, 0, 0, 0, 0]);
-        assert!((b.predicted_s() - 3.865e-3).abs() < 1e-9);
+        assert!((b.predicted_s() - 3.015e-3).abs() < 1e-9);
         assert_eq!(b.degraded_packs(), 3);
         // The camera moves: pack 0 now matters most and is restored first.
         let mut moved = significance.clone();
@@ -491,11 +487,11 @@ mod tests {
         observe(&mut b, [4, 2, 2, 2], [4.0, 2.4, 1.0, 0.04]);
         let ms = |l: u8| b.level_s(l) * 1e3;
         let close = |a: f64, e: f64| (a - e).abs() < 1e-9;
-        // Per frame: work averaged over the interval / 2 threads + output when posed.
-        assert!(close(ms(0), 1.0 / 2.0 + 0.1));
-        assert!(close(ms(1), (1.2 + 0.5) / 2.0 / 2.0 + 0.1));
-        assert!(close(ms(2), (1.2 + 3.0 * 0.5) / 4.0 / 2.0 + 0.1));
-        assert!(close(ms(4), (1.0 + 7.0 * 0.02) / 8.0 / 2.0 + 0.1 / 8.0));
+        // Per frame: work averaged over the interval / 2 threads.
+        assert!(close(ms(0), 1.0 / 2.0));
+        assert!(close(ms(1), (1.2 + 0.5) / 2.0 / 2.0));
+        assert!(close(ms(2), (1.2 + 3.0 * 0.5) / 4.0 / 2.0));
+        assert!(close(ms(4), (1.0 + 7.0 * 0.02) / 8.0 / 2.0));
         // The frame observed (all packs at full rate in the budget's view) is predicted
         // from those costs, not from the pass time divided by the sampled packs.
         assert!(close(b.predicted_s() * 1e3, 1.0 + 0.3 + 10.0 * ms(0)));
@@ -503,7 +499,7 @@ mod tests {
 
     #[test]
     fn the_spread_of_frame_times_is_held_back_from_the_budget() {
-        // Ten packs sampled at 1 ms of thread time each: 7.8 ms predicted with a rest of
+        // Ten packs sampled at 1 ms of thread time each: 6.8 ms predicted with a rest of
         // 1.5 ms, under the 8 ms budget. The calm crowd's rest is always 1.5 ms; the
         // noisy one's swings between 0.5 and 2.5 ms, the same on average.
         let cfg = CrowdConfig {
@@ -534,16 +530,26 @@ mod tests {
     }
 
     #[test]
-    fn arrivals_fit_the_planning_share() {
-        let mut b = Budget::new(config(Some(8.0)), &[0.0; 4]);
+    fn planning_beside_the_step_is_charged_its_share_only() {
+        let mut b = Budget::new(config(Some(8.0)), &[0.0; 10]);
         assert_eq!(b.planning_s(), Some(2e-3));
-        // One arrival planned in 0.5 ms: a quarter of 8 ms holds four.
+        // Two blocks took 2 ms of thread time on 2 threads, beside 10 packs sampled at
+        // 1 ms each: 6.3 ms for both, of which 1 ms is planning's share of the frame.
         let r = FrameReport {
-            pass_s: [0.0, 0.5e-3, 0.0, 0.0],
-            arrivals: 1,
+            pass_s: [0.2e-3, 0.8e-3, 5.5e-3],
+            plan_and_step_s: 6.3e-3,
+            arrivals: 2,
+            engine: FrameStats {
+                packs: [10, 0, 0, 0],
+                busy_ns: [10_000_000, 0, 0, 0],
+                ..FrameStats::default()
+            },
             ..FrameReport::default()
         };
-        b.observe(&r, 2, 0.0);
+        b.observe(&r, 2, 1e-3);
+        // Packs 5 ms, overhead 0.3 ms, rest 1 ms: planning is not charged to the packs.
+        assert!((b.predicted_s() - 6.3e-3).abs() < 1e-9);
+        // Each block's share is 0.5 ms: a quarter of 8 ms holds four.
         assert_eq!(b.arrival_allowance(), 4);
     }
 

@@ -1,22 +1,27 @@
 //! Crowds: thousands of agents, each fed a stream of BML blocks, stepped as batched passes
 //! within a per-frame time budget.
 //!
-//! One frame runs four passes, each parallel over its items (rayon):
+//! One frame runs three passes (rayon):
 //! 1. **ingest**: agents whose block is due get the next block of their stream, parsed;
 //! 2. **plan**: schedule → targeting → gathering → key postures (IK) → clip;
-//! 3. **sample_fk**: the engine's sample + FK pass over all packs ([`Engine::step`]);
-//! 4. **output**: every agent's world joint positions into one buffer for a renderer.
+//! 3. **sample_fk**: the engine's sample + FK pass over all packs, each pack then writing
+//!    its agents' world joint positions into one buffer for a renderer
+//!    ([`Engine::step_into`]).
 //!
-//! Passes 3 and 4 allocate nothing. Passes 1 and 2 build new clips, so they allocate,
-//! but only for arriving blocks. Under a budget ([`Budget`]), arrivals beyond the
-//! planning share wait (most significant agents go first) and the least significant
-//! packs sample at lower rates, blending between samples, then holding.
+//! Ingest and plan run as one task per arriving block, beside the sample + FK pass: the
+//! few costly block tasks go to idle threads first and the pass's many small pack chunks
+//! fill in around them, so the threads finish together. A clip planned in a frame starts
+//! playing at the next one. The sample + FK pass allocates nothing; the block tasks build
+//! clips, so they allocate. Under a budget ([`Budget`]), arrivals beyond the planning share wait
+//! (most significant agents go first) and the least significant packs sample at lower
+//! rates, blending between samples, then holding.
 
 mod budget;
 pub mod feed;
 
-use std::sync::Arc;
-use std::time::{Duration, Instant};
+use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
+use std::sync::{Arc, OnceLock};
+use std::time::Instant;
 
 use glam::Vec3;
 use rayon::prelude::*;
@@ -30,7 +35,7 @@ use crate::profile::{self, zone};
 use crate::realize::{Assets, Planner, RealizeError};
 
 /// Pass names, in frame order (the keys of the crowd JSON's `pass_ms`).
-pub const PASSES: [&str; 4] = ["ingest", "plan", "sample_fk", "output"];
+pub const PASSES: [&str; 3] = ["ingest", "plan", "sample_fk"];
 
 /// Pause between an agent's blocks, seconds (varied per agent).
 const PAUSE: (f32, f32) = (0.1, 0.8);
@@ -40,8 +45,13 @@ const STAGGER: f32 = 3.0;
 /// What one crowd frame did and cost.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct FrameReport {
-    /// Seconds per pass, in [`PASSES`] order.
-    pub pass_s: [f64; 4],
+    /// Seconds per pass, in [`PASSES`] order. The three run on the threads together:
+    /// ingest and plan get their thread time over the worker threads (their share of
+    /// the frame), sample_fk the rest of the time the threads took.
+    pub pass_s: [f64; 3],
+    /// Wall seconds from the start of planning and the sample + FK pass until both are
+    /// done (the sum of `pass_s`).
+    pub plan_and_step_s: f64,
     pub frame_s: f64,
     /// Blocks planned this frame, and blocks that wait for a later frame.
     pub arrivals: usize,
@@ -77,10 +87,49 @@ fn pack_significance(agents: &[f32]) -> Vec<f32> {
         .collect()
 }
 
-/// One arrival after the plan pass.
+/// One arrival after its block task: what came of it and the task's thread time.
 struct Arrival {
     agent: usize,
     outcome: Outcome,
+    parse_s: f64,
+    plan_s: f64,
+}
+
+impl Arrival {
+    /// An arrival whose task did not start: it waits for the next frame.
+    fn late(agent: usize) -> Arrival {
+        Arrival {
+            agent,
+            outcome: Outcome::Late,
+            parse_s: 0.0,
+            plan_s: 0.0,
+        }
+    }
+
+    /// Parses and plans block `block` of agent `agent`'s stream.
+    fn plan(planner: &Planner, assets: &Assets, agent: usize, block: u32) -> Arrival {
+        let t0 = Instant::now();
+        let doc = {
+            zone!("ingest");
+            let mut text = String::with_capacity(1024);
+            feed::block(agent, block, &mut text);
+            bml::parse(&text, "crowd feed").ok()
+        };
+        let t1 = Instant::now();
+        let outcome = {
+            zone!("plan");
+            match doc.and_then(|d| planner.plan(&d, assets).ok()) {
+                Some(p) => Outcome::Planned(p.motion.clip, p.end),
+                None => Outcome::Failed,
+            }
+        };
+        Arrival {
+            agent,
+            outcome,
+            parse_s: (t1 - t0).as_secs_f64(),
+            plan_s: t1.elapsed().as_secs_f64(),
+        }
+    }
 }
 
 enum Outcome {
@@ -88,7 +137,8 @@ enum Outcome {
     Planned(Arc<Clip>, f32),
     /// The block could not be parsed or planned: the agent waits for its next one.
     Failed,
-    /// The planning share of the frame was spent before its turn: it waits a frame.
+    /// The planning share of the frame was spent before its task started: it waits a
+    /// frame.
     Late,
 }
 
@@ -154,19 +204,18 @@ impl Crowd {
     }
 
     /// Measures a frame's costs before the first frame: one sample + FK step at the
-    /// current time and an output pass, planning nothing. With a budget, what does not fit
+    /// current time, planning nothing. With a budget, what does not fit
     /// is degraded before the first frame instead of after it overran (the step runs
     /// cold, so the start is cautious and the packs climb back as they fit). Run it on
     /// the thread pool the frames will use.
     pub fn calibrate(&mut self) {
         zone!("calibrate");
         let t0 = Instant::now();
-        let engine = self.engine.step(0.0);
-        let t1 = Instant::now();
-        self.engine.write_world(&mut self.output);
-        let t2 = Instant::now();
+        let engine = self.engine.step_into(0.0, &mut self.output);
+        let step_s = t0.elapsed().as_secs_f64();
         let report = FrameReport {
-            pass_s: [0.0, 0.0, (t1 - t0).as_secs_f64(), (t2 - t1).as_secs_f64()],
+            pass_s: [0.0, 0.0, step_s],
+            plan_and_step_s: step_s,
             engine,
             ..FrameReport::default()
         };
@@ -192,45 +241,44 @@ impl Crowd {
         let take = self.arrivals.len().min(self.budget.arrival_allowance());
         report.deferred = self.arrivals.len() - take;
 
-        let t0 = Instant::now();
-        let docs: Vec<(usize, Option<bml::Document>)> = {
-            zone!("ingest");
-            let blocks = &self.blocks;
-            self.arrivals[..take]
-                .par_iter()
-                .map(|&agent| {
-                    let mut text = String::with_capacity(1024);
-                    feed::block(agent, blocks[agent], &mut text);
-                    (agent, bml::parse(&text, "crowd feed").ok())
-                })
-                .collect()
-        };
-        let t1 = Instant::now();
-        // The allowance is a guess from the mean block; the deadline keeps a run of
-        // costly blocks inside the planning share too (no block but the first, so that
-        // planning never starves, starts after it).
-        let deadline = self
+        // The allowance is a guess from the mean block; this limit keeps a run of costly
+        // blocks inside the planning share too: a block starts only while planning's
+        // thread time is under that share of every thread's frame (the first always
+        // starts, so that planning never starves).
+        let threads = rayon::current_num_threads();
+        let limit_ns = self
             .budget
             .planning_s()
-            .map(|s| t1 + Duration::from_secs_f64(s));
-        let planned: Vec<Arrival> = {
-            zone!("plan");
-            let (planner, assets) = (&self.planner, &*self.assets);
-            docs.into_par_iter()
-                .enumerate()
-                .map(|(i, (agent, doc))| {
-                    let outcome = if i > 0 && deadline.is_some_and(|d| Instant::now() >= d) {
-                        Outcome::Late
-                    } else {
-                        match doc.and_then(|d| planner.plan(&d, assets).ok()) {
-                            Some(p) => Outcome::Planned(p.motion.clip, p.end),
-                            None => Outcome::Failed,
-                        }
-                    };
-                    Arrival { agent, outcome }
-                })
-                .collect()
+            .map(|s| (s * threads as f64 * 1e9) as u64);
+        let (next, spent_ns) = (AtomicUsize::new(0), AtomicU64::new(0));
+        let planned: Vec<OnceLock<Arrival>> = (0..take).map(|_| OnceLock::new()).collect();
+        let t0 = Instant::now();
+        report.engine = {
+            let (planner, assets, blocks) = (&self.planner, &*self.assets, &self.blocks);
+            let arrivals = &self.arrivals[..take];
+            // Every thread plans blocks first, claiming them in significance order, then
+            // takes the sample + FK pass's chunks, which fill in around the blocks still
+            // being planned, so the threads finish together.
+            let plan_blocks = || loop {
+                let i = next.fetch_add(1, Ordering::Relaxed);
+                let Some(&agent) = arrivals.get(i) else { break };
+                if i > 0 && limit_ns.is_some_and(|l| spent_ns.load(Ordering::Relaxed) >= l) {
+                    break;
+                }
+                let a = Arrival::plan(planner, assets, agent, blocks[agent]);
+                spent_ns.fetch_add(((a.parse_s + a.plan_s) * 1e9) as u64, Ordering::Relaxed);
+                let _ = planned[i].set(a);
+            };
+            zone!("plan and sample_fk");
+            self.engine
+                .step_into_after(dt, &mut self.output, plan_blocks)
         };
+        let t1 = Instant::now();
+        let planned: Vec<Arrival> = planned
+            .into_iter()
+            .zip(&self.arrivals)
+            .map(|(a, &agent)| a.into_inner().unwrap_or_else(|| Arrival::late(agent)))
+            .collect();
         for a in &planned {
             let pause = |blocks: u32| {
                 PAUSE.0
@@ -240,7 +288,7 @@ impl Crowd {
             match &a.outcome {
                 Outcome::Planned(clip, end) => {
                     self.blocks[a.agent] += 1;
-                    self.engine.set_clip(a.agent, Arc::clone(clip));
+                    self.engine.start_clip(a.agent, Arc::clone(clip));
                     self.due[a.agent] = end + pause(self.blocks[a.agent]);
                     profile::message("block start");
                 }
@@ -255,22 +303,17 @@ impl Crowd {
             .iter()
             .filter(|a| !matches!(a.outcome, Outcome::Late))
             .count();
-        let t2 = Instant::now();
-        report.engine = {
-            zone!("sample_fk");
-            self.engine.step(dt)
-        };
-        let t3 = Instant::now();
-        {
-            zone!("output");
-            self.engine.write_world(&mut self.output);
-        }
-        let t4 = Instant::now();
-
-        report.pass_s = [t1 - t0, t2 - t1, t3 - t2, t4 - t3].map(|d| d.as_secs_f64());
-        let rest = (t0 - start).as_secs_f64() + report.pass_s[0];
-        self.budget
-            .observe(&report, rayon::current_num_threads(), rest);
+        let per_thread = |task_s: f64| task_s / threads as f64;
+        let ingest_s = per_thread(planned.iter().map(|a| a.parse_s).sum());
+        let plan_s = per_thread(planned.iter().map(|a| a.plan_s).sum());
+        report.plan_and_step_s = (t1 - t0).as_secs_f64();
+        report.pass_s = [
+            ingest_s,
+            plan_s,
+            (report.plan_and_step_s - ingest_s - plan_s).max(0.0),
+        ];
+        let rest = (t0 - start).as_secs_f64() + t1.elapsed().as_secs_f64();
+        self.budget.observe(&report, threads, rest);
         self.budget.adjust(self.frame, &mut self.engine);
         self.frame = self.frame.wrapping_add(1);
         // Agents of degraded packs, plus waiting agents whose pack is at full rate.

@@ -14,12 +14,11 @@ pub mod lanes;
 mod pack;
 mod record;
 pub mod scalar;
+mod shared;
 
 use std::sync::Arc;
-use std::time::Instant;
 
 use glam::{Quat, Vec3};
-use rayon::prelude::*;
 
 pub use clip::{Clip, ClipError, Ease};
 pub use lanes::{Lane, QuatLanes, QuatLanes16, Vec3Lanes, LANES};
@@ -27,6 +26,7 @@ pub use pack::{Kernel, Rate, Work};
 pub use record::Recording;
 
 use pack::{Agent, Pack};
+use shared::{SharedStep, StepInput};
 
 use crate::skeleton::Skeleton;
 
@@ -62,7 +62,7 @@ impl FrameStats {
         self.packs[Work::Sample as usize] + self.packs[Work::SampleAhead as usize]
     }
 
-    /// Packs whose pose changed (sampled or blended): what [`Engine::write_world`] copies.
+    /// Packs whose pose changed (sampled or blended): what [`Engine::step_into`] writes.
     pub fn posed(&self) -> usize {
         self.sampled() + self.packs[Work::Blend as usize]
     }
@@ -123,11 +123,7 @@ impl Engine {
     /// Adds an agent playing `clip` from its start; sizes its buffers now so that frames
     /// never allocate. Panics if the clip was built for another joint count.
     pub fn add_agent(&mut self, clip: Arc<Clip>) -> AgentId {
-        assert_eq!(
-            clip.joints(),
-            self.skel.len(),
-            "clip built for another skeleton"
-        );
+        self.check_joints(&clip);
         let id = self.agents.len();
         if id % LANES == 0 {
             let phase = self.packs.len() as u32;
@@ -137,20 +133,36 @@ impl Engine {
             clip,
             cursor: 0,
             time: 0.0,
+            restart: false,
         });
         self.restart(id);
         id
     }
 
-    /// Replaces an agent's clip and plays it from its start.
-    pub fn set_clip(&mut self, agent: AgentId, clip: Arc<Clip>) {
+    fn check_joints(&self, clip: &Clip) {
         assert_eq!(
             clip.joints(),
             self.skel.len(),
             "clip built for another skeleton"
         );
-        self.agents[agent].clip = clip;
+    }
+
+    /// Replaces an agent's clip and plays it from its start, posing the agent now.
+    pub fn set_clip(&mut self, agent: AgentId, clip: Arc<Clip>) {
+        self.start_clip(agent, clip);
         self.restart(agent);
+    }
+
+    /// Replaces an agent's clip, to play from its start at the next step, which poses
+    /// the agent on its pack's worker: the cheap way to install many clips between
+    /// frames ([`Engine::set_clip`] poses at once, serially). Until then the agent keeps
+    /// its pose, and [`Engine::time`] reads 0.
+    pub fn start_clip(&mut self, agent: AgentId, clip: Arc<Clip>) {
+        self.check_joints(&clip);
+        let a = &mut self.agents[agent];
+        a.clip = clip;
+        a.time = 0.0;
+        a.restart = true;
     }
 
     fn restart(&mut self, id: AgentId) {
@@ -168,41 +180,61 @@ impl Engine {
     /// Packs at a reduced [`Rate`] sample every few frames and blend or hold in between
     /// (level of detail; see [`Engine::set_rate`]).
     ///
-    /// Parallel split: rayon halves the pack range recursively down to chunks of
-    /// `packs / (8 · threads)`; the thread that runs the frame loop keeps the first half,
-    /// an idle worker steals the second, and only the small chunks at the end of each
-    /// half move when a thread falls behind. So packs stay on the same core from frame to
-    /// frame (warm caches) while a descheduled thread cannot stall the frame; the
-    /// `migrated` count in [`FrameStats`] measures it.
+    /// Parallel split: the packs are cut into 8 chunks per worker thread; each thread
+    /// runs its own run of chunks, then takes the chunks not yet started from the others'
+    /// (see `shared.rs`). So packs stay on the same core from frame to frame (warm
+    /// caches) while a descheduled thread cannot stall the frame; the `migrated` count
+    /// in [`FrameStats`] measures it.
     pub fn step(&mut self, dt: f32) -> FrameStats {
-        let skel = &*self.skel;
-        let (kernel, timed) = (self.kernel, self.timed);
+        self.run(dt, None, &|| {})
+    }
+
+    /// [`Engine::step`], then each pack writes the world joint positions of its agents
+    /// into `world`, agent-major (`world[a * joints + j]`), while they are still in
+    /// cache: the frame output a renderer reads. Packs that held this frame (level of
+    /// detail) skip it, since their poses have not changed: keep passing the same buffer.
+    /// Panics unless `world` holds every agent's joints.
+    pub fn step_into(&mut self, dt: f32, world: &mut [Vec3]) -> FrameStats {
+        self.step_into_after(dt, world, || {})
+    }
+
+    /// [`Engine::step_into`] with work of the caller's on the same threads: each
+    /// thread runs `before` first (which should claim its items from a shared counter,
+    /// as a crowd does with arriving blocks), then takes chunks of packs, so the threads
+    /// that finish `before` early step the packs while the others still work on it.
+    pub fn step_into_after(
+        &mut self,
+        dt: f32,
+        world: &mut [Vec3],
+        before: impl Fn() + Sync,
+    ) -> FrameStats {
+        assert_eq!(
+            world.len(),
+            self.agents.len() * self.skel.len(),
+            "output sized for every agent"
+        );
+        self.run(dt, Some(world), &before)
+    }
+
+    fn run(
+        &mut self,
+        dt: f32,
+        world: Option<&mut [Vec3]>,
+        before: &(impl Fn() + Sync),
+    ) -> FrameStats {
         let frame = self.frame;
         self.frame = self.frame.wrapping_add(1);
-        let min_len = (self.packs.len() / (8 * rayon::current_num_threads())).max(1);
-        self.packs
-            .par_iter_mut()
-            .zip(self.agents.par_chunks_mut(LANES))
-            .with_min_len(min_len)
-            .map(|(pack, agents)| {
-                crate::profile::zone!("pack");
-                let start = timed.then(Instant::now);
-                let work = pack.step(agents, frame, dt, kernel, skel);
-                let mut stats = FrameStats::default();
-                stats.packs[work as usize] = 1;
-                if let Some(start) = start {
-                    stats.busy_ns[work as usize] = start.elapsed().as_nanos() as u64;
-                }
-                if work != Work::Hold {
-                    let thread = rayon::current_thread_index().unwrap_or(usize::MAX);
-                    stats.migrated =
-                        usize::from(pack.last_thread != thread && pack.last_thread != usize::MAX);
-                    pack.last_thread = thread;
-                }
-                stats.max_held = pack.held;
-                stats
-            })
-            .reduce(FrameStats::default, FrameStats::merge)
+        let input = StepInput {
+            packs: &mut self.packs,
+            agents: &mut self.agents,
+            world,
+            skel: &self.skel,
+            frame,
+            dt,
+            kernel: self.kernel,
+            timed: self.timed,
+        };
+        SharedStep::new(input, rayon::current_num_threads()).run_all(before)
     }
 
     /// Packs of [`LANES`] agents (agent `a` is in pack `a / LANES`).
@@ -264,28 +296,5 @@ impl Engine {
         for (out, w) in world.iter_mut().zip(pack.world_pos.iter()) {
             *out = w.get(lane);
         }
-    }
-
-    /// Writes the world joint positions of every agent posed by the last step into
-    /// `out`, agent-major (`out[a * joints + j]`), packs in parallel: the frame output a
-    /// renderer reads. Packs that held this frame (level of detail) are skipped, since
-    /// their poses have not changed: keep passing the same buffer.
-    pub fn write_world(&self, out: &mut [Vec3]) {
-        let joints = self.skel.len();
-        assert_eq!(
-            out.len(),
-            self.agents.len() * joints,
-            "output sized for every agent"
-        );
-        out.par_chunks_mut(LANES * joints)
-            .zip(self.packs.par_iter())
-            .filter(|(_, pack)| pack.held == 0)
-            .for_each(|(chunk, pack)| {
-                for (lane, agent) in chunk.chunks_mut(joints).enumerate() {
-                    for (o, w) in agent.iter_mut().zip(pack.world_pos.iter()) {
-                        *o = w.get(lane);
-                    }
-                }
-            });
     }
 }

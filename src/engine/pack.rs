@@ -5,6 +5,8 @@
 use std::cell::RefCell;
 use std::sync::Arc;
 
+use glam::Vec3;
+
 use super::lanes::{self, Lane, QuatLanes, QuatLanes16, Vec3Lanes, LANES};
 use super::Clip;
 use crate::skeleton::Skeleton;
@@ -18,6 +20,8 @@ pub(super) struct Agent {
     pub cursor: usize,
     /// Seconds since the clip started.
     pub time: f32,
+    /// Whether the clip starts over at the pack's next step ([`super::Engine::start_clip`]).
+    pub restart: bool,
 }
 
 /// How often a pack samples its agents' clips (its level of detail).
@@ -175,6 +179,13 @@ impl Pack {
     /// blending toward samples ahead. A blending pack holds the lane until its next
     /// update, which starts the lane's blend from here.
     pub fn seek(&mut self, lane: usize, agent: &mut Agent, time: f32, skel: &Skeleton) {
+        self.pose_lane(lane, agent, time);
+        with_scratch(skel, |rot| fk_pack(self, skel, rot));
+    }
+
+    /// [`Pack::seek`] without the FK pass.
+    fn pose_lane(&mut self, lane: usize, agent: &mut Agent, time: f32) {
+        agent.restart = false;
         agent.cursor = 0;
         agent.time = time;
         let (alpha, _) = agent.clip.advance(&mut agent.cursor, time);
@@ -191,11 +202,43 @@ impl Pack {
         lanes::lerp(&seg.root_from, &seg.root_to, &seg.alpha, &mut root);
         self.root.set(lane, root.get(lane));
         self.root_next.set(lane, root.get(lane));
-        with_scratch(skel, |rot| fk_pack(self, skel, rot));
+    }
+
+    /// Copies the world joint positions out, agent-major (`world[lane * joints + j]`),
+    /// for as many lanes as `world` holds.
+    pub fn write_world(&self, world: &mut [Vec3]) {
+        for (lane, agent) in world.chunks_mut(self.world_pos.len()).enumerate() {
+            for (o, w) in agent.iter_mut().zip(self.world_pos.iter()) {
+                *o = w.get(lane);
+            }
+        }
     }
 
     /// Runs frame `frame` (`dt` seconds) for the pack: a sample, a blend or a hold.
     pub fn step(
+        &mut self,
+        agents: &mut [Agent],
+        frame: u32,
+        dt: f32,
+        kernel: Kernel,
+        skel: &Skeleton,
+    ) -> Work {
+        // Clips started since the last step restart here, on the pack's worker: posed
+        // now, and placed by this frame's FK (a held pack runs its own).
+        let mut restarted = false;
+        for (lane, agent) in agents.iter_mut().enumerate().filter(|(_, a)| a.restart) {
+            self.pose_lane(lane, agent, 0.0);
+            restarted = true;
+        }
+        let work = self.update(agents, frame, dt, kernel, skel);
+        if restarted && work == Work::Hold {
+            with_scratch(skel, |rot| fk_pack(self, skel, rot));
+        }
+        work
+    }
+
+    /// [`Pack::step`] after restarts.
+    fn update(
         &mut self,
         agents: &mut [Agent],
         frame: u32,

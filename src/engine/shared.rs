@@ -1,0 +1,194 @@
+//! The engine's parallel split: one frame's packs cut into chunks that the threads of
+//! the pool claim one at a time.
+//!
+//! Each thread slot owns a run of consecutive chunks and claims its own first (the
+//! same packs every frame: warm caches), then what is left of the others' runs (the
+//! stealable tail), so a thread that falls behind or is descheduled never stalls the
+//! frame, and a thread that joins late (busy with other work of the caller, such as
+//! planning) takes over the rest. Claims are atomic increments: no lock, no allocation.
+//! Rayon's own adaptive split of a parallel iterator only splits where work is stolen,
+//! so a range that one thread started stays with it; claims keep every chunk free to
+//! move until it starts.
+
+use std::marker::PhantomData;
+use std::ops::Range;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::time::Instant;
+
+use glam::Vec3;
+
+use super::pack::{Agent, Kernel, Pack, Work};
+use super::{FrameStats, LANES};
+use crate::skeleton::Skeleton;
+
+/// The most thread slots; threads beyond share slots.
+const MAX_SLOTS: usize = 64;
+/// Chunks per slot: small enough for an even finish, large enough to amortise claims.
+const CHUNKS_PER_SLOT: usize = 8;
+
+/// One frame's sample + FK pass (and output copy) over borrowed packs.
+pub(super) struct SharedStep<'e> {
+    packs: *mut Pack,
+    pack_count: usize,
+    agents: *mut Agent,
+    agent_count: usize,
+    /// The output buffer, `agent_count * joints` long.
+    world: Option<*mut Vec3>,
+    /// Packs per chunk.
+    chunk: usize,
+    chunks: usize,
+    slots: usize,
+    /// The next chunk of each slot's run.
+    next: [AtomicUsize; MAX_SLOTS],
+    skel: &'e Skeleton,
+    frame: u32,
+    dt: f32,
+    kernel: Kernel,
+    timed: bool,
+    _borrow: PhantomData<&'e mut [Pack]>,
+}
+
+// SAFETY: the raw pointers come from `&'e mut` borrows that the step holds for its
+// lifetime; threads reach them only through `claim`, which hands out each chunk index
+// at most once, and chunks are disjoint ranges of packs, agents and output.
+unsafe impl Sync for SharedStep<'_> {}
+
+/// What [`SharedStep::new`] borrows.
+pub(super) struct StepInput<'e> {
+    pub packs: &'e mut [Pack],
+    pub agents: &'e mut [Agent],
+    pub world: Option<&'e mut [Vec3]>,
+    pub skel: &'e Skeleton,
+    pub frame: u32,
+    pub dt: f32,
+    pub kernel: Kernel,
+    pub timed: bool,
+}
+
+impl<'e> SharedStep<'e> {
+    /// Cuts the packs into chunks for `threads` threads.
+    pub fn new(input: StepInput<'e>, threads: usize) -> SharedStep<'e> {
+        let pack_count = input.packs.len();
+        let slots = threads.clamp(1, MAX_SLOTS);
+        let chunk = pack_count.div_ceil(slots * CHUNKS_PER_SLOT).max(1);
+        let chunks = pack_count.div_ceil(chunk);
+        let step = SharedStep {
+            packs: input.packs.as_mut_ptr(),
+            pack_count,
+            agents: input.agents.as_mut_ptr(),
+            agent_count: input.agents.len(),
+            world: input.world.map(|w| w.as_mut_ptr()),
+            chunk,
+            chunks,
+            slots,
+            next: std::array::from_fn(|_| AtomicUsize::new(0)),
+            skel: input.skel,
+            frame: input.frame,
+            dt: input.dt,
+            kernel: input.kernel,
+            timed: input.timed,
+            _borrow: PhantomData,
+        };
+        for s in 0..slots {
+            step.next[s].store(step.run_of(s).start, Ordering::Relaxed);
+        }
+        step
+    }
+
+    /// Runs the whole pass on the current pool: one task per slot, the first on this
+    /// thread, the others for idle workers to take; each runs `before` first.
+    pub fn run_all(&self, before: &(impl Fn() + Sync)) -> FrameStats {
+        self.fan_out(0..self.slots, before)
+    }
+
+    fn fan_out(&self, slots: Range<usize>, before: &(impl Fn() + Sync)) -> FrameStats {
+        if slots.len() <= 1 {
+            before();
+            return self.run(slots.start);
+        }
+        let mid = slots.start + slots.len() / 2;
+        let (a, b) = rayon::join(
+            || self.fan_out(slots.start..mid, before),
+            || self.fan_out(mid..slots.end, before),
+        );
+        a.merge(b)
+    }
+
+    /// Slot `slot`'s share: its own run of chunks, then whatever the others left.
+    fn run(&self, slot: usize) -> FrameStats {
+        let mut stats = FrameStats::default();
+        for k in 0..self.slots {
+            let s = (slot + k) % self.slots;
+            while let Some(c) = self.claim(s) {
+                stats = stats.merge(self.run_chunk(c));
+            }
+        }
+        stats
+    }
+
+    /// The chunks slot `s` owns.
+    fn run_of(&self, s: usize) -> Range<usize> {
+        s * self.chunks / self.slots..(s + 1) * self.chunks / self.slots
+    }
+
+    /// The next unclaimed chunk of slot `s`'s run, if any; each chunk is returned once.
+    fn claim(&self, s: usize) -> Option<usize> {
+        let c = self.next[s].fetch_add(1, Ordering::Relaxed);
+        (c < self.run_of(s).end).then_some(c)
+    }
+
+    fn run_chunk(&self, c: usize) -> FrameStats {
+        let packs = c * self.chunk..((c + 1) * self.chunk).min(self.pack_count);
+        let agents = packs.start * LANES..(packs.end * LANES).min(self.agent_count);
+        let joints = self.skel.len();
+        // SAFETY: chunk `c` was claimed once (`claim`) and its ranges, within the borrowed
+        // slices' bounds, overlap no other chunk's.
+        let (packs, agents, mut world) = unsafe {
+            (
+                std::slice::from_raw_parts_mut(self.packs.add(packs.start), packs.len()),
+                std::slice::from_raw_parts_mut(self.agents.add(agents.start), agents.len()),
+                self.world.map(|w| {
+                    std::slice::from_raw_parts_mut(
+                        w.add(agents.start * joints),
+                        agents.len() * joints,
+                    )
+                }),
+            )
+        };
+        let mut stats = FrameStats::default();
+        for (i, (pack, agents)) in packs.iter_mut().zip(agents.chunks_mut(LANES)).enumerate() {
+            let out = world
+                .as_deref_mut()
+                .map(|w| &mut w[i * LANES * joints..(i * LANES + agents.len()) * joints]);
+            stats = stats.merge(self.step_pack(pack, agents, out));
+        }
+        stats
+    }
+
+    fn step_pack(
+        &self,
+        pack: &mut Pack,
+        agents: &mut [Agent],
+        world: Option<&mut [Vec3]>,
+    ) -> FrameStats {
+        crate::profile::zone!("pack");
+        let start = self.timed.then(Instant::now);
+        let work = pack.step(agents, self.frame, self.dt, self.kernel, self.skel);
+        if let Some(world) = world.filter(|_| work != Work::Hold) {
+            pack.write_world(world);
+        }
+        let mut stats = FrameStats::default();
+        stats.packs[work as usize] = 1;
+        if let Some(start) = start {
+            stats.busy_ns[work as usize] = start.elapsed().as_nanos() as u64;
+        }
+        if work != Work::Hold {
+            let thread = rayon::current_thread_index().unwrap_or(usize::MAX);
+            stats.migrated =
+                usize::from(pack.last_thread != thread && pack.last_thread != usize::MAX);
+            pack.last_thread = thread;
+        }
+        stats.max_held = pack.held;
+        stats
+    }
+}
