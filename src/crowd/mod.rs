@@ -1,20 +1,21 @@
 //! Crowds: thousands of agents, each fed a stream of BML blocks, stepped as batched passes
 //! within a per-frame time budget.
 //!
-//! One frame runs three passes (rayon):
+//! One frame runs three passes on the same threads at once (rayon):
 //! 1. **ingest**: agents whose block is due get the next block of their stream, parsed;
 //! 2. **plan**: schedule → targeting → gathering → key postures (IK) → clip;
 //! 3. **sample_fk**: the engine's sample + FK pass over all packs, each pack then writing
 //!    its agents' world joint positions into one buffer for a renderer
-//!    ([`Engine::step_into`]).
+//!    ([`Engine::step_into_after`]).
 //!
-//! Ingest and plan run as one task per arriving block, beside the sample + FK pass: the
-//! few costly block tasks go to idle threads first and the pass's many small pack chunks
-//! fill in around them, so the threads finish together. A clip planned in a frame starts
-//! playing at the next one. The sample + FK pass allocates nothing; the block tasks build
-//! clips, so they allocate. Under a budget ([`Budget`]), arrivals beyond the planning share wait
-//! (most significant agents go first) and the least significant packs sample at lower
-//! rates, blending between samples, then holding.
+//! Every thread first claims arriving blocks, most significant first, and parses and
+//! plans them; then it claims chunks of packs, which fill in around the blocks still
+//! being planned: a few costly block tasks and many small chunks, so the threads finish
+//! together. A clip planned in a frame starts playing at the next one. The sample + FK
+//! pass allocates nothing; planning builds clips, so it allocates. Under a budget
+//! ([`Budget`]), arrivals beyond the planning share wait (most significant agents go
+//! first) and the least significant packs sample at lower rates, blending between
+//! samples, then holding.
 
 mod budget;
 pub mod feed;
@@ -241,64 +242,12 @@ impl Crowd {
         let take = self.arrivals.len().min(self.budget.arrival_allowance());
         report.deferred = self.arrivals.len() - take;
 
-        // The allowance is a guess from the mean block; this limit keeps a run of costly
-        // blocks inside the planning share too: a block starts only while planning's
-        // thread time is under that share of every thread's frame (the first always
-        // starts, so that planning never starves).
         let threads = rayon::current_num_threads();
-        let limit_ns = self
-            .budget
-            .planning_s()
-            .map(|s| (s * threads as f64 * 1e9) as u64);
-        let (next, spent_ns) = (AtomicUsize::new(0), AtomicU64::new(0));
-        let planned: Vec<OnceLock<Arrival>> = (0..take).map(|_| OnceLock::new()).collect();
         let t0 = Instant::now();
-        report.engine = {
-            let (planner, assets, blocks) = (&self.planner, &*self.assets, &self.blocks);
-            let arrivals = &self.arrivals[..take];
-            // Every thread plans blocks first, claiming them in significance order, then
-            // takes the sample + FK pass's chunks, which fill in around the blocks still
-            // being planned, so the threads finish together.
-            let plan_blocks = || loop {
-                let i = next.fetch_add(1, Ordering::Relaxed);
-                let Some(&agent) = arrivals.get(i) else { break };
-                if i > 0 && limit_ns.is_some_and(|l| spent_ns.load(Ordering::Relaxed) >= l) {
-                    break;
-                }
-                let a = Arrival::plan(planner, assets, agent, blocks[agent]);
-                spent_ns.fetch_add(((a.parse_s + a.plan_s) * 1e9) as u64, Ordering::Relaxed);
-                let _ = planned[i].set(a);
-            };
-            zone!("plan and sample_fk");
-            self.engine
-                .step_into_after(dt, &mut self.output, plan_blocks)
-        };
+        let (engine, planned) = self.plan_and_step(dt, take, threads);
         let t1 = Instant::now();
-        let planned: Vec<Arrival> = planned
-            .into_iter()
-            .zip(&self.arrivals)
-            .map(|(a, &agent)| a.into_inner().unwrap_or_else(|| Arrival::late(agent)))
-            .collect();
-        for a in &planned {
-            let pause = |blocks: u32| {
-                PAUSE.0
-                    + (PAUSE.1 - PAUSE.0) * ((a.agent * 31 + blocks as usize * 17) % 100) as f32
-                        / 100.0
-            };
-            match &a.outcome {
-                Outcome::Planned(clip, end) => {
-                    self.blocks[a.agent] += 1;
-                    self.engine.start_clip(a.agent, Arc::clone(clip));
-                    self.due[a.agent] = end + pause(self.blocks[a.agent]);
-                    profile::message("block start");
-                }
-                Outcome::Failed => {
-                    self.blocks[a.agent] += 1;
-                    self.due[a.agent] = self.engine.time(a.agent) + pause(self.blocks[a.agent]);
-                }
-                Outcome::Late => report.deferred += 1,
-            }
-        }
+        report.engine = engine;
+        report.deferred += self.install(&planned);
         report.arrivals = planned
             .iter()
             .filter(|a| !matches!(a.outcome, Outcome::Late))
@@ -341,6 +290,76 @@ impl Crowd {
         }
         profile::frame_mark();
         report
+    }
+
+    /// Plans the first `take` arrivals and steps the engine, on all `threads` at once
+    /// (see the module docs); arrivals whose block did not start come back late.
+    fn plan_and_step(
+        &mut self,
+        dt: f32,
+        take: usize,
+        threads: usize,
+    ) -> (FrameStats, Vec<Arrival>) {
+        // The allowance is a guess from the mean block; this limit keeps a run of costly
+        // blocks inside the planning share too: a block starts only while planning's
+        // thread time is under that share of every thread's frame (the first always
+        // starts, so that planning never starves).
+        let limit_ns = self
+            .budget
+            .planning_s()
+            .map(|s| (s * threads as f64 * 1e9) as u64);
+        let (next, spent_ns) = (AtomicUsize::new(0), AtomicU64::new(0));
+        let planned: Vec<OnceLock<Arrival>> = (0..take).map(|_| OnceLock::new()).collect();
+        let (planner, assets, blocks) = (&self.planner, &*self.assets, &self.blocks);
+        let arrivals = &self.arrivals[..take];
+        let plan_blocks = || loop {
+            let i = next.fetch_add(1, Ordering::Relaxed);
+            let Some(&agent) = arrivals.get(i) else { break };
+            if i > 0 && limit_ns.is_some_and(|l| spent_ns.load(Ordering::Relaxed) >= l) {
+                break;
+            }
+            let a = Arrival::plan(planner, assets, agent, blocks[agent]);
+            spent_ns.fetch_add(((a.parse_s + a.plan_s) * 1e9) as u64, Ordering::Relaxed);
+            let _ = planned[i].set(a);
+        };
+        let engine = {
+            zone!("plan and sample_fk");
+            self.engine
+                .step_into_after(dt, &mut self.output, plan_blocks)
+        };
+        let planned = planned
+            .into_iter()
+            .zip(arrivals)
+            .map(|(a, &agent)| a.into_inner().unwrap_or_else(|| Arrival::late(agent)))
+            .collect();
+        (engine, planned)
+    }
+
+    /// Starts the planned clips at the next step and schedules each agent's next block;
+    /// returns how many arrivals came late.
+    fn install(&mut self, planned: &[Arrival]) -> usize {
+        let mut late = 0;
+        for a in planned {
+            let pause = |blocks: u32| {
+                PAUSE.0
+                    + (PAUSE.1 - PAUSE.0) * ((a.agent * 31 + blocks as usize * 17) % 100) as f32
+                        / 100.0
+            };
+            match &a.outcome {
+                Outcome::Planned(clip, end) => {
+                    self.blocks[a.agent] += 1;
+                    self.engine.start_clip(a.agent, Arc::clone(clip));
+                    self.due[a.agent] = end + pause(self.blocks[a.agent]);
+                    profile::message("block start");
+                }
+                Outcome::Failed => {
+                    self.blocks[a.agent] += 1;
+                    self.due[a.agent] = self.engine.time(a.agent) + pause(self.blocks[a.agent]);
+                }
+                Outcome::Late => late += 1,
+            }
+        }
+        late
     }
 
     /// Agents whose current pose is invalid: a non-finite joint or a bone whose length
