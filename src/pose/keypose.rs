@@ -6,6 +6,7 @@
 use glam::{EulerRot, Quat, Vec3};
 
 use super::ik::ArmChain;
+use super::torso::Lean;
 use super::Pose;
 use crate::expressivity::{ik_params, WristTrajectory};
 use crate::gather::{Fill, Gathered, Slot};
@@ -41,6 +42,7 @@ pub struct PostureSolver {
     part_joints: [Vec<JointId>; PARTS],
     /// Carries planned wrist targets with the torso.
     sector_box: Option<SectorBox>,
+    lean: Option<Lean>,
 }
 
 /// Key postures with their times, and what solving them cost.
@@ -87,6 +89,7 @@ impl PostureSolver {
             eyes,
             clavicles,
             sector_box: SectorBox::new(skel),
+            lean: Lean::new(skel),
         }
     }
 
@@ -132,12 +135,9 @@ impl PostureSolver {
                 .max_by(|a, b| a.pwr.total_cmp(&b.pwr))
                 .filter(|_| !reaching.is_empty())
             {
-                out.torso_leans += usize::from(super::torso::lean_toward(
-                    skel,
-                    &mut work,
-                    &reaching,
-                    &ik_params(&strongest),
-                ));
+                out.torso_leans += usize::from(self.lean.as_ref().is_some_and(|lean| {
+                    lean.toward(skel, &mut work, &reaching, &ik_params(&strongest))
+                }));
             }
             for (side, slot, target) in arms {
                 self.arm(skel, lexicon, side, slot, target, &mut work, &mut out);

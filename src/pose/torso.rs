@@ -83,7 +83,8 @@ pub fn spine_joints(skel: &Skeleton) -> Vec<JointId> {
         .collect()
 }
 
-/// Leans/turns the torso toward hand targets out of the arms' reach; returns whether it moved.
+/// Leans/turns the torso toward hand targets out of the arms' reach; returns whether it moved
+/// ([`Lean::toward`] with the joints looked up now).
 ///
 /// For each target T at distance d from its shoulder S beyond the onset (the arm's reach,
 /// earlier with Power), the excess `(T − S)·(1 − L/d)` asks the shoulder to move. The
@@ -99,62 +100,95 @@ pub fn lean_toward(
     targets: &[(Side, Vec3)],
     params: &IkParams,
 ) -> bool {
-    let params = params.sanitized();
-    let Some(vl5) = skel.joint("vl5") else {
-        return false;
-    };
-    let world = pose.world_positions(skel);
-    let onset = 1.0 - POWER_LEAN_ONSET * params.power.max(0.0);
-    let (pelvis_rot, _) = joint_world(skel, &pose.local, pose.root, skel.parent(vl5).unwrap_or(0));
-    let up = pelvis_rot * Vec3::Y;
-    let flat = |v: Vec3| v - v.dot(up) * up;
-    // Per reaching hand: its shoulder (from vl5) and the excess asked of it.
-    let mut asks = [(Vec3::ZERO, Vec3::ZERO); 2];
-    let mut needing = 0;
-    for &(side, target) in targets.iter().filter(|(_, t)| t.is_finite()).take(2) {
-        let (Some(sh), Some(reach)) = (skel.joint_on(side, "shoulder"), skel.arm_length(side))
-        else {
-            continue;
-        };
-        let to = target - world[sh];
-        let d = to.length();
-        if d > onset * reach {
-            asks[needing] = (world[sh] - world[vl5], to * (1.0 - onset * reach / d));
-            needing += 1;
+    Lean::new(skel).is_some_and(|lean| lean.toward(skel, pose, targets, params))
+}
+
+/// The joints a lean reads and moves, looked up once per skeleton (a key posture solve
+/// leans at every key).
+#[derive(Debug, Clone)]
+pub struct Lean {
+    vl5: JointId,
+    /// Per side ([`Side`] order): the shoulder and the arm's reach at rest.
+    arms: [Option<(JointId, f32)>; 2],
+    shares: Vec<(JointId, f32)>,
+}
+
+impl Lean {
+    /// `None` for a skeleton without vl5.
+    pub fn new(skel: &Skeleton) -> Option<Lean> {
+        Some(Lean {
+            vl5: skel.joint("vl5")?,
+            arms: Side::BOTH
+                .map(|side| Some((skel.joint_on(side, "shoulder")?, skel.arm_length(side)?))),
+            shares: resolve(skel, &LEAN_SHARES),
+        })
+    }
+
+    /// [`lean_toward`].
+    pub fn toward(
+        &self,
+        skel: &Skeleton,
+        pose: &mut Pose,
+        targets: &[(Side, Vec3)],
+        params: &IkParams,
+    ) -> bool {
+        let params = params.sanitized();
+        let vl5 = self.vl5;
+        let at = |j| joint_world(skel, &pose.local, pose.root, j).1;
+        let onset = 1.0 - POWER_LEAN_ONSET * params.power.max(0.0);
+        let (pelvis_rot, _) =
+            joint_world(skel, &pose.local, pose.root, skel.parent(vl5).unwrap_or(0));
+        let up = pelvis_rot * Vec3::Y;
+        let flat = |v: Vec3| v - v.dot(up) * up;
+        // Per reaching hand: its shoulder (from vl5) and the excess asked of it.
+        let mut asks = [(Vec3::ZERO, Vec3::ZERO); 2];
+        let mut needing = 0;
+        let vl5_at = at(vl5);
+        for &(side, target) in targets.iter().filter(|(_, t)| t.is_finite()).take(2) {
+            let Some((sh, reach)) = self.arms[side as usize] else {
+                continue;
+            };
+            let sh_at = at(sh);
+            let to = target - sh_at;
+            let d = to.length();
+            if d > onset * reach {
+                asks[needing] = (sh_at - vl5_at, to * (1.0 - onset * reach / d));
+                needing += 1;
+            }
         }
+        if needing == 0 {
+            return false;
+        }
+        let asks = &asks[..needing];
+        // Horizontal pointer: the yaw about vl5 that best moves the shoulders along their
+        // excess (least squares); two hands reaching to one side turn the torso toward them.
+        let (torque, inertia) = asks.iter().fold((0.0, 0.0), |(t, i), (r, e)| {
+            (
+                t + flat(*r).cross(flat(*e)).dot(up),
+                i + flat(*r).length_squared(),
+            )
+        });
+        let yaw = (torque / inertia.max(1e-6))
+            .atan()
+            .clamp(-TORSO_RANGE, TORSO_RANGE);
+        let turn = Quat::from_axis_angle(up, yaw);
+        // Vertical lean: tilt at vl5 so that the reaching shoulders' centre moves by what the
+        // turn left of the excess (with both hands reaching it sits near vt1).
+        let rest_of = asks
+            .iter()
+            .map(|(r, e)| *e - (turn * *r - *r))
+            .sum::<Vec3>()
+            / needing as f32;
+        let spine = asks.iter().map(|(r, _)| *r).sum::<Vec3>() / needing as f32;
+        let tilt = Quat::from_rotation_arc(
+            spine.normalize(),
+            (spine + rest_of).normalize_or(spine.normalize()),
+        );
+        let (axis, angle) = (tilt * turn).normalize().to_axis_angle();
+        let lean = Quat::from_axis_angle(axis, angle * (1.0 + OPENNESS_LEAN * params.openness));
+        spread_world(skel, pose, &self.shares, lean);
+        true
     }
-    if needing == 0 {
-        return false;
-    }
-    let asks = &asks[..needing];
-    // Horizontal pointer: the yaw about vl5 that best moves the shoulders along their
-    // excess (least squares); two hands reaching to one side turn the torso toward them.
-    let (torque, inertia) = asks.iter().fold((0.0, 0.0), |(t, i), (r, e)| {
-        (
-            t + flat(*r).cross(flat(*e)).dot(up),
-            i + flat(*r).length_squared(),
-        )
-    });
-    let yaw = (torque / inertia.max(1e-6))
-        .atan()
-        .clamp(-TORSO_RANGE, TORSO_RANGE);
-    let turn = Quat::from_axis_angle(up, yaw);
-    // Vertical lean: tilt at vl5 so that the reaching shoulders' centre moves by what the
-    // turn left of the excess (with both hands reaching it sits near vt1).
-    let rest_of = asks
-        .iter()
-        .map(|(r, e)| *e - (turn * *r - *r))
-        .sum::<Vec3>()
-        / needing as f32;
-    let spine = asks.iter().map(|(r, _)| *r).sum::<Vec3>() / needing as f32;
-    let tilt = Quat::from_rotation_arc(
-        spine.normalize(),
-        (spine + rest_of).normalize_or(spine.normalize()),
-    );
-    let (axis, angle) = (tilt * turn).normalize().to_axis_angle();
-    let lean = Quat::from_axis_angle(axis, angle * (1.0 + OPENNESS_LEAN * params.openness));
-    spread_world(skel, pose, &resolve(skel, &LEAN_SHARES), lean);
-    true
 }
 
 /// Composes a world-frame rotation `rotation` onto the joints of `shares`, each taking its

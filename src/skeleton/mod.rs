@@ -128,7 +128,10 @@ impl Skeleton {
 
     /// The joint `name` on `side` (`joint_on(Left, "shoulder")` is `l_shoulder`).
     pub fn joint_on(&self, side: Side, name: &str) -> Option<JointId> {
-        self.joint(&format!("{}{name}", side.prefix()))
+        let prefix = side.prefix();
+        self.names
+            .iter()
+            .position(|n| n.strip_prefix(prefix) == Some(name))
     }
 
     /// Parent of `j`, `None` for the root.
