@@ -25,6 +25,8 @@ use crate::skeleton::Skeleton;
 const MAX_SLOTS: usize = 64;
 /// Chunks per slot: small enough for an even finish, large enough to amortise claims.
 const CHUNKS_PER_SLOT: usize = 8;
+/// The longest a slot task spins at the end for the others to finish.
+const LINGER: std::time::Duration = std::time::Duration::from_micros(300);
 
 /// One frame's sample + FK pass (and output copy) over borrowed packs.
 pub(super) struct SharedStep<'e> {
@@ -40,6 +42,9 @@ pub(super) struct SharedStep<'e> {
     slots: usize,
     /// The next chunk of each slot's run.
     next: [AtomicUsize; MAX_SLOTS],
+    /// Slot tasks started and finished (see [`SharedStep::linger`]).
+    started: AtomicUsize,
+    finished: AtomicUsize,
     skel: &'e Skeleton,
     frame: u32,
     dt: f32,
@@ -82,6 +87,8 @@ impl<'e> SharedStep<'e> {
             chunks,
             slots,
             next: std::array::from_fn(|_| AtomicUsize::new(0)),
+            started: AtomicUsize::new(0),
+            finished: AtomicUsize::new(0),
             skel: input.skel,
             frame: input.frame,
             dt: input.dt,
@@ -103,8 +110,12 @@ impl<'e> SharedStep<'e> {
 
     fn fan_out(&self, slots: Range<usize>, before: &(impl Fn() + Sync)) -> FrameStats {
         if slots.len() <= 1 {
+            self.started.fetch_add(1, Ordering::AcqRel);
             before();
-            return self.run(slots.start);
+            let stats = self.run(slots.start);
+            self.finished.fetch_add(1, Ordering::AcqRel);
+            self.linger();
+            return stats;
         }
         let mid = slots.start + slots.len() / 2;
         let (a, b) = rayon::join(
@@ -124,6 +135,19 @@ impl<'e> SharedStep<'e> {
             }
         }
         stats
+    }
+
+    /// Waits, spinning, while another slot task still runs (at most [`LINGER`]): a
+    /// worker that went idle here would soon fall asleep, and waking it for the next
+    /// frame costs more than the frame's tail (50–100 µs on a 2-core VM). A slot task
+    /// not started yet is never waited for: this thread may have to run it itself.
+    fn linger(&self) {
+        let start = Instant::now();
+        while self.started.load(Ordering::Acquire) > self.finished.load(Ordering::Acquire)
+            && start.elapsed() < LINGER
+        {
+            std::hint::spin_loop();
+        }
     }
 
     /// The chunks slot `s` owns.
