@@ -66,6 +66,43 @@ fn soa_engine_matches_scalar_reference() {
 }
 
 #[test]
+fn any_thread_count_steps_every_pack_once_to_the_same_poses() {
+    // 37 agents (five packs, the last partial) with packs at every rate, on pools with
+    // fewer, as many and more threads than chunks per thread: every pack steps exactly
+    // once a frame (its stats count it) and the output is the same to the bit.
+    let skel = Arc::new(Skeleton::default_body());
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        let mut engine = Engine::new(Arc::clone(&skel));
+        for i in 0..37 {
+            engine.add_agent(Arc::new(random_clip(&skel, 5, 500 + i)));
+        }
+        engine.set_rate(1, Rate::Interpolate(2));
+        engine.set_rate(3, Rate::Hold(4));
+        let mut world = vec![glam::Vec3::ZERO; 37 * skel.len()];
+        let mut packs = 0;
+        pool.install(|| {
+            for _ in 0..30 {
+                packs += engine
+                    .step_into(1.0 / 60.0, &mut world)
+                    .packs
+                    .iter()
+                    .sum::<usize>();
+            }
+        });
+        (packs, world)
+    };
+    let one = run(1);
+    assert_eq!(one.0, 30 * 5);
+    for threads in [2, 3, 8] {
+        assert!(run(threads) == one, "{threads} threads");
+    }
+}
+
+#[test]
 fn bone_lengths_stay_constant_in_every_frame() {
     let skel = Arc::new(Skeleton::default_body());
     let mut engine = Engine::new(Arc::clone(&skel));
