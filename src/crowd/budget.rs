@@ -195,9 +195,9 @@ impl Budget {
     /// on `threads` worker threads, and `rest_s` for everything outside the passes.
     pub fn observe(&mut self, r: &FrameReport, threads: usize, rest_s: f64) {
         let w = f64::from(self.cfg.smoothing);
-        // Planning's share of the frame (ingest and plan run beside sample + FK).
-        let planning_s = r.pass_s[0] + r.pass_s[1];
-        let step_s = r.plan_and_step_s - planning_s;
+        // Planning's share of the frame (ingest and plan run beside sample + FK), and
+        // the rest of the time the threads took for both.
+        let (planning_s, step_s) = (r.pass_s[0] + r.pass_s[1], r.pass_s[2]);
         if let Some(p) = self.predicted {
             // What the prediction covers: all but planning.
             let error = rest_s + step_s - p;
@@ -405,7 +405,6 @@ mod tests {
         let pass_ms = busy_ms.iter().sum::<f64>() / 2.0 + 0.3;
         let r = FrameReport {
             pass_s: [0.0, 0.0, pass_ms * 1e-3],
-            plan_and_step_s: pass_ms * 1e-3,
             engine,
             ..FrameReport::default()
         };
@@ -536,8 +535,7 @@ mod tests {
         // Two blocks took 2 ms of thread time on 2 threads, beside 10 packs sampled at
         // 1 ms each: 6.3 ms for both, of which 1 ms is planning's share of the frame.
         let r = FrameReport {
-            pass_s: [0.2e-3, 0.8e-3, 5.5e-3],
-            plan_and_step_s: 6.3e-3,
+            pass_s: [0.2e-3, 0.8e-3, 5.3e-3],
             arrivals: 2,
             engine: FrameStats {
                 packs: [10, 0, 0, 0],

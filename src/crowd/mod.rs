@@ -50,9 +50,6 @@ pub struct FrameReport {
     /// ingest and plan get their thread time over the worker threads (their share of
     /// the frame), sample_fk the rest of the time the threads took.
     pub pass_s: [f64; 3],
-    /// Wall seconds from the start of planning and the sample + FK pass until both are
-    /// done (the sum of `pass_s`).
-    pub plan_and_step_s: f64,
     pub frame_s: f64,
     /// Blocks planned this frame, and blocks that wait for a later frame.
     pub arrivals: usize,
@@ -216,7 +213,6 @@ impl Crowd {
         let step_s = t0.elapsed().as_secs_f64();
         let report = FrameReport {
             pass_s: [0.0, 0.0, step_s],
-            plan_and_step_s: step_s,
             engine,
             ..FrameReport::default()
         };
@@ -255,11 +251,10 @@ impl Crowd {
         let per_thread = |task_s: f64| task_s / threads as f64;
         let ingest_s = per_thread(planned.iter().map(|a| a.parse_s).sum());
         let plan_s = per_thread(planned.iter().map(|a| a.plan_s).sum());
-        report.plan_and_step_s = (t1 - t0).as_secs_f64();
         report.pass_s = [
             ingest_s,
             plan_s,
-            (report.plan_and_step_s - ingest_s - plan_s).max(0.0),
+            ((t1 - t0).as_secs_f64() - ingest_s - plan_s).max(0.0),
         ];
         let rest = (t0 - start).as_secs_f64() + t1.elapsed().as_secs_f64();
         self.budget.observe(&report, threads, rest);
