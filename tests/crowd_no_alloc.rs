@@ -1,5 +1,5 @@
-//! Crowd frames in which no block arrives allocate nothing: planning arrivals is the only
-//! part of a crowd frame that does (its own binary, so that no other test's allocations
+//! Crowd frames in which no block arrives allocate nothing, per-frame IK included:
+//! planning arrivals is the only part of a crowd frame that does (its own binary, so that no other test's allocations
 //! are counted).
 
 use std::sync::Arc;
@@ -25,7 +25,7 @@ fn crowd_frames_without_arrivals_do_not_allocate() {
     };
     let significance = (0..24).map(|a| 1.0 / (1.0 + a as f32)).collect();
     let mut crowd = Crowd::new(Arc::new(Assets::builtin()), significance, cfg).unwrap();
-    let (mut quiet, mut planning) = (0, 0);
+    let (mut quiet, mut planning, mut reaching) = (0, 0, 0);
     pool.install(|| {
         crowd.engine().prepare_workers();
         for frame in 0..400 {
@@ -36,12 +36,13 @@ fn crowd_frames_without_arrivals_do_not_allocate() {
                 planning += usize::from(allocated > 0);
             } else if frame > 0 {
                 quiet += 1;
+                reaching += usize::from(r.engine.ik_arms > 0);
                 assert_eq!(allocated, 0, "frame {frame} allocated {allocated} times");
             }
         }
     });
     assert!(
-        quiet > 100 && planning > 10,
-        "{quiet} quiet frames, {planning} planning frames"
+        quiet > 100 && planning > 10 && reaching > 50,
+        "{quiet} quiet frames ({reaching} with per-frame IK), {planning} planning frames"
     );
 }

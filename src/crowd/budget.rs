@@ -4,12 +4,13 @@
 //! Costs are exponential moving averages of measured seconds: the thread time of one
 //! pack's frame for each kind of engine work (sample, sample ahead, blend, hold, each
 //! with its output copy: timed per pack, so a held pack's small cost is not charged to
-//! the sampled ones), the overhead of running the block tasks and the sample + FK pass
+//! the sampled ones), of one pack's reach pass (per-frame IK) at full and at fewer
+//! iterations, with the share of posing packs that run it, the overhead of running the block tasks and the sample + FK pass
 //! together beyond their work spread over the threads, each planned block's share of
 //! the frame (its task's thread time over the threads), and the rest. The prediction for
 //! the next frame but its planning is `rest + overhead + Σ_packs cost(level)`, where a
-//! level's cost is its work per frame averaged over its interval, divided by the worker
-//! threads. It must fit the budget less the planning share and a margin for the spread
+//! level's cost is its work and reach pass per frame averaged over its interval, divided
+//! by the worker threads. It must fit the budget less the planning share and a margin for the spread
 //! of frames around their predictions (their mean overrun plus `overrun_margin` standard
 //! deviations), so that slow frames fit too. Level changes are throttled per pack
 //! (`min_frames_per_level`) so quality does not flicker.
@@ -21,9 +22,34 @@ use serde::Deserialize;
 use super::FrameReport;
 use crate::diag::{from_ron, InputError};
 use crate::engine::{Engine, Rate, Work};
+use crate::pose::ik::IkParams;
 
 /// The most levels a ladder may have.
 const MAX_LEVELS: usize = 16;
+
+/// One rung of the level-of-detail ladder (`data/config/crowd.ron`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+pub enum Level {
+    /// Every frame, the reach pass at full iterations.
+    Full,
+    /// Every frame, the reach pass at most this many relaxation iterations (at least
+    /// one) from the last frame's girdle, and every level below it too.
+    FewerIk(u32),
+    /// [`Rate::Interpolate`].
+    Interpolate(u32),
+    /// [`Rate::Hold`].
+    Hold(u32),
+}
+
+impl Level {
+    pub fn rate(self) -> Rate {
+        match self {
+            Level::Full | Level::FewerIk(_) => Rate::Full,
+            Level::Interpolate(n) => Rate::Interpolate(n),
+            Level::Hold(n) => Rate::Hold(n),
+        }
+    }
+}
 
 /// Crowd settings (`data/config/crowd.ron` documents each field).
 #[derive(Debug, Clone, PartialEq, Deserialize)]
@@ -32,7 +58,9 @@ pub struct CrowdConfig {
     pub budget_ms: Option<f32>,
     pub planning_share: f32,
     pub path_keys_per_second: f32,
-    pub levels: Vec<Rate>,
+    pub per_frame_ik: bool,
+    pub ik_samples_per_second: f32,
+    pub levels: Vec<Level>,
     pub max_hold_frames: u32,
     pub min_frames_per_level: u32,
     pub restore_headroom: f32,
@@ -50,17 +78,40 @@ impl Default for CrowdConfig {
     }
 }
 
-/// Whether `levels` is a ladder: full rate first, then interpolating rates, then holding
-/// ones, each kind at increasing intervals above 1.
-fn is_ladder(levels: &[Rate]) -> bool {
-    let rank = |r: &Rate| match *r {
-        Rate::Full => (0, 1),
-        Rate::Interpolate(n) => (1, n),
-        Rate::Hold(n) => (2, n),
+/// Whether `levels` is a ladder: Full first, then fewer IK iterations (decreasing, fewer
+/// than at full quality), then interpolating rates, then holding ones, each kind at
+/// increasing intervals above 1.
+fn is_ladder(levels: &[Level]) -> bool {
+    let full_iterations = IkParams::default().max_iterations;
+    let rank = |l: &Level| match *l {
+        Level::Full => (0, 0),
+        Level::FewerIk(n) => (1, -i64::from(n)),
+        Level::Interpolate(n) => (2, i64::from(n)),
+        Level::Hold(n) => (3, i64::from(n)),
     };
-    levels.first() == Some(&Rate::Full)
-        && levels[1..].iter().all(|r| r.interval() > 1)
+    let fits = |l: &Level| match *l {
+        Level::Full => false,
+        Level::FewerIk(n) => (1..full_iterations).contains(&n),
+        Level::Interpolate(_) | Level::Hold(_) => l.rate().interval() > 1,
+    };
+    levels.first() == Some(&Level::Full)
+        && levels[1..].iter().all(fits)
         && levels.windows(2).all(|w| rank(&w[0]) < rank(&w[1]))
+}
+
+/// The reach pass's iteration cap at each level: that of the last [`Level::FewerIk`] at
+/// or above it (`None`: full).
+fn ik_caps(levels: &[Level]) -> Vec<Option<u32>> {
+    let mut cap = None;
+    levels
+        .iter()
+        .map(|l| {
+            if let Level::FewerIk(n) = *l {
+                cap = Some(n);
+            }
+            cap
+        })
+        .collect()
 }
 
 impl CrowdConfig {
@@ -90,13 +141,22 @@ impl CrowdConfig {
                 "path_keys_per_second must lie in (0, 200]",
             );
         }
+        if !(c.ik_samples_per_second.is_finite()
+            && c.ik_samples_per_second > 0.0
+            && c.ik_samples_per_second <= 1000.0)
+        {
+            return bad(
+                "ik_samples_per_second",
+                "ik_samples_per_second must lie in (0, 1000]",
+            );
+        }
         if !is_ladder(&c.levels) || c.levels.len() > MAX_LEVELS {
             return bad(
                 "levels",
-                "levels must start at Full, then Interpolate(n) and Hold(n) at increasing n > 1 (16 levels at most)",
+                "levels must start at Full, then FewerIk(n) at decreasing n in 1..32, then Interpolate(n) and Hold(n) at increasing n > 1 (16 levels at most)",
             );
         }
-        let holds_too_long = |r: &Rate| matches!(*r, Rate::Hold(n) if n > c.max_hold_frames + 1);
+        let holds_too_long = |l: &Level| matches!(*l, Level::Hold(n) if n > c.max_hold_frames + 1);
         if c.levels.iter().any(holds_too_long) {
             return bad(
                 "levels",
@@ -140,8 +200,14 @@ pub struct Budget {
     changed: Vec<Option<u32>>,
     /// Packs from least to most significant.
     order: Vec<usize>,
-    /// Thread seconds of one pack's frame, per [`Work`].
+    /// The reach pass's iteration cap per level.
+    ik_cap: Vec<Option<u32>>,
+    /// Thread seconds of one pack's frame, per [`Work`], without its reach pass.
     work_cost: [Ema; 4],
+    /// Thread seconds of one pack's reach pass at full `[0]` and fewer `[1]` iterations,
+    /// and the fraction of posing packs that run one.
+    reach_cost: [Ema; 2],
+    reach_share: Ema,
     /// Wall seconds of the block tasks and the sample + FK pass beyond their work spread
     /// over the threads.
     pass_overhead: Ema,
@@ -165,8 +231,11 @@ impl Budget {
             level: vec![0; significance.len()],
             changed: vec![None; significance.len()],
             order,
+            ik_cap: ik_caps(&cfg.levels),
             cfg,
             work_cost: [Ema::default(); 4],
+            reach_cost: [Ema::default(); 2],
+            reach_share: Ema::default(),
             pass_overhead: Ema::default(),
             threads: 1.0,
             arrival_cost: Ema::default(),
@@ -212,7 +281,20 @@ impl Budget {
                 self.work_cost[work as usize].add(ns as f64 * 1e-9 / n as f64, w);
             }
         }
-        let busy_s = e.busy_ns.iter().sum::<u64>() as f64 * 1e-9;
+        for (cost, (&n, &ns)) in self
+            .reach_cost
+            .iter_mut()
+            .zip(e.ik_packs.iter().zip(&e.ik_ns))
+        {
+            if n > 0 {
+                cost.add(ns as f64 * 1e-9 / n as f64, w);
+            }
+        }
+        if e.posed() > 0 {
+            let reached = e.ik_packs.iter().sum::<usize>();
+            self.reach_share.add(reached as f64 / e.posed() as f64, w);
+        }
+        let busy_s = (e.busy_ns.iter().sum::<u64>() + e.ik_ns.iter().sum::<u64>()) as f64 * 1e-9;
         self.pass_overhead
             .add((step_s - busy_s / self.threads).max(0.0), w);
         if r.arrivals > 0 {
@@ -256,17 +338,31 @@ impl Budget {
         self.work_cost[work as usize].0.unwrap_or(default)
     }
 
+    /// Thread seconds of one posing pack's reach pass at `level`, averaged over the
+    /// packs that run none. Fewer iterations not measured yet cost as many as full ones.
+    fn reach_s(&self, level: u8) -> f64 {
+        let full = self.reach_cost[0].get();
+        let cost = match self.ik_cap[usize::from(level)] {
+            None => full,
+            Some(_) => self.reach_cost[1].0.unwrap_or(full),
+        };
+        cost * self.reach_share.get()
+    }
+
     /// Predicted seconds per frame of one pack at `level`: its work averaged over its
-    /// interval, spread over the threads.
+    /// interval, spread over the threads. Every frame that poses runs the reach pass.
     fn level_s(&self, level: u8) -> f64 {
-        let rate = self.cfg.levels[usize::from(level)];
+        let rate = self.cfg.levels[usize::from(level)].rate();
         let n = f64::from(rate.interval());
+        let reach = self.reach_s(level);
         let work = match rate {
-            Rate::Full => self.work_s(Work::Sample),
+            Rate::Full => self.work_s(Work::Sample) + reach,
             Rate::Interpolate(_) => {
-                (self.work_s(Work::SampleAhead) + (n - 1.0) * self.work_s(Work::Blend)) / n
+                (self.work_s(Work::SampleAhead) + (n - 1.0) * self.work_s(Work::Blend)) / n + reach
             }
-            Rate::Hold(_) => (self.work_s(Work::Sample) + (n - 1.0) * self.work_s(Work::Hold)) / n,
+            Rate::Hold(_) => {
+                (self.work_s(Work::Sample) + reach + (n - 1.0) * self.work_s(Work::Hold)) / n
+            }
         };
         work / self.threads
     }
@@ -345,7 +441,9 @@ impl Budget {
         }
         if changes > 0 {
             for (p, &l) in self.level.iter().enumerate() {
-                engine.set_rate(p, self.cfg.levels[usize::from(l)]);
+                engine.set_rate(p, self.cfg.levels[usize::from(l)].rate());
+                let cap = self.ik_cap[usize::from(l)];
+                engine.set_ik_iterations(p, cap.unwrap_or(u32::MAX));
             }
         }
         self.predicted = Some(self.predicted_s());
@@ -355,6 +453,15 @@ impl Budget {
     /// Packs below full quality now.
     pub fn degraded_packs(&self) -> usize {
         self.level.iter().filter(|&&l| l > 0).count()
+    }
+
+    /// Packs below full rate now (part of [`Budget::degraded_packs`]).
+    pub fn reduced_rate_packs(&self) -> usize {
+        let levels = &self.cfg.levels;
+        self.level
+            .iter()
+            .filter(|&&l| levels[usize::from(l)].rate() != Rate::Full)
+            .count()
     }
 
     pub fn level(&self, pack: usize) -> u8 {
@@ -380,10 +487,18 @@ mod tests {
         e
     }
 
+    /// The rate ladder without an IK level.
     fn config(budget_ms: Option<f32>) -> CrowdConfig {
         CrowdConfig {
             budget_ms,
             min_frames_per_level: 5,
+            levels: vec![
+                Level::Full,
+                Level::Interpolate(2),
+                Level::Interpolate(4),
+                Level::Hold(4),
+                Level::Hold(8),
+            ],
             ..CrowdConfig::default()
         }
     }
@@ -552,6 +667,57 @@ mod tests {
     }
 
     #[test]
+    fn fewer_ik_iterations_are_priced_by_their_own_measurement() {
+        let cfg = CrowdConfig {
+            smoothing: 1.0,
+            planning_share: 0.0,
+            levels: vec![
+                Level::Full,
+                Level::FewerIk(4),
+                Level::Interpolate(2),
+                Level::Hold(4),
+            ],
+            ..config(Some(8.0))
+        };
+        let significance: Vec<f32> = (0..10).map(|p| p as f32).collect();
+        let mut b = Budget::new(cfg, &significance);
+        // Ten packs sampled at 1 ms each, all of them running the reach pass.
+        let frame = |ik_packs: [usize; 2], ik_ms: [f64; 2]| FrameReport {
+            pass_s: [0.0, 0.0, (10.0 + ik_ms[0] + ik_ms[1]) / 2.0 * 1e-3],
+            engine: FrameStats {
+                packs: [10, 0, 0, 0],
+                busy_ns: [10_000_000, 0, 0, 0],
+                ik_packs,
+                ik_ns: ik_ms.map(|m| (m * 1e6).round() as u64),
+                ..FrameStats::default()
+            },
+            ..FrameReport::default()
+        };
+        let ms = |b: &Budget, l: u8| b.level_s(l) * 1e3;
+        let close = |a: f64, e: f64| (a - e).abs() < 1e-9;
+        // Full IK at 2 ms a pack: 1.5 ms per pack-frame on 2 threads, 16 ms predicted.
+        // Fewer iterations are not measured yet: priced as full, they save nothing, so
+        // the least significant packs go on to Hold(4), 0.375 ms.
+        b.observe(&frame([10, 0], [20.0, 0.0]), 2, 1e-3);
+        assert!(close(ms(&b, 0), 1.5) && close(ms(&b, 1), 1.5));
+        assert!(close(ms(&b, 3), (1.0 + 2.0) / 4.0 / 2.0));
+        let mut e = engine(10);
+        b.adjust(100, &mut e);
+        assert_eq!(levels(&b), [3, 3, 3, 3, 3, 3, 3, 3, 0, 0]);
+        assert_eq!(b.reduced_rate_packs(), 8);
+        // Holding packs keep the fewest iterations; full-quality packs keep them all.
+        assert_eq!((e.rate(0), e.ik_iterations(0)), (Rate::Hold(4), 4));
+        assert_eq!(e.ik_iterations(9), e.full_ik_iterations());
+        // Measured: fewer iterations cost 0.5 ms a pack, the level 0.75 ms.
+        b.observe(&frame([5, 5], [10.0, 2.5]), 2, 1e-3);
+        assert!(
+            close(ms(&b, 0), 1.5) && close(ms(&b, 1), 0.75),
+            "{}",
+            ms(&b, 1)
+        );
+    }
+
+    #[test]
     fn without_a_budget_nothing_degrades() {
         let mut e = engine(4);
         let mut b = Budget::new(config(None), &[0.0; 4]);
@@ -564,9 +730,14 @@ mod tests {
     #[test]
     fn config_ranges_are_checked() {
         let text = include_str!("../../data/config/crowd.ron");
-        let levels = "levels: [Full, Interpolate(2), Interpolate(4), Hold(4), Hold(8)]";
+        let levels = "levels: [Full, FewerIk(4), FewerIk(1), Interpolate(2), Interpolate(4), Hold(4), Hold(8)]";
         for (from, to) in [
             (levels, "levels: [Interpolate(2), Hold(4)]"),
+            (levels, "levels: [Full, Interpolate(2), FewerIk(4)]"),
+            (levels, "levels: [Full, FewerIk(4), FewerIk(8)]"),
+            (levels, "levels: [Full, FewerIk(32)]"),
+            (levels, "levels: [Full, FewerIk(0)]"),
+            ("ik_samples_per_second: 30.0", "ik_samples_per_second: 0.0"),
             (levels, "levels: [Full, Hold(4), Interpolate(8)]"),
             (levels, "levels: [Full, Hold(4), Hold(2)]"),
             (levels, "levels: [Full, Interpolate(1)]"),

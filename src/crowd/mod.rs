@@ -27,13 +27,17 @@ use std::time::Instant;
 use glam::Vec3;
 use rayon::prelude::*;
 
-pub use budget::{Budget, CrowdConfig};
+pub use budget::{Budget, CrowdConfig, Level};
 
 use crate::bml;
 use crate::engine::{Clip, Engine, FrameStats, LANES};
+use crate::expressivity::frames::reach_track;
+use crate::expressivity::WristTrajectory;
+use crate::pose::ik::ArmChain;
 use crate::pose::Pose;
 use crate::profile::{self, zone};
 use crate::realize::{Assets, Planner, RealizeError};
+use crate::skeleton::Side;
 
 /// Pass names, in frame order (the keys of the crowd JSON's `pass_ms`).
 pub const PASSES: [&str; 3] = ["ingest", "plan", "sample_fk"];
@@ -65,6 +69,8 @@ pub struct FrameReport {
 pub struct Crowd {
     assets: Arc<Assets>,
     planner: Planner,
+    /// Per-frame IK (`None`: off, or a body without arms).
+    reach: Option<Reach>,
     engine: Engine,
     budget: Budget,
     /// Clip time at which each agent's next block arrives.
@@ -105,7 +111,13 @@ impl Arrival {
     }
 
     /// Parses and plans block `block` of agent `agent`'s stream.
-    fn plan(planner: &Planner, assets: &Assets, agent: usize, block: u32) -> Arrival {
+    fn plan(
+        planner: &Planner,
+        assets: &Assets,
+        reach: Option<&Reach>,
+        agent: usize,
+        block: u32,
+    ) -> Arrival {
         let t0 = Instant::now();
         let doc = {
             zone!("ingest");
@@ -117,7 +129,13 @@ impl Arrival {
         let outcome = {
             zone!("plan");
             match doc.and_then(|d| planner.plan(&d, assets).ok()) {
-                Some(p) => Outcome::Planned(p.motion.clip, p.end),
+                Some(p) => {
+                    let mut clip = p.motion.clip;
+                    if let Some(reach) = reach {
+                        reach.add_tracks(Arc::make_mut(&mut clip), &p.motion.paths);
+                    }
+                    Outcome::Planned(clip, p.end)
+                }
                 None => Outcome::Failed,
             }
         };
@@ -126,6 +144,35 @@ impl Arrival {
             outcome,
             parse_s: (t1 - t0).as_secs_f64(),
             plan_s: t1.elapsed().as_secs_f64(),
+        }
+    }
+}
+
+/// What crowd clips need for per-frame IK: the arm chains and the sampling rate.
+struct Reach {
+    chains: [ArmChain; 2],
+    hz: f32,
+}
+
+impl Reach {
+    fn new(assets: &Assets, hz: f32) -> Option<Reach> {
+        let skel = &assets.skeleton;
+        let [Some(l), Some(r)] = Side::BOTH.map(|s| ArmChain::new(skel, s)) else {
+            return None;
+        };
+        Some(Reach { chains: [l, r], hz })
+    }
+
+    /// Adds the wrist paths to `clip` (a path that cannot be sampled is left out: that
+    /// arm plays its key postures).
+    fn add_tracks(&self, clip: &mut Clip, paths: &[Option<WristTrajectory>; 2]) {
+        for (path, chain) in paths.iter().zip(&self.chains) {
+            if let Some(track) = path
+                .as_ref()
+                .and_then(|p| reach_track(p, chain, self.hz).ok())
+            {
+                clip.set_reach(track);
+            }
         }
     }
 }
@@ -168,6 +215,10 @@ impl Crowd {
             .collect();
         Ok(Crowd {
             planner,
+            reach: cfg
+                .per_frame_ik
+                .then(|| Reach::new(&assets, cfg.ik_samples_per_second))
+                .flatten(),
             budget: Budget::new(cfg, &pack_significance),
             output: vec![Vec3::ZERO; agents * skel.len()],
             arrivals: Vec::with_capacity(agents),
@@ -274,7 +325,7 @@ impl Crowd {
             .chain(late)
             .filter(|&a| budget.level(a / LANES) == 0)
             .count();
-        report.reduced_rate_agents = in_degraded.min(agents);
+        report.reduced_rate_agents = (self.budget.reduced_rate_packs() * LANES).min(agents);
         report.degraded_agents = (in_degraded + waiting).min(agents);
         report.frame_s = start.elapsed().as_secs_f64();
         if let Some(b) = self.budget.config().budget_ms {
@@ -306,6 +357,7 @@ impl Crowd {
         let (next, spent_ns) = (AtomicUsize::new(0), AtomicU64::new(0));
         let planned: Vec<OnceLock<Arrival>> = (0..take).map(|_| OnceLock::new()).collect();
         let (planner, assets, blocks) = (&self.planner, &*self.assets, &self.blocks);
+        let reach = self.reach.as_ref();
         let arrivals = &self.arrivals[..take];
         let plan_blocks = || loop {
             let i = next.fetch_add(1, Ordering::Relaxed);
@@ -313,7 +365,7 @@ impl Crowd {
             if i > 0 && limit_ns.is_some_and(|l| spent_ns.load(Ordering::Relaxed) >= l) {
                 break;
             }
-            let a = Arrival::plan(planner, assets, agent, blocks[agent]);
+            let a = Arrival::plan(planner, assets, reach, agent, blocks[agent]);
             spent_ns.fetch_add(((a.parse_s + a.plan_s) * 1e9) as u64, Ordering::Relaxed);
             let _ = planned[i].set(a);
         };

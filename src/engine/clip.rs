@@ -3,7 +3,9 @@
 use glam::{Quat, Vec3};
 
 use super::lanes::quantize;
+use super::ReachTrack;
 use crate::pose::Pose;
+use crate::skeleton::Side;
 
 /// How a segment's parameter runs from 0 to 1 (pipeline.md §6.2: easing changes frame
 /// times for rotation interpolation).
@@ -53,6 +55,8 @@ pub struct Clip {
     roots: Vec<Vec3>,
     /// Ease of the segment that ends at key k (index 0 unused).
     ease: Vec<Ease>,
+    /// Wrist paths for per-frame IK, per [`Side`].
+    reach: [Option<ReachTrack>; 2],
 }
 
 /// Why a clip could not be built.
@@ -66,6 +70,8 @@ pub enum ClipError {
     Times(usize),
     #[error("key {0} holds a non-finite rotation or root")]
     NotFinite(usize),
+    #[error("reach track: {0}")]
+    Reach(&'static str),
 }
 
 impl Clip {
@@ -81,6 +87,7 @@ impl Clip {
             fixed: Vec::new(),
             roots: Vec::with_capacity(keys.len()),
             ease: Vec::with_capacity(keys.len()),
+            reach: [None, None],
         };
         let mut last = f32::NEG_INFINITY;
         for (k, (t, pose, ease)) in keys.iter().enumerate() {
@@ -138,6 +145,18 @@ impl Clip {
 
     pub fn root(&self, k: usize) -> Vec3 {
         self.roots[k]
+    }
+
+    /// Adds per-frame IK on `track`'s wrist path (replacing its side's track).
+    pub fn set_reach(&mut self, track: ReachTrack) {
+        let side = track.side() as usize;
+        self.reach[side] = Some(track);
+    }
+
+    /// The wrist path the engine solves `side`'s arm onto, if any.
+    #[inline]
+    pub fn reach(&self, side: Side) -> Option<&ReachTrack> {
+        self.reach[side as usize].as_ref()
     }
 
     /// Moves `cursor` (the key that starts the current segment) forward past every key

@@ -5,13 +5,16 @@
 //! - **sample**: advance every agent's key cursor, refresh the hot segment copy (the two
 //!   key postures around "now") when a key is passed, and slerp between them; or, for a
 //!   pack at a reduced [`Rate`], blend toward its sample ahead, or hold;
-//! - **fk**: local-to-world over the parents-first joint order for eight agents at once.
+//! - **fk**: local-to-world over the parents-first joint order for eight agents at once;
+//! - **reach**: for lanes whose clip carries a wrist path ([`ReachTrack`]), the arms are
+//!   solved onto it by the batched mass-spring IK, then FK runs again over the arms.
 //!
 //! One agent is a pack with one live lane: there is no separate single-agent path.
 
 mod clip;
 pub mod lanes;
 mod pack;
+mod reach;
 mod record;
 pub mod scalar;
 mod shared;
@@ -23,9 +26,11 @@ use glam::{Quat, Vec3};
 pub use clip::{Clip, ClipError, Ease};
 pub use lanes::{Lane, QuatLanes, QuatLanes16, Vec3Lanes, LANES};
 pub use pack::{Kernel, Rate, Work};
+pub use reach::ReachTrack;
 pub use record::Recording;
 
-use pack::{Agent, Pack};
+use pack::{Agent, Pack, StepCtx};
+use reach::ReachRig;
 use shared::{SharedStep, StepInput};
 
 use crate::skeleton::Skeleton;
@@ -45,6 +50,13 @@ pub struct FrameStats {
     pub migrated: usize,
     /// The longest any pack has now kept its pose, in frames.
     pub max_held: u32,
+    /// Arms solved by the reach pass.
+    pub ik_arms: usize,
+    /// Packs whose reach pass solved arms, at full iterations `[0]` and fewer `[1]`,
+    /// and the thread time of those passes in nanoseconds (timed engines only; not part
+    /// of `busy_ns`).
+    pub ik_packs: [usize; 2],
+    pub ik_ns: [u64; 2],
 }
 
 impl FrameStats {
@@ -54,6 +66,9 @@ impl FrameStats {
             busy_ns: std::array::from_fn(|i| self.busy_ns[i] + o.busy_ns[i]),
             migrated: self.migrated + o.migrated,
             max_held: self.max_held.max(o.max_held),
+            ik_arms: self.ik_arms + o.ik_arms,
+            ik_packs: std::array::from_fn(|i| self.ik_packs[i] + o.ik_packs[i]),
+            ik_ns: std::array::from_fn(|i| self.ik_ns[i] + o.ik_ns[i]),
         }
     }
 
@@ -76,6 +91,8 @@ impl FrameStats {
 #[derive(Debug, Clone)]
 pub struct Engine {
     skel: Arc<Skeleton>,
+    /// The reach pass's rig (`None` for a skeleton without arms).
+    rig: Option<Arc<ReachRig>>,
     agents: Vec<Agent>,
     packs: Vec<Pack>,
     /// Frames stepped so far.
@@ -88,6 +105,7 @@ pub struct Engine {
 impl Engine {
     pub fn new(skel: Arc<Skeleton>) -> Engine {
         Engine {
+            rig: ReachRig::new(&skel).map(Arc::new),
             skel,
             agents: Vec::new(),
             packs: Vec::new(),
@@ -127,7 +145,9 @@ impl Engine {
         let id = self.agents.len();
         if id % LANES == 0 {
             let phase = self.packs.len() as u32;
-            self.packs.push(Pack::new(self.skel.len(), phase));
+            let iterations = self.full_ik_iterations();
+            self.packs
+                .push(Pack::new(self.skel.len(), phase, iterations));
         }
         self.agents.push(Agent {
             clip,
@@ -172,7 +192,15 @@ impl Engine {
     /// Jumps an agent to `time` in its clip and refreshes its pack's outputs (a search
     /// from the clip start: for setup, not for frames).
     pub fn seek(&mut self, id: AgentId, time: f32) {
-        self.packs[id / LANES].seek(id % LANES, &mut self.agents[id], time, &self.skel);
+        let (pack, lane) = (id / LANES, id % LANES);
+        let agents = pack * LANES..((pack + 1) * LANES).min(self.agents.len());
+        let ctx = StepCtx {
+            skel: &self.skel,
+            kernel: self.kernel,
+            rig: self.rig.as_deref(),
+            timed: false,
+        };
+        self.packs[pack].seek(lane, &mut self.agents[agents], time, &ctx);
     }
 
     /// Advances every agent by `dt` seconds: sample then FK per pack, packs in parallel.
@@ -228,11 +256,14 @@ impl Engine {
             packs: &mut self.packs,
             agents: &mut self.agents,
             world,
-            skel: &self.skel,
+            ctx: StepCtx {
+                skel: &self.skel,
+                kernel: self.kernel,
+                rig: self.rig.as_deref(),
+                timed: self.timed,
+            },
             frame,
             dt,
-            kernel: self.kernel,
-            timed: self.timed,
         };
         SharedStep::new(input, rayon::current_num_threads()).run_all(before)
     }
@@ -250,6 +281,23 @@ impl Engine {
 
     pub fn rate(&self, pack: usize) -> Rate {
         self.packs[pack].rate
+    }
+
+    /// Relaxation iterations of the reach pass at full quality (0 for a skeleton
+    /// without arms).
+    pub fn full_ik_iterations(&self) -> u32 {
+        self.rig.as_ref().map_or(0, |r| r.iterations)
+    }
+
+    /// Caps the reach pass's relaxation iterations for pack `pack` (from the next frame;
+    /// at most [`Engine::full_ik_iterations`]): the shoulder girdle settles less each
+    /// frame (with 0 it stays where the last frame left it).
+    pub fn set_ik_iterations(&mut self, pack: usize, iterations: u32) {
+        self.packs[pack].ik_iterations = iterations.min(self.full_ik_iterations());
+    }
+
+    pub fn ik_iterations(&self, pack: usize) -> u32 {
+        self.packs[pack].ik_iterations
     }
 
     /// Runs `frames` frames: calls `each` with the engine, then steps by `dt`.
@@ -271,7 +319,8 @@ impl Engine {
     /// that no frame allocates it later (setup: `broadcast` itself allocates).
     pub fn prepare_workers(&self) {
         let joints = self.skel.len();
-        rayon::broadcast(|_| pack::prepare_thread(joints));
+        let rig = self.rig.as_deref();
+        rayon::broadcast(|_| pack::prepare_thread(joints, rig));
     }
 
     /// Seconds into the agent's clip.

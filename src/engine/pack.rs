@@ -3,13 +3,17 @@
 //! for AVX2.
 
 use std::cell::RefCell;
+use std::ops::Range;
 use std::sync::Arc;
+use std::time::Instant;
 
 use glam::Vec3;
 
 use super::lanes::{self, Lane, QuatLanes, QuatLanes16, Vec3Lanes, LANES};
+use super::reach::{self, ArmsIn, Batches, Girdle, ReachRig, Wanted};
 use super::Clip;
-use crate::skeleton::Skeleton;
+use crate::pose::ik::ArmBatch;
+use crate::skeleton::{Side, Skeleton};
 
 /// Playback state of one agent (cold: touched once per frame, not per joint).
 #[derive(Debug, Clone)]
@@ -75,6 +79,29 @@ impl Work {
     pub const ALL: [Work; 4] = [Work::Sample, Work::SampleAhead, Work::Blend, Work::Hold];
 }
 
+/// What a pack's frame needs besides the pack: shared by every pack of a step.
+#[derive(Clone, Copy)]
+pub(super) struct StepCtx<'a> {
+    pub skel: &'a Skeleton,
+    pub kernel: Kernel,
+    /// The reach pass's rig, for skeletons with arms.
+    pub rig: Option<&'a ReachRig>,
+    /// Whether the reach pass is timed.
+    pub timed: bool,
+}
+
+/// What a pack's reach pass did in one frame.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub(super) struct ReachWork {
+    /// Arms solved.
+    pub arms: u32,
+    /// Thread time of the pass when timed and some arm was solved, nanoseconds.
+    pub ns: u64,
+}
+
+/// Every lane of a pack (a lane mask).
+const ALL_LANES: u8 = u8::MAX;
+
 /// The two key postures around each lane's latest sample, copied from the lane's clip
 /// when it passes a key, and where between them the sample lies.
 #[derive(Debug, Clone)]
@@ -126,10 +153,14 @@ pub(super) struct Pack {
     pub held: u32,
     /// The rayon worker that updated this pack last (for the affinity statistic).
     pub last_thread: usize,
+    /// Relaxation iterations the reach pass may run (fewer: a budget level).
+    pub ik_iterations: u32,
+    /// The reach pass's girdles, per side.
+    girdle: [Girdle; 2],
 }
 
 impl Pack {
-    pub fn new(joints: usize, phase: u32) -> Pack {
+    pub fn new(joints: usize, phase: u32, ik_iterations: u32) -> Pack {
         let keys = || vec![QuatLanes16::IDENTITY; joints].into_boxed_slice();
         let quats = || vec![QuatLanes::IDENTITY; joints].into_boxed_slice();
         Pack {
@@ -152,6 +183,8 @@ impl Pack {
             pending: 0.0,
             held: 0,
             last_thread: usize::MAX,
+            ik_iterations,
+            girdle: [Girdle::NONE; 2],
         }
     }
 
@@ -175,16 +208,21 @@ impl Pack {
         self.seg.root_to.set(lane, clip.root(k1));
     }
 
-    /// Jumps `agent` (in `lane`) to `time` and poses that lane only: the others may be
-    /// blending toward samples ahead. A blending pack holds the lane until its next
-    /// update, which starts the lane's blend from here.
-    pub fn seek(&mut self, lane: usize, agent: &mut Agent, time: f32, skel: &Skeleton) {
-        self.pose_lane(lane, agent, time);
-        with_scratch(skel, |rot| fk_pack(self, skel, rot));
+    /// Jumps the agent in `lane` (of the pack's `agents`) to `time` and poses that lane
+    /// only: the others may be blending toward samples ahead. A blending pack holds the
+    /// lane until its next update, which starts the lane's blend from here.
+    pub fn seek(&mut self, lane: usize, agents: &mut [Agent], time: f32, ctx: &StepCtx) {
+        self.pose_lane(lane, &mut agents[lane], time);
+        with_scratch(ctx, |mut buf| {
+            pose_world(self, agents, ctx, &mut buf, 1 << lane)
+        });
     }
 
     /// [`Pack::seek`] without the FK pass.
     fn pose_lane(&mut self, lane: usize, agent: &mut Agent, time: f32) {
+        for g in &mut self.girdle {
+            g.forget(lane);
+        }
         agent.restart = false;
         agent.cursor = 0;
         agent.time = time;
@@ -220,21 +258,23 @@ impl Pack {
         agents: &mut [Agent],
         frame: u32,
         dt: f32,
-        kernel: Kernel,
-        skel: &Skeleton,
-    ) -> Work {
+        ctx: &StepCtx,
+    ) -> (Work, ReachWork) {
         // Clips started since the last step restart here, on the pack's worker: posed
         // now, and placed by this frame's FK (a held pack runs its own).
-        let mut restarted = false;
+        let mut restarted = 0u8;
         for (lane, agent) in agents.iter_mut().enumerate().filter(|(_, a)| a.restart) {
             self.pose_lane(lane, agent, 0.0);
-            restarted = true;
+            restarted |= 1 << lane;
         }
-        let work = self.update(agents, frame, dt, kernel, skel);
-        if restarted && work == Work::Hold {
-            with_scratch(skel, |rot| fk_pack(self, skel, rot));
+        let (work, reached) = self.update(agents, frame, dt, ctx);
+        if restarted != 0 && work == Work::Hold {
+            let r = with_scratch(ctx, |mut buf| {
+                pose_world(self, agents, ctx, &mut buf, restarted)
+            });
+            return (work, r);
         }
-        work
+        (work, reached)
     }
 
     /// [`Pack::step`] after restarts.
@@ -243,21 +283,20 @@ impl Pack {
         agents: &mut [Agent],
         frame: u32,
         dt: f32,
-        kernel: Kernel,
-        skel: &Skeleton,
-    ) -> Work {
+        ctx: &StepCtx,
+    ) -> (Work, ReachWork) {
         if self.left > 0 {
             self.left -= 1;
             if self.blending {
                 // `left + 2` frames to the target before this one: move 1/that of the way,
                 // which reaches it exactly at the update.
                 let t = 1.0 / (self.left + 2) as f32;
-                kernel.run(self, agents, Pass::Blend { dt, t }, skel);
-                return Work::Blend;
+                let r = ctx.kernel.run(self, agents, Pass::Blend { dt, t }, ctx);
+                return (Work::Blend, r);
             }
             self.pending += dt;
             self.held += 1;
-            return Work::Hold;
+            return (Work::Hold, ReachWork::default());
         }
         let n = self.rate.interval();
         // The next sample is at the next frame whose phase is a multiple of n.
@@ -276,11 +315,11 @@ impl Pack {
             Pass::Sample { dt: catch_up }
         };
         self.blending = interpolate;
-        kernel.run(self, agents, pass, skel);
+        let r = ctx.kernel.run(self, agents, pass, ctx);
         if interpolate {
-            Work::SampleAhead
+            (Work::SampleAhead, r)
         } else {
-            Work::Sample
+            (Work::Sample, r)
         }
     }
 }
@@ -313,15 +352,15 @@ fn advance(pack: &mut Pack, agents: &mut [Agent], dt: f32, sample: Option<f32>) 
     }
 }
 
-/// The pass then FK for one pack (`rot`: FK scratch for at least the skeleton's joints).
+/// The pass then FK and the reach pass for one pack.
 #[inline(always)]
 fn run_pass(
     pack: &mut Pack,
     agents: &mut [Agent],
     pass: Pass,
-    skel: &Skeleton,
-    rot: &mut [QuatLanes],
-) {
+    ctx: &StepCtx,
+    buf: &mut Buffers,
+) -> ReachWork {
     match pass {
         Pass::Sample { dt } => {
             advance(pack, agents, dt, Some(0.0));
@@ -350,7 +389,54 @@ fn run_pass(
             lanes::lerp(&from, &pack.root_next, &[t; LANES], &mut pack.root);
         }
     }
-    fk_pack(pack, skel, rot);
+    pose_world(pack, agents, ctx, buf, ALL_LANES)
+}
+
+/// FK and the reach pass: for the lanes in the mask `lanes` whose clip has a wrist path
+/// at their time, FK walks the body but the arms being solved, the arms are solved,
+/// then FK walks those arms.
+#[inline(always)]
+fn pose_world(
+    pack: &mut Pack,
+    agents: &[Agent],
+    ctx: &StepCtx,
+    buf: &mut Buffers,
+    lanes: u8,
+) -> ReachWork {
+    let (Some(rig), Some(batches)) = (ctx.rig, buf.arms.as_deref_mut()) else {
+        fk_run(pack, ctx.skel, buf.rot, 0..ctx.skel.len());
+        return ReachWork::default();
+    };
+    let wanted: Wanted = std::array::from_fn(|s| {
+        std::array::from_fn(|lane| {
+            let a = agents.get(lane).filter(|_| lanes & (1 << lane) != 0)?;
+            a.clip.reach(Side::BOTH[s])?.at(a.time)
+        })
+    });
+    let sides = reach::sides(&wanted);
+    let walk = rig.fk_walk(sides);
+    fk_runs(pack, ctx.skel, buf.rot, &walk.before);
+    if sides == 0 {
+        return ReachWork::default();
+    }
+    let start = ctx.timed.then(Instant::now);
+    let pose = ArmsIn {
+        local: &mut pack.local,
+        world_pos: &pack.world_pos,
+        world_rot: buf.rot,
+    };
+    let arms = reach::solve(
+        rig,
+        &wanted,
+        pose,
+        &mut pack.girdle,
+        pack.ik_iterations,
+        ctx.kernel,
+        batches,
+    );
+    fk_runs(pack, ctx.skel, buf.rot, &walk.after);
+    let ns = start.map_or(0, |s| s.elapsed().as_nanos() as u64);
+    ReachWork { arms, ns }
 }
 
 /// The pass compiled for the baseline target (SSE2 on x86-64).
@@ -358,10 +444,10 @@ fn run_baseline(
     pack: &mut Pack,
     agents: &mut [Agent],
     pass: Pass,
-    skel: &Skeleton,
-    rot: &mut [QuatLanes],
-) {
-    run_pass(pack, agents, pass, skel, rot);
+    ctx: &StepCtx,
+    buf: &mut Buffers,
+) -> ReachWork {
+    run_pass(pack, agents, pass, ctx, buf)
 }
 
 /// The same pass compiled for AVX2: each 8-lane loop becomes one 256-bit instruction per
@@ -372,10 +458,10 @@ fn run_avx2(
     pack: &mut Pack,
     agents: &mut [Agent],
     pass: Pass,
-    skel: &Skeleton,
-    rot: &mut [QuatLanes],
-) {
-    run_pass(pack, agents, pass, skel, rot);
+    ctx: &StepCtx,
+    buf: &mut Buffers,
+) -> ReachWork {
+    run_pass(pack, agents, pass, ctx, buf)
 }
 
 /// Which build of the per-pack pass a frame runs.
@@ -408,50 +494,90 @@ impl Kernel {
 
     /// Runs `pass` and FK with this kernel. The FK scratch is fetched here, outside the
     /// kernel, so that FK is inlined into (and compiled with) the kernel.
-    fn run(self, pack: &mut Pack, agents: &mut [Agent], pass: Pass, skel: &Skeleton) {
-        with_scratch(skel, |rot| match self {
+    fn run(self, pack: &mut Pack, agents: &mut [Agent], pass: Pass, ctx: &StepCtx) -> ReachWork {
+        with_scratch(ctx, |mut buf| match self {
             #[cfg(target_arch = "x86_64")]
             // SAFETY: `Avx2` is only chosen after `is_x86_feature_detected!("avx2")`
             // (`detect`, `Engine::set_kernel`).
-            Kernel::Avx2 => unsafe { run_avx2(pack, agents, pass, skel, rot) },
-            _ => run_baseline(pack, agents, pass, skel, rot),
+            Kernel::Avx2 => unsafe { run_avx2(pack, agents, pass, ctx, &mut buf) },
+            _ => run_baseline(pack, agents, pass, ctx, &mut buf),
         })
     }
 }
 
-thread_local! {
-    /// World rotations of the pack being posed. FK needs them only while it walks the
-    /// joints, so one buffer per worker thread (sized on its first pack) replaces one per
-    /// pack: less memory written per frame, and it stays in L1.
-    static WORLD_ROT: RefCell<Vec<QuatLanes>> = const { RefCell::new(Vec::new()) };
+/// A worker thread's buffers for posing packs: needed only while a pack is posed, so one
+/// set per thread (sized on its first pack) replaces one per pack, and stays in cache.
+struct Scratch {
+    /// World rotations of the pack being posed (FK).
+    rot: Vec<QuatLanes>,
+    /// The reach pass's solver packs.
+    arms: Option<Box<Batches>>,
 }
 
-/// Sizes the calling thread's FK scratch for `joints` joints.
-pub(super) fn prepare_thread(joints: usize) {
-    WORLD_ROT.with_borrow_mut(|rot| {
-        if rot.len() < joints {
-            rot.resize(joints, QuatLanes::IDENTITY);
+thread_local! {
+    static SCRATCH: RefCell<Scratch> = const {
+        RefCell::new(Scratch {
+            rot: Vec::new(),
+            arms: None,
+        })
+    };
+}
+
+/// The calling thread's [`Scratch`], borrowed for one pack.
+pub(super) struct Buffers<'s> {
+    rot: &'s mut [QuatLanes],
+    arms: Option<&'s mut [ArmBatch; 2]>,
+}
+
+/// Sizes the calling thread's scratch for `joints` joints and `rig` (setup, so that no
+/// frame allocates it).
+pub(super) fn prepare_thread(joints: usize, rig: Option<&ReachRig>) {
+    SCRATCH.with_borrow_mut(|s| {
+        if s.rot.len() < joints {
+            s.rot.resize(joints, QuatLanes::IDENTITY);
+        }
+        if let Some(rig) = rig {
+            Batches::of(&mut s.arms, rig);
         }
     });
 }
 
-/// Runs `f` with the calling thread's FK scratch, sized for `skel`.
-fn with_scratch<R>(skel: &Skeleton, f: impl FnOnce(&mut [QuatLanes]) -> R) -> R {
-    prepare_thread(skel.len());
-    WORLD_ROT.with_borrow_mut(|rot| f(rot))
+/// Runs `f` with the calling thread's scratch, prepared for `ctx`.
+fn with_scratch<R>(ctx: &StepCtx, f: impl FnOnce(Buffers) -> R) -> R {
+    prepare_thread(ctx.skel.len(), ctx.rig);
+    SCRATCH.with_borrow_mut(|s| {
+        let arms = ctx.rig.map(|rig| Batches::of(&mut s.arms, rig));
+        f(Buffers {
+            rot: &mut s.rot,
+            arms,
+        })
+    })
 }
 
-/// FK pass for one pack: world positions, parents first (`rot` holds the world
-/// rotations and has at least the skeleton's length).
+/// FK over runs of joints, parents first: world rotations into `rot` (at least the
+/// skeleton's length) and positions into the pack. Every parent of a joint in a run is
+/// in an earlier run or earlier in the same one.
+#[inline(always)]
+fn fk_runs(pack: &mut Pack, skel: &Skeleton, rot: &mut [QuatLanes], runs: &[Range<usize>]) {
+    for run in runs {
+        fk_run(pack, skel, rot, run.clone());
+    }
+}
+
+/// [`fk_runs`] for one run.
 // Indexed: the iterator form of this loop measured 15% more instructions per frame.
 #[allow(clippy::needless_range_loop)]
 #[inline(always)]
-fn fk_pack(pack: &mut Pack, skel: &Skeleton, rot: &mut [QuatLanes]) {
+fn fk_run(pack: &mut Pack, skel: &Skeleton, rot: &mut [QuatLanes], run: Range<usize>) {
     let n = skel.len();
     let (rot, local, pos) = (&mut rot[..n], &pack.local[..n], &mut pack.world_pos[..n]);
-    rot[0] = local[0];
-    pos[0] = pack.root;
-    for j in 1..n {
+    let mut first = run.start;
+    if first == 0 {
+        rot[0] = local[0];
+        pos[0] = pack.root;
+        first = 1;
+    }
+    for j in first..run.end.min(n) {
         let p = skel.parents[j] as usize;
         // Parents precede children, so the parent's outputs are final here.
         let (done, rest) = rot.split_at_mut(j);

@@ -17,9 +17,8 @@ use std::time::Instant;
 
 use glam::Vec3;
 
-use super::pack::{Agent, Kernel, Pack, Work};
+use super::pack::{Agent, Pack, StepCtx, Work};
 use super::{FrameStats, LANES};
-use crate::skeleton::Skeleton;
 
 /// The most thread slots; threads beyond share slots.
 const MAX_SLOTS: usize = 64;
@@ -45,11 +44,9 @@ pub(super) struct SharedStep<'e> {
     /// Slot tasks started and finished (see [`SharedStep::linger`]).
     started: AtomicUsize,
     finished: AtomicUsize,
-    skel: &'e Skeleton,
+    ctx: StepCtx<'e>,
     frame: u32,
     dt: f32,
-    kernel: Kernel,
-    timed: bool,
     _borrow: PhantomData<&'e mut [Pack]>,
 }
 
@@ -63,11 +60,9 @@ pub(super) struct StepInput<'e> {
     pub packs: &'e mut [Pack],
     pub agents: &'e mut [Agent],
     pub world: Option<&'e mut [Vec3]>,
-    pub skel: &'e Skeleton,
+    pub ctx: StepCtx<'e>,
     pub frame: u32,
     pub dt: f32,
-    pub kernel: Kernel,
-    pub timed: bool,
 }
 
 impl<'e> SharedStep<'e> {
@@ -89,11 +84,9 @@ impl<'e> SharedStep<'e> {
             next: std::array::from_fn(|_| AtomicUsize::new(0)),
             started: AtomicUsize::new(0),
             finished: AtomicUsize::new(0),
-            skel: input.skel,
+            ctx: input.ctx,
             frame: input.frame,
             dt: input.dt,
-            kernel: input.kernel,
-            timed: input.timed,
             _borrow: PhantomData,
         };
         for s in 0..slots {
@@ -164,7 +157,7 @@ impl<'e> SharedStep<'e> {
     fn run_chunk(&self, c: usize) -> FrameStats {
         let packs = c * self.chunk..((c + 1) * self.chunk).min(self.pack_count);
         let agents = packs.start * LANES..(packs.end * LANES).min(self.agent_count);
-        let joints = self.skel.len();
+        let joints = self.ctx.skel.len();
         // SAFETY: chunk `c` was claimed once (`claim`) and its ranges, within the borrowed
         // slices' bounds, overlap no other chunk's.
         let (packs, agents, mut world) = unsafe {
@@ -196,15 +189,25 @@ impl<'e> SharedStep<'e> {
         world: Option<&mut [Vec3]>,
     ) -> FrameStats {
         crate::profile::zone!("pack");
-        let start = self.timed.then(Instant::now);
-        let work = pack.step(agents, self.frame, self.dt, self.kernel, self.skel);
+        let start = self.ctx.timed.then(Instant::now);
+        let (work, reach) = pack.step(agents, self.frame, self.dt, &self.ctx);
         if let Some(world) = world.filter(|_| work != Work::Hold) {
             pack.write_world(world);
         }
         let mut stats = FrameStats::default();
         stats.packs[work as usize] = 1;
         if let Some(start) = start {
-            stats.busy_ns[work as usize] = start.elapsed().as_nanos() as u64;
+            stats.busy_ns[work as usize] =
+                (start.elapsed().as_nanos() as u64).saturating_sub(reach.ns);
+        }
+        if reach.arms > 0 {
+            let fewer = self
+                .ctx
+                .rig
+                .is_some_and(|r| pack.ik_iterations < r.iterations);
+            stats.ik_arms = reach.arms as usize;
+            stats.ik_packs[usize::from(fewer)] = 1;
+            stats.ik_ns[usize::from(fewer)] = reach.ns;
         }
         if work != Work::Hold {
             let thread = rayon::current_thread_index().unwrap_or(usize::MAX);

@@ -7,10 +7,10 @@
 use glam::{Quat, Vec3};
 
 use super::WristTrajectory;
-use crate::engine::Recording;
+use crate::engine::{ClipError, ReachTrack, Recording};
 use crate::plan::SectorBox;
 use crate::pose::fk;
-use crate::pose::ik::ArmChain;
+use crate::pose::ik::{ArmChain, ArmLaneParams};
 use crate::pose::Pose;
 use crate::skeleton::{Side, Skeleton};
 
@@ -22,6 +22,23 @@ pub struct FollowStats {
     pub unreached: usize,
     /// Largest wrist-to-path distance over reached frames, metres.
     pub max_error: f32,
+}
+
+/// `path` sampled at `hz` per second over its span for the engine's reach pass, which
+/// solves the arms onto it at every frame (the batched form of [`follow_paths`]).
+/// `chain` is the path's arm.
+pub fn reach_track(
+    path: &WristTrajectory,
+    chain: &ArmChain,
+    hz: f32,
+) -> Result<ReachTrack, ClipError> {
+    // The parameters change at keys: those of the key heading for, from the key before.
+    let keys = path.key_times();
+    let params: Vec<(f32, ArmLaneParams)> = keys[..keys.len().saturating_sub(1).max(1)]
+        .iter()
+        .map(|&t| (t, ArmLaneParams::new(chain, &path.ik_params(t))))
+        .collect();
+    ReachTrack::sample(path.side(), path.span(), hz, |t| path.at(t), &params)
 }
 
 /// Re-solves the arms of `base` onto `paths` (indexed by [`Side`]) at every frame inside

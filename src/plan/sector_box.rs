@@ -32,6 +32,17 @@ impl SectorBox {
         })
     }
 
+    /// The joints whose world transforms carry the box: vl5 (rotation and pivot) and vt1
+    /// (scale).
+    pub fn joints(&self) -> (JointId, JointId) {
+        (self.vl5, self.vt1)
+    }
+
+    /// vl5 in the rest pose, and its distance to vt1 there.
+    pub fn rest(&self) -> (Vec3, f32) {
+        (self.rest_vl5, self.rest_length)
+    }
+
     /// The rotation and scale the torso of `pose` applies to the box.
     pub fn factors(&self, skel: &Skeleton, pose: &Pose) -> (Quat, f32, Vec3) {
         let (rot, vl5) = joint_world(skel, &pose.local, pose.root, self.vl5);

@@ -15,7 +15,7 @@ use super::lanes_chain::ChainLanes;
 use super::mass_spring::{Springs, DAMPING, HOLD_STIFFNESS};
 use super::swivel::openness_swivel;
 use super::{ArmSolve, IkParams, REACHED_TOLERANCE};
-use crate::engine::lanes::{QuatLanes, LANES};
+use crate::engine::lanes::{QuatLanes, Vec3Lanes, LANES};
 use crate::engine::lanes::{F8, M8, Q4, V3};
 use crate::engine::Kernel;
 use crate::skeleton::{Side, Skeleton};
@@ -33,6 +33,49 @@ struct SpringLanes {
     phi: F8,
 }
 
+/// One lane's solve parameters, precomputed (the springs take a power of the masses):
+/// what a per-frame pass copies into a lane instead of deriving it again every frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ArmLaneParams {
+    side: Side,
+    params: IkParams,
+    share_ac: f32,
+    reach_gain: f32,
+    comfort: f32,
+    reach: f32,
+    near: f32,
+    max_pull: f32,
+    phi: f32,
+}
+
+impl ArmLaneParams {
+    /// The lane form of `params` (sanitized) for `chain`.
+    pub fn new(chain: &ArmChain, params: &IkParams) -> ArmLaneParams {
+        let p = params.sanitized();
+        let s = Springs::new(chain, Vec3::ZERO, &p);
+        ArmLaneParams {
+            side: chain.side,
+            params: p,
+            share_ac: s.share_ac,
+            reach_gain: s.reach_gain,
+            comfort: s.comfort,
+            reach: s.reach,
+            near: s.near,
+            max_pull: s.max_pull,
+            phi: openness_swivel(p.openness, chain.side),
+        }
+    }
+
+    pub fn side(&self) -> Side {
+        self.side
+    }
+
+    /// The sanitized parameters these were made from.
+    pub fn params(&self) -> &IkParams {
+        &self.params
+    }
+}
+
 /// Eight arm solves side by side; see the module documentation.
 #[derive(Debug, Clone)]
 pub struct ArmBatch {
@@ -48,6 +91,11 @@ pub struct ArmBatch {
     target: V3,
     /// Warm start in, solution out: local rotations, sternoclavicular first.
     rotations: [Q4; 5],
+    /// Girdle particles (acromioclavicular, shoulder; base frame) to start the lanes of
+    /// `girdle_start` from instead of the warm rotations' girdle; after a solve, every
+    /// lane's relaxed particles.
+    girdle: [V3; 2],
+    girdle_start: M8,
     kernel: Kernel,
 }
 
@@ -87,11 +135,27 @@ impl ArmBatch {
             base_pos: V3::ZERO,
             target: V3::ZERO,
             rotations: [Q4::IDENTITY; 5],
+            girdle: [V3::ZERO; 2],
+            girdle_start: M8::NONE,
             kernel: Kernel::detect(),
         };
         for lane in 0..LANES {
             batch.set_params(lane, &params);
         }
+        Some(batch)
+    }
+
+    /// An empty pack whose lanes are all `side` arms (a per-frame pass over one side of
+    /// eight agents), or `None` without both arm chains.
+    pub fn for_side(skel: &Skeleton, side: Side) -> Option<ArmBatch> {
+        let mut batch = ArmBatch::new(skel)?;
+        batch.side = [side; LANES];
+        batch.consts = ChainLanes::new([batch.chain(side); LANES]);
+        let params = ArmLaneParams::new(batch.chain(side), &IkParams::default());
+        for lane in 0..LANES {
+            batch.set_lane_params(lane, &params);
+        }
+        batch.live = M8::NONE;
         Some(batch)
     }
 
@@ -128,23 +192,35 @@ impl ArmBatch {
 
     /// Changes the expressivity parameters of `lane` (sanitized).
     pub fn set_params(&mut self, lane: usize, params: &IkParams) {
-        let p = params.sanitized();
         let chain = &self.chains[side_index(self.side[lane])];
-        let s = Springs::new(chain, Vec3::ZERO, &p);
+        let p = ArmLaneParams::new(chain, params);
+        self.write_params(lane, &p);
+    }
+
+    /// Makes `lane` live with precomputed parameters of its side (a lane of a
+    /// [`ArmBatch::for_side`] pack; the warm start is whatever the lane holds).
+    /// Panics if `params` were made for the other side.
+    pub fn set_lane_params(&mut self, lane: usize, params: &ArmLaneParams) {
+        assert_eq!(params.side, self.side[lane], "parameters of the other arm");
+        self.write_params(lane, params);
+        self.live.set(lane, true);
+    }
+
+    fn write_params(&mut self, lane: usize, p: &ArmLaneParams) {
         let sp = &mut self.springs;
         for (dst, v) in [
-            (&mut sp.share_ac, s.share_ac),
-            (&mut sp.reach_gain, s.reach_gain),
-            (&mut sp.comfort, s.comfort),
-            (&mut sp.reach, s.reach),
-            (&mut sp.near, s.near),
-            (&mut sp.max_pull, s.max_pull),
-            (&mut sp.tolerance, p.tolerance),
-            (&mut sp.phi, openness_swivel(p.openness, chain.side)),
+            (&mut sp.share_ac, p.share_ac),
+            (&mut sp.reach_gain, p.reach_gain),
+            (&mut sp.comfort, p.comfort),
+            (&mut sp.reach, p.reach),
+            (&mut sp.near, p.near),
+            (&mut sp.max_pull, p.max_pull),
+            (&mut sp.tolerance, p.params.tolerance),
+            (&mut sp.phi, p.phi),
         ] {
             dst.0[lane] = v;
         }
-        self.params[lane] = p;
+        self.params[lane] = p.params;
     }
 
     /// The world target of `lane` and its chain's base frame this frame.
@@ -169,6 +245,38 @@ impl ArmBatch {
     /// Every lane's latest solution as engine lanes, chain joint by chain joint.
     pub fn rotation_lanes(&self) -> [QuatLanes; 5] {
         self.rotations.map(QuatLanes::from)
+    }
+
+    /// Every lane's warm start at once, chain joint by chain joint.
+    pub fn set_rotation_lanes(&mut self, rotations: &[QuatLanes; 5]) {
+        self.rotations = rotations.map(Q4::from);
+    }
+
+    /// Starts the relaxation of the lanes in the mask `lanes` (bit per lane) from these
+    /// girdle particles (acromioclavicular, shoulder; base frame), e.g. the last frame's,
+    /// instead of the girdle of the warm rotations; other lanes start from those.
+    pub fn set_girdle_lanes(&mut self, particles: &[Vec3Lanes; 2], lanes: u8) {
+        self.girdle = particles.map(V3::from);
+        for lane in 0..LANES {
+            self.girdle_start.set(lane, lanes & (1 << lane) != 0);
+        }
+    }
+
+    /// Every lane's girdle particles after the last solve (base frame).
+    pub fn girdle_lanes(&self) -> [Vec3Lanes; 2] {
+        self.girdle.map(Vec3Lanes::from)
+    }
+
+    /// Every lane's base frame and world target at once.
+    pub fn set_target_lanes(
+        &mut self,
+        base_rot: &QuatLanes,
+        base_pos: &Vec3Lanes,
+        target: &Vec3Lanes,
+    ) {
+        self.base_rot = (*base_rot).into();
+        self.base_pos = (*base_pos).into();
+        self.target = (*target).into();
     }
 
     /// Solves every live lane with at most `iterations` relaxation steps (a lane stops
@@ -219,11 +327,14 @@ impl ArmBatch {
         });
         let sc_pos = c.offsets[SC];
         let ac = sc_pos + warm[SC].rotate(c.offsets[AC]);
-        let mut particles = [
+        let from_warm = [
             ac,
             ac + warm[SC].mul_quat(warm[AC]).rotate(c.offsets[SHOULDER]),
         ];
+        let start = self.girdle_start & self.girdle[0].is_finite() & self.girdle[1].is_finite();
+        let mut particles = [0, 1].map(|k| start.select3(self.girdle[k], from_warm[k]));
         let steps = self.relax(t, &mut particles, iterations, valid);
+        self.girdle = particles;
 
         let (mut best, limited) = c.finish(&warm, t, &particles, self.springs.phi);
         let mut error = wrist_error(c, &best, t);

@@ -1,0 +1,489 @@
+//! Per-frame arm IK on wrist paths: the engine's reach pass.
+//!
+//! A clip may carry a [`ReachTrack`] per arm: the wrist path of its gestures, sampled at a
+//! fixed rate in the rest pose's gesture space, with the IK parameters in force. At every
+//! frame that poses a pack, after the slerp (or blend), each lane inside a track's span
+//! has its arm solved onto the path, eight arms of a side at once ([`ArmBatch`]):
+//! - FK walks the body but the arms being solved, which gives the chains' base frames
+//!   and the torso that carries the planned points (the sector box of `plan::SectorBox`);
+//! - the slerped chain rotations are the warm start, and the shoulder girdle relaxes from
+//!   where the last frame left it, so it settles in a few steps;
+//! - the wrist keeps its slerped local rotation (the palm), and FK walks the solved arms.
+//!
+//! It is the batched form of `expressivity::frames::follow_paths`, the scalar per-frame IK
+//! of `gestus realize` (tests/engine_reach.rs bounds the difference). The sample index is
+//! `(t − start) · rate`: no search. A pack can cap the relaxation steps (the budget's
+//! "fewer IK iterations" levels): the girdle then settles less, or lags.
+
+use std::ops::Range;
+use std::sync::atomic::{AtomicU64, Ordering};
+
+use glam::Vec3;
+
+use super::clip::ClipError;
+use super::lanes::{QuatLanes, Vec3Lanes, F8, LANES, M8, Q4, V3};
+use crate::plan::SectorBox;
+use crate::pose::ik::{ArmBatch, ArmChain, ArmLaneParams};
+use crate::skeleton::{JointId, Side, Skeleton};
+
+/// One arm's wrist path, sampled uniformly over its span.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ReachTrack {
+    side: Side,
+    start: f32,
+    end: f32,
+    /// Samples per second of clip time.
+    rate: f32,
+    samples: Vec<Sample>,
+    /// The IK parameters from each start time on.
+    params: Vec<(f32, ArmLaneParams)>,
+}
+
+/// A planned wrist position (rest-pose gesture space, world metres) and the index of the
+/// IK parameters in force at its time, side by side: the four samples a frame reads
+/// share one or two cache lines.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Sample {
+    target: Vec3,
+    params: u32,
+}
+
+impl ReachTrack {
+    /// Samples the wrist path `path(t)` at about `hz` samples per second from `start` to
+    /// `end` (both ends sampled). `params` lists the IK parameters from each time on, in
+    /// time order (the first applies from the start); they must be made for `side`'s
+    /// chain.
+    pub fn sample(
+        side: Side,
+        (start, end): (f32, f32),
+        hz: f32,
+        mut path: impl FnMut(f32) -> Vec3,
+        params: &[(f32, ArmLaneParams)],
+    ) -> Result<ReachTrack, ClipError> {
+        if !(start.is_finite() && end.is_finite() && start <= end && hz.is_finite() && hz > 0.0) {
+            return Err(ClipError::Reach(
+                "span and rate must be finite, start ≤ end, rate > 0",
+            ));
+        }
+        if params.is_empty()
+            || params
+                .iter()
+                .any(|(t, p)| !t.is_finite() || p.side() != side)
+            || params.windows(2).any(|w| w[0].0 > w[1].0)
+        {
+            return Err(ClipError::Reach(
+                "IK parameters: at least one set, of this arm, at finite times in order",
+            ));
+        }
+        let n = (((end - start) * hz).ceil() as usize).clamp(1, 1 << 20) + 1;
+        let step = (end - start) / (n - 1) as f32;
+        let mut track = ReachTrack {
+            side,
+            start,
+            end,
+            rate: if step > 0.0 { 1.0 / step } else { 0.0 },
+            samples: Vec::with_capacity(n),
+            params: Vec::new(),
+        };
+        for &(t, p) in params {
+            match track.params.last_mut() {
+                Some(last) if last.1 == p => {}
+                Some(last) if last.0 >= t => *last = (t, p),
+                _ => track.params.push((t, p)),
+            }
+        }
+        let mut in_force = 0;
+        for i in 0..n {
+            let t = if i + 1 == n {
+                end
+            } else {
+                start + i as f32 * step
+            };
+            let p = path(t);
+            if !p.is_finite() {
+                return Err(ClipError::Reach("a wrist target is not finite"));
+            }
+            while track.params.get(in_force + 1).is_some_and(|q| q.0 <= t) {
+                in_force += 1;
+            }
+            track.samples.push(Sample {
+                target: p,
+                params: in_force as u32,
+            });
+        }
+        Ok(track)
+    }
+
+    pub fn side(&self) -> Side {
+        self.side
+    }
+
+    /// First and last sample times.
+    pub fn span(&self) -> (f32, f32) {
+        (self.start, self.end)
+    }
+
+    /// The planned wrist at `t` (uniform Catmull-Rom through the samples, exact on
+    /// straight lines) and the IK
+    /// parameters in force; `None` outside the span. The parameters come from the sample
+    /// before `t`, moved on past the changes since (one, nearly always): no search.
+    #[inline]
+    pub fn at(&self, t: f32) -> Option<(Vec3, &ArmLaneParams)> {
+        if !(t >= self.start && t <= self.end) {
+            return None;
+        }
+        let last = self.samples.len() - 1;
+        let u = (t - self.start) * self.rate;
+        let i = (u as usize).min(last.saturating_sub(1));
+        let f = (u - i as f32).clamp(0.0, 1.0);
+        let p = |k: usize| self.samples[k.min(last)].target;
+        let (p1, p2) = (p(i), p(i + 1));
+        // Past the ends, the phantom samples continue the end segments' lines.
+        let p0 = if i > 0 { p(i - 1) } else { 2.0 * p1 - p2 };
+        let p3 = if i + 2 <= last {
+            p(i + 2)
+        } else {
+            2.0 * p2 - p1
+        };
+        let (f2, f3) = (f * f, f * f * f);
+        let wrist = 0.5
+            * (2.0 * p1
+                + (p2 - p0) * f
+                + (2.0 * p0 - 5.0 * p1 + 4.0 * p2 - p3) * f2
+                + (3.0 * p1 - p0 - 3.0 * p2 + p3) * f3);
+        let mut k = self.samples[i].params as usize;
+        while self.params.get(k + 1).is_some_and(|q| q.0 <= t) {
+            k += 1;
+        }
+        Some((wrist, &self.params[k].1))
+    }
+}
+
+/// The skeleton's side of the reach pass, found once per engine.
+#[derive(Debug, Clone)]
+pub(super) struct ReachRig {
+    /// Tells a thread's solver packs which rig they were copied from.
+    id: u64,
+    /// Chain joints per side, sternoclavicular first, and the chain's base joint.
+    chains: [[JointId; 5]; 2],
+    base: [JointId; 2],
+    /// vl5 and vt1 with their rest placement, when the torso carries the targets.
+    sector: Option<(JointId, JointId, Vec3, f32)>,
+    /// FK's two walks when the arms of some sides are solved (indexed by the sides'
+    /// bits, left 1, right 2): the joints but those arms' (both chains and everything
+    /// below them) before the solve, those arms' after it, as runs of joint indices in
+    /// parents-first order. The arms are FK'd once, with their solved rotations.
+    fk_walks: [FkWalk; 4],
+    batches: Box<[ArmBatch; 2]>,
+    /// Relaxation iterations at full quality.
+    pub iterations: u32,
+}
+
+/// See [`ReachRig::fk_walks`].
+#[derive(Debug, Clone, Default)]
+pub(super) struct FkWalk {
+    pub before: Box<[Range<usize>]>,
+    pub after: Box<[Range<usize>]>,
+}
+
+/// The maximal runs of consecutive indices `j` with `keep(j)`.
+fn runs(n: usize, keep: impl Fn(usize) -> bool) -> Box<[Range<usize>]> {
+    let mut out: Vec<Range<usize>> = Vec::new();
+    for j in (0..n).filter(|&j| keep(j)) {
+        match out.last_mut() {
+            Some(r) if r.end == j => r.end = j + 1,
+            _ => out.push(j..j + 1),
+        }
+    }
+    out.into_boxed_slice()
+}
+
+static NEXT_RIG: AtomicU64 = AtomicU64::new(1);
+
+impl ReachRig {
+    /// `None` for a skeleton without both arm chains (its clips play without IK).
+    pub fn new(skel: &Skeleton) -> Option<ReachRig> {
+        let chains = Side::BOTH.map(|side| ArmChain::new(skel, side));
+        let [Some(left), Some(right)] = chains else {
+            return None;
+        };
+        let chains = [left.joints(), right.joints()];
+        let base = chains.map(|c| skel.parent(c[0]).expect("a chain has a base"));
+        // The arm (side bit) each joint belongs to, 0 for the rest of the body.
+        let mut arm = vec![0u8; skel.len()];
+        for j in 0..skel.len() {
+            let from_parent = skel.parent(j).map_or(0, |p| arm[p]);
+            let starts = chains.iter().position(|c| c[0] == j).map_or(0, |s| 1 << s);
+            arm[j] = from_parent | starts;
+        }
+        let sector = SectorBox::new(skel).map(|b| {
+            let ((vl5, vt1), (rest, len)) = (b.joints(), b.rest());
+            (vl5, vt1, rest, len)
+        });
+        let n = skel.len();
+        Some(ReachRig {
+            id: NEXT_RIG.fetch_add(1, Ordering::Relaxed),
+            chains,
+            base,
+            sector,
+            fk_walks: std::array::from_fn(|sides| FkWalk {
+                before: runs(n, |j| arm[j] & sides as u8 == 0),
+                after: runs(n, |j| arm[j] & sides as u8 != 0),
+            }),
+            batches: Box::new(
+                Side::BOTH.map(|side| ArmBatch::for_side(skel, side).expect("both chains exist")),
+            ),
+            iterations: crate::pose::ik::IkParams::default().max_iterations,
+        })
+    }
+
+    /// FK's walks when the arms of `sides` (bits: left 1, right 2) are solved.
+    pub fn fk_walk(&self, sides: u8) -> &FkWalk {
+        &self.fk_walks[usize::from(sides & 3)]
+    }
+}
+
+/// A thread's solver packs and the rig they were copied from.
+#[derive(Debug)]
+pub(super) struct Batches {
+    rig: u64,
+    batches: [ArmBatch; 2],
+}
+
+impl Batches {
+    /// The packs in `slot` for `rig`: the slot is filled on a thread's first call (an
+    /// allocation: setup) and copied over when another rig used it last.
+    pub fn of<'s>(slot: &'s mut Option<Box<Batches>>, rig: &ReachRig) -> &'s mut [ArmBatch; 2] {
+        let b = slot.get_or_insert_with(|| {
+            Box::new(Batches {
+                rig: rig.id,
+                batches: (*rig.batches).clone(),
+            })
+        });
+        if b.rig != rig.id {
+            b.rig = rig.id;
+            b.batches.clone_from(&rig.batches);
+        }
+        &mut b.batches
+    }
+}
+
+/// A pack's girdle particles of one side after its last solve (base frame), and the
+/// lanes where they are the last frame's: the next solve starts there, a few steps from
+/// where the girdle settles now.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Girdle {
+    particles: [Vec3Lanes; 2],
+    valid: u8,
+}
+
+impl Girdle {
+    pub const NONE: Girdle = Girdle {
+        particles: [Vec3Lanes::ZERO; 2],
+        valid: 0,
+    };
+
+    /// Forgets `lane`'s particles (its clip restarted or jumped).
+    pub fn forget(&mut self, lane: usize) {
+        self.valid &= !(1 << lane);
+    }
+}
+
+/// Each lane's planned wrist and IK parameters this frame, per side: `None` outside its
+/// clip's track (or without one).
+pub(super) type Wanted<'c> = [[Option<(Vec3, &'c ArmLaneParams)>; LANES]; 2];
+
+/// The sides (bits: left 1, right 2) with a lane in [`Wanted`].
+#[inline(always)]
+pub(super) fn sides(wanted: &Wanted) -> u8 {
+    let any = |side: &[Option<_>; LANES]| side.iter().any(Option::is_some);
+    u8::from(any(&wanted[0])) | u8::from(any(&wanted[1])) << 1
+}
+
+/// The pack's pose as the reach pass reads and writes it: local rotations, and FK's
+/// world rotations and positions of everything but the arms being solved.
+pub(super) struct ArmsIn<'a> {
+    pub local: &'a mut [QuatLanes],
+    pub world_pos: &'a [Vec3Lanes],
+    pub world_rot: &'a [QuatLanes],
+}
+
+/// Solves every lane in `wanted` onto its planned wrist, carried by its torso, at most
+/// `iterations` relaxation steps from the pack's `girdle` where it is the last frame's;
+/// returns the arms solved. FK of the arms follows.
+#[inline(always)]
+pub(super) fn solve(
+    rig: &ReachRig,
+    wanted: &Wanted,
+    pose: ArmsIn<'_>,
+    girdle: &mut [Girdle; 2],
+    iterations: u32,
+    kernel: super::Kernel,
+    batches: &mut [ArmBatch; 2],
+) -> u32 {
+    let mut arms = 0;
+    for ((s, batch), girdle) in batches.iter_mut().enumerate().zip(girdle) {
+        let (mut live, mut bits) = (M8::NONE, 0u8);
+        let mut planned = V3::ZERO;
+        for (lane, want) in wanted[s].iter().enumerate() {
+            if let Some((p, params)) = *want {
+                batch.set_lane_params(lane, params);
+                planned.set(lane, p);
+                live.set(lane, true);
+                bits |= 1 << lane;
+            } else {
+                batch.remove(lane);
+            }
+        }
+        // Lanes not solved now start afresh when they are next.
+        let warm = girdle.valid & bits;
+        girdle.valid = bits;
+        if bits == 0 {
+            continue;
+        }
+        batch.set_girdle_lanes(&girdle.particles, warm);
+        let (chain, base) = (&rig.chains[s], rig.base[s]);
+        let target = carry(rig, &pose, planned);
+        batch.set_target_lanes(&pose.world_rot[base], &pose.world_pos[base], &target.into());
+        batch.set_rotation_lanes(&chain.map(|j| pose.local[j]));
+        batch.set_kernel(kernel);
+        let solves = batch.solve(iterations);
+        girdle.particles = batch.girdle_lanes();
+        arms += solves.iter().filter(|s| !s.invalid_input).count() as u32;
+        let solved = batch.rotation_lanes();
+        // The wrist (last) keeps its slerped rotation: the palm's orientation.
+        for (&j, new) in chain[..4].iter().zip(&solved) {
+            let q = live.select4(Q4::from(*new), Q4::from(pose.local[j]));
+            pose.local[j] = q.into();
+        }
+    }
+    arms
+}
+
+/// The planned points of every lane carried by its torso: about vl5, turned by vl5's
+/// world rotation and scaled by how far vt1 now is from it (`SectorBox::carry`).
+#[inline(always)]
+fn carry(rig: &ReachRig, pose: &ArmsIn<'_>, planned: V3) -> V3 {
+    let Some((vl5, vt1, rest, rest_len)) = rig.sector else {
+        return planned;
+    };
+    let pivot = V3::from(pose.world_pos[vl5]);
+    let scale = (V3::from(pose.world_pos[vt1]) - pivot).length() * F8::splat(1.0 / rest_len);
+    let turn = Q4::from(pose.world_rot[vl5]);
+    pivot + turn.rotate((planned - V3::splat(rest)).scale(scale))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::pose::ik::IkParams;
+
+    fn params(skel: &Skeleton, side: Side, openness: f32) -> ArmLaneParams {
+        let chain = ArmChain::new(skel, side).unwrap();
+        ArmLaneParams::new(
+            &chain,
+            &IkParams {
+                openness,
+                ..IkParams::default()
+            },
+        )
+    }
+
+    #[test]
+    fn tracks_interpolate_their_samples_and_switch_parameters_on_time() {
+        let skel = Skeleton::default_body();
+        let (a, b) = (
+            params(&skel, Side::Left, 0.2),
+            params(&skel, Side::Left, 0.8),
+        );
+        let line = |t: f32| Vec3::new(0.1 + t, 1.2 - 0.5 * t, 0.3);
+        let track = ReachTrack::sample(Side::Left, (0.5, 2.0), 10.0, line, &[(0.0, a), (1.234, b)])
+            .unwrap();
+        assert_eq!(track.span(), (0.5, 2.0));
+        assert!(track.at(0.49).is_none() && track.at(2.01).is_none());
+        assert!(track.at(f32::NAN).is_none());
+        // Catmull-Rom reproduces a straight line between any samples, and ends exactly.
+        for t in [0.5, 0.77, 1.0, 1.2345, 1.99, 2.0] {
+            let (p, _) = track.at(t).unwrap();
+            assert!(p.distance(line(t)) < 1e-5, "{t}: {p}");
+        }
+        // It passes through the samples of a curve and stays near it between them.
+        let curve = |t: f32| Vec3::new(t.sin(), t.cos(), 0.0) * 0.3;
+        let arc = ReachTrack::sample(Side::Left, (0.0, 1.0), 30.0, curve, &[(0.0, a)]).unwrap();
+        for i in 0..=30 {
+            let t = i as f32 / 30.0;
+            assert!(arc.at(t).unwrap().0.distance(curve(t)) < 1e-6, "{t}");
+            let mid = (t + 1.0 / 60.0).min(1.0);
+            assert!(arc.at(mid).unwrap().0.distance(curve(mid)) < 1e-4, "{mid}");
+        }
+        // The parameters change at their time, not at a sample.
+        assert_eq!(track.at(1.233).unwrap().1, &a);
+        assert_eq!(track.at(1.234).unwrap().1, &b);
+        assert_eq!(track.at(1.9).unwrap().1, &b);
+    }
+
+    #[test]
+    fn bad_tracks_are_errors() {
+        let skel = Skeleton::default_body();
+        let left = params(&skel, Side::Left, 0.5);
+        let right = params(&skel, Side::Right, 0.5);
+        let at = |_: f32| Vec3::ZERO;
+        let sample = |span, hz, path: &dyn Fn(f32) -> Vec3, ps: &[(f32, ArmLaneParams)]| {
+            ReachTrack::sample(Side::Left, span, hz, path, ps)
+        };
+        assert!(sample((1.0, 0.5), 30.0, &at, &[(0.0, left)]).is_err());
+        assert!(sample((0.0, 1.0), 0.0, &at, &[(0.0, left)]).is_err());
+        assert!(sample((0.0, f32::INFINITY), 30.0, &at, &[(0.0, left)]).is_err());
+        assert!(sample((0.0, 1.0), 30.0, &at, &[]).is_err());
+        assert!(sample((0.0, 1.0), 30.0, &at, &[(0.0, right)]).is_err());
+        assert!(sample((0.0, 1.0), 30.0, &at, &[(0.5, left), (0.2, left)]).is_err());
+        let nan = |t: f32| Vec3::splat(if t > 0.5 { f32::NAN } else { 0.0 });
+        assert!(sample((0.0, 1.0), 30.0, &nan, &[(0.0, left)]).is_err());
+        // A span of one instant holds its one point.
+        let point = sample((0.3, 0.3), 30.0, &|_| Vec3::ONE, &[(0.0, left)]).unwrap();
+        assert_eq!(point.at(0.3).unwrap().0, Vec3::ONE);
+    }
+
+    #[test]
+    fn fk_walks_cover_every_joint_once_parents_first() {
+        let skel = Skeleton::default_body();
+        let rig = ReachRig::new(&skel).unwrap();
+        for sides in 0..4u8 {
+            let walk = rig.fk_walk(sides);
+            let order: Vec<usize> = walk
+                .before
+                .iter()
+                .chain(walk.after.iter())
+                .flat_map(|r| r.clone())
+                .collect();
+            let mut seen = vec![false; skel.len()];
+            for &j in &order {
+                assert!(!seen[j], "joint {j} twice");
+                assert!(
+                    skel.parent(j).is_none_or(|p| seen[p]),
+                    "joint {j} before its parent"
+                );
+                seen[j] = true;
+            }
+            assert!(seen.iter().all(|&s| s), "sides {sides}");
+            // The arms of the solved sides come after the solve, and nothing else does.
+            let after: usize = walk.after.iter().map(|r| r.len()).sum();
+            let arm = |side: Side| {
+                let sc = skel.joint_on(side, "sternoclavicular").unwrap();
+                (0..skel.len())
+                    .filter(|&j| {
+                        (j == sc)
+                            || std::iter::successors(skel.parent(j), |&p| skel.parent(p))
+                                .any(|p| p == sc)
+                    })
+                    .count()
+            };
+            let want = [Side::Left, Side::Right]
+                .iter()
+                .filter(|&&s| sides & (1 << s as u8) != 0)
+                .map(|&s| arm(s))
+                .sum::<usize>();
+            assert_eq!(after, want, "sides {sides}");
+        }
+    }
+}

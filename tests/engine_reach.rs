@@ -1,0 +1,242 @@
+//! The engine's per-frame IK (the batched reach pass) against the scalar per-frame IK of
+//! `gestus realize --mode per-frame-ik` (`follow_paths`), and what it leaves alone.
+
+use std::sync::Arc;
+
+use gestus::bml;
+use gestus::crowd::feed;
+use gestus::engine::{Clip, Engine, Recording, LANES};
+use gestus::expressivity::frames::{follow_paths, reach_track};
+use gestus::expressivity::WristTrajectory;
+use gestus::pose::ik::ArmChain;
+use gestus::realize::{Assets, Planner};
+use gestus::skeleton::{Side, Skeleton};
+
+const FPS: f32 = 60.0;
+
+/// A crowd feed block planned: the key-posture clip, the same clip with its wrist paths
+/// sampled at `hz` for the reach pass, the paths, and the clip's length in frames.
+struct Planned {
+    base: Arc<Clip>,
+    reach: Arc<Clip>,
+    paths: [Option<WristTrajectory>; 2],
+    frames: usize,
+}
+
+fn plan(assets: &Assets, agent: usize, hz: f32) -> Planned {
+    let mut text = String::new();
+    feed::block(agent, 0, &mut text);
+    let doc = bml::parse(&text, "feed").unwrap();
+    let planned = Planner::new(assets).unwrap().plan(&doc, assets).unwrap();
+    let skel = &assets.skeleton;
+    let mut reach = (*planned.motion.clip).clone();
+    for (path, side) in planned.motion.paths.iter().zip(Side::BOTH) {
+        if let Some(path) = path {
+            let chain = ArmChain::new(skel, side).unwrap();
+            reach.set_reach(reach_track(path, &chain, hz).unwrap());
+        }
+    }
+    Planned {
+        base: planned.motion.clip,
+        reach: Arc::new(reach),
+        paths: planned.motion.paths,
+        frames: (planned.end * FPS).round() as usize + 1,
+    }
+}
+
+/// Plays `clips` together (one agent each) and records agent `agent`.
+fn record(skel: &Arc<Skeleton>, clips: &[Arc<Clip>], agent: usize, frames: usize) -> Recording {
+    let mut engine = Engine::new(Arc::clone(skel));
+    for clip in clips {
+        engine.add_agent(Arc::clone(clip));
+    }
+    let mut rec = Recording::with_capacity(FPS, skel.len(), frames);
+    engine.play(frames, 1.0 / FPS, |e| rec.capture(e, agent));
+    rec
+}
+
+fn wrists(skel: &Skeleton) -> [usize; 2] {
+    Side::BOTH.map(|s| skel.joint_on(s, "wrist").unwrap())
+}
+
+/// The largest distance of joint `j` between two recordings, over all frames.
+fn max_distance(a: &Recording, b: &Recording, j: usize) -> f32 {
+    max_distance_except(a, b, j, &[])
+}
+
+/// [`max_distance`] over the frames not within 0.1 ms of a time in `skip`.
+fn max_distance_except(a: &Recording, b: &Recording, j: usize, skip: &[f32]) -> f32 {
+    (0..a.frames().min(b.frames()))
+        .filter(|&f| skip.iter().all(|t| (a.time(f) - t).abs() > 1e-4))
+        .map(|f| a.world_at(f)[j].distance(b.world_at(f)[j]))
+        .fold(0.0, f32::max)
+}
+
+#[test]
+fn batched_per_frame_ik_follows_the_scalar_reference() {
+    let assets = Assets::builtin();
+    let skel = Arc::clone(&assets.skeleton);
+    let elbows = Side::BOTH.map(|s| skel.joint_on(s, "elbow").unwrap());
+    let (mut wrist_err, mut elbow_err, mut moved) = (0.0f32, 0.0f32, 0.0f32);
+    for agent in 0..8 {
+        let p = plan(&assets, agent, 120.0);
+        let base = record(&skel, std::slice::from_ref(&p.base), 0, p.frames);
+        let (reference, _) = follow_paths(&skel, &base, &p.paths);
+        let batched = record(&skel, std::slice::from_ref(&p.reach), 0, p.frames);
+        for (side, path) in p.paths.iter().enumerate() {
+            let Some(path) = path else { continue };
+            // The IK parameters (openness: the elbow's swivel) change at keys; on a frame
+            // that falls on a key, time rounding decides which side each pass takes.
+            let keys = path.key_times();
+            let w = wrists(&skel)[side];
+            wrist_err = wrist_err.max(max_distance(&batched, &reference, w));
+            elbow_err = elbow_err.max(max_distance_except(
+                &batched,
+                &reference,
+                elbows[side],
+                keys,
+            ));
+            moved = moved.max(max_distance(&base, &reference, w));
+        }
+    }
+    // The paths differ from the slerped key postures by centimetres (the test means
+    // something); the batched pass lands within a millimetre of the scalar one.
+    assert!(moved > 0.01, "per-frame IK moved the wrists {moved} m");
+    assert!(wrist_err < 1e-3, "wrist {wrist_err} m from the reference");
+    assert!(elbow_err < 5e-3, "elbow {elbow_err} m from the reference");
+}
+
+#[test]
+fn the_paths_sampled_at_the_crowd_rate_stay_near_the_exact_paths() {
+    let assets = Assets::builtin();
+    let skel = Arc::clone(&assets.skeleton);
+    let mut worst = 0.0f32;
+    for agent in 0..8 {
+        let (fine, crowd) = (plan(&assets, agent, 240.0), plan(&assets, agent, 30.0));
+        let a = record(&skel, std::slice::from_ref(&fine.reach), 0, fine.frames);
+        let b = record(&skel, std::slice::from_ref(&crowd.reach), 0, crowd.frames);
+        for w in wrists(&skel) {
+            worst = worst.max(max_distance(&a, &b, w));
+        }
+    }
+    assert!(worst < 5e-3, "30 Hz samples put a wrist {worst} m off");
+}
+
+#[test]
+fn lanes_without_paths_play_exactly_as_without_the_pass() {
+    let assets = Assets::builtin();
+    let skel = Arc::clone(&assets.skeleton);
+    let planned: Vec<Planned> = (0..LANES).map(|a| plan(&assets, a, 30.0)).collect();
+    let frames = planned.iter().map(|p| p.frames).max().unwrap();
+    // Lanes 1, 4 and 6 follow their paths; the others play key postures.
+    let mixed: Vec<Arc<Clip>> = planned
+        .iter()
+        .enumerate()
+        .map(|(i, p)| {
+            Arc::clone(if [1, 4, 6].contains(&i) {
+                &p.reach
+            } else {
+                &p.base
+            })
+        })
+        .collect();
+    let plain: Vec<Arc<Clip>> = planned.iter().map(|p| Arc::clone(&p.base)).collect();
+    let mut reached = 0.0f32;
+    for lane in 0..LANES {
+        let a = record(&skel, &mixed, lane, frames);
+        let b = record(&skel, &plain, lane, frames);
+        let same = a.world_at(0).len() * a.frames();
+        let diff = (0..frames)
+            .map(|f| {
+                a.world_at(f)
+                    .iter()
+                    .zip(b.world_at(f))
+                    .filter(|(x, y)| x != y)
+                    .count()
+            })
+            .sum::<usize>();
+        if [1, 4, 6].contains(&lane) {
+            reached = reached.max(
+                wrists(&skel)
+                    .map(|w| max_distance(&a, &b, w))
+                    .into_iter()
+                    .fold(0.0, f32::max),
+            );
+        } else {
+            assert_eq!(diff, 0, "lane {lane}: {diff} of {same} positions changed");
+        }
+        // Bones stay rigid.
+        for f in 0..frames {
+            let w = a.world_at(f);
+            for j in 1..skel.len() {
+                let len = w[j].distance(w[skel.parents[j] as usize]);
+                assert!(
+                    (len - skel.offsets[j].length()).abs() < 1e-4,
+                    "lane {lane} frame {f}"
+                );
+            }
+        }
+    }
+    assert!(reached > 0.01, "the lanes with paths moved {reached} m");
+}
+
+/// The largest distances of the wrists and shoulders between full-quality playback and
+/// playback with the reach pass capped at `iterations`, over a few feed blocks.
+fn capped_distances(iterations: u32) -> (f32, f32) {
+    let assets = Assets::builtin();
+    let skel = Arc::clone(&assets.skeleton);
+    let shoulders = Side::BOTH.map(|s| skel.joint_on(s, "shoulder").unwrap());
+    let (mut wrist, mut shoulder) = (0.0f32, 0.0f32);
+    for agent in 0..8 {
+        let p = plan(&assets, agent, 30.0);
+        let full = record(&skel, std::slice::from_ref(&p.reach), 0, p.frames);
+        let mut engine = Engine::new(Arc::clone(&skel));
+        engine.add_agent(Arc::clone(&p.reach));
+        engine.set_ik_iterations(0, iterations);
+        assert_eq!(engine.ik_iterations(0), iterations);
+        let mut capped = Recording::with_capacity(FPS, skel.len(), p.frames);
+        engine.play(p.frames, 1.0 / FPS, |e| capped.capture(e, 0));
+        for (w, s) in wrists(&skel).into_iter().zip(shoulders) {
+            wrist = wrist.max(max_distance(&full, &capped, w));
+            shoulder = shoulder.max(max_distance(&full, &capped, s));
+        }
+    }
+    (wrist, shoulder)
+}
+
+#[test]
+fn fewer_iterations_settle_the_girdle_less() {
+    // Four steps from the last frame's girdle: under a millimetre anywhere.
+    let (wrist, shoulder) = capped_distances(4);
+    assert!(wrist < 5e-4, "wrists {wrist} m apart");
+    assert!(
+        shoulder > 1e-5 && shoulder < 3e-3,
+        "shoulders {shoulder} m apart"
+    );
+    // One step a frame: the girdle lags; far targets fall short by what it has not
+    // reached yet.
+    let (wrist, shoulder) = capped_distances(1);
+    assert!(wrist < 0.01, "wrists {wrist} m apart");
+    assert!(
+        shoulder > 1e-3 && shoulder < 0.02,
+        "shoulders {shoulder} m apart"
+    );
+}
+
+#[test]
+fn seeking_poses_the_arm_on_its_path() {
+    let assets = Assets::builtin();
+    let skel = Arc::clone(&assets.skeleton);
+    let p = plan(&assets, 3, 30.0);
+    let played = record(&skel, std::slice::from_ref(&p.reach), 0, p.frames);
+    let mut engine = Engine::new(Arc::clone(&skel));
+    engine.add_agent(Arc::clone(&p.reach));
+    for f in [p.frames / 3, p.frames / 2] {
+        // `play` captures before each step: frame f is at f steps.
+        engine.seek(0, f as f32 / FPS);
+        for w in wrists(&skel) {
+            let d = engine.world_position(0, w).distance(played.world_at(f)[w]);
+            assert!(d < 1e-3, "frame {f}: {d} m");
+        }
+    }
+}
