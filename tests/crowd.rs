@@ -36,6 +36,29 @@ fn without_a_budget_every_agent_gets_full_quality_deterministically() {
 }
 
 #[test]
+fn per_frame_ik_solves_the_gesturing_arms_and_can_be_turned_off() {
+    let with = crowd(40, None);
+    let cfg = CrowdConfig {
+        per_frame_ik: false,
+        ..CrowdConfig::default()
+    };
+    let significance = vec![1.0; 40];
+    let without = Crowd::new(Arc::new(Assets::builtin()), significance, cfg).unwrap();
+    let (mut a, mut b) = (with, without);
+    let (mut solved, mut differ) = (0, 0);
+    for _ in 0..120 {
+        let (ra, rb) = (a.frame(1.0 / 30.0), b.frame(1.0 / 30.0));
+        assert_eq!(rb.engine.ik_arms, 0);
+        solved += ra.engine.ik_arms;
+        differ += usize::from(a.output() != b.output());
+    }
+    // Roughly one arm per agent gestures at a time.
+    assert!(solved > 40 * 120 / 4, "{solved} arms solved");
+    assert!(differ > 60, "poses differed in {differ} frames");
+    assert_eq!(a.invalid_poses(), 0);
+}
+
+#[test]
 fn a_tight_budget_degrades_but_never_breaks_or_freezes_poses() {
     let mut c = crowd(96, Some(0.01));
     let max_hold = c.budget().config().max_hold_frames;

@@ -104,6 +104,7 @@ pub fn run(args: &CrowdArgs) -> Result<()> {
         (0usize, 0usize, 0usize, 0usize, 0u32);
     let (mut updated, mut migrated) = (0usize, 0usize);
     let (mut reduced, mut waiting, mut pack_work) = (0usize, 0usize, [0usize; 4]);
+    let (mut fewer_ik, mut ik_arms) = (0usize, 0usize);
     let wall = std::time::Instant::now();
     pool.install(|| {
         crowd.engine().prepare_workers();
@@ -116,6 +117,8 @@ pub fn run(args: &CrowdArgs) -> Result<()> {
             }
             degraded += r.degraded_agents;
             reduced += r.reduced_rate_agents;
+            fewer_ik += r.fewer_ik_agents;
+            ik_arms += r.engine.ik_arms;
             waiting += r.deferred;
             for (w, n) in pack_work.iter_mut().zip(r.engine.packs) {
                 *w += n;
@@ -147,10 +150,12 @@ pub fn run(args: &CrowdArgs) -> Result<()> {
             "agent_frames": degraded,
             "fraction": degraded as f64 / agent_frames,
             "reduced_rate_fraction": reduced as f64 / agent_frames,
+            "fewer_ik_fraction": fewer_ik as f64 / agent_frames,
             "waiting_fraction": waiting as f64 / agent_frames,
         },
         "pack_frames": Work::ALL.iter().zip(pack_work).map(|(w, n)| (format!("{w:?}").to_lowercase(), json!(n))).collect::<serde_json::Map<_, _>>(),
         "blocks_planned": arrivals,
+        "ik_arms_per_frame": ik_arms as f64 / frames.max(1) as f64,
         "invalid_poses": invalid,
         "validated_frames": validated,
         "max_held_frames": max_held,

@@ -62,6 +62,9 @@ pub struct FrameReport {
     pub degraded_agents: usize,
     /// Agents whose pack is below full rate next frame (part of `degraded_agents`).
     pub reduced_rate_agents: usize,
+    /// Agents whose pack runs the reach pass at fewer iterations at full rate next frame
+    /// (part of `degraded_agents`).
+    pub fewer_ik_agents: usize,
     pub engine: FrameStats,
 }
 
@@ -325,7 +328,9 @@ impl Crowd {
             .chain(late)
             .filter(|&a| budget.level(a / LANES) == 0)
             .count();
-        report.reduced_rate_agents = (self.budget.reduced_rate_packs() * LANES).min(agents);
+        let reduced = self.budget.reduced_rate_packs();
+        report.reduced_rate_agents = (reduced * LANES).min(agents);
+        report.fewer_ik_agents = ((self.budget.degraded_packs() - reduced) * LANES).min(agents);
         report.degraded_agents = (in_degraded + waiting).min(agents);
         report.frame_s = start.elapsed().as_secs_f64();
         if let Some(b) = self.budget.config().budget_ms {
