@@ -5,7 +5,7 @@ use std::sync::Arc;
 
 use gestus::bml;
 use gestus::crowd::feed;
-use gestus::engine::{Clip, Engine, Recording, LANES};
+use gestus::engine::{Clip, Engine, Rate, Recording, Work, LANES};
 use gestus::expressivity::frames::{follow_paths, reach_track};
 use gestus::expressivity::WristTrajectory;
 use gestus::pose::ik::ArmChain;
@@ -239,4 +239,45 @@ fn seeking_poses_the_arm_on_its_path() {
             assert!(d < 1e-3, "frame {f}: {d} m");
         }
     }
+}
+
+#[test]
+fn interpolating_packs_solve_their_samples_ahead_only() {
+    let assets = Assets::builtin();
+    let skel = Arc::clone(&assets.skeleton);
+    let p = plan(&assets, 5, 30.0);
+    let full = record(&skel, std::slice::from_ref(&p.reach), 0, p.frames);
+    let mut engine = Engine::new(Arc::clone(&skel));
+    engine.add_agent(Arc::clone(&p.reach));
+    engine.set_rate(0, Rate::Interpolate(4));
+    let (mut on_samples, mut between, mut solved) = (0.0f32, 0.0f32, 0);
+    for f in 1..p.frames {
+        let stats = engine.step(1.0 / FPS);
+        let sampled = stats.packs[Work::SampleAhead as usize] == 1;
+        // Only the frames that sample solve arms; blends reuse the solved sample.
+        if !sampled {
+            assert_eq!(stats.ik_arms, 0, "frame {f}");
+        }
+        solved += stats.ik_arms;
+        for w in wrists(&skel) {
+            let d = engine.world_position(0, w).distance(full.world_at(f)[w]);
+            if sampled {
+                on_samples = on_samples.max(d);
+            } else {
+                between = between.max(d);
+            }
+        }
+        let world: Vec<_> = (0..skel.len())
+            .map(|j| engine.world_position(0, j))
+            .collect();
+        for j in 1..skel.len() {
+            let len = world[j].distance(world[skel.parents[j] as usize]);
+            assert!((len - skel.offsets[j].length()).abs() < 1e-4, "frame {f}");
+        }
+    }
+    assert!(solved > 0);
+    // A sample is the pose solved a few frames earlier for its time: on the path; the
+    // blends between leave it by the slerp of solved arms.
+    assert!(on_samples < 2e-3, "{on_samples} m on sample frames");
+    assert!(between < 0.03, "{between} m between them");
 }

@@ -350,7 +350,8 @@ impl Budget {
     }
 
     /// Predicted seconds per frame of one pack at `level`: its work averaged over its
-    /// interval, spread over the threads. Every frame that poses runs the reach pass.
+    /// interval, spread over the threads. The reach pass runs where a pack samples (an
+    /// interpolating pack solves its sample ahead; its blends need none).
     fn level_s(&self, level: u8) -> f64 {
         let rate = self.cfg.levels[usize::from(level)].rate();
         let n = f64::from(rate.interval());
@@ -358,7 +359,7 @@ impl Budget {
         let work = match rate {
             Rate::Full => self.work_s(Work::Sample) + reach,
             Rate::Interpolate(_) => {
-                (self.work_s(Work::SampleAhead) + (n - 1.0) * self.work_s(Work::Blend)) / n + reach
+                (self.work_s(Work::SampleAhead) + reach + (n - 1.0) * self.work_s(Work::Blend)) / n
             }
             Rate::Hold(_) => {
                 (self.work_s(Work::Sample) + reach + (n - 1.0) * self.work_s(Work::Hold)) / n

@@ -29,14 +29,15 @@ pub(super) struct Agent {
 }
 
 /// How often a pack samples its agents' clips (its level of detail).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Rate {
     /// Every frame.
     #[default]
     Full,
     /// Every n-th frame, sampling the clips at the time of the next sample (the schedule
-    /// is known, so this adds no lag); the frames between blend the local rotations
-    /// toward that sample and run FK, so motion stays continuous and bones rigid.
+    /// is known, so this adds no lag) and solving that sample's arms; the frames between
+    /// blend the local rotations toward it and run FK, so motion stays continuous and
+    /// bones rigid.
     Interpolate(u32),
     /// Every n-th frame; the frames between keep the last pose.
     Hold(u32),
@@ -367,17 +368,28 @@ fn run_pass(
             pack.seg.slerp_into(&mut pack.local, &mut pack.root);
         }
         Pass::SampleAhead { dt, ahead, fresh } => {
+            let mut reached = ReachWork::default();
             if fresh {
                 advance(pack, agents, dt, Some(0.0));
                 pack.seg.slerp_into(&mut pack.local, &mut pack.root);
+                reached = pose_world(pack, agents, ctx, buf, ALL_LANES);
                 advance(pack, agents, 0.0, Some(ahead));
             } else {
                 advance(pack, agents, dt, Some(ahead));
-                // The sample ahead becomes the pose; the old pose's buffer takes the next.
+                // The sample ahead becomes the pose (its arms solved when it was sampled);
+                // the old pose's buffer takes the next.
                 std::mem::swap(&mut pack.local, &mut pack.next);
                 pack.root = pack.root_next;
+                pose_world(pack, agents, ctx, buf, 0);
             }
             pack.seg.slerp_into(&mut pack.next, &mut pack.root_next);
+            // The arms of the sample ahead are solved now, at its time, so that the
+            // blends toward it need no IK of their own.
+            let ahead = solve_ahead(pack, agents, ahead, ctx, buf);
+            return ReachWork {
+                arms: reached.arms + ahead.arms,
+                ns: reached.ns + ahead.ns,
+            };
         }
         Pass::Blend { dt, t } => {
             advance(pack, agents, dt, None);
@@ -387,14 +399,45 @@ fn run_pass(
             }
             let from = pack.root;
             lanes::lerp(&from, &pack.root_next, &[t; LANES], &mut pack.root);
+            return pose_world(pack, agents, ctx, buf, 0);
         }
     }
     pose_world(pack, agents, ctx, buf, ALL_LANES)
 }
 
-/// FK and the reach pass: for the lanes in the mask `lanes` whose clip has a wrist path
-/// at their time, FK walks the body but the arms being solved, the arms are solved,
-/// then FK walks those arms.
+/// The reach pass on the sample ahead (`next`, `ahead` seconds after the lanes' time),
+/// with FK into the thread's scratch positions.
+#[inline(always)]
+fn solve_ahead(
+    pack: &mut Pack,
+    agents: &[Agent],
+    ahead: f32,
+    ctx: &StepCtx,
+    buf: &mut Buffers,
+) -> ReachWork {
+    let mut pose = Placing {
+        local: &mut pack.next,
+        root: pack.root_next,
+        pos: buf.pos,
+    };
+    let reach = Reach {
+        girdle: &mut pack.girdle,
+        iterations: pack.ik_iterations,
+    };
+    place(
+        &mut pose,
+        agents,
+        ahead,
+        ALL_LANES,
+        ctx,
+        buf.rot,
+        buf.arms.as_deref_mut(),
+        reach,
+    )
+}
+
+/// FK of the pack's pose into its world positions, and the reach pass for the lanes in
+/// the mask `lanes` (see [`place`]).
 #[inline(always)]
 fn pose_world(
     pack: &mut Pack,
@@ -403,38 +446,88 @@ fn pose_world(
     buf: &mut Buffers,
     lanes: u8,
 ) -> ReachWork {
-    let (Some(rig), Some(batches)) = (ctx.rig, buf.arms.as_deref_mut()) else {
-        fk_run(pack, ctx.skel, buf.rot, 0..ctx.skel.len());
+    let mut pose = Placing {
+        local: &mut pack.local,
+        root: pack.root,
+        pos: &mut pack.world_pos,
+    };
+    let reach = Reach {
+        girdle: &mut pack.girdle,
+        iterations: pack.ik_iterations,
+    };
+    place(
+        &mut pose,
+        agents,
+        0.0,
+        lanes,
+        ctx,
+        buf.rot,
+        buf.arms.as_deref_mut(),
+        reach,
+    )
+}
+
+/// A pose being placed: local rotations (the reach pass rewrites the arms') and root in,
+/// world positions out.
+struct Placing<'a> {
+    local: &'a mut [QuatLanes],
+    root: Vec3Lanes,
+    pos: &'a mut [Vec3Lanes],
+}
+
+/// A pack's reach state: its girdles and iteration cap.
+struct Reach<'a> {
+    girdle: &'a mut [Girdle; 2],
+    iterations: u32,
+}
+
+/// FK and the reach pass: for the lanes in the mask `lanes` whose clip has a wrist path
+/// at their time plus `ahead`, FK walks the body but the arms being solved, the arms are
+/// solved, then FK walks those arms; otherwise FK walks the whole body.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn place(
+    pose: &mut Placing,
+    agents: &[Agent],
+    ahead: f32,
+    lanes: u8,
+    ctx: &StepCtx,
+    rot: &mut [QuatLanes],
+    batches: Option<&mut [ArmBatch; 2]>,
+    reach: Reach,
+) -> ReachWork {
+    let (Some(rig), Some(batches)) = (ctx.rig, batches) else {
+        fk_run(pose, ctx.skel, rot, 0..ctx.skel.len());
         return ReachWork::default();
     };
     let wanted: Wanted = std::array::from_fn(|s| {
         std::array::from_fn(|lane| {
             let a = agents.get(lane).filter(|_| lanes & (1 << lane) != 0)?;
-            a.clip.reach(Side::BOTH[s])?.at(a.time)
+            a.clip.reach(Side::BOTH[s])?.at(a.time + ahead)
         })
     });
     let sides = reach::sides(&wanted);
     let walk = rig.fk_walk(sides);
-    fk_runs(pack, ctx.skel, buf.rot, &walk.before);
+    fk_runs(pose, ctx.skel, rot, &walk.before);
     if sides == 0 {
         return ReachWork::default();
     }
     let start = ctx.timed.then(Instant::now);
-    let pose = ArmsIn {
-        local: &mut pack.local,
-        world_pos: &pack.world_pos,
-        world_rot: buf.rot,
+    let arms_in = ArmsIn {
+        local: pose.local,
+        world_pos: pose.pos,
+        world_rot: rot,
     };
     let arms = reach::solve(
         rig,
         &wanted,
-        pose,
-        &mut pack.girdle,
-        pack.ik_iterations,
+        arms_in,
+        reach.girdle,
+        reach.iterations,
         ctx.kernel,
         batches,
     );
-    fk_runs(pack, ctx.skel, buf.rot, &walk.after);
+    fk_runs(pose, ctx.skel, rot, &walk.after);
     let ns = start.map_or(0, |s| s.elapsed().as_nanos() as u64);
     ReachWork { arms, ns }
 }
@@ -510,6 +603,8 @@ impl Kernel {
 struct Scratch {
     /// World rotations of the pack being posed (FK).
     rot: Vec<QuatLanes>,
+    /// World positions of an interpolating pack's sample ahead (FK for its reach pass).
+    pos: Vec<Vec3Lanes>,
     /// The reach pass's solver packs.
     arms: Option<Box<Batches>>,
 }
@@ -518,6 +613,7 @@ thread_local! {
     static SCRATCH: RefCell<Scratch> = const {
         RefCell::new(Scratch {
             rot: Vec::new(),
+            pos: Vec::new(),
             arms: None,
         })
     };
@@ -526,6 +622,7 @@ thread_local! {
 /// The calling thread's [`Scratch`], borrowed for one pack.
 pub(super) struct Buffers<'s> {
     rot: &'s mut [QuatLanes],
+    pos: &'s mut [Vec3Lanes],
     arms: Option<&'s mut [ArmBatch; 2]>,
 }
 
@@ -535,6 +632,7 @@ pub(super) fn prepare_thread(joints: usize, rig: Option<&ReachRig>) {
     SCRATCH.with_borrow_mut(|s| {
         if s.rot.len() < joints {
             s.rot.resize(joints, QuatLanes::IDENTITY);
+            s.pos.resize(joints, Vec3Lanes::ZERO);
         }
         if let Some(rig) = rig {
             Batches::of(&mut s.arms, rig);
@@ -549,6 +647,7 @@ fn with_scratch<R>(ctx: &StepCtx, f: impl FnOnce(Buffers) -> R) -> R {
         let arms = ctx.rig.map(|rig| Batches::of(&mut s.arms, rig));
         f(Buffers {
             rot: &mut s.rot,
+            pos: &mut s.pos,
             arms,
         })
     })
@@ -558,9 +657,9 @@ fn with_scratch<R>(ctx: &StepCtx, f: impl FnOnce(Buffers) -> R) -> R {
 /// skeleton's length) and positions into the pack. Every parent of a joint in a run is
 /// in an earlier run or earlier in the same one.
 #[inline(always)]
-fn fk_runs(pack: &mut Pack, skel: &Skeleton, rot: &mut [QuatLanes], runs: &[Range<usize>]) {
+fn fk_runs(pose: &mut Placing, skel: &Skeleton, rot: &mut [QuatLanes], runs: &[Range<usize>]) {
     for run in runs {
-        fk_run(pack, skel, rot, run.clone());
+        fk_run(pose, skel, rot, run.clone());
     }
 }
 
@@ -568,13 +667,13 @@ fn fk_runs(pack: &mut Pack, skel: &Skeleton, rot: &mut [QuatLanes], runs: &[Rang
 // Indexed: the iterator form of this loop measured 15% more instructions per frame.
 #[allow(clippy::needless_range_loop)]
 #[inline(always)]
-fn fk_run(pack: &mut Pack, skel: &Skeleton, rot: &mut [QuatLanes], run: Range<usize>) {
+fn fk_run(pose: &mut Placing, skel: &Skeleton, rot: &mut [QuatLanes], run: Range<usize>) {
     let n = skel.len();
-    let (rot, local, pos) = (&mut rot[..n], &pack.local[..n], &mut pack.world_pos[..n]);
+    let (rot, local, pos) = (&mut rot[..n], &pose.local[..n], &mut pose.pos[..n]);
     let mut first = run.start;
     if first == 0 {
         rot[0] = local[0];
-        pos[0] = pack.root;
+        pos[0] = pose.root;
         first = 1;
     }
     for j in first..run.end.min(n) {
