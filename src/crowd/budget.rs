@@ -698,13 +698,17 @@ mod tests {
         let close = |a: f64, e: f64| (a - e).abs() < 1e-9;
         // Full IK at 2 ms a pack: 1.5 ms per pack-frame on 2 threads, 16 ms predicted.
         // Fewer iterations are not measured yet: priced as full, they save nothing, so
-        // the least significant packs go on to Hold(4), 0.375 ms.
+        // the least significant packs go on to Interpolate(2), IK every other frame,
+        // 1 ms, and Hold(4), 0.375 ms.
         b.observe(&frame([10, 0], [20.0, 0.0]), 2, 1e-3);
         assert!(close(ms(&b, 0), 1.5) && close(ms(&b, 1), 1.5));
+        assert!(close(ms(&b, 2), (1.0 + 2.0 + 1.0) / 2.0 / 2.0));
         assert!(close(ms(&b, 3), (1.0 + 2.0) / 4.0 / 2.0));
         let mut e = engine(10);
         b.adjust(100, &mut e);
-        assert_eq!(levels(&b), [3, 3, 3, 3, 3, 3, 3, 3, 0, 0]);
+        // Seven packs down the ladder save 7.875 ms; the eighth stops where the frame
+        // fits, at Interpolate(2).
+        assert_eq!(levels(&b), [3, 3, 3, 3, 3, 3, 3, 2, 0, 0]);
         assert_eq!(b.reduced_rate_packs(), 8);
         // Holding packs keep the fewest iterations; full-quality packs keep them all.
         assert_eq!((e.rate(0), e.ik_iterations(0)), (Rate::Hold(4), 4));
