@@ -493,7 +493,7 @@ fn place(
     lanes: u8,
     ctx: &StepCtx,
     rot: &mut [QuatLanes],
-    batches: Option<&mut [ArmBatch; 2]>,
+    batches: Option<&mut ArmBatch>,
     reach: Reach,
 ) -> ReachWork {
     let (Some(rig), Some(batches)) = (ctx.rig, batches) else {
@@ -623,7 +623,7 @@ thread_local! {
 pub(super) struct Buffers<'s> {
     rot: &'s mut [QuatLanes],
     pos: &'s mut [Vec3Lanes],
-    arms: Option<&'s mut [ArmBatch; 2]>,
+    arms: Option<&'s mut ArmBatch>,
 }
 
 /// Sizes the calling thread's scratch for `joints` joints and `rig` (setup, so that no

@@ -21,9 +21,9 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use glam::Vec3;
 
 use super::clip::ClipError;
-use super::lanes::{QuatLanes, Vec3Lanes, F8, LANES, M8, Q4, V3};
+use super::lanes::{QuatLanes, Vec3Lanes, F8, LANES, Q4, V3};
 use crate::plan::SectorBox;
-use crate::pose::ik::{ArmBatch, ArmChain, ArmLaneParams};
+use crate::pose::ik::{ArmBatch, ArmChain, ArmLaneParams, ArmLayouts};
 use crate::skeleton::{JointId, Side, Skeleton};
 
 /// One arm's wrist path, sampled uniformly over its span.
@@ -174,7 +174,8 @@ pub(super) struct ReachRig {
     /// below them) before the solve, those arms' after it, as runs of joint indices in
     /// parents-first order. The arms are FK'd once, with their solved rotations.
     fk_walks: [FkWalk; 4],
-    batches: Box<[ArmBatch; 2]>,
+    layouts: ArmLayouts,
+    batch: Box<ArmBatch>,
     /// Relaxation iterations at full quality.
     pub iterations: u32,
 }
@@ -230,9 +231,8 @@ impl ReachRig {
                 before: runs(n, |j| arm[j] & sides as u8 == 0),
                 after: runs(n, |j| arm[j] & sides as u8 != 0),
             }),
-            batches: Box::new(
-                Side::BOTH.map(|side| ArmBatch::for_side(skel, side).expect("both chains exist")),
-            ),
+            layouts: ArmLayouts::new(skel)?,
+            batch: Box::new(ArmBatch::new(skel)?),
             iterations: crate::pose::ik::IkParams::default().max_iterations,
         })
     }
@@ -243,28 +243,28 @@ impl ReachRig {
     }
 }
 
-/// A thread's solver packs and the rig they were copied from.
+/// A thread's solver pack and the rig it was copied from.
 #[derive(Debug)]
 pub(super) struct Batches {
     rig: u64,
-    batches: [ArmBatch; 2],
+    batch: ArmBatch,
 }
 
 impl Batches {
-    /// The packs in `slot` for `rig`: the slot is filled on a thread's first call (an
-    /// allocation: setup) and copied over when another rig used it last.
-    pub fn of<'s>(slot: &'s mut Option<Box<Batches>>, rig: &ReachRig) -> &'s mut [ArmBatch; 2] {
+    /// The pack in `slot` for `rig`: the slot is filled on a thread's first call (an
+    /// allocation: setup) and overwritten (a copy) when another rig used it last.
+    pub fn of<'s>(slot: &'s mut Option<Box<Batches>>, rig: &ReachRig) -> &'s mut ArmBatch {
         let b = slot.get_or_insert_with(|| {
             Box::new(Batches {
                 rig: rig.id,
-                batches: (*rig.batches).clone(),
+                batch: (*rig.batch).clone(),
             })
         });
         if b.rig != rig.id {
             b.rig = rig.id;
-            b.batches.clone_from(&rig.batches);
+            b.batch = (*rig.batch).clone();
         }
-        &mut b.batches
+        &mut b.batch
     }
 }
 
@@ -275,12 +275,15 @@ impl Batches {
 pub(super) struct Girdle {
     particles: [Vec3Lanes; 2],
     valid: u8,
+    /// The lanes of `valid` solved again this frame (scratch of [`solve`]).
+    warm: u8,
 }
 
 impl Girdle {
     pub const NONE: Girdle = Girdle {
         particles: [Vec3Lanes::ZERO; 2],
         valid: 0,
+        warm: 0,
     };
 
     /// Forgets `lane`'s particles (its clip restarted or jumped).
@@ -311,6 +314,10 @@ pub(super) struct ArmsIn<'a> {
 /// Solves every lane in `wanted` onto its planned wrist, carried by its torso, at most
 /// `iterations` relaxation steps from the pack's `girdle` where it is the last frame's;
 /// returns the arms solved. FK of the arms follows.
+///
+/// The live arms of both sides are packed into the solver's lanes, left ones first (a
+/// pack of eight agents has about eight gesturing arms): one solve where two half-empty
+/// ones per side would run, since a solve costs the same for one live lane as for eight.
 #[inline(always)]
 pub(super) fn solve(
     rig: &ReachRig,
@@ -319,42 +326,74 @@ pub(super) fn solve(
     girdle: &mut [Girdle; 2],
     iterations: u32,
     kernel: super::Kernel,
-    batches: &mut [ArmBatch; 2],
+    batch: &mut ArmBatch,
 ) -> u32 {
-    let mut arms = 0;
-    for ((s, batch), girdle) in batches.iter_mut().enumerate().zip(girdle) {
-        let (mut live, mut bits) = (M8::NONE, 0u8);
+    // The arms to solve, as (side, agent lane), and their planned points carried.
+    let mut list = [(0usize, 0usize); 2 * LANES];
+    let mut n = 0;
+    let mut targets = [V3::ZERO; 2];
+    for (s, side) in wanted.iter().enumerate() {
         let mut planned = V3::ZERO;
-        for (lane, want) in wanted[s].iter().enumerate() {
-            if let Some((p, params)) = *want {
-                batch.set_lane_params(lane, params);
-                planned.set(lane, p);
-                live.set(lane, true);
+        let mut bits = 0u8;
+        for (lane, want) in side.iter().enumerate() {
+            if let Some((p, _)) = want {
+                planned.set(lane, *p);
                 bits |= 1 << lane;
-            } else {
-                batch.remove(lane);
+                list[n] = (s, lane);
+                n += 1;
             }
         }
-        // Lanes not solved now start afresh when they are next.
-        let warm = girdle.valid & bits;
-        girdle.valid = bits;
-        if bits == 0 {
-            continue;
+        if bits != 0 {
+            targets[s] = carry(rig, &pose, planned);
         }
-        batch.set_girdle_lanes(&girdle.particles, warm);
-        let (chain, base) = (&rig.chains[s], rig.base[s]);
-        let target = carry(rig, &pose, planned);
-        batch.set_target_lanes(&pose.world_rot[base], &pose.world_pos[base], &target.into());
-        batch.set_rotation_lanes(&chain.map(|j| pose.local[j]));
+        // Lanes not solved now start afresh when they are next.
+        girdle[s].warm = girdle[s].valid & bits;
+        girdle[s].valid = bits;
+    }
+    let mut arms = 0;
+    for chunk in list[..n].chunks(LANES) {
+        let left = chunk.iter().filter(|(s, _)| *s == 0).count();
+        batch.set_layout(&rig.layouts, left);
+        let (mut base_rot, mut base_pos, mut target) =
+            (QuatLanes::IDENTITY, Vec3Lanes::ZERO, Vec3Lanes::ZERO);
+        let mut warm = [QuatLanes::IDENTITY; 5];
+        let mut particles = [Vec3Lanes::ZERO; 2];
+        let mut from_girdle = 0u8;
+        for (k, &(s, lane)) in chunk.iter().enumerate() {
+            let (_, params) = wanted[s][lane].expect("listed lanes are wanted");
+            batch.set_lane_params(k, params);
+            let base = rig.base[s];
+            base_rot.set(k, pose.world_rot[base].get(lane));
+            base_pos.set(k, pose.world_pos[base].get(lane));
+            target.set(k, targets[s].get(lane));
+            for (w, &j) in warm.iter_mut().zip(&rig.chains[s]) {
+                w.set(k, pose.local[j].get(lane));
+            }
+            if girdle[s].warm & (1 << lane) != 0 {
+                from_girdle |= 1 << k;
+                for (p, g) in particles.iter_mut().zip(&girdle[s].particles) {
+                    p.set(k, g.get(lane));
+                }
+            }
+        }
+        batch.set_target_lanes(&base_rot, &base_pos, &target);
+        batch.set_rotation_lanes(&warm);
+        batch.set_girdle_lanes(&particles, from_girdle);
         batch.set_kernel(kernel);
         let solves = batch.solve(iterations);
-        girdle.particles = batch.girdle_lanes();
-        arms += solves.iter().filter(|s| !s.invalid_input).count() as u32;
-        let solved = batch.rotation_lanes();
-        // The wrist (last) keeps its slerped rotation: the palm's orientation.
-        for (&j, new) in chain[..4].iter().zip(&solved) {
-            let q = live.select4(Q4::from(*new), Q4::from(pose.local[j]));
-            pose.local[j] = q.into();
+        let (solved, relaxed) = (batch.rotation_lanes(), batch.girdle_lanes());
+        for (k, &(s, lane)) in chunk.iter().enumerate() {
+            if solves[k].invalid_input {
+                continue;
+            }
+            arms += 1;
+            // The wrist (last) keeps its slerped rotation: the palm's orientation.
+            for (&j, q) in rig.chains[s][..4].iter().zip(&solved) {
+                pose.local[j].set(lane, q.get(k));
+            }
+            for (g, p) in girdle[s].particles.iter_mut().zip(&relaxed) {
+                g.set(lane, p.get(k));
+            }
         }
     }
     arms

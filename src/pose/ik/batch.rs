@@ -96,7 +96,31 @@ pub struct ArmBatch {
     /// lane's relaxed particles.
     girdle: [V3; 2],
     girdle_start: M8,
+    /// The [`ArmLayouts`] entry `consts` holds, if any.
+    layout: Option<usize>,
     kernel: Kernel,
+}
+
+/// The lane constants of every layout "k left arms, then right ones" of a skeleton
+/// (k = 0..=8), built once: see [`ArmBatch::set_layout`].
+#[derive(Debug, Clone)]
+pub struct ArmLayouts {
+    layouts: Box<[ChainLanes; LANES + 1]>,
+}
+
+impl ArmLayouts {
+    /// `None` without both arm chains.
+    pub fn new(skel: &Skeleton) -> Option<ArmLayouts> {
+        let chains = [
+            ArmChain::new(skel, Side::Left)?,
+            ArmChain::new(skel, Side::Right)?,
+        ];
+        let layout =
+            |left: usize| ChainLanes::new(std::array::from_fn(|i| &chains[usize::from(i >= left)]));
+        Some(ArmLayouts {
+            layouts: Box::new(std::array::from_fn(layout)),
+        })
+    }
 }
 
 fn side_index(side: Side) -> usize {
@@ -137,6 +161,7 @@ impl ArmBatch {
             rotations: [Q4::IDENTITY; 5],
             girdle: [V3::ZERO; 2],
             girdle_start: M8::NONE,
+            layout: None,
             kernel: Kernel::detect(),
         };
         for lane in 0..LANES {
@@ -145,18 +170,18 @@ impl ArmBatch {
         Some(batch)
     }
 
-    /// An empty pack whose lanes are all `side` arms (a per-frame pass over one side of
-    /// eight agents), or `None` without both arm chains.
-    pub fn for_side(skel: &Skeleton, side: Side) -> Option<ArmBatch> {
-        let mut batch = ArmBatch::new(skel)?;
-        batch.side = [side; LANES];
-        batch.consts = ChainLanes::new([batch.chain(side); LANES]);
-        let params = ArmLaneParams::new(batch.chain(side), &IkParams::default());
-        for lane in 0..LANES {
-            batch.set_lane_params(lane, &params);
+    /// Lays the pack out as `left` left arms then right ones (a [`ArmLayouts`] of the
+    /// same skeleton), and empties it: how a per-frame pass packs the arms of eight
+    /// agents, both sides, into as few solves as it can. The constants are copied only
+    /// when the layout changes.
+    pub fn set_layout(&mut self, layouts: &ArmLayouts, left: usize) {
+        let left = left.min(LANES);
+        if self.layout != Some(left) {
+            self.consts = layouts.layouts[left];
+            self.side = std::array::from_fn(|i| if i < left { Side::Left } else { Side::Right });
+            self.layout = Some(left);
         }
-        batch.live = M8::NONE;
-        Some(batch)
+        self.live = M8::NONE;
     }
 
     /// Chooses the build [`ArmBatch::solve`] runs (for comparisons); a kernel the CPU lacks
@@ -177,6 +202,7 @@ impl ArmBatch {
             self.side[lane] = side;
             let chains = self.side.map(|s| &self.chains[side_index(s)]);
             self.consts = ChainLanes::new(chains);
+            self.layout = None;
             for q in &mut self.rotations {
                 q.set(lane, Quat::IDENTITY);
             }
@@ -198,7 +224,8 @@ impl ArmBatch {
     }
 
     /// Makes `lane` live with precomputed parameters of its side (a lane of a
-    /// [`ArmBatch::for_side`] pack; the warm start is whatever the lane holds).
+    /// pack laid out by [`ArmBatch::set_layout`]; the warm start is whatever the lane
+    /// holds).
     /// Panics if `params` were made for the other side.
     pub fn set_lane_params(&mut self, lane: usize, params: &ArmLaneParams) {
         assert_eq!(params.side, self.side[lane], "parameters of the other arm");

@@ -30,7 +30,7 @@ mod swivel;
 
 use glam::{Quat, Vec3};
 
-pub use batch::{ArmBatch, ArmLaneParams};
+pub use batch::{ArmBatch, ArmLaneParams, ArmLayouts};
 pub use chain::{ArmChain, ChainBase};
 
 use crate::pose::Pose;
