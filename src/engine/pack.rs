@@ -385,7 +385,7 @@ fn run_pass(
             pack.seg.slerp_into(&mut pack.next, &mut pack.root_next);
             // The arms of the sample ahead are solved now, at its time, so that the
             // blends toward it need no IK of their own.
-            let ahead = solve_ahead(pack, agents, ahead, ctx, buf);
+            let ahead = place(pack, agents, ctx, buf, Which::Ahead(ahead));
             return ReachWork {
                 arms: reached.arms + ahead.arms,
                 ns: reached.ns + ahead.ns,
@@ -405,37 +405,6 @@ fn run_pass(
     pose_world(pack, agents, ctx, buf, ALL_LANES)
 }
 
-/// The reach pass on the sample ahead (`next`, `ahead` seconds after the lanes' time),
-/// with FK into the thread's scratch positions.
-#[inline(always)]
-fn solve_ahead(
-    pack: &mut Pack,
-    agents: &[Agent],
-    ahead: f32,
-    ctx: &StepCtx,
-    buf: &mut Buffers,
-) -> ReachWork {
-    let mut pose = Placing {
-        local: &mut pack.next,
-        root: pack.root_next,
-        pos: buf.pos,
-    };
-    let reach = Reach {
-        girdle: &mut pack.girdle,
-        iterations: pack.ik_iterations,
-    };
-    place(
-        &mut pose,
-        agents,
-        ahead,
-        ALL_LANES,
-        ctx,
-        buf.rot,
-        buf.arms.as_deref_mut(),
-        reach,
-    )
-}
-
 /// FK of the pack's pose into its world positions, and the reach pass for the lanes in
 /// the mask `lanes` (see [`place`]).
 #[inline(always)]
@@ -446,25 +415,17 @@ fn pose_world(
     buf: &mut Buffers,
     lanes: u8,
 ) -> ReachWork {
-    let mut pose = Placing {
-        local: &mut pack.local,
-        root: pack.root,
-        pos: &mut pack.world_pos,
-    };
-    let reach = Reach {
-        girdle: &mut pack.girdle,
-        iterations: pack.ik_iterations,
-    };
-    place(
-        &mut pose,
-        agents,
-        0.0,
-        lanes,
-        ctx,
-        buf.rot,
-        buf.arms.as_deref_mut(),
-        reach,
-    )
+    place(pack, agents, ctx, buf, Which::Pose(lanes))
+}
+
+/// Which of a pack's poses [`place`] places.
+#[derive(Clone, Copy)]
+enum Which {
+    /// The pose (`local` into `world_pos`), solving the lanes in the mask.
+    Pose(u8),
+    /// An interpolating pack's sample this many seconds ahead (`next` into the thread's
+    /// scratch positions), solving every lane.
+    Ahead(f32),
 }
 
 /// A pose being placed: local rotations (the reach pass rewrites the arms') and root in,
@@ -475,29 +436,40 @@ struct Placing<'a> {
     pos: &'a mut [Vec3Lanes],
 }
 
-/// A pack's reach state: its girdles and iteration cap.
-struct Reach<'a> {
-    girdle: &'a mut [Girdle; 2],
-    iterations: u32,
-}
-
-/// FK and the reach pass: for the lanes in the mask `lanes` whose clip has a wrist path
-/// at their time plus `ahead`, FK walks the body but the arms being solved, the arms are
-/// solved, then FK walks those arms; otherwise FK walks the whole body.
+/// FK and the reach pass: for the lanes to solve whose clip has a wrist path at their
+/// time (plus the sample's lead), FK walks the body but the arms being solved, the arms
+/// are solved, then FK walks those arms; otherwise FK walks the whole body.
 #[inline(always)]
-#[allow(clippy::too_many_arguments)]
 fn place(
-    pose: &mut Placing,
+    pack: &mut Pack,
     agents: &[Agent],
-    ahead: f32,
-    lanes: u8,
     ctx: &StepCtx,
-    rot: &mut [QuatLanes],
-    batches: Option<&mut ArmBatch>,
-    reach: Reach,
+    buf: &mut Buffers,
+    which: Which,
 ) -> ReachWork {
-    let (Some(rig), Some(batches)) = (ctx.rig, batches) else {
-        fk_run(pose, ctx.skel, rot, 0..ctx.skel.len());
+    let (mut pose, ahead, lanes) = match which {
+        Which::Pose(lanes) => (
+            Placing {
+                local: &mut pack.local,
+                root: pack.root,
+                pos: &mut pack.world_pos,
+            },
+            0.0,
+            lanes,
+        ),
+        Which::Ahead(ahead) => (
+            Placing {
+                local: &mut pack.next,
+                root: pack.root_next,
+                pos: &mut *buf.pos,
+            },
+            ahead,
+            ALL_LANES,
+        ),
+    };
+    let rot = &mut *buf.rot;
+    let (Some(rig), Some(batch)) = (ctx.rig, buf.arms.as_deref_mut()) else {
+        fk_run(&mut pose, ctx.skel, rot, 0..ctx.skel.len());
         return ReachWork::default();
     };
     let wanted: Wanted = std::array::from_fn(|s| {
@@ -508,7 +480,7 @@ fn place(
     });
     let sides = reach::sides(&wanted);
     let walk = rig.fk_walk(sides);
-    fk_runs(pose, ctx.skel, rot, &walk.before);
+    fk_runs(&mut pose, ctx.skel, rot, &walk.before);
     if sides == 0 {
         return ReachWork::default();
     }
@@ -518,16 +490,17 @@ fn place(
         world_pos: pose.pos,
         world_rot: rot,
     };
+    let girdle = &mut pack.girdle;
     let arms = reach::solve(
         rig,
         &wanted,
         arms_in,
-        reach.girdle,
-        reach.iterations,
+        girdle,
+        pack.ik_iterations,
         ctx.kernel,
-        batches,
+        batch,
     );
-    fk_runs(pose, ctx.skel, rot, &walk.after);
+    fk_runs(&mut pose, ctx.skel, rot, &walk.after);
     let ns = start.map_or(0, |s| s.elapsed().as_nanos() as u64);
     ReachWork { arms, ns }
 }

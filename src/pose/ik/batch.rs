@@ -69,11 +69,6 @@ impl ArmLaneParams {
     pub fn side(&self) -> Side {
         self.side
     }
-
-    /// The sanitized parameters these were made from.
-    pub fn params(&self) -> &IkParams {
-        &self.params
-    }
 }
 
 /// Eight arm solves side by side; see the module documentation.
