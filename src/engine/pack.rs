@@ -158,6 +158,9 @@ pub(super) struct Pack {
     pub ik_iterations: u32,
     /// The reach pass's girdles, per side.
     girdle: [Girdle; 2],
+    /// The lanes whose clip carries a wrist path (bit per lane): packs without any skip
+    /// the reach pass's lookups.
+    reaching: u8,
 }
 
 impl Pack {
@@ -186,6 +189,7 @@ impl Pack {
             last_thread: usize::MAX,
             ik_iterations,
             girdle: [Girdle::NONE; 2],
+            reaching: 0,
         }
     }
 
@@ -224,6 +228,8 @@ impl Pack {
         for g in &mut self.girdle {
             g.forget(lane);
         }
+        let reaches = Side::BOTH.iter().any(|&s| agent.clip.reach(s).is_some());
+        self.reaching = (self.reaching & !(1 << lane)) | (u8::from(reaches) << lane);
         agent.restart = false;
         agent.cursor = 0;
         agent.time = time;
@@ -468,7 +474,8 @@ fn place(
         ),
     };
     let rot = &mut *buf.rot;
-    let (Some(rig), Some(batch)) = (ctx.rig, buf.arms.as_deref_mut()) else {
+    let lanes = lanes & pack.reaching;
+    let (Some(rig), Some(batch), true) = (ctx.rig, buf.arms.as_deref_mut(), lanes != 0) else {
         fk_run(&mut pose, ctx.skel, rot, 0..ctx.skel.len());
         return ReachWork::default();
     };
