@@ -10,7 +10,7 @@ use std::time::Instant;
 use glam::Vec3;
 
 use super::lanes::{self, Lane, QuatLanes, QuatLanes16, Vec3Lanes, LANES};
-use super::reach::{self, ArmsIn, Batches, Girdle, ReachRig, Wanted};
+use super::reach::{self, ArmsIn, Girdle, ReachRig, ThreadBatch, Wanted};
 use super::Clip;
 use crate::pose::ik::ArmBatch;
 use crate::skeleton::{Side, Skeleton};
@@ -586,7 +586,7 @@ struct Scratch {
     /// World positions of an interpolating pack's sample ahead (FK for its reach pass).
     pos: Vec<Vec3Lanes>,
     /// The reach pass's solver packs.
-    arms: Option<Box<Batches>>,
+    arms: Option<Box<ThreadBatch>>,
 }
 
 thread_local! {
@@ -615,7 +615,7 @@ pub(super) fn prepare_thread(joints: usize, rig: Option<&ReachRig>) {
             s.pos.resize(joints, Vec3Lanes::ZERO);
         }
         if let Some(rig) = rig {
-            Batches::of(&mut s.arms, rig);
+            ThreadBatch::of(&mut s.arms, rig);
         }
     });
 }
@@ -624,7 +624,7 @@ pub(super) fn prepare_thread(joints: usize, rig: Option<&ReachRig>) {
 fn with_scratch<R>(ctx: &StepCtx, f: impl FnOnce(Buffers) -> R) -> R {
     prepare_thread(ctx.skel.len(), ctx.rig);
     SCRATCH.with_borrow_mut(|s| {
-        let arms = ctx.rig.map(|rig| Batches::of(&mut s.arms, rig));
+        let arms = ctx.rig.map(|rig| ThreadBatch::of(&mut s.arms, rig));
         f(Buffers {
             rot: &mut s.rot,
             pos: &mut s.pos,

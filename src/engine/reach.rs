@@ -245,17 +245,17 @@ impl ReachRig {
 
 /// A thread's solver pack and the rig it was copied from.
 #[derive(Debug)]
-pub(super) struct Batches {
+pub(super) struct ThreadBatch {
     rig: u64,
     batch: ArmBatch,
 }
 
-impl Batches {
+impl ThreadBatch {
     /// The pack in `slot` for `rig`: the slot is filled on a thread's first call (an
     /// allocation: setup) and overwritten (a copy) when another rig used it last.
-    pub fn of<'s>(slot: &'s mut Option<Box<Batches>>, rig: &ReachRig) -> &'s mut ArmBatch {
+    pub fn of<'s>(slot: &'s mut Option<Box<ThreadBatch>>, rig: &ReachRig) -> &'s mut ArmBatch {
         let b = slot.get_or_insert_with(|| {
-            Box::new(Batches {
+            Box::new(ThreadBatch {
                 rig: rig.id,
                 batch: (*rig.batch).clone(),
             })
