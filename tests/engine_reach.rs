@@ -44,12 +44,18 @@ fn plan(assets: &Assets, agent: usize, hz: f32) -> Planned {
     }
 }
 
-/// Plays `clips` together (one agent each) and records agent `agent`.
-fn record(skel: &Arc<Skeleton>, clips: &[Arc<Clip>], agent: usize, frames: usize) -> Recording {
+/// An engine playing `clips` (one agent each).
+fn engine(skel: &Arc<Skeleton>, clips: &[Arc<Clip>]) -> Engine {
     let mut engine = Engine::new(Arc::clone(skel));
     for clip in clips {
         engine.add_agent(Arc::clone(clip));
     }
+    engine
+}
+
+/// Plays `clips` together (one agent each) and records agent `agent`.
+fn record(skel: &Arc<Skeleton>, clips: &[Arc<Clip>], agent: usize, frames: usize) -> Recording {
+    let mut engine = engine(skel, clips);
     let mut rec = Recording::with_capacity(FPS, skel.len(), frames);
     engine.play(frames, 1.0 / FPS, |e| rec.capture(e, agent));
     rec
@@ -190,8 +196,7 @@ fn capped_distances(iterations: u32) -> (f32, f32) {
     for agent in 0..8 {
         let p = plan(&assets, agent, 30.0);
         let full = record(&skel, std::slice::from_ref(&p.reach), 0, p.frames);
-        let mut engine = Engine::new(Arc::clone(&skel));
-        engine.add_agent(Arc::clone(&p.reach));
+        let mut engine = engine(&skel, std::slice::from_ref(&p.reach));
         engine.set_ik_iterations(0, iterations);
         assert_eq!(engine.ik_iterations(0), iterations);
         let mut capped = Recording::with_capacity(FPS, skel.len(), p.frames);
@@ -229,8 +234,7 @@ fn seeking_poses_the_arm_on_its_path() {
     let skel = Arc::clone(&assets.skeleton);
     let p = plan(&assets, 3, 30.0);
     let played = record(&skel, std::slice::from_ref(&p.reach), 0, p.frames);
-    let mut engine = Engine::new(Arc::clone(&skel));
-    engine.add_agent(Arc::clone(&p.reach));
+    let mut engine = engine(&skel, std::slice::from_ref(&p.reach));
     for f in [p.frames / 3, p.frames / 2] {
         // `play` captures before each step: frame f is at f steps.
         engine.seek(0, f as f32 / FPS);
@@ -247,8 +251,7 @@ fn interpolating_packs_solve_their_samples_ahead_only() {
     let skel = Arc::clone(&assets.skeleton);
     let p = plan(&assets, 5, 30.0);
     let full = record(&skel, std::slice::from_ref(&p.reach), 0, p.frames);
-    let mut engine = Engine::new(Arc::clone(&skel));
-    engine.add_agent(Arc::clone(&p.reach));
+    let mut engine = engine(&skel, std::slice::from_ref(&p.reach));
     engine.set_rate(0, Rate::Interpolate(4));
     let (mut on_samples, mut between, mut solved) = (0.0f32, 0.0f32, 0);
     for f in 1..p.frames {

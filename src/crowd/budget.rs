@@ -132,19 +132,15 @@ impl CrowdConfig {
         if !(c.planning_share.is_finite() && (0.0..=1.0).contains(&c.planning_share)) {
             return bad("planning_share", "planning_share must lie in [0, 1]");
         }
-        if !(c.path_keys_per_second.is_finite()
-            && c.path_keys_per_second > 0.0
-            && c.path_keys_per_second <= 200.0)
-        {
+        // A rate in (0, max].
+        let rate_ok = |v: f32, max: f32| v.is_finite() && v > 0.0 && v <= max;
+        if !rate_ok(c.path_keys_per_second, 200.0) {
             return bad(
                 "path_keys_per_second",
                 "path_keys_per_second must lie in (0, 200]",
             );
         }
-        if !(c.ik_samples_per_second.is_finite()
-            && c.ik_samples_per_second > 0.0
-            && c.ik_samples_per_second <= 1000.0)
-        {
+        if !rate_ok(c.ik_samples_per_second, 1000.0) {
             return bad(
                 "ik_samples_per_second",
                 "ik_samples_per_second must lie in (0, 1000]",
