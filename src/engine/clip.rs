@@ -159,6 +159,18 @@ impl Clip {
         self.reach[side as usize].as_ref()
     }
 
+    /// Asks the cache for what the next frame's [`Clip::advance`] and reach lookups at
+    /// `time` will read (a hint: it never faults, and changes nothing).
+    #[inline]
+    pub fn prefetch(&self, cursor: usize, time: f32) {
+        let k = (cursor + 1).min(self.times.len() - 1);
+        super::lanes::prefetch(&self.times[k]);
+        super::lanes::prefetch(&self.ease[k]);
+        for track in self.reach.iter().flatten() {
+            track.prefetch(time);
+        }
+    }
+
     /// Moves `cursor` (the key that starts the current segment) forward past every key
     /// at or before `time`, and returns the eased parameter within the segment.
     ///

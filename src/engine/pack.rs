@@ -28,6 +28,24 @@ pub(super) struct Agent {
     pub restart: bool,
 }
 
+impl Agent {
+    /// Prefetches the clip's header (see `SharedStep::run_chunk`).
+    #[inline]
+    pub fn prefetch_clip(&self) {
+        let header = Arc::as_ptr(&self.clip).cast::<u8>();
+        let size = std::mem::size_of::<Clip>();
+        for offset in (0..size).step_by(64).chain([size - 1]) {
+            lanes::prefetch(header.wrapping_add(offset));
+        }
+    }
+
+    /// Prefetches what the next step, `dt` seconds on, reads of the clip.
+    #[inline]
+    pub fn prefetch_playback(&self, dt: f32) {
+        self.clip.prefetch(self.cursor, self.time + dt);
+    }
+}
+
 /// How often a pack samples its agents' clips (its level of detail).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Rate {

@@ -123,6 +123,17 @@ impl ReachTrack {
         (self.start, self.end)
     }
 
+    /// See [`super::Clip::prefetch`].
+    #[inline]
+    pub fn prefetch(&self, t: f32) {
+        let last = self.samples.len() - 1;
+        let u = ((t - self.start) * self.rate).max(0.0);
+        let i = (u as usize).min(last);
+        super::lanes::prefetch(&self.samples[i]);
+        super::lanes::prefetch(&self.samples[(i + 2).min(last)]);
+        super::lanes::prefetch(&self.params[0]);
+    }
+
     /// The planned wrist at `t` (uniform Catmull-Rom through the samples, exact on
     /// straight lines) and the IK
     /// parameters in force; `None` outside the span. The parameters come from the sample

@@ -173,7 +173,16 @@ impl<'e> SharedStep<'e> {
             )
         };
         let mut stats = FrameStats::default();
-        for (i, (pack, agents)) in packs.iter_mut().zip(agents.chunks_mut(LANES)).enumerate() {
+        let count = agents.len();
+        let lanes = |i: usize| (i * LANES).min(count)..((i + 1) * LANES).min(count);
+        for (i, pack) in packs.iter_mut().enumerate() {
+            // The clips lie behind pointers, away from the packs: two packs ahead, their
+            // headers are fetched, and one pack ahead, what the headers point to.
+            agents[lanes(i + 2)].iter().for_each(Agent::prefetch_clip);
+            for a in &agents[lanes(i + 1)] {
+                a.prefetch_playback(self.dt);
+            }
+            let agents = &mut agents[lanes(i)];
             let out = world
                 .as_deref_mut()
                 .map(|w| &mut w[i * LANES * joints..(i * LANES + agents.len()) * joints]);

@@ -120,27 +120,46 @@ impl PathForm {
 
     /// The pinned offset in arm lengths (stroke frame) at `s`: zero at both ends.
     pub fn offset(&self, s: f32) -> Vec3 {
-        self.raw(s) - self.raw(0.0) * (1.0 - s) - self.raw(1.0) * s
+        self.pinned(s, self.raw(0.0), self.raw(1.0))
+    }
+
+    /// [`PathForm::offset`] given the unpinned ends `f0 = F(0)` and `f1 = F(1)`.
+    fn pinned(&self, s: f32, f0: Vec3, f1: Vec3) -> Vec3 {
+        self.raw(s) - f0 * (1.0 - s) - f1 * s
     }
 
     /// The world offset of this form at `s` on the stroke from `a` to `b` of the hand on
     /// `side`, for a gesture space of `unit` metres per arm length.
     pub fn world_offset(&self, s: f32, a: Vec3, b: Vec3, side: Side, unit: f32) -> Vec3 {
-        if *self == PathForm::Line {
-            return Vec3::ZERO;
+        self.world_offsets(a, b, side, unit)(s)
+    }
+
+    /// [`PathForm::world_offset`] as a function of `s`, with the stroke frame and the
+    /// pinning found once: for evaluating one stroke at many points.
+    fn world_offsets(&self, a: Vec3, b: Vec3, side: Side, unit: f32) -> impl Fn(f32) -> Vec3 + '_ {
+        let pinned = (*self != PathForm::Line)
+            .then(|| (stroke_frame(a, b, side), self.raw(0.0), self.raw(1.0)));
+        move |s| match pinned {
+            None => Vec3::ZERO,
+            Some(((along, up, toward), f0, f1)) => {
+                let o = self.pinned(s, f0, f1) * unit;
+                along * o.x + up * o.y + toward * o.z
+            }
         }
-        let (along, up, toward) = stroke_frame(a, b, side);
-        let o = self.offset(s) * unit;
-        along * o.x + up * o.y + toward * o.z
     }
 
     /// Length of the path from `a` to `b` (in the units of `a`, `b` and `unit`), by 64
     /// chords: what the wrist really travels, for Fitts' law.
     pub fn length(&self, a: Vec3, b: Vec3, side: Side, unit: f32) -> f32 {
         const STEPS: usize = 64;
-        let at = |s: f32| a + (b - a) * s + self.world_offset(s, a, b, side, unit);
-        (0..STEPS)
-            .map(|i| (at((i + 1) as f32 / STEPS as f32) - at(i as f32 / STEPS as f32)).length())
+        let offset = self.world_offsets(a, b, side, unit);
+        let at = |s: f32| a + (b - a) * s + offset(s);
+        let mut from = at(0.0);
+        (1..=STEPS)
+            .map(|i| {
+                let to = at(i as f32 / STEPS as f32);
+                (to - std::mem::replace(&mut from, to)).length()
+            })
             .sum()
     }
 

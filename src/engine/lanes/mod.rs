@@ -245,6 +245,20 @@ pub(crate) fn signed_noise(seed: u32) -> impl FnMut() -> f32 {
     }
 }
 
+/// Hints the cache line at `value` into L1 (x86-64; elsewhere nothing): for data
+/// the next pack reads behind a pointer, fetched while this pack computes.
+#[inline(always)]
+pub fn prefetch<T>(value: *const T) {
+    #[cfg(target_arch = "x86_64")]
+    // SAFETY: a prefetch only hints the cache: it never faults nor changes memory.
+    unsafe {
+        use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
+        _mm_prefetch::<_MM_HINT_T0>(value.cast());
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = value;
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
