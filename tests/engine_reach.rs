@@ -67,13 +67,7 @@ fn wrists(skel: &Skeleton) -> [usize; 2] {
 
 /// The largest distance of joint `j` between two recordings, over all frames.
 fn max_distance(a: &Recording, b: &Recording, j: usize) -> f32 {
-    max_distance_except(a, b, j, &[])
-}
-
-/// [`max_distance`] over the frames not within 0.1 ms of a time in `skip`.
-fn max_distance_except(a: &Recording, b: &Recording, j: usize, skip: &[f32]) -> f32 {
     (0..a.frames().min(b.frames()))
-        .filter(|&f| skip.iter().all(|t| (a.time(f) - t).abs() > 1e-4))
         .map(|f| a.world_at(f)[j].distance(b.world_at(f)[j]))
         .fold(0.0, f32::max)
 }
@@ -90,18 +84,12 @@ fn batched_per_frame_ik_follows_the_scalar_reference() {
         let (reference, _) = follow_paths(&skel, &base, &p.paths);
         let batched = record(&skel, std::slice::from_ref(&p.reach), 0, p.frames);
         for (side, path) in p.paths.iter().enumerate() {
-            let Some(path) = path else { continue };
-            // The IK parameters (openness: the elbow's swivel) change at keys; on a frame
-            // that falls on a key, time rounding decides which side each pass takes.
-            let keys = path.key_times();
+            if path.is_none() {
+                continue;
+            }
             let w = wrists(&skel)[side];
             wrist_err = wrist_err.max(max_distance(&batched, &reference, w));
-            elbow_err = elbow_err.max(max_distance_except(
-                &batched,
-                &reference,
-                elbows[side],
-                keys,
-            ));
+            elbow_err = elbow_err.max(max_distance(&batched, &reference, elbows[side]));
             moved = moved.max(max_distance(&base, &reference, w));
         }
     }
@@ -183,7 +171,7 @@ fn lanes_without_paths_play_exactly_as_without_the_pass() {
             }
         }
     }
-    assert!(reached > 0.01, "the lanes with paths moved {reached} m");
+    assert!(reached > 0.005, "the lanes with paths moved {reached} m");
 }
 
 /// The largest distances of the wrists and shoulders between full-quality playback and
@@ -283,4 +271,46 @@ fn interpolating_packs_solve_their_samples_ahead_only() {
     // blends between leave it by the slerp of solved arms.
     assert!(on_samples < 2e-3, "{on_samples} m on sample frames");
     assert!(between < 0.03, "{between} m between them");
+}
+
+/// The largest step of joint `j` from one frame to the next.
+fn max_step(rec: &Recording, j: usize) -> f32 {
+    (1..rec.frames())
+        .map(|f| rec.world_at(f)[j].distance(rec.world_at(f - 1)[j]))
+        .fold(0.0, f32::max)
+}
+
+/// Openness and power move between keys (and take a while where keys fall close
+/// together), and the solution fades in and out over a path's first and last segments:
+/// the elbows move about as smoothly as in the slerped key postures, in the batched pass
+/// and in the scalar reference alike. (With the parameters switching at keys and no
+/// fades, elbows jumped up to 17 cm in a frame on these blocks.)
+#[test]
+fn elbows_move_as_smoothly_as_the_key_postures() {
+    let assets = Assets::builtin();
+    let skel = Arc::clone(&assets.skeleton);
+    let elbows = Side::BOTH.map(|s| skel.joint_on(s, "elbow").unwrap());
+    let (mut worst, mut arms) = (f32::NEG_INFINITY, 0);
+    for agent in 0..16 {
+        let p = plan(&assets, agent, 30.0);
+        let base = record(&skel, std::slice::from_ref(&p.base), 0, p.frames);
+        let batched = record(&skel, std::slice::from_ref(&p.reach), 0, p.frames);
+        let (reference, _) = follow_paths(&skel, &base, &p.paths);
+        for (side, path) in p.paths.iter().enumerate() {
+            if path.is_none() {
+                continue;
+            }
+            let e = elbows[side];
+            let slerped = max_step(&base, e);
+            for rec in [&batched, &reference] {
+                worst = worst.max(max_step(rec, e) - slerped);
+            }
+            arms += 1;
+        }
+    }
+    assert!(arms >= 16, "{arms} arms with paths");
+    assert!(
+        worst < 0.02,
+        "an elbow stepped {worst} m more than the key postures' did"
+    );
 }

@@ -40,7 +40,9 @@ fn run_with(mode: RealizationMode, gathering: GatherConfig, path_keys: f32) -> R
 }
 
 /// Largest distance (m) between the right wrist and its trajectory (carried by that
-/// frame's torso) over the frames inside the trajectory's span.
+/// frame's torso) over the frames where per-frame IK takes its whole solution: the span
+/// but its first and last key segments, where the arm fades in from and out to its key
+/// postures.
 fn path_deviation(r: &Realization) -> f32 {
     let skel = Skeleton::default_body();
     let sector_box = SectorBox::new(&skel).unwrap();
@@ -48,7 +50,10 @@ fn path_deviation(r: &Realization) -> f32 {
     let path = r.paths[1].as_ref().unwrap();
     let (t0, t1) = path.span();
     (0..r.recording.frames())
-        .filter(|&f| (t0..=t1).contains(&r.recording.time(f)))
+        .filter(|&f| {
+            let t = r.recording.time(f);
+            (t0..=t1).contains(&t) && path.ik_weight(t) == 1.0
+        })
         .map(|f| {
             let pose = Pose {
                 local: r.recording.local_at(f).to_vec(),

@@ -26,7 +26,7 @@ use glam::{Quat, Vec3};
 pub use clip::{Clip, ClipError, Ease};
 pub use lanes::{Lane, QuatLanes, QuatLanes16, Vec3Lanes, LANES};
 pub use pack::{Kernel, Rate, Work};
-pub use reach::ReachTrack;
+pub use reach::{PathPoint, ReachTrack};
 pub use record::Recording;
 
 use pack::{Agent, Pack, StepCtx};

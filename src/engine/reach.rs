@@ -1,13 +1,17 @@
 //! Per-frame arm IK on wrist paths: the engine's reach pass.
 //!
 //! A clip may carry a [`ReachTrack`] per arm: the wrist path of its gestures, sampled at a
-//! fixed rate in the rest pose's gesture space, with the IK parameters in force. At every
-//! frame that poses a pack, after the slerp (or blend), each lane inside a track's span
-//! has its arm solved onto the path, eight arms of a side at once ([`ArmBatch`]):
+//! fixed rate in the rest pose's gesture space, with the IK parameters at its keys (they
+//! move from key to key in between). At every frame that poses a pack, after the slerp
+//! (or blend), each lane inside a track's span has its arm solved onto the path, eight
+//! arms at once ([`ArmBatch`]):
 //! - FK walks the body but the arms being solved, which gives the chains' base frames
 //!   and the torso that carries the planned points (the sector box of `plan::SectorBox`);
 //! - the slerped chain rotations are the warm start, and the shoulder girdle relaxes from
 //!   where the last frame left it, so it settles in a few steps;
+//! - over the path's first and last key segments the solution fades in from and out to
+//!   the slerped arm (`pose::ik::path_weight`: the key postures there are at or toward
+//!   rest, not on the path's swivel);
 //! - the wrist keeps its slerped local rotation (the palm), and FK walks the solved arms.
 //!
 //! It is the batched form of `expressivity::frames::follow_paths`, the scalar per-frame IK
@@ -35,13 +39,26 @@ pub struct ReachTrack {
     /// Samples per second of clip time.
     rate: f32,
     samples: Vec<Sample>,
-    /// The IK parameters from each start time on.
+    /// The IK parameters at each key time; they move from one to the next in between.
     params: Vec<(f32, ArmLaneParams)>,
+    /// The first and last key segments, over which the solution fades in and out.
+    fades: [(f32, f32); 2],
+}
+
+/// Where a [`ReachTrack`] puts its arm at one time.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PathPoint {
+    /// The planned wrist (rest-pose gesture space).
+    pub wrist: Vec3,
+    pub params: ArmLaneParams,
+    /// How much of the solution the arm takes against its slerped key posture
+    /// ([`crate::pose::ik::path_weight`]).
+    pub weight: f32,
 }
 
 /// A planned wrist position (rest-pose gesture space, world metres) and the index of the
-/// IK parameters in force at its time, side by side: the four samples a frame reads
-/// share one or two cache lines.
+/// last key with IK parameters at or before its time, side by side: the four samples a
+/// frame reads share one or two cache lines.
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Sample {
     target: Vec3,
@@ -50,15 +67,18 @@ struct Sample {
 
 impl ReachTrack {
     /// Samples the wrist path `path(t)` at about `hz` samples per second from `start` to
-    /// `end` (both ends sampled). `params` lists the IK parameters from each time on, in
-    /// time order (the first applies from the start); they must be made for `side`'s
-    /// chain.
+    /// `end` (both ends sampled). `params` lists the IK parameters at key times, in time
+    /// order (the first holds before its time, the last after it; between two keys they
+    /// move as [`ArmLaneParams::toward`] does); they must be made for `side`'s chain. The
+    /// solution fades in over the first of `fades` and out over the second (the path's
+    /// first and last key segments; [`crate::pose::ik::path_weight`]).
     pub fn sample(
         side: Side,
         (start, end): (f32, f32),
         hz: f32,
         mut path: impl FnMut(f32) -> Vec3,
         params: &[(f32, ArmLaneParams)],
+        fades: [(f32, f32); 2],
     ) -> Result<ReachTrack, ClipError> {
         if !(start.is_finite() && end.is_finite() && start <= end && hz.is_finite() && hz > 0.0) {
             return Err(ClipError::Reach(
@@ -84,10 +104,11 @@ impl ReachTrack {
             rate: if step > 0.0 { 1.0 / step } else { 0.0 },
             samples: Vec::with_capacity(n),
             params: Vec::new(),
+            fades,
         };
         for &(t, p) in params {
             match track.params.last_mut() {
-                Some(last) if last.1 == p => {}
+                // Of keys at one time, the last one counts (it holds from there on).
                 Some(last) if last.0 >= t => *last = (t, p),
                 _ => track.params.push((t, p)),
             }
@@ -135,11 +156,11 @@ impl ReachTrack {
     }
 
     /// The planned wrist at `t` (uniform Catmull-Rom through the samples, exact on
-    /// straight lines) and the IK
-    /// parameters in force; `None` outside the span. The parameters come from the sample
-    /// before `t`, moved on past the changes since (one, nearly always): no search.
+    /// straight lines), the IK parameters and the solution's weight there; `None` outside
+    /// the span. The keys around `t` are found from the sample before it, moved on past
+    /// the keys since (one, nearly always): no search.
     #[inline]
-    pub fn at(&self, t: f32) -> Option<(Vec3, &ArmLaneParams)> {
+    pub fn at(&self, t: f32) -> Option<PathPoint> {
         if !(t >= self.start && t <= self.end) {
             return None;
         }
@@ -166,7 +187,16 @@ impl ReachTrack {
         while self.params.get(k + 1).is_some_and(|q| q.0 <= t) {
             k += 1;
         }
-        Some((wrist, &self.params[k].1))
+        let (t0, from) = &self.params[k];
+        let params = match self.params.get(k + 1) {
+            Some((t1, to)) if t > *t0 => from.toward(to, ((t - t0) / (t1 - t0)).min(1.0)),
+            _ => *from,
+        };
+        Some(PathPoint {
+            wrist,
+            params,
+            weight: crate::pose::ik::path_weight(t, self.fades[0], self.fades[1]),
+        })
     }
 }
 
@@ -305,7 +335,7 @@ impl Girdle {
 
 /// Each lane's planned wrist and IK parameters this frame, per side: `None` outside its
 /// clip's track (or without one).
-pub(super) type Wanted<'c> = [[Option<(Vec3, &'c ArmLaneParams)>; LANES]; 2];
+pub(super) type Wanted = [[Option<PathPoint>; LANES]; 2];
 
 /// The sides (bits: left 1, right 2) with a lane in [`Wanted`].
 #[inline(always)]
@@ -347,8 +377,8 @@ pub(super) fn solve(
         let mut planned = V3::ZERO;
         let mut bits = 0u8;
         for (lane, want) in side.iter().enumerate() {
-            if let Some((p, _)) = want {
-                planned.set(lane, *p);
+            if let Some(point) = want {
+                planned.set(lane, point.wrist);
                 bits |= 1 << lane;
                 list[n] = (s, lane);
                 n += 1;
@@ -371,8 +401,8 @@ pub(super) fn solve(
         let mut particles = [Vec3Lanes::ZERO; 2];
         let mut from_girdle = 0u8;
         for (k, &(s, lane)) in chunk.iter().enumerate() {
-            let (_, params) = wanted[s][lane].expect("listed lanes are wanted");
-            batch.set_lane_params(k, params);
+            let point = wanted[s][lane].expect("listed lanes are wanted");
+            batch.set_lane_params(k, &point.params);
             let base = rig.base[s];
             base_rot.set(k, pose.world_rot[base].get(lane));
             base_pos.set(k, pose.world_pos[base].get(lane));
@@ -399,8 +429,15 @@ pub(super) fn solve(
             }
             arms += 1;
             // The wrist (last) keeps its slerped rotation: the palm's orientation.
+            let weight = wanted[s][lane].map_or(1.0, |p| p.weight);
             for (&j, q) in rig.chains[s][..4].iter().zip(&solved) {
-                pose.local[j].set(lane, q.get(k));
+                let q = q.get(k);
+                let q = if weight < 1.0 {
+                    pose.local[j].get(lane).slerp(q, weight)
+                } else {
+                    q
+                };
+                pose.local[j].set(lane, q);
             }
             for (g, p) in girdle[s].particles.iter_mut().zip(&relaxed) {
                 g.set(lane, p.get(k));
@@ -440,36 +477,53 @@ mod tests {
     }
 
     #[test]
-    fn tracks_interpolate_their_samples_and_switch_parameters_on_time() {
+    fn tracks_interpolate_their_samples_and_move_parameters_between_keys() {
         let skel = Skeleton::default_body();
         let (a, b) = (
             params(&skel, Side::Left, 0.2),
             params(&skel, Side::Left, 0.8),
         );
         let line = |t: f32| Vec3::new(0.1 + t, 1.2 - 0.5 * t, 0.3);
-        let track = ReachTrack::sample(Side::Left, (0.5, 2.0), 10.0, line, &[(0.0, a), (1.234, b)])
-            .unwrap();
+        let keys = [(0.0, a), (1.234, b)];
+        let fades = [(0.5, 1.0), (1.5, 2.0)];
+        let track = ReachTrack::sample(Side::Left, (0.5, 2.0), 10.0, line, &keys, fades).unwrap();
         assert_eq!(track.span(), (0.5, 2.0));
         assert!(track.at(0.49).is_none() && track.at(2.01).is_none());
         assert!(track.at(f32::NAN).is_none());
         // Catmull-Rom reproduces a straight line between any samples, and ends exactly.
         for t in [0.5, 0.77, 1.0, 1.2345, 1.99, 2.0] {
-            let (p, _) = track.at(t).unwrap();
+            let p = track.at(t).unwrap().wrist;
             assert!(p.distance(line(t)) < 1e-5, "{t}: {p}");
         }
         // It passes through the samples of a curve and stays near it between them.
         let curve = |t: f32| Vec3::new(t.sin(), t.cos(), 0.0) * 0.3;
-        let arc = ReachTrack::sample(Side::Left, (0.0, 1.0), 30.0, curve, &[(0.0, a)]).unwrap();
+        let no_fades = [(0.0, 0.0), (1.0, 1.0)];
+        let arc =
+            ReachTrack::sample(Side::Left, (0.0, 1.0), 30.0, curve, &[(0.0, a)], no_fades).unwrap();
+        assert_eq!(arc.at(0.0).unwrap().weight, 1.0);
         for i in 0..=30 {
             let t = i as f32 / 30.0;
-            assert!(arc.at(t).unwrap().0.distance(curve(t)) < 1e-6, "{t}");
+            assert!(arc.at(t).unwrap().wrist.distance(curve(t)) < 1e-6, "{t}");
             let mid = (t + 1.0 / 60.0).min(1.0);
-            assert!(arc.at(mid).unwrap().0.distance(curve(mid)) < 1e-4, "{mid}");
+            assert!(
+                arc.at(mid).unwrap().wrist.distance(curve(mid)) < 1e-4,
+                "{mid}"
+            );
         }
-        // The parameters change at their time, not at a sample.
-        assert_eq!(track.at(1.233).unwrap().1, &a);
-        assert_eq!(track.at(1.234).unwrap().1, &b);
-        assert_eq!(track.at(1.9).unwrap().1, &b);
+        // Between keys the parameters move in proportion to the time elapsed, whatever
+        // the samples; at a key they are the key's, and after the last they hold.
+        let openness = |t: f32| track.at(t).unwrap().params.params().openness;
+        for t in [0.5, 0.617, 0.9, 1.2] {
+            let want = 0.2 + 0.6 * t / 1.234;
+            assert!((openness(t) - want).abs() < 1e-5, "{t}: {}", openness(t));
+        }
+        assert_eq!(track.at(1.234).unwrap().params, b);
+        assert_eq!(track.at(1.9).unwrap().params, b);
+        // The solution fades in over the first fade and out over the second.
+        let weight = |t: f32| track.at(t).unwrap().weight;
+        assert_eq!((weight(0.5), weight(1.2), weight(2.0)), (0.0, 1.0, 0.0));
+        assert!(weight(0.6) > 0.0 && weight(0.6) < weight(0.8));
+        assert!(weight(1.9) > 0.0 && weight(1.9) < weight(1.7));
     }
 
     #[test]
@@ -479,7 +533,7 @@ mod tests {
         let right = params(&skel, Side::Right, 0.5);
         let at = |_: f32| Vec3::ZERO;
         let sample = |span, hz, path: &dyn Fn(f32) -> Vec3, ps: &[(f32, ArmLaneParams)]| {
-            ReachTrack::sample(Side::Left, span, hz, path, ps)
+            ReachTrack::sample(Side::Left, span, hz, path, ps, [(0.0, 0.0), (1.0, 1.0)])
         };
         assert!(sample((1.0, 0.5), 30.0, &at, &[(0.0, left)]).is_err());
         assert!(sample((0.0, 1.0), 0.0, &at, &[(0.0, left)]).is_err());
@@ -491,7 +545,7 @@ mod tests {
         assert!(sample((0.0, 1.0), 30.0, &nan, &[(0.0, left)]).is_err());
         // A span of one instant holds its one point.
         let point = sample((0.3, 0.3), 30.0, &|_| Vec3::ONE, &[(0.0, left)]).unwrap();
-        assert_eq!(point.at(0.3).unwrap().0, Vec3::ONE);
+        assert_eq!(point.at(0.3).unwrap().wrist, Vec3::ONE);
     }
 
     #[test]

@@ -1,7 +1,8 @@
 //! The per-frame IK realisation mode: every output frame, each moving arm is solved onto
 //! its wrist trajectory, so the wrist follows the TCB path exactly (within the IK's
 //! tolerance) instead of the slerp between key postures, carried by that frame's torso
-//! ([`SectorBox`]). Everything else (head, torso, hand shapes, the wrist's own rotation)
+//! ([`SectorBox`]); over the path's first and last segments the arm fades from and back
+//! to its key postures ([`crate::pose::ik::path_weight`]). Everything else (head, torso, hand shapes, the wrist's own rotation)
 //! comes from the slerped base frames.
 
 use glam::{Quat, Vec3};
@@ -32,13 +33,11 @@ pub fn reach_track(
     chain: &ArmChain,
     hz: f32,
 ) -> Result<ReachTrack, ClipError> {
-    // The parameters change at keys: those of the key heading for, from the key before.
-    let keys = path.key_times();
-    let params: Vec<(f32, ArmLaneParams)> = keys[..keys.len().saturating_sub(1).max(1)]
-        .iter()
-        .map(|&t| (t, ArmLaneParams::new(chain, &path.ik_params(t))))
+    let params: Vec<(f32, ArmLaneParams)> = (path.ik_keys().iter())
+        .map(|(t, ik)| (*t, ArmLaneParams::new(chain, ik)))
         .collect();
-    ReachTrack::sample(path.side(), path.span(), hz, |t| path.at(t), &params)
+    let at = |t| path.at(t);
+    ReachTrack::sample(path.side(), path.span(), hz, at, &params, path.ik_fades())
 }
 
 /// Re-solves the arms of `base` onto `paths` (indexed by [`Side`]) at every frame inside
@@ -68,14 +67,18 @@ pub fn follow_paths(
                 continue;
             }
             // The wrist's own rotation (palm) is the slerped one, whatever the solver does.
-            let wrist = chain.joints()[4];
-            let palm = pose.local[wrist];
+            let joints = chain.joints();
+            let slerped = joints.map(|j| pose.local[j]);
             let target = match &sector_box {
                 Some(b) => b.carry(skel, &pose, path.at(t)),
                 None => path.at(t),
             };
             let r = chain.solve(skel, &mut pose, target, &path.ik_params(t));
-            pose.local[wrist] = palm;
+            let weight = path.ik_weight(t);
+            for (&j, q) in joints.iter().zip(slerped).take(4) {
+                pose.local[j] = q.slerp(pose.local[j], weight);
+            }
+            pose.local[joints[4]] = slerped[4];
             stats.ik_solves += 1;
             if r.reached {
                 stats.max_error = stats.max_error.max(r.error);

@@ -11,7 +11,7 @@ use super::tcb::{Tcb, TcbSpline};
 use super::{hold_share, ik_params, tcb_of};
 use crate::bml::Expressivity;
 use crate::plan::{ArmTarget, PartKey, PartValue};
-use crate::pose::ik::IkParams;
+use crate::pose::ik::{path_weight, IkParams};
 use crate::skeleton::Side;
 
 /// Keys closer in time than this (seconds) are one key (the later wins).
@@ -36,7 +36,9 @@ pub struct WristTrajectory {
     /// Per key: the stroke path into it, its time-warp shift and its IK settings.
     strokes: Vec<Option<PathForm>>,
     warps: Vec<f32>,
-    ik: Vec<IkParams>,
+    /// IK settings at their times: each key's, later where the change from the key
+    /// before would be quicker than [`IK_RAMP`].
+    ik: Vec<(f32, IkParams)>,
     side: Side,
     /// Metres per arm length (path amplitudes are in arm lengths).
     unit: f32,
@@ -101,7 +103,7 @@ impl WristTrajectory {
                     }
                 })
                 .collect(),
-            ik: keys.iter().map(|k| ik_params(&k.e)).collect(),
+            ik: ramped(keys.iter().map(|k| (k.time, ik_params(&k.e)))),
             strokes: keys.into_iter().map(|k| k.stroke).collect(),
             side,
             unit,
@@ -130,10 +132,37 @@ impl WristTrajectory {
         }
     }
 
-    /// IK settings in force at `t`: those of the key the wrist is heading for.
+    /// IK settings at `t`: they move from one key's to the next one's in proportion to
+    /// the time elapsed ([`IkParams::toward`]), taking [`IK_RAMP`] at least, so that the
+    /// elbow never jumps at a key ([`WristTrajectory::ik_keys`]).
     pub fn ik_params(&self, t: f32) -> IkParams {
-        let (i, _) = self.spline.locate(t);
-        self.ik[(i + 1).min(self.ik.len() - 1)]
+        let k = self.ik.partition_point(|(at, _)| *at <= t);
+        match (k.checked_sub(1).map(|i| &self.ik[i]), self.ik.get(k)) {
+            (Some((t0, from)), Some((t1, to))) => from.toward(to, (t - t0) / (t1 - t0)),
+            (Some((_, only)), None) | (None, Some((_, only))) => *only,
+            (None, None) => IkParams::default(),
+        }
+    }
+
+    /// The IK settings as [`WristTrajectory::ik_params`] moves between them: each key's,
+    /// at the key's time or, where it changes openness or power, no sooner than
+    /// [`IK_RAMP`] after the one before.
+    pub fn ik_keys(&self) -> &[(f32, IkParams)] {
+        &self.ik
+    }
+
+    /// How much of a per-frame IK solution onto the path the arm takes at `t`
+    /// ([`path_weight`] over the first and last key segments).
+    pub fn ik_weight(&self, t: f32) -> f32 {
+        let [first, last] = self.ik_fades();
+        path_weight(t, first, last)
+    }
+
+    /// The first and last key segments (see [`WristTrajectory::ik_weight`]).
+    pub fn ik_fades(&self) -> [(f32, f32); 2] {
+        let k = self.spline.times();
+        let n = k.len();
+        [(k[0], k[1.min(n - 1)]), (k[n.saturating_sub(2)], k[n - 1])]
     }
 
     /// Times of the trajectory's keys (after merging and hold shortening).
@@ -150,6 +179,28 @@ impl WristTrajectory {
     pub fn side(&self) -> Side {
         self.side
     }
+}
+
+/// Shortest time over which openness and power move from one key's values to the
+/// next's (seconds): where keys fall close together (a stroke's end and the next
+/// gesture's start), the swivel would otherwise turn the elbow by up to 90° in a frame.
+pub const IK_RAMP: f32 = 0.2;
+
+/// Key IK settings at their key times, each change of openness or power moved to at
+/// least [`IK_RAMP`] after the settings before it.
+fn ramped(keys: impl Iterator<Item = (f32, IkParams)>) -> Vec<(f32, IkParams)> {
+    let mut out: Vec<(f32, IkParams)> = Vec::new();
+    for (t, p) in keys {
+        let at = match out.last() {
+            Some(&(before, q)) if (q.openness, q.power) != (p.openness, p.power) => {
+                t.max(before + IK_RAMP)
+            }
+            Some(&(before, _)) => t.max(before),
+            None => t,
+        };
+        out.push((at, p));
+    }
+    out
 }
 
 /// A key's TCB. Bias acts where a stroke arrives. Before a hold it is `2·PWR − 1`: up to

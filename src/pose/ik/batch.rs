@@ -69,6 +69,28 @@ impl ArmLaneParams {
     pub fn side(&self) -> Side {
         self.side
     }
+
+    /// The (sanitized) parameters these were made from.
+    pub fn params(&self) -> &IkParams {
+        &self.params
+    }
+
+    /// The lane form of `self.params.toward(&next.params, s)` (for `next` of the same
+    /// chain) without a chain at hand: the swivel is linear in openness, and the reach
+    /// gain exponential in power.
+    pub fn toward(&self, next: &ArmLaneParams, s: f32) -> ArmLaneParams {
+        let gain = if self.reach_gain == next.reach_gain {
+            next.reach_gain
+        } else {
+            self.reach_gain * (next.reach_gain / self.reach_gain).powf(s)
+        };
+        ArmLaneParams {
+            params: self.params.toward(&next.params, s),
+            reach_gain: gain,
+            phi: self.phi + (next.phi - self.phi) * s,
+            ..*next
+        }
+    }
 }
 
 /// Eight arm solves side by side; see the module documentation.
@@ -476,4 +498,39 @@ fn wrist_error(c: &ChainLanes, rotations: &[Q4; 5], t: V3) -> F8 {
         r = r.mul_quat(*q);
     }
     (p - t).length()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Moving the lane parameters equals making them from the moved parameters.
+    #[test]
+    fn lane_parameters_move_as_the_parameters_they_come_from() {
+        let skel = Skeleton::default_body();
+        for side in Side::BOTH {
+            let chain = ArmChain::new(&skel, side).unwrap();
+            let at = |openness, power| IkParams {
+                openness,
+                power,
+                ..IkParams::default()
+            };
+            let (a, b) = (at(0.1, -0.8), at(0.9, 0.6));
+            let (la, lb) = (
+                ArmLaneParams::new(&chain, &a),
+                ArmLaneParams::new(&chain, &b),
+            );
+            for s in [0.0, 0.25, 0.5, 0.9, 1.0] {
+                let got = la.toward(&lb, s);
+                let want = ArmLaneParams::new(&chain, &a.toward(&b, s));
+                let close = |x: f32, y: f32| (x - y).abs() <= 1e-6 * y.abs().max(1.0);
+                assert!(close(got.phi, want.phi), "{s}: {} {}", got.phi, want.phi);
+                assert!(close(got.reach_gain, want.reach_gain), "{s}");
+                assert!(close(got.share_ac, want.share_ac), "{s}");
+                assert_eq!(got.params, want.params, "{s}");
+            }
+            // The reach gain really changes with power (the test can fail).
+            assert!(la.reach_gain < 0.5 * lb.reach_gain);
+        }
+    }
 }

@@ -83,6 +83,37 @@ impl IkParams {
     }
 }
 
+/// How much of the per-frame IK solution an arm on a wrist path takes at `t`, against
+/// its slerped key posture: 0 at the path's ends, rising over its first segment
+/// (`first`, the key times around it) and falling over its last (`last`) with a
+/// smoothstep. The key postures at a path's ends are the arm at or toward rest, not
+/// solved with the path's openness: the fades keep the elbow from jumping there.
+pub fn path_weight(t: f32, first: (f32, f32), last: (f32, f32)) -> f32 {
+    let rise = |from: f32, to: f32, t: f32| {
+        if to > from {
+            let x = ((t - from) / (to - from)).clamp(0.0, 1.0);
+            x * x * (3.0 - 2.0 * x)
+        } else {
+            1.0
+        }
+    };
+    rise(first.0, first.1, t).min(rise(-last.1, -last.0, -t))
+}
+
+impl IkParams {
+    /// The parameters a fraction `s` of the way from `self` to `next`: openness and power
+    /// linearly (the elbow swivels and the girdle's give changes smoothly between
+    /// keys), the rest `next`'s.
+    pub fn toward(&self, next: &IkParams, s: f32) -> IkParams {
+        let lerp = |a: f32, b: f32| a + (b - a) * s;
+        IkParams {
+            openness: lerp(self.openness, next.openness),
+            power: lerp(self.power, next.power),
+            ..*next
+        }
+    }
+}
+
 /// What a solve achieved.
 #[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize)]
 pub struct ArmSolve {
