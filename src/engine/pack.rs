@@ -255,11 +255,10 @@ impl Pack {
         self.load_segment(lane, agent);
         self.seg.alpha[lane] = alpha;
         let seg = &self.seg;
-        let mut q = QuatLanes::IDENTITY;
         for (j, (from, to)) in seg.from.iter().zip(seg.to.iter()).enumerate() {
-            lanes::slerp(&from.widen(), &to.widen(), &seg.alpha, &mut q);
-            self.local[j].set(lane, q.get(lane));
-            self.next[j].set(lane, q.get(lane));
+            let q = lanes::slerp_lane(from, to, alpha, lane);
+            self.local[j].set(lane, q);
+            self.next[j].set(lane, q);
         }
         let mut root = Vec3Lanes::ZERO;
         lanes::lerp(&seg.root_from, &seg.root_to, &seg.alpha, &mut root);

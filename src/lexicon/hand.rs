@@ -116,10 +116,16 @@ impl HandRig {
     }
 
     /// Turns the wrist so the palm faces `palm` with the fingers along `fingers`, as far
-    /// as the wrist's limits allow. Needs the arm's rotations already set in `pose`.
-    pub fn orient(&self, skel: &Skeleton, palm: Palm, fingers: Fingers, pose: &mut Pose) {
-        let (elbow_rot, elbow_pos) =
-            crate::pose::fk::joint_world(skel, &pose.local, pose.root, self.elbow);
+    /// as the wrist's limits allow. `elbow` is the elbow's world rotation and position in
+    /// `pose`, with the arm's rotations already set.
+    pub fn orient(
+        &self,
+        skel: &Skeleton,
+        (elbow_rot, elbow_pos): (Quat, Vec3),
+        palm: Palm,
+        fingers: Fingers,
+        pose: &mut Pose,
+    ) {
         let wrist_pos = elbow_pos + elbow_rot * skel.offsets[self.wrist];
         let forearm = (wrist_pos - elbow_pos).normalize_or(Vec3::NEG_Y);
         let s = self.side.sign();
@@ -192,7 +198,8 @@ mod tests {
         let mut pose = Pose::rest(&skel);
         // Forearm forward so that palm-up is within the wrist's range.
         pose.local[rig.elbow] = Quat::from_rotation_x(-std::f32::consts::FRAC_PI_2);
-        rig.orient(&skel, Palm::Down, Fingers::Along, &mut pose);
+        let elbow = crate::pose::fk::joint_world(&skel, &pose.local, pose.root, rig.elbow);
+        rig.orient(&skel, elbow, Palm::Down, Fingers::Along, &mut pose);
         let down = pose.world_positions(&skel);
         let idx = skel.joint_on(Side::Right, "index1").unwrap();
         let pinky = skel.joint_on(Side::Right, "pinky1").unwrap();

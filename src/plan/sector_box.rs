@@ -5,7 +5,7 @@
 
 use glam::{Quat, Vec3};
 
-use crate::pose::fk::joint_world;
+use crate::pose::fk::{joint_world, joint_world_from};
 use crate::pose::Pose;
 use crate::skeleton::{JointId, Skeleton};
 
@@ -43,16 +43,22 @@ impl SectorBox {
         (self.rest_vl5, self.rest_length)
     }
 
-    /// The rotation and scale the torso of `pose` applies to the box.
+    /// The rotation, scale and pivot (vl5's world position) the torso of `pose` applies
+    /// to the box.
     pub fn factors(&self, skel: &Skeleton, pose: &Pose) -> (Quat, f32, Vec3) {
         let (rot, vl5) = joint_world(skel, &pose.local, pose.root, self.vl5);
-        let (_, vt1) = joint_world(skel, &pose.local, pose.root, self.vt1);
+        let (_, vt1) = joint_world_from(skel, pose, (self.vl5, rot, vl5), self.vt1);
         (rot, (vt1 - vl5).length() / self.rest_length, vl5)
     }
 
     /// A planned (rest-box) world point carried by the torso of `pose`.
     pub fn carry(&self, skel: &Skeleton, pose: &Pose, p: Vec3) -> Vec3 {
-        let (rot, scale, vl5) = self.factors(skel, pose);
+        self.carry_by(self.factors(skel, pose), p)
+    }
+
+    /// [`SectorBox::carry`] by [`SectorBox::factors`] already found (points carried by
+    /// one torso share them).
+    pub fn carry_by(&self, (rot, scale, vl5): (Quat, f32, Vec3), p: Vec3) -> Vec3 {
         vl5 + rot * ((p - self.rest_vl5) * scale)
     }
 }

@@ -2,7 +2,8 @@
 
 use glam::{Quat, Vec3};
 
-use crate::skeleton::Skeleton;
+use super::Pose;
+use crate::skeleton::{JointId, Skeleton};
 
 /// World rotation and position of every joint from local rotations and the root position.
 ///
@@ -33,6 +34,29 @@ pub fn joint_world(skel: &Skeleton, local: &[Quat], root: Vec3, j: usize) -> (Qu
         Some(p) => {
             let (r, t) = joint_world(skel, local, root, p);
             (r * local[j], t + r * skel.offsets[j])
+        }
+    }
+}
+
+/// [`joint_world`] in `pose`, walking up only as far as `from`: a joint, with its world
+/// rotation and position known, that is usually an ancestor of `j`. The levels below it
+/// are the same arithmetic, so the result is [`joint_world`]'s to the bit, without the
+/// walk from the root (about 30 levels to a hand); past the root (`from` was no
+/// ancestor) it is the whole walk.
+pub fn joint_world_from(
+    skel: &Skeleton,
+    pose: &Pose,
+    from: (JointId, Quat, Vec3),
+    j: JointId,
+) -> (Quat, Vec3) {
+    if j == from.0 {
+        return (from.1, from.2);
+    }
+    match skel.parent(j) {
+        None => (pose.local[0], pose.root),
+        Some(p) => {
+            let (r, t) = joint_world_from(skel, pose, from, p);
+            (r * pose.local[j], t + r * skel.offsets[j])
         }
     }
 }

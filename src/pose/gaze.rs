@@ -12,7 +12,7 @@ use std::collections::BTreeMap;
 use glam::{Quat, Vec2, Vec3};
 
 use crate::pose::fk::joint_world;
-use crate::pose::head::set_head;
+use crate::pose::head::{neck, set_head};
 use crate::pose::torso::distribute;
 use crate::pose::Pose;
 use crate::skeleton::{JointId, Skeleton};
@@ -139,7 +139,7 @@ pub fn gaze(skel: &Skeleton, pose: &mut Pose, target: Vec3, influence: Influence
         );
     }
     if influence >= Influence::Head {
-        set_head(skel, pose, turn(head));
+        set_head(skel, pose, &neck(skel), turn(head));
     }
     // The eyes take the rest exactly, within their limits.
     let mut residual: f32 = 0.0;

@@ -36,9 +36,10 @@ pub fn neck(skel: &Skeleton) -> Vec<(JointId, f32)> {
 }
 
 /// Sets the head to `rotation` relative to the top of the torso (vt1), clamped to
-/// [`HEAD_RANGE`]; returns the rotation achieved within the joints' limits.
-pub fn set_head(skel: &Skeleton, pose: &mut Pose, rotation: Quat) -> Quat {
-    distribute(skel, pose, &neck(skel), clamp_range(rotation, HEAD_RANGE))
+/// [`HEAD_RANGE`], over the cervical joints `neck` (from [`neck`], looked up once per
+/// skeleton); returns the rotation achieved within the joints' limits.
+pub fn set_head(skel: &Skeleton, pose: &mut Pose, neck: &[(JointId, f32)], rotation: Quat) -> Quat {
+    distribute(skel, pose, neck, clamp_range(rotation, HEAD_RANGE))
 }
 
 #[cfg(test)]
@@ -50,13 +51,14 @@ mod tests {
         let skel = Skeleton::default_body();
         let mut pose = Pose::rest(&skel);
         let want = Quat::from_rotation_y(0.8) * Quat::from_rotation_x(0.3);
-        let got = set_head(&skel, &mut pose, want);
+        let neck = neck(&skel);
+        let got = set_head(&skel, &mut pose, &neck, want);
         assert!(
             got.angle_between(want) < 1e-3,
             "{}",
             got.angle_between(want)
         );
-        for (j, _) in neck(&skel) {
+        for &(j, _) in &neck {
             assert!(
                 skel.limits[j].contains(pose.local[j], 1e-4),
                 "{}",
@@ -65,7 +67,7 @@ mod tests {
             assert!(pose.local[j].angle_between(Quat::IDENTITY) < 0.3);
         }
         // Past the head's range the rotation is clamped, never exceeded.
-        let got = set_head(&skel, &mut pose, Quat::from_rotation_y(2.5));
+        let got = set_head(&skel, &mut pose, &neck, Quat::from_rotation_y(2.5));
         assert!(got.angle_between(Quat::IDENTITY) <= HEAD_RANGE.y + 1e-3);
     }
 }

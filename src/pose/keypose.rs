@@ -5,6 +5,7 @@
 
 use glam::{EulerRot, Quat, Vec3};
 
+use super::fk::joint_world_from;
 use super::ik::ArmChain;
 use super::torso::Lean;
 use super::Pose;
@@ -38,6 +39,10 @@ pub struct PostureSolver {
     eyes: [Option<JointId>; 2],
     /// Left and right sternoclavicular joints (shoulder elevation).
     clavicles: [Option<JointId>; 2],
+    /// The cervical joints and vertebrae that head and torso behaviours turn, with their
+    /// shares.
+    neck: Vec<(JointId, f32)>,
+    torso: Vec<(JointId, f32)>,
     /// Joints each part owns, for slerp filling of deferred parts.
     part_joints: [Vec<JointId>; PARTS],
     /// Carries planned wrist targets with the torso.
@@ -69,11 +74,8 @@ impl PostureSolver {
                 })
                 .collect()
         };
-        let head_joints = super::head::neck(skel).iter().map(|n| n.0).collect();
-        let spine = super::torso::TORSO_SHARES
-            .iter()
-            .filter_map(|&(name, _)| skel.joint(name))
-            .collect();
+        let neck = super::head::neck(skel);
+        let torso = super::torso::torso_shares(skel);
         let eyes = Side::BOTH.map(|s| skel.joint_on(s, "eyeball_joint"));
         let clavicles = Side::BOTH.map(|s| skel.joint_on(s, "sternoclavicular"));
         PostureSolver {
@@ -81,13 +83,15 @@ impl PostureSolver {
             part_joints: [
                 side_joints(Side::Left),
                 side_joints(Side::Right),
-                head_joints,
-                spine,
+                neck.iter().map(|n| n.0).collect(),
+                torso.iter().map(|n| n.0).collect(),
                 eyes.iter().flatten().copied().collect(),
                 clavicles.iter().flatten().copied().collect(),
             ],
             eyes,
             clavicles,
+            neck,
+            torso,
             sector_box: SectorBox::new(skel),
             lean: Lean::new(skel),
         }
@@ -119,10 +123,12 @@ impl PostureSolver {
             // a lean never accumulates from one keyframe to the next.
             let mut work = pose.clone();
             let mut arms: Vec<(Side, &Slot, Option<Vec3>)> = Vec::new();
+            let mut carried = None;
             for side in Side::BOTH {
                 if let Some(slot) = &frame.parts[BodyPart::arm(side).index()] {
                     let path = paths[side as usize].as_ref().map(|p| p.at(frame.time));
-                    arms.push((side, slot, self.arm_target(skel, side, slot, path, &pose)));
+                    let target = self.arm_target(skel, side, slot, path, &pose, &mut carried);
+                    arms.push((side, slot, target));
                 }
             }
             let reaching: Vec<(Side, Vec3)> = arms
@@ -169,10 +175,10 @@ impl PostureSolver {
         let q = Quat::from_euler(EulerRot::XYZ, rot.x, rot.y, rot.z);
         match part {
             BodyPart::Head => {
-                super::head::set_head(skel, pose, q);
+                super::head::set_head(skel, pose, &self.neck, q);
             }
             BodyPart::Torso => {
-                super::torso::set_torso(skel, pose, q);
+                super::torso::set_torso(skel, pose, &self.torso, q);
             }
             BodyPart::Shoulders => {
                 // Elevation lifts each clavicle about the forward axis (the arm IK, where
@@ -248,7 +254,8 @@ impl PostureSolver {
         }
     }
 
-    /// Where an arm's wrist must go (carried by the torso of `pose`); `None` at rest.
+    /// Where an arm's wrist must go (carried by the torso of `pose`, whose sector box
+    /// factors `carried` keeps for the other arm); `None` at rest.
     fn arm_target(
         &self,
         skel: &Skeleton,
@@ -256,6 +263,7 @@ impl PostureSolver {
         slot: &Slot,
         path: Option<Vec3>,
         pose: &Pose,
+        carried: &mut Option<(Quat, f32, Vec3)>,
     ) -> Option<Vec3> {
         let (_, hand) = self.arms[side as usize].as_ref()?;
         let (a, b, s) = arm_slot(slot)?;
@@ -269,7 +277,10 @@ impl PostureSolver {
         };
         let planned = path.unwrap_or_else(|| wrist(targets.0).lerp(wrist(targets.1), s));
         Some(match &self.sector_box {
-            Some(b) => b.carry(skel, pose, planned),
+            Some(b) => b.carry_by(
+                *carried.get_or_insert_with(|| b.factors(skel, pose)),
+                planned,
+            ),
             None => planned,
         })
     }
@@ -296,7 +307,8 @@ impl PostureSolver {
             self.rest_arm(side, lexicon, pose);
             return;
         };
-        let result = chain.solve(skel, pose, target, &ik_params(&slot.expressivity));
+        let base = chain.base(skel, pose);
+        let result = chain.solve_on(&base, pose, target, &ik_params(&slot.expressivity));
         out.ik_solves += 1;
         if !result.reached {
             out.unreached += 1;
@@ -315,7 +327,10 @@ impl PostureSolver {
         } else {
             targets.1.or(targets.0)
         } {
-            hand.orient(skel, h.palm, h.fingers, pose);
+            // The arm's solve changed nothing above its base: FK from there.
+            let from = (chain.base_joint(), base.rot, base.pos);
+            let elbow = joint_world_from(skel, pose, from, hand.elbow);
+            hand.orient(skel, elbow, h.palm, h.fingers, pose);
         }
     }
 

@@ -4,7 +4,7 @@
 
 use glam::{Quat, Vec3};
 
-use crate::pose::fk::joint_world;
+use crate::pose::fk::{joint_world, joint_world_from};
 use crate::pose::ik::{ArmChain, ArmSolve, IkParams};
 use crate::pose::Pose;
 use crate::skeleton::{JointId, Side, Skeleton};
@@ -63,14 +63,24 @@ fn resolve(skel: &Skeleton, shares: &[(&str, f32)]) -> Vec<(JointId, f32)> {
         .collect()
 }
 
+/// The vertebrae of [`TORSO_SHARES`] that the skeleton has, with their shares.
+pub fn torso_shares(skel: &Skeleton) -> Vec<(JointId, f32)> {
+    resolve(skel, &TORSO_SHARES)
+}
+
 /// Analytic torso behaviour: the torso turned by `rotation` (relative to the pelvis,
-/// clamped to [`TORSO_RANGE`] per axis), spread over the vertebrae of [`TORSO_SHARES`].
-pub fn set_torso(skel: &Skeleton, pose: &mut Pose, rotation: Quat) -> Quat {
-    let shares = resolve(skel, &TORSO_SHARES);
+/// clamped to [`TORSO_RANGE`] per axis), spread over `shares` (from [`torso_shares`],
+/// looked up once per skeleton).
+pub fn set_torso(
+    skel: &Skeleton,
+    pose: &mut Pose,
+    shares: &[(JointId, f32)],
+    rotation: Quat,
+) -> Quat {
     distribute(
         skel,
         pose,
-        &shares,
+        shares,
         clamp_range(rotation, Vec3::splat(TORSO_RANGE)),
     )
 }
@@ -134,16 +144,16 @@ impl Lean {
     ) -> bool {
         let params = params.sanitized();
         let vl5 = self.vl5;
-        let at = |j| joint_world(skel, &pose.local, pose.root, j).1;
         let onset = 1.0 - POWER_LEAN_ONSET * params.power.max(0.0);
-        let (pelvis_rot, _) =
-            joint_world(skel, &pose.local, pose.root, skel.parent(vl5).unwrap_or(0));
+        let pelvis = skel.parent(vl5).unwrap_or(0);
+        let (pelvis_rot, pelvis_pos) = joint_world(skel, &pose.local, pose.root, pelvis);
+        let (vl5_rot, vl5_at) = joint_world_from(skel, pose, (pelvis, pelvis_rot, pelvis_pos), vl5);
+        let at = |j| joint_world_from(skel, pose, (vl5, vl5_rot, vl5_at), j).1;
         let up = pelvis_rot * Vec3::Y;
         let flat = |v: Vec3| v - v.dot(up) * up;
         // Per reaching hand: its shoulder (from vl5) and the excess asked of it.
         let mut asks = [(Vec3::ZERO, Vec3::ZERO); 2];
         let mut needing = 0;
-        let vl5_at = at(vl5);
         for &(side, target) in targets.iter().filter(|(_, t)| t.is_finite()).take(2) {
             let Some((sh, reach)) = self.arms[side as usize] else {
                 continue;
@@ -194,9 +204,12 @@ impl Lean {
 /// Composes a world-frame rotation `rotation` onto the joints of `shares`, each taking its
 /// share (as a fractional rotation in its own frame), clamped to its limits.
 fn spread_world(skel: &Skeleton, pose: &mut Pose, shares: &[(JointId, f32)], rotation: Quat) {
+    // Shares run down the spine: each parent frame is walked from the last one.
+    let mut known = (0, pose.local[0], pose.root);
     for &(j, share) in shares {
         let parent = skel.parent(j).unwrap_or(0);
-        let (parent_rot, _) = joint_world(skel, &pose.local, pose.root, parent);
+        let (parent_rot, parent_pos) = joint_world_from(skel, pose, known, parent);
+        known = (parent, parent_rot, parent_pos);
         let part = Quat::IDENTITY.slerp(rotation, share);
         // A world rotation R applied at joint j: local ← P⁻¹·R·P·local.
         let local = (parent_rot.inverse() * part * parent_rot * pose.local[j]).normalize();

@@ -63,6 +63,12 @@ pub struct QuatLanes16 {
 /// Fixed-point scale of [`QuatLanes16`].
 const Q16: f32 = 32767.0;
 
+/// One [`QuatLanes16`] component as `f32`.
+#[inline(always)]
+fn widen(c: i16) -> f32 {
+    f32::from(c) * (1.0 / Q16)
+}
+
 /// A unit quaternion's components `[x, y, z, w]` in [`QuatLanes16`]'s fixed point.
 pub fn quantize(q: Quat) -> [i16; 4] {
     // Round half away from zero by hand: `f32::round` is a libm call on the baseline
@@ -94,13 +100,19 @@ impl QuatLanes16 {
     /// The lanes widened to `f32` (not renormalised: slerp normalises its result).
     #[inline(always)]
     pub fn widen(&self) -> QuatLanes {
-        let f = |v: &[i16; LANES]| v.map(|c| f32::from(c) * (1.0 / Q16));
+        let f = |v: &[i16; LANES]| v.map(widen);
         QuatLanes {
             x: f(&self.x),
             y: f(&self.y),
             z: f(&self.z),
             w: f(&self.w),
         }
+    }
+
+    /// Lane `lane` of [`QuatLanes16::widen`], components `[x, y, z, w]`.
+    #[inline(always)]
+    fn widen_lane(&self, lane: usize) -> [f32; 4] {
+        [self.x, self.y, self.z, self.w].map(|v| widen(v[lane]))
     }
 }
 
@@ -114,6 +126,20 @@ impl QuatLanes {
 
     pub fn get(&self, lane: usize) -> Quat {
         Quat::from_xyzw(self.x[lane], self.y[lane], self.z[lane], self.w[lane])
+    }
+
+    /// Lane `lane`'s components `[x, y, z, w]`.
+    #[inline(always)]
+    fn components(&self, lane: usize) -> [f32; 4] {
+        [self.x[lane], self.y[lane], self.z[lane], self.w[lane]]
+    }
+
+    #[inline(always)]
+    fn set_components(&mut self, lane: usize, [x, y, z, w]: [f32; 4]) {
+        self.x[lane] = x;
+        self.y[lane] = y;
+        self.z[lane] = z;
+        self.w[lane] = w;
     }
 
     pub fn set(&mut self, lane: usize, q: Quat) {
@@ -163,25 +189,36 @@ fn corrected_t(t: f32, d: f32) -> f32 {
 #[inline(always)]
 pub fn slerp(a: &QuatLanes, b: &QuatLanes, t: &Lane, out: &mut QuatLanes) {
     for i in 0..LANES {
-        let dot = a.x[i] * b.x[i] + a.y[i] * b.y[i] + a.z[i] * b.z[i] + a.w[i] * b.w[i];
-        let sign = 1.0f32.copysign(dot);
-        let ct = corrected_t(t[i], dot.abs());
-        weighted_unit(a, b, i, 1.0 - ct, ct * sign, out);
+        out.set_components(i, slerp_components(a.components(i), b.components(i), t[i]));
     }
 }
 
-/// `out = a·wa + b·wb` in lane `i`, normalised.
+/// [`slerp`] of lane `lane` alone, from fixed point (the same arithmetic as widening
+/// both and slerping): posing one agent of a pack costs one lane.
 #[inline(always)]
-fn weighted_unit(a: &QuatLanes, b: &QuatLanes, i: usize, wa: f32, wb: f32, out: &mut QuatLanes) {
-    let x = a.x[i] * wa + b.x[i] * wb;
-    let y = a.y[i] * wa + b.y[i] * wb;
-    let z = a.z[i] * wa + b.z[i] * wb;
-    let w = a.w[i] * wa + b.w[i] * wb;
+pub fn slerp_lane(a: &QuatLanes16, b: &QuatLanes16, t: f32, lane: usize) -> Quat {
+    let [x, y, z, w] = slerp_components(a.widen_lane(lane), b.widen_lane(lane), t);
+    Quat::from_xyzw(x, y, z, w)
+}
+
+/// One lane of [`slerp`], components `[x, y, z, w]`.
+#[inline(always)]
+fn slerp_components(a: [f32; 4], b: [f32; 4], t: f32) -> [f32; 4] {
+    let dot = a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + a[3] * b[3];
+    let sign = 1.0f32.copysign(dot);
+    let ct = corrected_t(t, dot.abs());
+    weighted_unit(a, b, 1.0 - ct, ct * sign)
+}
+
+/// `a·wa + b·wb`, normalised.
+#[inline(always)]
+fn weighted_unit(a: [f32; 4], b: [f32; 4], wa: f32, wb: f32) -> [f32; 4] {
+    let x = a[0] * wa + b[0] * wb;
+    let y = a[1] * wa + b[1] * wb;
+    let z = a[2] * wa + b[2] * wb;
+    let w = a[3] * wa + b[3] * wb;
     let inv = 1.0 / (x * x + y * y + z * z + w * w).sqrt();
-    out.x[i] = x * inv;
-    out.y[i] = y * inv;
-    out.z[i] = z * inv;
-    out.w[i] = w * inv;
+    [x * inv, y * inv, z * inv, w * inv]
 }
 
 /// `out = normalize(a + (±b − a)·t)` per lane, `b` on `a`'s side (shortest arc): a
@@ -189,8 +226,9 @@ fn weighted_unit(a: &QuatLanes, b: &QuatLanes, i: usize, wa: f32, wb: f32, out: 
 #[inline(always)]
 pub fn nlerp(a: &QuatLanes, b: &QuatLanes, t: f32, out: &mut QuatLanes) {
     for i in 0..LANES {
-        let dot = a.x[i] * b.x[i] + a.y[i] * b.y[i] + a.z[i] * b.z[i] + a.w[i] * b.w[i];
-        weighted_unit(a, b, i, 1.0 - t, t.copysign(dot), out);
+        let (qa, qb) = (a.components(i), b.components(i));
+        let dot = qa[0] * qb[0] + qa[1] * qb[1] + qa[2] * qb[2] + qa[3] * qb[3];
+        out.set_components(i, weighted_unit(qa, qb, 1.0 - t, t.copysign(dot)));
     }
 }
 

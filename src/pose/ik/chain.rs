@@ -6,9 +6,10 @@
 
 use glam::{Quat, Vec3};
 
+use super::limits::Limits;
 use crate::pose::fk::joint_world;
 use crate::pose::Pose;
-use crate::skeleton::{JointId, JointLimits, Side, Skeleton};
+use crate::skeleton::{JointId, Side, Skeleton};
 
 /// Indices into the chain arrays (`ArmChain::joints` order).
 pub(super) const SC: usize = 0;
@@ -48,7 +49,7 @@ pub struct ArmChain {
     pub(super) base_joint: JointId,
     /// Rest translation of each chain joint from its parent (index `SC` is from the base).
     pub(super) offsets: [Vec3; 5],
-    pub(super) limits: [JointLimits; 5],
+    pub(super) limits: [Limits; 5],
     /// Particle masses of the acromioclavicular joint and the shoulder (skeleton data).
     pub(super) mass: [f32; 2],
     /// Rest places of the sternoclavicular, acromioclavicular and shoulder joints in the
@@ -103,7 +104,7 @@ impl ArmChain {
             ids,
             base_joint,
             offsets,
-            limits,
+            limits: limits.map(Limits::new),
             mass: [skel.mass[ids[AC]], skel.mass[ids[SHOULDER]]],
             rest: [sc, ac, ac + offsets[SHOULDER]],
             flexion,
@@ -130,6 +131,11 @@ impl ArmChain {
     /// Shoulder-to-wrist reach with the elbow as straight as its limits allow (metres).
     pub fn reach(&self) -> f32 {
         self.reach
+    }
+
+    /// The joint whose world frame is the base frame (the sternoclavicular's parent).
+    pub fn base_joint(&self) -> JointId {
+        self.base_joint
     }
 
     /// The base frame of this chain in `pose`.

@@ -12,50 +12,39 @@ use glam::{Quat, Vec3};
 
 use super::chain::{ArmChain, AC, ELBOW, SC, SHOULDER, WRIST};
 use super::limits::{
-    LIMIT_SLACK, SWIVEL_BISECTIONS, SWIVEL_REFINEMENTS, SWIVEL_STEP, SWIVEL_STEPS,
+    Arc, Limits, SWIVEL_BISECTIONS, SWIVEL_REFINEMENTS, SWIVEL_STEP, SWIVEL_STEPS,
 };
 use super::swivel::home;
 use crate::engine::lanes::LANES;
 use crate::engine::lanes::{F8, M8, Q4, V3};
 
-/// One Euler angle's range per lane (with [`LIMIT_SLACK`]) as a test on the direction
-/// whose angle it is: the range is an arc of the circle, and a direction lies on it by the
-/// signs of two cross products. This decides what `atan2` and two comparisons decide, for
-/// a tenth of the instructions (the tests run at every relaxation step and swivel tried).
+/// One Euler angle's range per lane: the lane form of `limits::Arc`.
 #[derive(Debug, Clone, Copy)]
 struct ArcLanes {
-    /// `(cos, sin)` of the arc's ends.
     from: (F8, F8),
     to: (F8, F8),
-    /// Arcs longer than a half turn, the whole circle, and empty ranges.
     wide: M8,
     full: M8,
     empty: M8,
 }
 
 impl ArcLanes {
-    /// The arc `[lo − LIMIT_SLACK, hi + LIMIT_SLACK]` of each lane, cut to the `[−π, π]`
-    /// that angles from `atan2` lie in.
-    fn new(lo: F8, hi: F8) -> ArcLanes {
-        use std::f32::consts::PI;
-        let lo = (lo - LIMIT_SLACK).max(-PI);
-        let hi = (hi + LIMIT_SLACK).min(PI);
-        let mut arc = ArcLanes {
-            from: (lo.map(f32::cos), lo.map(f32::sin)),
-            to: (hi.map(f32::cos), hi.map(f32::sin)),
+    /// `arcs[lane]` in each lane.
+    fn gather(arcs: [&Arc; LANES]) -> ArcLanes {
+        let f = |get: &dyn Fn(&Arc) -> f32| F8(arcs.map(get));
+        let mut lanes = ArcLanes {
+            from: (f(&|a| a.from.0), f(&|a| a.from.1)),
+            to: (f(&|a| a.to.0), f(&|a| a.to.1)),
             wide: M8::NONE,
             full: M8::NONE,
             empty: M8::NONE,
         };
-        for lane in 0..LANES {
-            let (lo, hi) = (lo.0[lane], hi.0[lane]);
-            arc.wide.set(lane, hi - lo > PI);
-            arc.full.set(lane, lo <= -PI && hi >= PI);
-            // Also a NaN bound: nothing compares within it.
-            arc.empty
-                .set(lane, lo.partial_cmp(&hi).is_none_or(|o| o.is_gt()));
+        for (lane, arc) in arcs.iter().enumerate() {
+            lanes.wide.set(lane, arc.wide);
+            lanes.full.set(lane, arc.full);
+            lanes.empty.set(lane, arc.empty);
         }
-        arc
+        lanes
     }
 
     /// Whether the angle of the direction `(c, s)` lies on the arc.
@@ -78,15 +67,18 @@ pub(super) struct LimitLanes {
 }
 
 impl LimitLanes {
-    fn new(min: V3, max: V3) -> LimitLanes {
+    /// `limits[lane]` in each lane.
+    fn gather(limits: [&Limits; LANES]) -> LimitLanes {
+        let f = |get: &dyn Fn(&Limits) -> f32| F8(limits.map(get));
+        let v = |get: &dyn Fn(&Limits) -> Vec3| V3 {
+            x: f(&|l| get(l).x),
+            y: f(&|l| get(l).y),
+            z: f(&|l| get(l).z),
+        };
         LimitLanes {
-            min,
-            max,
-            arcs: [
-                ArcLanes::new(min.x, max.x),
-                ArcLanes::new(min.y, max.y),
-                ArcLanes::new(min.z, max.z),
-            ],
+            min: v(&|l| l.range.min),
+            max: v(&|l| l.range.max),
+            arcs: std::array::from_fn(|k| ArcLanes::gather(limits.map(|l| &l.arcs[k]))),
         }
     }
 
@@ -164,7 +156,7 @@ impl ChainLanes {
             }
             q
         };
-        let limits = |k: usize| LimitLanes::new(v(&|c| c.limits[k].min), v(&|c| c.limits[k].max));
+        let limits = |k: usize| LimitLanes::gather(chains.map(|c| &c.limits[k]));
         ChainLanes {
             offsets: std::array::from_fn(|k| v(&|c| c.offsets[k])),
             limits: std::array::from_fn(limits),
@@ -425,57 +417,31 @@ impl Closer {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::skeleton::JointLimits;
-    use std::f32::consts::PI;
+    use crate::pose::ik::limits::tests::{random_limits, ranges};
 
-    /// The arc test agrees with the angle test of `JointLimits::contains` (the scalar
-    /// reference) for every rotation whose Euler angles are not within rounding of a
-    /// bound, on narrow, wide, whole-circle, empty and ±π-touching ranges.
+    /// The lane form decides as the scalar arc test, lane by lane, on every rotation
+    /// (`limits::tests` checks the scalar test against the Euler angles).
     #[test]
-    fn arc_test_decides_as_the_euler_angle_test() {
+    fn lane_arc_test_decides_as_the_scalar_one() {
         let mut next = crate::engine::lanes::signed_noise(0x1234_5678_u32);
-        let ranges = [
-            (-0.3, 0.8),
-            (-2.5, 1.9),
-            (-PI, PI),
-            (-4.0, 4.0),
-            (0.5, -0.5),
-            (-PI, -1.0),
-            (2.0, PI),
-            (-1.0, 1.0),
-        ];
-        let (mut checked, mut inside) = (0, 0);
+        let mut inside = 0;
         for _ in 0..4000 {
-            let mut lim = [JointLimits::FREE; LANES];
+            let lim: [Limits; LANES] =
+                std::array::from_fn(|_| Limits::new(random_limits(&mut next, &ranges())));
             let mut q = Q4::IDENTITY;
-            let (mut min, mut max) = (V3::ZERO, V3::ZERO);
-            for (lane, l) in lim.iter_mut().enumerate() {
-                let mut pick = || ranges[((next() + 1.0) * 4.0) as usize % ranges.len()];
-                let (x, y, z) = (pick(), pick(), pick());
-                *l = JointLimits {
-                    min: Vec3::new(x.0, y.0.clamp(-1.5, 1.5), z.0),
-                    max: Vec3::new(x.1, y.1.clamp(-1.5, 1.5), z.1),
-                };
-                min.set(lane, l.min);
-                max.set(lane, l.max);
-                let r = Quat::from_xyzw(next(), next(), next(), next()).normalize();
-                q.set(lane, r);
+            for lane in 0..LANES {
+                q.set(
+                    lane,
+                    Quat::from_xyzw(next(), next(), next(), next()).normalize(),
+                );
             }
-            let got = LimitLanes::new(min, max).contains(q);
+            let got = LimitLanes::gather(std::array::from_fn(|i| &lim[i])).contains(q);
             for (lane, l) in lim.iter().enumerate() {
-                let r = q.get(lane);
-                let (x, y, z) = r.to_euler(glam::EulerRot::XYZ);
-                let e = Vec3::new(x, y, z);
-                let near = |b: Vec3| (e - b).abs().min_element() < 1e-3;
-                if near(l.min) || near(l.max) || (e.abs() - PI).abs().min_element() < 1e-4 {
-                    continue;
-                }
-                let want = l.contains(r, LIMIT_SLACK);
-                assert_eq!(got.get(lane), want, "{l:?} {e}");
-                checked += 1;
-                inside += want as usize;
+                let want = l.contains(q.get(lane));
+                assert_eq!(got.get(lane), want, "{l:?} {}", q.get(lane));
+                inside += usize::from(want);
             }
         }
-        assert!(checked > 30_000 && inside > 2000, "{checked} {inside}");
+        assert!(inside > 2000, "{inside}");
     }
 }

@@ -28,12 +28,104 @@ pub(super) const SWIVEL_REFINEMENTS: u32 = 24;
 /// Bisections refining the first feasible swivel toward the preferred one (≈ 0.02°).
 pub(super) const SWIVEL_BISECTIONS: u32 = 8;
 
+/// One Euler angle's range (with [`LIMIT_SLACK`]) as a test on the direction whose
+/// angle it is: the range is an arc of the circle, and a direction lies on it by the signs
+/// of two cross products. This decides what `atan2` and two comparisons decide, for a
+/// tenth of the instructions (the tests run at every relaxation step and swivel tried).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(super) struct Arc {
+    /// `(cos, sin)` of the arc's ends.
+    pub from: (f32, f32),
+    pub to: (f32, f32),
+    /// Arcs longer than a half turn, the whole circle, and empty ranges.
+    pub wide: bool,
+    pub full: bool,
+    pub empty: bool,
+}
+
+impl Arc {
+    /// The arc `[lo − LIMIT_SLACK, hi + LIMIT_SLACK]`, cut to the `[−π, π]` that angles
+    /// from `atan2` lie in.
+    fn new(lo: f32, hi: f32) -> Arc {
+        use std::f32::consts::PI;
+        let lo = (lo - LIMIT_SLACK).max(-PI);
+        let hi = (hi + LIMIT_SLACK).min(PI);
+        Arc {
+            from: (lo.cos(), lo.sin()),
+            to: (hi.cos(), hi.sin()),
+            wide: hi - lo > PI,
+            full: lo <= -PI && hi >= PI,
+            // Also a NaN bound: nothing compares within it.
+            empty: lo.partial_cmp(&hi).is_none_or(|o| o.is_gt()),
+        }
+    }
+
+    /// Whether the angle of the direction `(c, s)` lies on the arc.
+    #[inline(always)]
+    fn contains(&self, (c, s): (f32, f32)) -> bool {
+        // Counter-clockwise from `from`, and `to` counter-clockwise from it.
+        let after_from = self.from.0 * s - self.from.1 * c >= 0.0;
+        let before_to = c * self.to.1 - s * self.to.0 >= 0.0;
+        let on = (after_from && before_to) || (self.wide && (after_from || before_to));
+        (on || self.full) && !self.empty
+    }
+}
+
+/// A chain joint's limits with the arcs of their three angle ranges, made once per chain.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(super) struct Limits {
+    pub range: JointLimits,
+    pub arcs: [Arc; 3],
+}
+
+impl Limits {
+    pub fn new(range: JointLimits) -> Limits {
+        let (min, max) = (range.min, range.max);
+        Limits {
+            range,
+            arcs: [
+                Arc::new(min.x, max.x),
+                Arc::new(min.y, max.y),
+                Arc::new(min.z, max.z),
+            ],
+        }
+    }
+
+    /// `range.contains(q, LIMIT_SLACK)`, decided on the Euler angles' directions.
+    #[inline]
+    pub fn contains(&self, q: Quat) -> bool {
+        let [x, y, z] = euler_xyz_directions(q);
+        self.arcs[0].contains(x) && self.arcs[1].contains(y) && self.arcs[2].contains(z)
+    }
+}
+
+/// The XYZ Euler angles of `q` as directions `(c, s)`, the angle being `atan2(s, c)` as in
+/// glam's `to_euler(EulerRot::XYZ)`.
+#[inline]
+pub(super) fn euler_xyz_directions(q: Quat) -> [(f32, f32); 3] {
+    let (x, y, z, w) = (q.x, q.y, q.z, q.w);
+    let (x2, y2, z2) = (x + x, y + y, z + z);
+    let (xx, xy, xz) = (x * x2, x * y2, x * z2);
+    let (yy, yz, zz) = (y * y2, y * z2, z * z2);
+    let (wx, wy, wz) = (w * x2, w * y2, w * z2);
+    let (c0x, c1x) = (1.0 - (yy + zz), xy - wz);
+    let (c1y, c1z) = (1.0 - (xx + zz), yz + wx);
+    let (c2x, c2y, c2z) = (xz + wy, yz - wx, 1.0 - (xx + yy));
+    let cy = (c0x * c0x + c1x * c1x).sqrt();
+    // Near the gimbal lock glam takes X from the second column and sets Z to zero.
+    if cy > 16.0 * f32::EPSILON {
+        [(c2z, -c2y), (cy, c2x), (c0x, -c1x)]
+    } else {
+        [(c1y, c1z), (cy, c2x), (1.0, 0.0)]
+    }
+}
+
 /// `q` clamped into `limits`, and whether it had to be.
-pub(super) fn clamp(limits: &JointLimits, q: Quat) -> (Quat, bool) {
-    if limits.contains(q, LIMIT_SLACK) {
+pub(super) fn clamp(limits: &Limits, q: Quat) -> (Quat, bool) {
+    if limits.contains(q) {
         (q, false)
     } else {
-        (limits.clamp(q).normalize(), true)
+        (limits.range.clamp(q).normalize(), true)
     }
 }
 
@@ -54,7 +146,7 @@ pub(super) fn clavicle(chain: &ArmChain, particles: &[Vec3; 2]) -> ([Quat; 2], b
 /// The elbow's twist about its local Y axis (the forearm) in `q`, clamped to its limits,
 /// and whether it had to be.
 pub(super) fn elbow_twist(chain: &ArmChain, q: Quat) -> (Quat, bool) {
-    let lim = &chain.limits[ELBOW];
+    let lim = &chain.limits[ELBOW].range;
     // The twist of a swing·twist split about Y: the angle of (w, y), folded into (−π, π].
     let q = if q.w < 0.0 { -q } else { q };
     let angle = 2.0 * q.y.atan2(q.w);
@@ -87,20 +179,20 @@ pub(super) fn close_within_limits(
     let lim = &chain.limits[SHOULDER];
     let at = |phi: f32| close(chain, two, parent, n, d, elbow_direction(n, phi, side));
     let preferred = at(phi);
-    if lim.contains(preferred.shoulder, LIMIT_SLACK) {
+    if lim.contains(preferred.shoulder) {
         return (preferred, false);
     }
-    let mut least = (violation(lim, preferred.shoulder), phi);
+    let mut least = (violation(&lim.range, preferred.shoulder), phi);
     for k in 1..=SWIVEL_STEPS {
         for dir in [side.sign(), -side.sign()] {
             let hit = phi + dir * k as f32 * SWIVEL_STEP;
             let found = at(hit);
-            if lim.contains(found.shoulder, LIMIT_SLACK) {
+            if lim.contains(found.shoulder) {
                 let (mut bad, mut good, mut best) = (hit - dir * SWIVEL_STEP, hit, found);
                 for _ in 0..SWIVEL_BISECTIONS {
                     let mid = 0.5 * (bad + good);
                     let c = at(mid);
-                    if lim.contains(c.shoulder, LIMIT_SLACK) {
+                    if lim.contains(c.shoulder) {
                         (good, best) = (mid, c);
                     } else {
                         bad = mid;
@@ -108,7 +200,7 @@ pub(super) fn close_within_limits(
                 }
                 return (best, true);
             }
-            let v = violation(lim, found.shoulder);
+            let v = violation(&lim.range, found.shoulder);
             if v < least.0 {
                 least = (v, hit);
             }
@@ -119,7 +211,7 @@ pub(super) fn close_within_limits(
     let (mut lo, mut hi) = (least.1 - SWIVEL_STEP, least.1 + SWIVEL_STEP);
     for _ in 0..SWIVEL_REFINEMENTS {
         let (a, b) = (lo + (hi - lo) / 3.0, hi - (hi - lo) / 3.0);
-        if violation(lim, at(a).shoulder) < violation(lim, at(b).shoulder) {
+        if violation(&lim.range, at(a).shoulder) < violation(&lim.range, at(b).shoulder) {
             hi = b;
         } else {
             lo = a;
@@ -144,4 +236,61 @@ pub(super) fn wrist_split(chain: &ArmChain, wanted: Quat) -> (Quat, Quat, bool) 
     let (wrist, wrist_limited) =
         clamp(&chain.limits[WRIST], (twist.inverse() * wanted).normalize());
     (twist, wrist, twist_limited || wrist_limited)
+}
+
+#[cfg(test)]
+pub(crate) mod tests {
+    use super::*;
+    use std::f32::consts::PI;
+
+    /// Angle ranges to test on: narrow, wide, whole-circle, past ±π, empty, touching ±π.
+    pub(crate) fn ranges() -> [(f32, f32); 8] {
+        [
+            (-0.3, 0.8),
+            (-2.5, 1.9),
+            (-PI, PI),
+            (-4.0, 4.0),
+            (0.5, -0.5),
+            (-PI, -1.0),
+            (2.0, PI),
+            (-1.0, 1.0),
+        ]
+    }
+
+    /// Limits whose three ranges are drawn from `ranges` (Y within ±1.5: past the gimbal
+    /// lock its angle test means nothing).
+    pub(crate) fn random_limits(
+        next: &mut impl FnMut() -> f32,
+        ranges: &[(f32, f32)],
+    ) -> JointLimits {
+        let mut pick = || ranges[((next() + 1.0) * 4.0) as usize % ranges.len()];
+        let (x, y, z) = (pick(), pick(), pick());
+        JointLimits {
+            min: Vec3::new(x.0, y.0.clamp(-1.5, 1.5), z.0),
+            max: Vec3::new(x.1, y.1.clamp(-1.5, 1.5), z.1),
+        }
+    }
+
+    /// The arc test agrees with the angle test of `JointLimits::contains` for every
+    /// rotation whose Euler angles are not within rounding of a bound.
+    #[test]
+    fn arc_test_decides_as_the_euler_angle_test() {
+        let mut next = crate::engine::lanes::signed_noise(0x1234_5678_u32);
+        let (mut checked, mut inside) = (0, 0);
+        for _ in 0..30_000 {
+            let l = random_limits(&mut next, &ranges());
+            let r = Quat::from_xyzw(next(), next(), next(), next()).normalize();
+            let (x, y, z) = r.to_euler(EulerRot::XYZ);
+            let e = Vec3::new(x, y, z);
+            let near = |b: Vec3| (e - b).abs().min_element() < 1e-3;
+            if near(l.min) || near(l.max) || (e.abs() - PI).abs().min_element() < 1e-4 {
+                continue;
+            }
+            let want = l.contains(r, LIMIT_SLACK);
+            assert_eq!(Limits::new(l).contains(r), want, "{l:?} {e}");
+            checked += 1;
+            inside += usize::from(want);
+        }
+        assert!(checked > 25_000 && inside > 1500, "{checked} {inside}");
+    }
 }

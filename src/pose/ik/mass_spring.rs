@@ -139,9 +139,19 @@ impl ArmChain {
         target: Vec3,
         params: &IkParams,
     ) -> ArmSolve {
-        let base = self.base(skel, pose);
+        self.solve_on(&self.base(skel, pose), pose, target, params)
+    }
+
+    /// [`ArmChain::solve`] with the base frame of `pose` already known.
+    pub fn solve_on(
+        &self,
+        base: &ChainBase,
+        pose: &mut crate::pose::Pose,
+        target: Vec3,
+        params: &IkParams,
+    ) -> ArmSolve {
         let mut rotations = self.rotations(pose);
-        let solve = self.solve_in(&base, &mut rotations, target, params);
+        let solve = self.solve_in(base, &mut rotations, target, params);
         for (&j, q) in self.ids.iter().zip(rotations) {
             pose.local[j] = q;
         }
