@@ -269,11 +269,7 @@ impl Pack {
     /// Copies the world joint positions out, agent-major (`world[lane * joints + j]`),
     /// for as many lanes as `world` holds.
     pub fn write_world(&self, world: &mut [Vec3]) {
-        for (lane, agent) in world.chunks_mut(self.world_pos.len()).enumerate() {
-            for (o, w) in agent.iter_mut().zip(self.world_pos.iter()) {
-                *o = w.get(lane);
-            }
-        }
+        lanes::store_agent_major(&self.world_pos, world);
     }
 
     /// Runs frame `frame` (`dt` seconds) for the pack: a sample, a blend or a hold.
