@@ -160,7 +160,7 @@ impl Clip {
     }
 
     /// Asks the cache for what the next frame's [`Clip::advance`] and reach lookups at
-    /// `time` will read (a hint: it never faults, and changes nothing).
+    /// `time` will read behind the header (a hint: it never faults, and changes nothing).
     #[inline]
     pub fn prefetch(&self, cursor: usize, time: f32) {
         let k = (cursor + 1).min(self.times.len() - 1);
@@ -168,6 +168,15 @@ impl Clip {
         super::lanes::prefetch(&self.ease[k]);
         for track in self.reach.iter().flatten() {
             track.prefetch(time);
+        }
+    }
+
+    /// The reach lookups' IK parameters at `time`: the last link of the chain, read from
+    /// the samples that [`Clip::prefetch`] fetched.
+    #[inline]
+    pub fn prefetch_params(&self, time: f32) {
+        for track in self.reach.iter().flatten() {
+            track.prefetch_params(time);
         }
     }
 

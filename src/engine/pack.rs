@@ -39,10 +39,17 @@ impl Agent {
         }
     }
 
-    /// Prefetches what the next step, `dt` seconds on, reads of the clip.
+    /// Prefetches what the next step, `dt` seconds on, reads of the clip (behind the
+    /// header).
     #[inline]
     pub fn prefetch_playback(&self, dt: f32) {
         self.clip.prefetch(self.cursor, self.time + dt);
+    }
+
+    /// Prefetches the IK parameters the next step reads (behind the playback data).
+    #[inline]
+    pub fn prefetch_params(&self, dt: f32) {
+        self.clip.prefetch_params(self.time + dt);
     }
 }
 

@@ -144,15 +144,32 @@ impl ReachTrack {
         (self.start, self.end)
     }
 
-    /// See [`super::Clip::prefetch`].
+    /// The sample [`ReachTrack::at`] starts from at `t` (clamped to the span).
+    #[inline(always)]
+    fn sample_at(&self, t: f32) -> usize {
+        let u = ((t - self.start) * self.rate).max(0.0);
+        (u as usize).min(self.samples.len() - 1)
+    }
+
+    /// See [`super::Clip::prefetch`]: the samples [`ReachTrack::at`] reads at `t`.
     #[inline]
     pub fn prefetch(&self, t: f32) {
-        let last = self.samples.len() - 1;
-        let u = ((t - self.start) * self.rate).max(0.0);
-        let i = (u as usize).min(last);
+        let i = self.sample_at(t);
         super::lanes::prefetch(&self.samples[i]);
-        super::lanes::prefetch(&self.samples[(i + 2).min(last)]);
-        super::lanes::prefetch(&self.params[0]);
+        super::lanes::prefetch(&self.samples[(i + 2).min(self.samples.len() - 1)]);
+    }
+
+    /// See [`super::Clip::prefetch_params`]: the two parameter keys [`ReachTrack::at`]
+    /// reads at `t`, found from its sample (which [`ReachTrack::prefetch`] fetched).
+    #[inline]
+    pub fn prefetch_params(&self, t: f32) {
+        let k = self.samples[self.sample_at(t)].params as usize;
+        let size = std::mem::size_of::<(f32, ArmLaneParams)>();
+        for key in &self.params[k..(k + 2).min(self.params.len())] {
+            let start: *const u8 = (key as *const (f32, ArmLaneParams)).cast();
+            super::lanes::prefetch(start);
+            super::lanes::prefetch(start.wrapping_add(size - 1));
+        }
     }
 
     /// The planned wrist at `t` (uniform Catmull-Rom through the samples, exact on

@@ -176,11 +176,16 @@ impl<'e> SharedStep<'e> {
         let count = agents.len();
         let lanes = |i: usize| (i * LANES).min(count)..((i + 1) * LANES).min(count);
         for (i, pack) in packs.iter_mut().enumerate() {
-            // The clips lie behind pointers, away from the packs: two packs ahead, their
-            // headers are fetched, and one pack ahead, what the headers point to.
-            agents[lanes(i + 2)].iter().for_each(Agent::prefetch_clip);
-            for a in &agents[lanes(i + 1)] {
+            // The clips lie behind chains of pointers, away from the packs: each pack
+            // ahead fetches one more link, which the pack before fetched the pointer to
+            // (three ahead the headers, two ahead the playback data, one ahead the IK
+            // parameters the reach samples index).
+            agents[lanes(i + 3)].iter().for_each(Agent::prefetch_clip);
+            for a in &agents[lanes(i + 2)] {
                 a.prefetch_playback(self.dt);
+            }
+            for a in &agents[lanes(i + 1)] {
+                a.prefetch_params(self.dt);
             }
             let agents = &mut agents[lanes(i)];
             let out = world

@@ -72,9 +72,9 @@ fn widen(c: i16) -> f32 {
 /// A unit quaternion's components `[x, y, z, w]` in [`QuatLanes16`]'s fixed point.
 pub fn quantize(q: Quat) -> [i16; 4] {
     // Round half away from zero by hand: `f32::round` is a libm call on the baseline
-    // target.
+    // target. The cast saturates, which clamps components that rounding put past ±1.
     let fix = |v: f32| {
-        let x = v.clamp(-1.0, 1.0) * Q16;
+        let x = v * Q16;
         (x + 0.5f32.copysign(x)) as i16
     };
     [fix(q.x), fix(q.y), fix(q.z), fix(q.w)]
