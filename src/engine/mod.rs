@@ -12,6 +12,7 @@
 //! One agent is a pack with one live lane: there is no separate single-agent path.
 
 mod clip;
+mod kernel;
 pub mod lanes;
 mod pack;
 mod reach;
@@ -24,8 +25,9 @@ use std::sync::Arc;
 use glam::{Quat, Vec3};
 
 pub use clip::{Clip, ClipError, Ease};
+pub use kernel::Kernel;
 pub use lanes::{Lane, QuatLanes, QuatLanes16, Vec3Lanes, LANES};
-pub use pack::{Kernel, Rate, Work};
+pub use pack::{Rate, Work};
 pub use reach::{PathPoint, ReachTrack};
 pub use record::Recording;
 
@@ -222,6 +224,11 @@ impl Engine {
     /// cache: the frame output a renderer reads. Packs that held this frame (level of
     /// detail) skip it, since their poses have not changed: keep passing the same buffer.
     /// Panics unless `world` holds every agent's joints.
+    ///
+    /// The poses go to `world` only: the packs keep no copy of what nothing else reads
+    /// (it halves the memory a frame streams through), so [`Engine::world_position`],
+    /// [`Engine::local_rotation`] and [`Engine::read_pose`] are unspecified until the
+    /// next [`Engine::step`].
     pub fn step_into(&mut self, dt: f32, world: &mut [Vec3]) -> FrameStats {
         self.step_into_after(dt, world, || {})
     }
@@ -320,7 +327,7 @@ impl Engine {
     pub fn prepare_workers(&self) {
         let joints = self.skel.len();
         let rig = self.rig.as_deref();
-        rayon::broadcast(|_| pack::prepare_thread(joints, rig));
+        rayon::broadcast(|_| kernel::prepare_thread(joints, rig));
     }
 
     /// Seconds into the agent's clip.
@@ -328,15 +335,18 @@ impl Engine {
         self.agents[agent].time
     }
 
+    /// The local rotation of the last [`Engine::step`] (see [`Engine::step_into`]).
     pub fn local_rotation(&self, agent: AgentId, joint: usize) -> Quat {
         self.packs[agent / LANES].local[joint].get(agent % LANES)
     }
 
+    /// The world position of the last [`Engine::step`] (see [`Engine::step_into`]).
     pub fn world_position(&self, agent: AgentId, joint: usize) -> Vec3 {
         self.packs[agent / LANES].world_pos[joint].get(agent % LANES)
     }
 
-    /// Copies one agent's current local rotations and world positions out.
+    /// Copies one agent's local rotations and world positions of the last
+    /// [`Engine::step`] out (see [`Engine::step_into`]).
     pub fn read_pose(&self, agent: AgentId, local: &mut [Quat], world: &mut [Vec3]) {
         let (pack, lane) = (&self.packs[agent / LANES], agent % LANES);
         for (out, l) in local.iter_mut().zip(pack.local.iter()) {

@@ -1,18 +1,14 @@
-//! One pack of [`LANES`] agents: its hot buffers, its update rate (level of detail), and
-//! the per-pack pass (sample or blend, then FK), compiled for the baseline target and
-//! for AVX2.
+//! One pack of [`LANES`] agents: its hot buffers and its update rate (level of detail):
+//! which pass it runs each frame (`kernel.rs` runs it).
 
-use std::cell::RefCell;
-use std::ops::Range;
 use std::sync::Arc;
-use std::time::Instant;
 
 use glam::Vec3;
 
+use super::kernel::{pose_world, with_scratch, Kernel, Pass};
 use super::lanes::{self, Lane, QuatLanes, QuatLanes16, Vec3Lanes, LANES};
-use super::reach::{self, ArmsIn, Girdle, ReachRig, ThreadBatch, Wanted};
+use super::reach::{Girdle, ReachRig};
 use super::Clip;
-use crate::pose::ik::ArmBatch;
 use crate::skeleton::{Side, Skeleton};
 
 /// Playback state of one agent (cold: touched once per frame, not per joint).
@@ -126,24 +122,24 @@ pub(super) struct ReachWork {
 }
 
 /// Every lane of a pack (a lane mask).
-const ALL_LANES: u8 = u8::MAX;
+pub(super) const ALL_LANES: u8 = u8::MAX;
 
 /// The two key postures around each lane's latest sample, copied from the lane's clip
 /// when it passes a key, and where between them the sample lies.
 #[derive(Debug, Clone)]
-struct Segment {
+pub(super) struct Segment {
     from: Box<[QuatLanes16]>,
     to: Box<[QuatLanes16]>,
     root_from: Vec3Lanes,
     root_to: Vec3Lanes,
     /// Eased segment parameter per lane.
-    alpha: Lane,
+    pub(super) alpha: Lane,
 }
 
 impl Segment {
     /// Slerps every lane at its `alpha` into `local` and `root`.
     #[inline(always)]
-    fn slerp_into(&self, local: &mut [QuatLanes], root: &mut Vec3Lanes) {
+    pub(super) fn slerp_into(&self, local: &mut [QuatLanes], root: &mut Vec3Lanes) {
         for ((from, to), out) in self.from.iter().zip(self.to.iter()).zip(local.iter_mut()) {
             lanes::slerp(&from.widen(), &to.widen(), &self.alpha, out);
         }
@@ -154,13 +150,13 @@ impl Segment {
 /// Hot per-frame buffers of eight agents, one entry per joint.
 #[derive(Debug, Clone)]
 pub(super) struct Pack {
-    seg: Segment,
+    pub(super) seg: Segment,
     /// The pose: output of the sample or blend pass, input of FK.
     pub local: Box<[QuatLanes]>,
     pub root: Vec3Lanes,
     /// An interpolating pack's sample for its next update.
-    next: Box<[QuatLanes]>,
-    root_next: Vec3Lanes,
+    pub(super) next: Box<[QuatLanes]>,
+    pub(super) root_next: Vec3Lanes,
     /// Output of the FK pass.
     pub world_pos: Box<[Vec3Lanes]>,
     /// The rate asked for; a change takes effect at the pack's next sample, so that a
@@ -182,10 +178,10 @@ pub(super) struct Pack {
     /// Relaxation iterations the reach pass may run (fewer: a budget level).
     pub ik_iterations: u32,
     /// The reach pass's girdles, per side.
-    girdle: [Girdle; 2],
+    pub(super) girdle: [Girdle; 2],
     /// The lanes whose clip carries a wrist path (bit per lane): packs without any skip
     /// the reach pass's lookups.
-    reaching: u8,
+    pub(super) reaching: u8,
 }
 
 impl Pack {
@@ -219,7 +215,7 @@ impl Pack {
     }
 
     /// Copies the segment that starts at `agent.cursor` into `lane`.
-    fn load_segment(&mut self, lane: usize, agent: &Agent) {
+    pub(super) fn load_segment(&mut self, lane: usize, agent: &Agent) {
         let clip = &agent.clip;
         let (k0, k1) = (agent.cursor, clip.next(agent.cursor));
         let (a, b) = (clip.posture_fixed(k0), clip.posture_fixed(k1));
@@ -273,19 +269,16 @@ impl Pack {
         self.root_next.set(lane, root.get(lane));
     }
 
-    /// Copies the world joint positions out, agent-major (`world[lane * joints + j]`),
-    /// for as many lanes as `world` holds.
-    pub fn write_world(&self, world: &mut [Vec3]) {
-        lanes::store_agent_major(&self.world_pos, world);
-    }
-
     /// Runs frame `frame` (`dt` seconds) for the pack: a sample, a blend or a hold.
+    /// With `out` (the pack's agents' rows of the frame's output), every pose but a held
+    /// one is written there, and only there (see [`Kept`]).
     pub fn step(
         &mut self,
         agents: &mut [Agent],
         frame: u32,
         dt: f32,
         ctx: &StepCtx,
+        out: Option<&mut [Vec3]>,
     ) -> (Work, ReachWork) {
         // Clips started since the last step restart here, on the pack's worker: posed
         // now, and placed by this frame's FK (a held pack runs its own).
@@ -294,7 +287,7 @@ impl Pack {
             self.pose_lane(lane, agent, 0.0);
             restarted |= 1 << lane;
         }
-        let (work, reached) = self.update(agents, frame, dt, ctx);
+        let (work, reached) = self.update(agents, frame, dt, ctx, out);
         if restarted != 0 && work == Work::Hold {
             let r = with_scratch(ctx, |mut buf| {
                 pose_world(self, agents, ctx, &mut buf, restarted)
@@ -311,6 +304,7 @@ impl Pack {
         frame: u32,
         dt: f32,
         ctx: &StepCtx,
+        out: Option<&mut [Vec3]>,
     ) -> (Work, ReachWork) {
         if self.left > 0 {
             self.left -= 1;
@@ -318,7 +312,9 @@ impl Pack {
                 // `left + 2` frames to the target before this one: move 1/that of the way,
                 // which reaches it exactly at the update.
                 let t = 1.0 / (self.left + 2) as f32;
-                let r = ctx.kernel.run(self, agents, Pass::Blend { dt, t }, ctx);
+                let r = ctx
+                    .kernel
+                    .run(self, agents, Pass::Blend { dt, t }, ctx, out);
                 return (Work::Blend, r);
             }
             self.pending += dt;
@@ -342,352 +338,11 @@ impl Pack {
             Pass::Sample { dt: catch_up }
         };
         self.blending = interpolate;
-        let r = ctx.kernel.run(self, agents, pass, ctx);
+        let r = ctx.kernel.run(self, agents, pass, ctx, out);
         if interpolate {
             (Work::SampleAhead, r)
         } else {
             (Work::Sample, r)
         }
-    }
-}
-
-/// One frame's work for a pack's sample or blend pass.
-#[derive(Debug, Clone, Copy)]
-enum Pass {
-    /// Advance by `dt` and sample.
-    Sample { dt: f32 },
-    /// Advance by `dt`; the pose is the last sample ahead (a new sample if `fresh`);
-    /// then sample `ahead` seconds on, into `next`.
-    SampleAhead { dt: f32, ahead: f32, fresh: bool },
-    /// Advance by `dt` and blend the pose the fraction `t` toward `next`.
-    Blend { dt: f32, t: f32 },
-}
-
-/// Advances every lane's time by `dt`; with `sample`, also its cursor to `ahead`
-/// seconds beyond that, refreshing its segment when a key is passed.
-#[inline(always)]
-fn advance(pack: &mut Pack, agents: &mut [Agent], dt: f32, sample: Option<f32>) {
-    for (lane, agent) in agents.iter_mut().enumerate() {
-        agent.time += dt;
-        if let Some(ahead) = sample {
-            let (alpha, moved) = agent.clip.advance(&mut agent.cursor, agent.time + ahead);
-            if moved {
-                pack.load_segment(lane, agent);
-            }
-            pack.seg.alpha[lane] = alpha;
-        }
-    }
-}
-
-/// The pass then FK and the reach pass for one pack.
-#[inline(always)]
-fn run_pass(
-    pack: &mut Pack,
-    agents: &mut [Agent],
-    pass: Pass,
-    ctx: &StepCtx,
-    buf: &mut Buffers,
-) -> ReachWork {
-    match pass {
-        Pass::Sample { dt } => {
-            advance(pack, agents, dt, Some(0.0));
-            pack.seg.slerp_into(&mut pack.local, &mut pack.root);
-        }
-        Pass::SampleAhead { dt, ahead, fresh } => {
-            let mut reached = ReachWork::default();
-            if fresh {
-                advance(pack, agents, dt, Some(0.0));
-                pack.seg.slerp_into(&mut pack.local, &mut pack.root);
-                reached = pose_world(pack, agents, ctx, buf, ALL_LANES);
-                advance(pack, agents, 0.0, Some(ahead));
-            } else {
-                advance(pack, agents, dt, Some(ahead));
-                // The sample ahead becomes the pose (its arms solved when it was sampled);
-                // the old pose's buffer takes the next.
-                std::mem::swap(&mut pack.local, &mut pack.next);
-                pack.root = pack.root_next;
-                pose_world(pack, agents, ctx, buf, 0);
-            }
-            pack.seg.slerp_into(&mut pack.next, &mut pack.root_next);
-            // The arms of the sample ahead are solved now, at its time, so that the
-            // blends toward it need no IK of their own.
-            let ahead = place(pack, agents, ctx, buf, Which::Ahead(ahead));
-            return ReachWork {
-                arms: reached.arms + ahead.arms,
-                ns: reached.ns + ahead.ns,
-            };
-        }
-        Pass::Blend { dt, t } => {
-            advance(pack, agents, dt, None);
-            for (q, next) in pack.local.iter_mut().zip(pack.next.iter()) {
-                let from = *q;
-                lanes::nlerp(&from, next, t, q);
-            }
-            let from = pack.root;
-            lanes::lerp(&from, &pack.root_next, &[t; LANES], &mut pack.root);
-            return pose_world(pack, agents, ctx, buf, 0);
-        }
-    }
-    pose_world(pack, agents, ctx, buf, ALL_LANES)
-}
-
-/// FK of the pack's pose into its world positions, and the reach pass for the lanes in
-/// the mask `lanes` (see [`place`]).
-#[inline(always)]
-fn pose_world(
-    pack: &mut Pack,
-    agents: &[Agent],
-    ctx: &StepCtx,
-    buf: &mut Buffers,
-    lanes: u8,
-) -> ReachWork {
-    place(pack, agents, ctx, buf, Which::Pose(lanes))
-}
-
-/// Which of a pack's poses [`place`] places.
-#[derive(Clone, Copy)]
-enum Which {
-    /// The pose (`local` into `world_pos`), solving the lanes in the mask.
-    Pose(u8),
-    /// An interpolating pack's sample this many seconds ahead (`next` into the thread's
-    /// scratch positions), solving every lane.
-    Ahead(f32),
-}
-
-/// A pose being placed: local rotations (the reach pass rewrites the arms') and root in,
-/// world positions out.
-struct Placing<'a> {
-    local: &'a mut [QuatLanes],
-    root: Vec3Lanes,
-    pos: &'a mut [Vec3Lanes],
-}
-
-/// FK and the reach pass: for the lanes to solve whose clip has a wrist path at their
-/// time (plus the sample's lead), FK walks the body but the arms being solved, the arms
-/// are solved, then FK walks those arms; otherwise FK walks the whole body.
-#[inline(always)]
-fn place(
-    pack: &mut Pack,
-    agents: &[Agent],
-    ctx: &StepCtx,
-    buf: &mut Buffers,
-    which: Which,
-) -> ReachWork {
-    let (mut pose, ahead, lanes) = match which {
-        Which::Pose(lanes) => (
-            Placing {
-                local: &mut pack.local,
-                root: pack.root,
-                pos: &mut pack.world_pos,
-            },
-            0.0,
-            lanes,
-        ),
-        Which::Ahead(ahead) => (
-            Placing {
-                local: &mut pack.next,
-                root: pack.root_next,
-                pos: &mut *buf.pos,
-            },
-            ahead,
-            ALL_LANES,
-        ),
-    };
-    let rot = &mut *buf.rot;
-    let lanes = lanes & pack.reaching;
-    let (Some(rig), Some(batch), true) = (ctx.rig, buf.arms.as_deref_mut(), lanes != 0) else {
-        fk_run(&mut pose, ctx.skel, rot, 0..ctx.skel.len());
-        return ReachWork::default();
-    };
-    let wanted: Wanted = std::array::from_fn(|s| {
-        std::array::from_fn(|lane| {
-            let a = agents.get(lane).filter(|_| lanes & (1 << lane) != 0)?;
-            a.clip.reach(Side::BOTH[s])?.at(a.time + ahead)
-        })
-    });
-    let sides = reach::sides(&wanted);
-    let walk = rig.fk_walk(sides);
-    fk_runs(&mut pose, ctx.skel, rot, &walk.before);
-    if sides == 0 {
-        return ReachWork::default();
-    }
-    let start = ctx.timed.then(Instant::now);
-    let arms_in = ArmsIn {
-        local: pose.local,
-        world_pos: pose.pos,
-        world_rot: rot,
-    };
-    let girdle = &mut pack.girdle;
-    let arms = reach::solve(
-        rig,
-        &wanted,
-        arms_in,
-        girdle,
-        pack.ik_iterations,
-        ctx.kernel,
-        batch,
-    );
-    fk_runs(&mut pose, ctx.skel, rot, &walk.after);
-    let ns = start.map_or(0, |s| s.elapsed().as_nanos() as u64);
-    ReachWork { arms, ns }
-}
-
-/// The pass compiled for the baseline target (SSE2 on x86-64).
-fn run_baseline(
-    pack: &mut Pack,
-    agents: &mut [Agent],
-    pass: Pass,
-    ctx: &StepCtx,
-    buf: &mut Buffers,
-) -> ReachWork {
-    run_pass(pack, agents, pass, ctx, buf)
-}
-
-/// The same pass compiled for AVX2: each 8-lane loop becomes one 256-bit instruction per
-/// operation instead of two 128-bit ones.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn run_avx2(
-    pack: &mut Pack,
-    agents: &mut [Agent],
-    pass: Pass,
-    ctx: &StepCtx,
-    buf: &mut Buffers,
-) -> ReachWork {
-    run_pass(pack, agents, pass, ctx, buf)
-}
-
-/// Which build of the per-pack pass a frame runs.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Kernel {
-    /// The baseline target's vector width (SSE2 on x86-64).
-    Baseline,
-    /// AVX2, when the CPU has it (detected at run time).
-    Avx2,
-}
-
-impl Kernel {
-    /// The widest kernel this CPU runs.
-    pub fn detect() -> Kernel {
-        #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx2") {
-            return Kernel::Avx2;
-        }
-        Kernel::Baseline
-    }
-
-    /// `self` if this CPU runs it, else [`Kernel::Baseline`].
-    pub fn or_baseline(self) -> Kernel {
-        if self == Kernel::detect() {
-            self
-        } else {
-            Kernel::Baseline
-        }
-    }
-
-    /// Runs `pass` and FK with this kernel. The FK scratch is fetched here, outside the
-    /// kernel, so that FK is inlined into (and compiled with) the kernel.
-    fn run(self, pack: &mut Pack, agents: &mut [Agent], pass: Pass, ctx: &StepCtx) -> ReachWork {
-        with_scratch(ctx, |mut buf| match self {
-            #[cfg(target_arch = "x86_64")]
-            // SAFETY: `Avx2` is only chosen after `is_x86_feature_detected!("avx2")`
-            // (`detect`, `Engine::set_kernel`).
-            Kernel::Avx2 => unsafe { run_avx2(pack, agents, pass, ctx, &mut buf) },
-            _ => run_baseline(pack, agents, pass, ctx, &mut buf),
-        })
-    }
-}
-
-/// A worker thread's buffers for posing packs: needed only while a pack is posed, so one
-/// set per thread (sized on its first pack) replaces one per pack, and stays in cache.
-struct Scratch {
-    /// World rotations of the pack being posed (FK).
-    rot: Vec<QuatLanes>,
-    /// World positions of an interpolating pack's sample ahead (FK for its reach pass).
-    pos: Vec<Vec3Lanes>,
-    /// The reach pass's solver packs.
-    arms: Option<Box<ThreadBatch>>,
-}
-
-thread_local! {
-    static SCRATCH: RefCell<Scratch> = const {
-        RefCell::new(Scratch {
-            rot: Vec::new(),
-            pos: Vec::new(),
-            arms: None,
-        })
-    };
-}
-
-/// The calling thread's [`Scratch`], borrowed for one pack.
-pub(super) struct Buffers<'s> {
-    rot: &'s mut [QuatLanes],
-    pos: &'s mut [Vec3Lanes],
-    arms: Option<&'s mut ArmBatch>,
-}
-
-/// Sizes the calling thread's scratch for `joints` joints and `rig` (setup, so that no
-/// frame allocates it).
-pub(super) fn prepare_thread(joints: usize, rig: Option<&ReachRig>) {
-    SCRATCH.with_borrow_mut(|s| {
-        if s.rot.len() < joints {
-            s.rot.resize(joints, QuatLanes::IDENTITY);
-            s.pos.resize(joints, Vec3Lanes::ZERO);
-        }
-        if let Some(rig) = rig {
-            ThreadBatch::of(&mut s.arms, rig);
-        }
-    });
-}
-
-/// Runs `f` with the calling thread's scratch, prepared for `ctx`.
-fn with_scratch<R>(ctx: &StepCtx, f: impl FnOnce(Buffers) -> R) -> R {
-    prepare_thread(ctx.skel.len(), ctx.rig);
-    SCRATCH.with_borrow_mut(|s| {
-        let arms = ctx.rig.map(|rig| ThreadBatch::of(&mut s.arms, rig));
-        f(Buffers {
-            rot: &mut s.rot,
-            pos: &mut s.pos,
-            arms,
-        })
-    })
-}
-
-/// FK over runs of joints, parents first: world rotations into `rot` (at least the
-/// skeleton's length) and positions into the pack. Every parent of a joint in a run is
-/// in an earlier run or earlier in the same one.
-#[inline(always)]
-fn fk_runs(pose: &mut Placing, skel: &Skeleton, rot: &mut [QuatLanes], runs: &[Range<usize>]) {
-    for run in runs {
-        fk_run(pose, skel, rot, run.clone());
-    }
-}
-
-/// [`fk_runs`] for one run.
-// Indexed: the iterator form of this loop measured 15% more instructions per frame.
-#[allow(clippy::needless_range_loop)]
-#[inline(always)]
-fn fk_run(pose: &mut Placing, skel: &Skeleton, rot: &mut [QuatLanes], run: Range<usize>) {
-    let n = skel.len();
-    let (rot, local, pos) = (&mut rot[..n], &pose.local[..n], &mut pose.pos[..n]);
-    let mut first = run.start;
-    if first == 0 {
-        rot[0] = local[0];
-        pos[0] = pose.root;
-        first = 1;
-    }
-    for j in first..run.end.min(n) {
-        let p = skel.parents[j] as usize;
-        // Parents precede children, so the parent's outputs are final here.
-        let (done, rest) = rot.split_at_mut(j);
-        let (done_pos, rest_pos) = pos.split_at_mut(j);
-        lanes::fk_step(
-            &done[p],
-            &done_pos[p],
-            &local[j],
-            skel.offsets[j],
-            &mut rest[0],
-            &mut rest_pos[0],
-        );
     }
 }

@@ -204,10 +204,7 @@ impl<'e> SharedStep<'e> {
     ) -> FrameStats {
         crate::profile::zone!("pack");
         let start = self.ctx.timed.then(Instant::now);
-        let (work, reach) = pack.step(agents, self.frame, self.dt, &self.ctx);
-        if let Some(world) = world.filter(|_| work != Work::Hold) {
-            pack.write_world(world);
-        }
+        let (work, reach) = pack.step(agents, self.frame, self.dt, &self.ctx, world);
         let mut stats = FrameStats::default();
         stats.packs[work as usize] = 1;
         if let Some(start) = start {
