@@ -73,6 +73,32 @@ fn widen(c: i16) -> f32 {
 pub fn quantize(q: Quat) -> [i16; 4] {
     // Round half away from zero by hand: `f32::round` is a libm call on the baseline
     // target. The cast saturates, which clamps components that rounding put past ±1.
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::*;
+        // The same arithmetic on the four components at once (a clip quantizes every
+        // key posture when it is planned): truncation, then signed saturation.
+        // SAFETY: SSE2 is part of the x86-64 baseline; the store writes 8 bytes into
+        // an 8-byte array.
+        unsafe {
+            let x = _mm_mul_ps(
+                _mm_loadu_ps([q.x, q.y, q.z, q.w].as_ptr()),
+                _mm_set1_ps(Q16),
+            );
+            let half = _mm_or_ps(_mm_and_ps(x, _mm_set1_ps(-0.0)), _mm_set1_ps(0.5));
+            let wide = _mm_cvttps_epi32(_mm_add_ps(x, half));
+            let mut out = [0i16; 4];
+            _mm_storel_epi64(out.as_mut_ptr().cast(), _mm_packs_epi32(wide, wide));
+            out
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    quantize_each(q)
+}
+
+/// [`quantize`] one component at a time (the reference of its SSE form).
+#[cfg(any(test, not(target_arch = "x86_64")))]
+fn quantize_each(q: Quat) -> [i16; 4] {
     let fix = |v: f32| {
         let x = v * Q16;
         (x + 0.5f32.copysign(x)) as i16
@@ -362,6 +388,34 @@ unsafe fn store_full_pack(lanes: &[Vec3Lanes], out: &mut [Vec3]) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The four-wide quantization is the per-component one, on rounding ties, on
+    /// components past ±1 and on every component of random quaternions.
+    #[test]
+    fn quantize_rounds_as_the_reference() {
+        let tie = 0.5 / Q16;
+        let edges = [
+            0.0,
+            -0.0,
+            tie,
+            -tie,
+            3.0 * tie,
+            -3.0 * tie,
+            1.0,
+            -1.0,
+            1.0001,
+            -1.0001,
+        ];
+        for w in edges.chunks(2) {
+            let q = Quat::from_xyzw(w[0], w[1], -w[0], -w[1]);
+            assert_eq!(quantize(q), quantize_each(q), "{q}");
+        }
+        let mut next = signed_noise(0x51ed_270b_u32);
+        for _ in 0..10_000 {
+            let q = Quat::from_xyzw(next(), next(), next(), next());
+            assert_eq!(quantize(q), quantize_each(q), "{q}");
+        }
+    }
 
     /// Full and partial packs land exactly where the lanes say, and nothing beyond.
     #[test]
