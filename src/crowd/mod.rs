@@ -18,6 +18,7 @@
 //! samples, then holding.
 
 mod budget;
+mod config;
 pub mod feed;
 
 use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
@@ -27,7 +28,8 @@ use std::time::Instant;
 use glam::Vec3;
 use rayon::prelude::*;
 
-pub use budget::{Budget, CrowdConfig, Level};
+pub use budget::Budget;
+pub use config::{CrowdConfig, Level};
 
 use crate::bml;
 use crate::engine::{Clip, Engine, FrameStats, LANES};

@@ -1,0 +1,188 @@
+//! Crowd settings (`data/config/crowd.ron`): the per-frame budget, the planning share,
+//! the IK rates and the level-of-detail ladder the budget degrades packs along.
+
+use std::path::Path;
+
+use serde::Deserialize;
+
+use crate::diag::{from_ron, InputError};
+use crate::engine::Rate;
+use crate::pose::ik::IkParams;
+
+/// The most levels a ladder may have.
+pub(super) const MAX_LEVELS: usize = 16;
+
+/// One rung of the level-of-detail ladder (`data/config/crowd.ron`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+pub enum Level {
+    /// Every frame, the reach pass at full iterations.
+    Full,
+    /// Every frame, the reach pass at most this many relaxation iterations (at least
+    /// one) from the last frame's girdle, and every level below it too.
+    FewerIk(u32),
+    /// [`Rate::Interpolate`].
+    Interpolate(u32),
+    /// [`Rate::Hold`].
+    Hold(u32),
+}
+
+impl Level {
+    pub fn rate(self) -> Rate {
+        match self {
+            Level::Full | Level::FewerIk(_) => Rate::Full,
+            Level::Interpolate(n) => Rate::Interpolate(n),
+            Level::Hold(n) => Rate::Hold(n),
+        }
+    }
+}
+
+/// Crowd settings (`data/config/crowd.ron` documents each field).
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CrowdConfig {
+    pub budget_ms: Option<f32>,
+    pub planning_share: f32,
+    pub path_keys_per_second: f32,
+    pub per_frame_ik: bool,
+    pub ik_samples_per_second: f32,
+    pub levels: Vec<Level>,
+    pub max_hold_frames: u32,
+    pub min_frames_per_level: u32,
+    pub restore_headroom: f32,
+    pub overrun_margin: f32,
+    pub smoothing: f32,
+}
+
+impl Default for CrowdConfig {
+    fn default() -> Self {
+        Self::from_ron_str(
+            include_str!("../../data/config/crowd.ron"),
+            "<builtin crowd.ron>",
+        )
+        .expect("the built-in crowd config is valid (checked by tests)")
+    }
+}
+
+/// Whether `levels` is a ladder: Full first, then fewer IK iterations (decreasing, fewer
+/// than at full quality), then interpolating rates, then holding ones, each kind at
+/// increasing intervals above 1.
+fn is_ladder(levels: &[Level]) -> bool {
+    let full_iterations = IkParams::default().max_iterations;
+    let rank = |l: &Level| match *l {
+        Level::Full => (0, 0),
+        Level::FewerIk(n) => (1, -i64::from(n)),
+        Level::Interpolate(n) => (2, i64::from(n)),
+        Level::Hold(n) => (3, i64::from(n)),
+    };
+    let fits = |l: &Level| match *l {
+        Level::Full => false,
+        Level::FewerIk(n) => (1..full_iterations).contains(&n),
+        Level::Interpolate(_) | Level::Hold(_) => l.rate().interval() > 1,
+    };
+    levels.first() == Some(&Level::Full)
+        && levels[1..].iter().all(fits)
+        && levels.windows(2).all(|w| rank(&w[0]) < rank(&w[1]))
+}
+
+/// The reach pass's iteration cap at each level: that of the last [`Level::FewerIk`] at
+/// or above it (`None`: full).
+pub(super) fn ik_caps(levels: &[Level]) -> Vec<Option<u32>> {
+    let mut cap = None;
+    levels
+        .iter()
+        .map(|l| {
+            if let Level::FewerIk(n) = *l {
+                cap = Some(n);
+            }
+            cap
+        })
+        .collect()
+}
+
+impl CrowdConfig {
+    pub fn load(path: &Path) -> Result<CrowdConfig, InputError> {
+        let (origin, text) = crate::diag::read_text(path)?;
+        Self::from_ron_str(&text, &origin)
+    }
+
+    /// Parses and checks ranges.
+    pub fn from_ron_str(text: &str, origin: &str) -> Result<CrowdConfig, InputError> {
+        let c: CrowdConfig = from_ron(text, origin)?;
+        let bad = |field: &str, msg: &str| Err(InputError::near(origin, text, field, msg));
+        if let Some(b) = c.budget_ms {
+            if !(b.is_finite() && b > 0.0 && b <= 10_000.0) {
+                return bad("budget_ms", "budget_ms must lie in (0, 10000]");
+            }
+        }
+        if !(c.planning_share.is_finite() && (0.0..=1.0).contains(&c.planning_share)) {
+            return bad("planning_share", "planning_share must lie in [0, 1]");
+        }
+        // A rate in (0, max].
+        let rate_ok = |v: f32, max: f32| v.is_finite() && v > 0.0 && v <= max;
+        if !rate_ok(c.path_keys_per_second, 200.0) {
+            return bad(
+                "path_keys_per_second",
+                "path_keys_per_second must lie in (0, 200]",
+            );
+        }
+        if !rate_ok(c.ik_samples_per_second, 1000.0) {
+            return bad(
+                "ik_samples_per_second",
+                "ik_samples_per_second must lie in (0, 1000]",
+            );
+        }
+        if !is_ladder(&c.levels) || c.levels.len() > MAX_LEVELS {
+            return bad(
+                "levels",
+                "levels must start at Full, then FewerIk(n) at decreasing n in 1..32, then Interpolate(n) and Hold(n) at increasing n > 1 (16 levels at most)",
+            );
+        }
+        let holds_too_long = |l: &Level| matches!(*l, Level::Hold(n) if n > c.max_hold_frames + 1);
+        if c.levels.iter().any(holds_too_long) {
+            return bad(
+                "levels",
+                "a Hold(n) above max_hold_frames + 1 would hold packs too long",
+            );
+        }
+        if !(c.restore_headroom.is_finite() && (0.1..=1.0).contains(&c.restore_headroom)) {
+            return bad("restore_headroom", "restore_headroom must lie in [0.1, 1]");
+        }
+        if !(c.overrun_margin.is_finite() && (0.0..=5.0).contains(&c.overrun_margin)) {
+            return bad("overrun_margin", "overrun_margin must lie in [0, 5]");
+        }
+        if !(c.smoothing.is_finite() && c.smoothing > 0.0 && c.smoothing <= 1.0) {
+            return bad("smoothing", "smoothing must lie in (0, 1]");
+        }
+        Ok(c)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn config_ranges_are_checked() {
+        let text = include_str!("../../data/config/crowd.ron");
+        let levels = "levels: [Full, FewerIk(4), FewerIk(1), Interpolate(2), Interpolate(4), Hold(4), Hold(8)]";
+        for (from, to) in [
+            (levels, "levels: [Interpolate(2), Hold(4)]"),
+            (levels, "levels: [Full, Interpolate(2), FewerIk(4)]"),
+            (levels, "levels: [Full, FewerIk(4), FewerIk(8)]"),
+            (levels, "levels: [Full, FewerIk(32)]"),
+            (levels, "levels: [Full, FewerIk(0)]"),
+            ("ik_samples_per_second: 30.0", "ik_samples_per_second: 0.0"),
+            (levels, "levels: [Full, Hold(4), Interpolate(8)]"),
+            (levels, "levels: [Full, Hold(4), Hold(2)]"),
+            (levels, "levels: [Full, Interpolate(1)]"),
+            ("smoothing: 0.1", "smoothing: 0"),
+            ("overrun_margin: 3.0", "overrun_margin: -1.0"),
+            ("budget_ms: None", "budget_ms: Some(-1)"),
+            ("max_hold_frames: 7", "max_hold_frames: 2"),
+        ] {
+            assert!(text.contains(from), "{from}");
+            let e = CrowdConfig::from_ron_str(&text.replace(from, to), "c.ron").unwrap_err();
+            assert!(e.line > 1, "{from}: {e}");
+        }
+    }
+}
