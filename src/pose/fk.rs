@@ -29,13 +29,7 @@ pub fn local_to_world(
 
 /// World rotation and position of joint `j` alone, walking up its ancestors.
 pub fn joint_world(skel: &Skeleton, local: &[Quat], root: Vec3, j: usize) -> (Quat, Vec3) {
-    match skel.parent(j) {
-        None => (local[0], root),
-        Some(p) => {
-            let (r, t) = joint_world(skel, local, root, p);
-            (r * local[j], t + r * skel.offsets[j])
-        }
-    }
+    walk_up(skel, local, root, (0, local[0], root), j)
 }
 
 /// [`joint_world`] in `pose`, walking up only as far as `from`: a joint, with its world
@@ -49,14 +43,25 @@ pub fn joint_world_from(
     from: (JointId, Quat, Vec3),
     j: JointId,
 ) -> (Quat, Vec3) {
+    walk_up(skel, &pose.local, pose.root, from, j)
+}
+
+/// The walk of both: up from `j` to `from` (or the root), composing on the way back.
+fn walk_up(
+    skel: &Skeleton,
+    local: &[Quat],
+    root: Vec3,
+    from: (JointId, Quat, Vec3),
+    j: JointId,
+) -> (Quat, Vec3) {
     if j == from.0 {
         return (from.1, from.2);
     }
     match skel.parent(j) {
-        None => (pose.local[0], pose.root),
+        None => (local[0], root),
         Some(p) => {
-            let (r, t) = joint_world_from(skel, pose, from, p);
-            (r * pose.local[j], t + r * skel.offsets[j])
+            let (r, t) = walk_up(skel, local, root, from, p);
+            (r * local[j], t + r * skel.offsets[j])
         }
     }
 }
