@@ -103,6 +103,44 @@ fn any_thread_count_steps_every_pack_once_to_the_same_poses() {
 }
 
 #[test]
+fn a_streamed_output_holds_the_poses_the_packs_keep() {
+    // 3 930 agents: an output just over 4 MiB, which the engine writes by non-temporal
+    // stores; an engine stepped alone keeps the same poses in its packs, to the bit.
+    let skel = Arc::new(Skeleton::default_body());
+    let agents = 3_930;
+    let clips: Vec<Arc<Clip>> = (0..7)
+        .map(|i| Arc::new(random_clip(&skel, 5, 700 + i)))
+        .collect();
+    let (mut streamed, mut kept) = (
+        Engine::new(Arc::clone(&skel)),
+        Engine::new(Arc::clone(&skel)),
+    );
+    for a in 0..agents {
+        streamed.add_agent(Arc::clone(&clips[a % 7]));
+        kept.add_agent(Arc::clone(&clips[a % 7]));
+    }
+    for e in [&mut streamed, &mut kept] {
+        e.set_rate(2, Rate::Interpolate(2));
+        e.set_rate(5, Rate::Hold(4));
+    }
+    let joints = skel.len();
+    let mut world = vec![glam::Vec3::NAN; agents * joints];
+    assert!(std::mem::size_of_val(&world[..]) >= 4 << 20);
+    let (mut local, mut pose) = (vec![Quat::IDENTITY; joints], vec![glam::Vec3::ZERO; joints]);
+    for frame in 0..6 {
+        streamed.step_into(1.0 / 30.0, &mut world);
+        kept.step(1.0 / 30.0);
+        for a in 0..agents {
+            kept.read_pose(a, &mut local, &mut pose);
+            assert!(
+                world[a * joints..(a + 1) * joints] == pose[..],
+                "frame {frame}, agent {a}"
+            );
+        }
+    }
+}
+
+#[test]
 fn bone_lengths_stay_constant_in_every_frame() {
     let skel = Arc::new(Skeleton::default_body());
     let mut engine = Engine::new(Arc::clone(&skel));

@@ -77,7 +77,11 @@ fn run_pass(
         } else {
             &*buf.world
         };
-        lanes::store_agent_major(pos, out);
+        if ctx.stream {
+            lanes::stream_agent_major(pos, out, buf.stage);
+        } else {
+            lanes::store_agent_major(pos, out);
+        }
     }
     reached
 }
@@ -336,6 +340,8 @@ struct Scratch {
     /// The pose of a pack that does not keep it ([`Kept`]).
     local: Vec<QuatLanes>,
     world: Vec<Vec3Lanes>,
+    /// A pack's output on its way to a streamed one ([`lanes::stream_agent_major`]).
+    stage: Vec<Vec3>,
     /// The reach pass's solver packs.
     arms: Option<Box<ThreadBatch>>,
 }
@@ -347,6 +353,7 @@ thread_local! {
             pos: Vec::new(),
             local: Vec::new(),
             world: Vec::new(),
+            stage: Vec::new(),
             arms: None,
         })
     };
@@ -358,6 +365,7 @@ pub(super) struct Buffers<'s> {
     pos: &'s mut [Vec3Lanes],
     local: &'s mut [QuatLanes],
     world: &'s mut [Vec3Lanes],
+    stage: &'s mut Vec<Vec3>,
     arms: Option<&'s mut ArmBatch>,
 }
 
@@ -370,6 +378,7 @@ pub(super) fn prepare_thread(joints: usize, rig: Option<&ReachRig>) {
             s.pos.resize(joints, Vec3Lanes::ZERO);
             s.local.resize(joints, QuatLanes::IDENTITY);
             s.world.resize(joints, Vec3Lanes::ZERO);
+            s.stage.reserve(LANES * joints);
         }
         if let Some(rig) = rig {
             ThreadBatch::of(&mut s.arms, rig);
@@ -387,6 +396,7 @@ pub(super) fn with_scratch<R>(ctx: &StepCtx, f: impl FnOnce(Buffers) -> R) -> R 
             pos: &mut s.pos,
             local: &mut s.local,
             world: &mut s.world,
+            stage: &mut s.stage,
             arms,
         })
     })

@@ -37,6 +37,11 @@ use shared::{SharedStep, StepInput};
 
 use crate::skeleton::Skeleton;
 
+/// Outputs of [`Engine::step_into`] from this size on are written by non-temporal
+/// stores: past what a core's caches keep until a renderer reads them, where fetching
+/// each line before overwriting it would double the copy's memory traffic.
+const STREAM_OUTPUT_BYTES: usize = 4 << 20;
+
 /// Index of an agent in an [`Engine`].
 pub type AgentId = usize;
 
@@ -201,6 +206,7 @@ impl Engine {
             kernel: self.kernel,
             rig: self.rig.as_deref(),
             timed: false,
+            stream: false,
         };
         self.packs[pack].seek(lane, &mut self.agents[agents], time, &ctx);
     }
@@ -259,6 +265,9 @@ impl Engine {
     ) -> FrameStats {
         let frame = self.frame;
         self.frame = self.frame.wrapping_add(1);
+        let stream = world
+            .as_deref()
+            .is_some_and(|w| std::mem::size_of_val(w) >= STREAM_OUTPUT_BYTES);
         let input = StepInput {
             packs: &mut self.packs,
             agents: &mut self.agents,
@@ -268,6 +277,7 @@ impl Engine {
                 kernel: self.kernel,
                 rig: self.rig.as_deref(),
                 timed: self.timed,
+                stream,
             },
             frame,
             dt,

@@ -110,6 +110,9 @@ pub(super) struct StepCtx<'a> {
     pub rig: Option<&'a ReachRig>,
     /// Whether the reach pass is timed.
     pub timed: bool,
+    /// Whether the output is written by non-temporal stores (a large one:
+    /// [`super::lanes::stream_agent_major`]).
+    pub stream: bool,
 }
 
 /// What a pack's reach pass did in one frame.

@@ -11,10 +11,12 @@
 #![allow(clippy::needless_range_loop)]
 
 mod scalar;
+mod store;
 mod trig;
 mod vector;
 
 pub use scalar::{F8, M8};
+pub use store::{store_agent_major, stream_agent_major};
 pub use trig::{acos, atan2, sin_cos};
 pub use vector::{Q4, V3};
 
@@ -323,68 +325,6 @@ pub fn prefetch<T>(value: *const T) {
     let _ = value;
 }
 
-/// Copies per-joint lanes out agent-major (`out[lane * joints + j] = lanes[j].get(lane)`),
-/// for as many lanes as `out` holds (`joints = lanes.len()`).
-pub fn store_agent_major(lanes: &[Vec3Lanes], out: &mut [Vec3]) {
-    let joints = lanes.len();
-    #[cfg(target_arch = "x86_64")]
-    if joints > 0 && out.len() == LANES * joints {
-        // SAFETY: `out` holds LANES rows of `joints` vectors (checked above).
-        unsafe { store_full_pack(lanes, out) };
-        return;
-    }
-    for (lane, row) in out.chunks_mut(joints.max(1)).enumerate() {
-        for (o, v) in row.iter_mut().zip(lanes) {
-            *o = v.get(lane);
-        }
-    }
-}
-
-/// [`store_agent_major`] for a full pack, four lanes at a time transposed in SSE
-/// registers: three loads, eight shuffles and four stores per joint and quad, where
-/// the scalar copy moves each component alone (it was 14% of a crowd frame).
-///
-/// # Safety
-/// `out.len()` must be `LANES * lanes.len()`.
-#[cfg(target_arch = "x86_64")]
-unsafe fn store_full_pack(lanes: &[Vec3Lanes], out: &mut [Vec3]) {
-    use std::arch::x86_64::*;
-    let joints = lanes.len();
-    debug_assert_eq!(out.len(), LANES * joints);
-    // Vec3 is three packed f32 (repr(C)).
-    let base = out.as_mut_ptr().cast::<f32>();
-    for (j, v) in lanes.iter().enumerate() {
-        for quad in [0, 4] {
-            let x = _mm_loadu_ps(v.x[quad..].as_ptr());
-            let y = _mm_loadu_ps(v.y[quad..].as_ptr());
-            let z = _mm_loadu_ps(v.z[quad..].as_ptr());
-            let (xy_lo, xy_hi) = (_mm_unpacklo_ps(x, y), _mm_unpackhi_ps(x, y));
-            let (z_lo, z_hi) = (
-                _mm_unpacklo_ps(z, _mm_setzero_ps()),
-                _mm_unpackhi_ps(z, _mm_setzero_ps()),
-            );
-            // Lane quad + k's (x, y, z, 0).
-            let rows = [
-                _mm_movelh_ps(xy_lo, z_lo),
-                _mm_movehl_ps(z_lo, xy_lo),
-                _mm_movelh_ps(xy_hi, z_hi),
-                _mm_movehl_ps(z_hi, xy_hi),
-            ];
-            for (k, r) in rows.into_iter().enumerate() {
-                let p = base.add(((quad + k) * joints + j) * 3);
-                if j + 1 < joints {
-                    // 16 bytes: the fourth lands on the next joint's x, written next.
-                    _mm_storeu_ps(p, r);
-                } else {
-                    // The row's last joint: exactly 12 bytes.
-                    _mm_storel_epi64(p.cast(), _mm_castps_si128(r));
-                    _mm_store_ss(p.add(2), _mm_movehl_ps(r, r));
-                }
-            }
-        }
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -414,30 +354,6 @@ mod tests {
         for _ in 0..10_000 {
             let q = Quat::from_xyzw(next(), next(), next(), next());
             assert_eq!(quantize(q), quantize_each(q), "{q}");
-        }
-    }
-
-    /// Full and partial packs land exactly where the lanes say, and nothing beyond.
-    #[test]
-    fn agent_major_copy_moves_every_lane_exactly() {
-        let joints = 7;
-        let lanes: Vec<Vec3Lanes> = (0..joints)
-            .map(|j| {
-                let f = |c: f32| std::array::from_fn(|l| c + (j * LANES + l) as f32);
-                Vec3Lanes {
-                    x: f(0.25),
-                    y: f(1000.5),
-                    z: f(-2000.75),
-                }
-            })
-            .collect();
-        for count in [LANES, 3, 1] {
-            let mut out = vec![Vec3::splat(f32::NAN); count * joints + 1];
-            store_agent_major(&lanes, &mut out[..count * joints]);
-            for (i, o) in out[..count * joints].iter().enumerate() {
-                assert_eq!(*o, lanes[i % joints].get(i / joints), "{count} lanes, {i}");
-            }
-            assert!(out[count * joints].is_nan(), "wrote past the rows");
         }
     }
 
