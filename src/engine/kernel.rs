@@ -222,12 +222,16 @@ fn place(
         fk_run(&mut pose, ctx.skel, rot, 0..ctx.skel.len());
         return ReachWork::default();
     };
-    let wanted: Wanted = std::array::from_fn(|s| {
-        std::array::from_fn(|lane| {
-            let a = agents.get(lane).filter(|_| lanes & (1 << lane) != 0)?;
-            a.clip.reach(Side::BOTH[s])?.at(a.time + ahead)
-        })
-    });
+    // Filled in place: built by `array::from_fn`, the 1.4 KB of points were copied
+    // element by element (3% of a crowd frame).
+    let mut wanted: Wanted = [[None; LANES]; 2];
+    for (lane, a) in agents.iter().enumerate().take(LANES) {
+        if lanes & (1 << lane) != 0 {
+            for (side, want) in Side::BOTH.into_iter().zip(&mut wanted) {
+                want[lane] = a.clip.reach(side).and_then(|r| r.at(a.time + ahead));
+            }
+        }
+    }
     let sides = reach::sides(&wanted);
     let walk = rig.fk_walk(sides);
     fk_runs(&mut pose, ctx.skel, rot, &walk.before);

@@ -418,7 +418,7 @@ pub(super) fn solve(
         let mut particles = [Vec3Lanes::ZERO; 2];
         let mut from_girdle = 0u8;
         for (k, &(s, lane)) in chunk.iter().enumerate() {
-            let point = wanted[s][lane].expect("listed lanes are wanted");
+            let point = wanted[s][lane].as_ref().expect("listed lanes are wanted");
             batch.set_lane_params(k, &point.params);
             let base = rig.base[s];
             base_rot.set(k, pose.world_rot[base].get(lane));
@@ -446,7 +446,7 @@ pub(super) fn solve(
             }
             arms += 1;
             // The wrist (last) keeps its slerped rotation: the palm's orientation.
-            let weight = wanted[s][lane].map_or(1.0, |p| p.weight);
+            let weight = wanted[s][lane].as_ref().map_or(1.0, |p| p.weight);
             for (&j, q) in rig.chains[s][..4].iter().zip(&solved) {
                 let q = q.get(k);
                 let q = if weight < 1.0 {

@@ -8,6 +8,8 @@
 //! orientation target finishes through the scalar stages 2 and 3 from its relaxed
 //! particles. Nothing allocates after [`ArmBatch::new`].
 
+use std::sync::Arc;
+
 use glam::{Quat, Vec3};
 
 use super::chain::{ArmChain, ChainBase, AC, ELBOW, SC, SHOULDER, WRIST};
@@ -101,6 +103,7 @@ pub struct ArmBatch {
     side: [Side; LANES],
     live: M8,
     params: [IkParams; LANES],
+    /// The lane constants of lanes set one by one ([`ArmBatch::set_arm`]).
     consts: ChainLanes,
     springs: SpringLanes,
     base_rot: Q4,
@@ -113,7 +116,9 @@ pub struct ArmBatch {
     /// lane's relaxed particles.
     girdle: [V3; 2],
     girdle_start: M8,
-    /// The [`ArmLayouts`] entry `consts` holds, if any.
+    /// The layouts of [`ArmBatch::set_layout`], and the one in use (instead of
+    /// `consts`), if any: referred to, not copied (a layout is 6 KB).
+    layouts: Option<ArmLayouts>,
     layout: Option<usize>,
     kernel: Kernel,
 }
@@ -122,7 +127,7 @@ pub struct ArmBatch {
 /// (k = 0..=8), built once: see [`ArmBatch::set_layout`].
 #[derive(Debug, Clone)]
 pub struct ArmLayouts {
-    layouts: Box<[ChainLanes; LANES + 1]>,
+    layouts: Arc<[ChainLanes; LANES + 1]>,
 }
 
 impl ArmLayouts {
@@ -135,7 +140,7 @@ impl ArmLayouts {
         let layout =
             |left: usize| ChainLanes::new(std::array::from_fn(|i| &chains[usize::from(i >= left)]));
         Some(ArmLayouts {
-            layouts: Box::new(std::array::from_fn(layout)),
+            layouts: Arc::new(std::array::from_fn(layout)),
         })
     }
 }
@@ -178,6 +183,7 @@ impl ArmBatch {
             rotations: [Q4::IDENTITY; 5],
             girdle: [V3::ZERO; 2],
             girdle_start: M8::NONE,
+            layouts: None,
             layout: None,
             kernel: Kernel::detect(),
         };
@@ -189,12 +195,18 @@ impl ArmBatch {
 
     /// Lays the pack out as `left` left arms then right ones (a [`ArmLayouts`] of the
     /// same skeleton), and empties it: how a per-frame pass packs the arms of eight
-    /// agents, both sides, into as few solves as it can. The constants are copied only
-    /// when the layout changes.
+    /// agents, both sides, into as few solves as it can. The batch keeps a reference
+    /// to the layouts (taken once).
     pub fn set_layout(&mut self, layouts: &ArmLayouts, left: usize) {
         let left = left.min(LANES);
+        if !self
+            .layouts
+            .as_ref()
+            .is_some_and(|l| Arc::ptr_eq(&l.layouts, &layouts.layouts))
+        {
+            self.layouts = Some(layouts.clone());
+        }
         if self.layout != Some(left) {
-            self.consts = layouts.layouts[left];
             self.side = std::array::from_fn(|i| if i < left { Side::Left } else { Side::Right });
             self.layout = Some(left);
         }
@@ -351,7 +363,11 @@ impl ArmBatch {
     /// without optimisation, their temporaries would overflow a test thread's stack.
     #[cfg_attr(not(debug_assertions), inline(always))]
     fn solve_lanes(&mut self, iterations: u32) -> [ArmSolve; LANES] {
-        let c = &self.consts;
+        // The lane constants in use (borrowing only these fields).
+        let c = match (&self.layouts, self.layout) {
+            (Some(l), Some(k)) => &l.layouts[k],
+            _ => &self.consts,
+        };
         // Input checks as in `ArmChain::local_target`; bad lanes compute on the rest wrist.
         let rot_ok = self.base_rot.is_finite() & self.base_rot.length_squared().gt(1e-12);
         let t = self
@@ -377,7 +393,7 @@ impl ArmBatch {
         ];
         let start = self.girdle_start & self.girdle[0].is_finite() & self.girdle[1].is_finite();
         let mut particles = [0, 1].map(|k| start.select3(self.girdle[k], from_warm[k]));
-        let steps = self.relax(t, &mut particles, iterations, valid);
+        let steps = self.relax(c, t, &mut particles, iterations, valid);
         self.girdle = particles;
 
         let (mut best, limited) = c.finish(&warm, t, &particles, self.springs.phi);
@@ -434,8 +450,15 @@ impl ArmBatch {
     /// Stage 1 (`mass_spring::relax`) for every lane in `active`: each lane stops after the
     /// step in which no particle moved more than its tolerance. Returns the steps per lane.
     #[cfg_attr(not(debug_assertions), inline(always))]
-    fn relax(&self, t: V3, particles: &mut [V3; 2], budget: u32, mut active: M8) -> [u32; LANES] {
-        let (c, s) = (&self.consts, &self.springs);
+    fn relax(
+        &self,
+        c: &ChainLanes,
+        t: V3,
+        particles: &mut [V3; 2],
+        budget: u32,
+        mut active: M8,
+    ) -> [u32; LANES] {
+        let s = &self.springs;
         let sc = c.rest[SC];
         let [clavicle, girdle] = c.bone_len;
         let tol2 = s.tolerance * s.tolerance;
