@@ -28,9 +28,11 @@ fn flag(b: bool) -> u32 {
     }
 }
 
+/// `[f(0), …, f(7)]`, written out: `std::array::from_fn` left some of these closures
+/// out of line, compiled without the caller's AVX2 and called once per lane.
 #[inline(always)]
-pub(super) fn lanes<T>(f: impl FnMut(usize) -> T) -> [T; LANES] {
-    std::array::from_fn(f)
+pub(super) fn lanes<T>(mut f: impl FnMut(usize) -> T) -> [T; LANES] {
+    [f(0), f(1), f(2), f(3), f(4), f(5), f(6), f(7)]
 }
 
 macro_rules! f8_op {

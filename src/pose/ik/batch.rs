@@ -381,10 +381,13 @@ impl ArmBatch {
             & t.is_finite();
         let rest_wrist = c.rest[SHOULDER] + c.offsets[ELBOW] + c.offsets[WRIST];
         let t = valid.select3(t, rest_wrist);
-        let warm = self.rotations.map(|q| {
+        // Loops rather than `array::map`, whose closures can land out of line, compiled
+        // without AVX2.
+        let mut warm = self.rotations;
+        for q in &mut warm {
             let ok = q.is_finite() & q.length_squared().gt(1e-12);
-            ok.select4(q.normalize(), Q4::IDENTITY)
-        });
+            *q = ok.select4(q.normalize(), Q4::IDENTITY);
+        }
         let sc_pos = c.offsets[SC];
         let ac = sc_pos + warm[SC].rotate(c.offsets[AC]);
         let from_warm = [
@@ -392,7 +395,10 @@ impl ArmBatch {
             ac + warm[SC].mul_quat(warm[AC]).rotate(c.offsets[SHOULDER]),
         ];
         let start = self.girdle_start & self.girdle[0].is_finite() & self.girdle[1].is_finite();
-        let mut particles = [0, 1].map(|k| start.select3(self.girdle[k], from_warm[k]));
+        let mut particles = [
+            start.select3(self.girdle[0], from_warm[0]),
+            start.select3(self.girdle[1], from_warm[1]),
+        ];
         let steps = self.relax(c, t, &mut particles, iterations, valid);
         self.girdle = particles;
 
