@@ -65,6 +65,17 @@ fn soa_engine_matches_scalar_reference() {
     assert!(worst_pos < 2e-3, "world position error {worst_pos} m");
 }
 
+/// Two engines with the same `agents`, agent `a` playing `clips[a % clips.len()]`.
+fn twins(skel: &Arc<Skeleton>, clips: &[Arc<Clip>], agents: usize) -> (Engine, Engine) {
+    let mut engines = (Engine::new(Arc::clone(skel)), Engine::new(Arc::clone(skel)));
+    for a in 0..agents {
+        let clip = &clips[a % clips.len()];
+        engines.0.add_agent(Arc::clone(clip));
+        engines.1.add_agent(Arc::clone(clip));
+    }
+    engines
+}
+
 #[test]
 fn any_thread_count_steps_every_pack_once_to_the_same_poses() {
     // 37 agents (five packs, the last partial) with packs at every rate, on pools with
@@ -111,14 +122,7 @@ fn a_streamed_output_holds_the_poses_the_packs_keep() {
     let clips: Vec<Arc<Clip>> = (0..7)
         .map(|i| Arc::new(random_clip(&skel, 5, 700 + i)))
         .collect();
-    let (mut streamed, mut kept) = (
-        Engine::new(Arc::clone(&skel)),
-        Engine::new(Arc::clone(&skel)),
-    );
-    for a in 0..agents {
-        streamed.add_agent(Arc::clone(&clips[a % 7]));
-        kept.add_agent(Arc::clone(&clips[a % 7]));
-    }
+    let (mut streamed, mut kept) = twins(&skel, &clips, agents);
     for e in [&mut streamed, &mut kept] {
         e.set_rate(2, Rate::Interpolate(2));
         e.set_rate(5, Rate::Hold(4));
@@ -182,13 +186,7 @@ fn agents_hold_the_last_key_after_their_clip_ends() {
 #[test]
 fn reduced_update_rate_holds_then_catches_up_exactly() {
     let skel = Arc::new(Skeleton::default_body());
-    let clip = Arc::new(random_clip(&skel, 8, 42));
-    let mut full = Engine::new(Arc::clone(&skel));
-    let mut lod = Engine::new(Arc::clone(&skel));
-    for _ in 0..10 {
-        full.add_agent(Arc::clone(&clip));
-        lod.add_agent(Arc::clone(&clip));
-    }
+    let (mut full, mut lod) = twins(&skel, &[Arc::new(random_clip(&skel, 8, 42))], 10);
     lod.set_rate(1, Rate::Hold(3));
     let wrist = skel.joint("r_wrist").unwrap();
     let mut updates = 0;
@@ -236,13 +234,10 @@ fn angle(a: Quat, b: Quat) -> f32 {
 #[test]
 fn interpolated_packs_move_continuously_between_full_quality_samples() {
     let skel = Arc::new(Skeleton::default_body());
-    let mut full = Engine::new(Arc::clone(&skel));
-    let mut lod = Engine::new(Arc::clone(&skel));
-    for i in 0..14 {
-        let clip = Arc::new(random_clip(&skel, 8, 500 + i));
-        full.add_agent(Arc::clone(&clip));
-        lod.add_agent(clip);
-    }
+    let clips: Vec<Arc<Clip>> = (0..14)
+        .map(|i| Arc::new(random_clip(&skel, 8, 500 + i)))
+        .collect();
+    let (mut full, mut lod) = twins(&skel, &clips, clips.len());
     // Pack 1 goes through interpolation, full rate and a hold, and back; pack 0 stays.
     let schedule = [
         (0, Rate::Interpolate(4)),
@@ -337,14 +332,7 @@ fn seeking_one_agent_of_a_blending_pack_leaves_the_others_blending() {
     let clips: Vec<Arc<Clip>> = (0..8)
         .map(|i| Arc::new(random_clip(&skel, 6, 900 + i)))
         .collect();
-    let (mut a, mut b) = (
-        Engine::new(Arc::clone(&skel)),
-        Engine::new(Arc::clone(&skel)),
-    );
-    for c in &clips {
-        a.add_agent(Arc::clone(c));
-        b.add_agent(Arc::clone(c));
-    }
+    let (mut a, mut b) = twins(&skel, &clips, clips.len());
     a.set_rate(0, Rate::Interpolate(4));
     b.set_rate(0, Rate::Interpolate(4));
     for frame in 0..40 {
@@ -377,14 +365,7 @@ fn a_clip_started_for_the_next_step_plays_as_one_set_now() {
     let clips: Vec<Arc<Clip>> = (0..6)
         .map(|i| Arc::new(random_clip(&skel, 5, 300 + i)))
         .collect();
-    let (mut now, mut next) = (
-        Engine::new(Arc::clone(&skel)),
-        Engine::new(Arc::clone(&skel)),
-    );
-    for a in 0..24 {
-        now.add_agent(Arc::clone(&clips[a % 6]));
-        next.add_agent(Arc::clone(&clips[a % 6]));
-    }
+    let (mut now, mut next) = twins(&skel, &clips, 24);
     for e in [&mut now, &mut next] {
         e.set_rate(1, Rate::Interpolate(4));
         e.set_rate(2, Rate::Hold(4));

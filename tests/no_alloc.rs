@@ -27,28 +27,37 @@ fn engine_steps_do_not_allocate() {
         .map(|(k, p)| (k as f32 * 0.25, p, Ease::InOutSine))
         .collect();
     let clip = Arc::new(Clip::new(skel.len(), &keys).unwrap());
-    let mut engine = Engine::new(Arc::clone(&skel));
-    for _ in 0..37 {
-        engine.add_agent(Arc::clone(&clip));
-    }
-    // Every kind of pack work, timed: full rate, interpolating and holding packs.
-    engine.set_timed(true);
-    engine.set_rate(1, Rate::Interpolate(4));
-    engine.set_rate(2, Rate::Hold(4));
-    engine.set_rate(3, Rate::Interpolate(2));
-    // Warm up: the rayon pool starts (`play` also sizes every worker's FK scratch).
-    engine.play(10, 1.0 / 60.0, |_| {});
-    let mut counts = Vec::with_capacity(200);
-    // Two seconds of frames: every agent passes every key. Counted between frames, inside
-    // the loop, so that entering the pool once is not charged to the frames.
-    // Each frame writes the world positions of every agent too.
-    let mut world = vec![glam::Vec3::ZERO; engine.agents() * skel.len()];
-    rayon::scope(|_| {
-        for _ in 0..120 {
-            engine.step_into(1.0 / 60.0, &mut world);
-            counts.push(allocations());
+    // 37 agents, and 3 930 whose output (over 4 MiB) goes out by non-temporal stores
+    // through each worker's stage. One test, so that no other test's allocations
+    // fall between the counts.
+    for (agents, frames) in [(37, 120), (3_930, 12)] {
+        let mut engine = Engine::new(Arc::clone(&skel));
+        for _ in 0..agents {
+            engine.add_agent(Arc::clone(&clip));
         }
-    });
-    let during = counts.last().unwrap() - counts[0];
-    assert_eq!(during, 0, "119 engine steps allocated {during} times");
+        // Every kind of pack work, timed: full rate, interpolating and holding packs.
+        engine.set_timed(true);
+        engine.set_rate(1, Rate::Interpolate(4));
+        engine.set_rate(2, Rate::Hold(4));
+        engine.set_rate(3, Rate::Interpolate(2));
+        // Warm up: the rayon pool starts (`play` also sizes every worker's FK scratch).
+        engine.play(10, 1.0 / 60.0, |_| {});
+        let mut counts = Vec::with_capacity(200);
+        // Frames over two seconds (the small crowd: every agent passes every key).
+        // Counted between frames, inside the loop, so that entering the pool once is
+        // not charged to the frames. Each frame writes every agent's world positions.
+        let mut world = vec![glam::Vec3::ZERO; engine.agents() * skel.len()];
+        let dt = 2.0 / frames as f32;
+        rayon::scope(|_| {
+            for _ in 0..frames {
+                engine.step_into(dt, &mut world);
+                counts.push(allocations());
+            }
+        });
+        let during = counts.last().unwrap() - counts[0];
+        assert_eq!(
+            during, 0,
+            "{agents} agents: engine steps allocated {during} times"
+        );
+    }
 }
