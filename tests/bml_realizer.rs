@@ -298,8 +298,39 @@ fn live_blocks_are_bounded() {
     r.advance(0.0, 1.0, &mut out);
     let mut b = wait.clone();
     b.id = "after".into();
-    assert_eq!(r.submit(&b, 1.0).block.status, gestus::bml::BlockStatus::Ok);
+    let after = r.submit(&b, 1.0);
+    assert_eq!(after.block.status, gestus::bml::BlockStatus::Ok);
+    // The oldest finished block made room, and is named.
+    assert_eq!(after.forgotten, ["b0"]);
     assert!(r.schedule().blocks.len() <= gestus::bml::input_limits::MAX_LIVE_BLOCKS);
+}
+
+#[test]
+fn finished_blocks_are_forgotten_oldest_first_but_the_newest_kept() {
+    let mut r = realizer();
+    let wait = block("w", "", r#"<wait id="w"/>"#);
+    for i in 0..5 {
+        let mut b = wait.clone();
+        b.id = format!("b{i}").into();
+        r.submit(&b, 0.0);
+    }
+    r.submit(
+        &block(
+            "long",
+            "",
+            r#"<head id="h" lexeme="NOD" start="0" end="9"/>"#,
+        ),
+        0.0,
+    );
+    assert!(r.forget_finished(0).is_empty(), "nothing has finished yet");
+    let mut out = Vec::new();
+    r.advance(0.0, 1.0, &mut out);
+    assert_eq!(r.forget_finished(2), ["b0", "b1", "b2"]);
+    let left: Vec<&str> = r.blocks().map(|b| b.id.as_str()).collect();
+    assert_eq!(left, ["b3", "b4", "long"]);
+    assert_eq!(r.behaviours().filter(|b| b.block == "long").count(), 1);
+    assert_eq!(r.forget_finished(0), ["b3", "b4"]);
+    assert_eq!(r.blocks().count(), 1);
 }
 
 /// A speech block `a` submitted at 0, with markers m1 and m2 late in its text.

@@ -13,7 +13,7 @@ use glam::Vec3;
 
 use gestus::realize::Assets;
 use gestus::server::protocol;
-use gestus::server::{CrowdStream, Server, ServerConfig, Three};
+use gestus::server::{CrowdStream, Limits, Server, ServerConfig, Three};
 
 #[path = "support/counting_alloc.rs"]
 mod counting_alloc;
@@ -37,8 +37,11 @@ fn streaming_frames_allocates_nothing() {
     let _turn = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     let cfg = ServerConfig {
         time_scale: 20.0,
-        frame_queue: 8,
         threads: 1,
+        limits: Limits {
+            frame_queue: 8,
+            ..Limits::default()
+        },
         ..ServerConfig::default()
     };
     let server = Server::start("127.0.0.1:0", cfg, Assets::builtin()).unwrap();
@@ -121,8 +124,11 @@ fn streaming_frames_over_websocket_allocates_nothing() {
     let _turn = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     let cfg = ServerConfig {
         time_scale: 20.0,
-        frame_queue: 8,
         threads: 1,
+        limits: Limits {
+            frame_queue: 8,
+            ..Limits::default()
+        },
         ..ServerConfig::default()
     };
     let server = Server::start_with_viewer(

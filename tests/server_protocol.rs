@@ -1,110 +1,33 @@
 //! The realizer server over 127.0.0.1 (ports chosen by the OS), at 20× real time so
 //! that frames stream faster than real time: feedback and frames of the demo, many
-//! clients at once, malformed and oversized messages, slow clients, interruption and
-//! shutdown. Every read has a timeout, so a broken server fails a test instead of
-//! hanging it; no test asserts on durations.
+//! clients at once, malformed messages, slow clients, interruption and shutdown (the
+//! limits are in `server_limits.rs`). Every read has a timeout, so a broken server
+//! fails a test instead of hanging it; no test asserts on durations.
 
-use std::io::{Read, Write};
+use std::io::Write;
 use std::net::TcpStream;
-use std::time::Duration;
 
 use serde_json::{json, Value};
 
 use gestus::realize::Assets;
-use gestus::server::protocol::{self, FrameHeader, MAX_MESSAGE_BYTES};
-use gestus::server::{Server, ServerConfig};
+use gestus::server::protocol::{self, FrameHeader};
+use gestus::server::{Limits, Server, ServerConfig};
 use gestus::voice::{VoiceConfig, VoiceKind};
 
-const NS: &str = "http://www.bml-initiative.org/bml/bml-1.0";
-const READ_TIMEOUT: Duration = Duration::from_secs(30);
+#[path = "support/client.rs"]
+mod client;
+use client::{nod, Client, NS, READ_TIMEOUT};
 
 fn server(frame_queue: usize) -> Server {
     let cfg = ServerConfig {
         time_scale: 20.0,
-        frame_queue,
+        limits: Limits {
+            frame_queue,
+            ..Limits::default()
+        },
         ..ServerConfig::default()
     };
     Server::start("127.0.0.1:0", cfg, Assets::builtin()).expect("server starts")
-}
-
-struct Client {
-    stream: TcpStream,
-    welcome: Value,
-}
-
-impl Client {
-    fn connect(server: &Server) -> Client {
-        let stream = TcpStream::connect(server.local_addr()).unwrap();
-        stream.set_read_timeout(Some(READ_TIMEOUT)).unwrap();
-        let mut c = Client {
-            stream,
-            welcome: Value::Null,
-        };
-        let (kind, payload) = c.recv().expect("welcome");
-        assert_eq!(kind, protocol::TYPE_INFO);
-        c.welcome = serde_json::from_slice(&payload).unwrap();
-        assert_eq!(c.welcome["kind"], "welcome");
-        c
-    }
-
-    fn send(&mut self, request: Value) {
-        let bytes = protocol::message(protocol::TYPE_REQUEST, request.to_string().as_bytes());
-        self.stream.write_all(&bytes).unwrap();
-    }
-
-    /// The next message, or `None` when the server closed the connection.
-    fn recv(&mut self) -> Option<(u8, Vec<u8>)> {
-        let mut prefix = [0u8; 4];
-        match self.stream.read_exact(&mut prefix) {
-            Ok(()) => {}
-            Err(e) if e.kind() == std::io::ErrorKind::UnexpectedEof => return None,
-            Err(e) => panic!("reading: {e}"),
-        }
-        let len = u32::from_be_bytes(prefix) as usize;
-        assert!(len >= 1);
-        let mut body = vec![0u8; len];
-        self.stream.read_exact(&mut body).unwrap();
-        Some((body[0], body[1..].to_vec()))
-    }
-
-    /// Messages until `done` says stop (it sees each one); panics on close.
-    fn until(&mut self, mut done: impl FnMut(u8, &[u8]) -> bool) {
-        loop {
-            let (kind, payload) = self.recv().expect("connection closed early");
-            if done(kind, &payload) {
-                return;
-            }
-        }
-    }
-
-    /// JSON feedback until one with `id`; returns all feedback seen, that one last.
-    fn feedback_until(&mut self, id: &str) -> Vec<Value> {
-        let mut seen = Vec::new();
-        self.until(|kind, payload| {
-            if kind != protocol::TYPE_FEEDBACK {
-                return false;
-            }
-            let v: Value = serde_json::from_slice(payload).expect("JSON feedback");
-            let hit = v["id"] == id;
-            seen.push(v);
-            hit
-        });
-        seen
-    }
-
-    fn ping(&mut self, token: u32) {
-        self.send(json!({"op": "ping", "token": token}));
-        self.until(|kind, payload| {
-            kind == protocol::TYPE_INFO
-                && serde_json::from_slice::<Value>(payload).unwrap()["token"] == token
-        });
-    }
-}
-
-fn nod(id: &str, composition: &str, end: f32) -> String {
-    format!(
-        r#"<bml xmlns="{NS}" id="{id}" composition="{composition}"><head id="h" lexeme="NOD" start="0" end="{end}"/></bml>"#
-    )
 }
 
 fn demo_text() -> String {
@@ -114,7 +37,7 @@ fn demo_text() -> String {
 #[test]
 fn demo_gives_start_end_feedback_and_every_frame_between() {
     let server = server(8192);
-    let mut c = Client::connect(&server);
+    let mut c = Client::connect(server.local_addr());
     let fps = c.welcome["fps"].as_f64().unwrap();
     c.send(json!({"op": "hello", "feedback": "json"}));
     c.send(json!({"op": "subscribe", "character": "agent", "frames": "binary"}));
@@ -217,7 +140,7 @@ fn demo_gives_start_end_feedback_and_every_frame_between() {
 #[test]
 fn bap_frames_are_bap_lines_and_xml_feedback_is_bml() {
     let server = server(1024);
-    let mut c = Client::connect(&server);
+    let mut c = Client::connect(server.local_addr());
     c.send(json!({"op": "subscribe", "character": "ann", "frames": "bap"}));
     c.send(json!({"op": "bml", "character": "ann", "xml": nod("b1", "MERGE", 0.5)}));
     let mut bap_frames = 0;
@@ -315,9 +238,9 @@ fn hundred_clients_ten_blocks_each_lose_nothing() {
 }
 
 #[test]
-fn malformed_and_oversized_messages_get_warnings_and_the_connection_stays_usable() {
+fn malformed_messages_get_warnings_and_the_connection_stays_usable() {
     let server = server(64);
-    let mut c = Client::connect(&server);
+    let mut c = Client::connect(server.local_addr());
     c.send(json!({"op": "hello", "feedback": "json"}));
     let expect_warning = |c: &mut Client, bytes: &[u8], needle: &str| {
         c.stream.write_all(bytes).unwrap();
@@ -348,9 +271,6 @@ fn malformed_and_oversized_messages_get_warnings_and_the_connection_stays_usable
         "unknown message type",
     );
     expect_warning(&mut c, &0u32.to_be_bytes(), "refused");
-    let mut huge = ((MAX_MESSAGE_BYTES + 1) as u32).to_be_bytes().to_vec();
-    huge.resize(4 + MAX_MESSAGE_BYTES + 1, b' ');
-    expect_warning(&mut c, &huge, "refused");
 
     // Bad BML: a parse error with its position, then hostile times.
     c.send(json!({"op": "bml", "xml": "<bml id=\"x\">\n  <head lexeme=\"NOD\"</bml>"}));
@@ -379,9 +299,9 @@ fn malformed_and_oversized_messages_get_warnings_and_the_connection_stays_usable
 #[test]
 fn a_client_that_does_not_read_does_not_stall_the_others() {
     let server = server(4);
-    let mut slow = Client::connect(&server);
+    let mut slow = Client::connect(server.local_addr());
     slow.send(json!({"op": "subscribe", "character": "default", "frames": "binary"}));
-    let mut fast = Client::connect(&server);
+    let mut fast = Client::connect(server.local_addr());
     fast.send(json!({"op": "hello", "feedback": "json"}));
     for b in 0..3 {
         fast.send(json!({"op": "bml", "xml": nod(&format!("f{b}"), "APPEND", 0.5)}));
@@ -405,7 +325,7 @@ fn a_client_that_does_not_read_does_not_stall_the_others() {
 #[test]
 fn interrupt_ends_a_block_early_and_unknown_blocks_are_warned() {
     let server = server(64);
-    let mut c = Client::connect(&server);
+    let mut c = Client::connect(server.local_addr());
     c.send(json!({"op": "hello", "feedback": "json"}));
     c.send(json!({"op": "bml", "xml": nod("long", "MERGE", 30.0)}));
     let seen = c.feedback_until("long:start");
@@ -427,7 +347,9 @@ fn interrupt_ends_a_block_early_and_unknown_blocks_are_warned() {
 #[test]
 fn shutdown_closes_connections_and_returns() {
     let server = server(64);
-    let mut clients: Vec<Client> = (0..5).map(|_| Client::connect(&server)).collect();
+    let mut clients: Vec<Client> = (0..5)
+        .map(|_| Client::connect(server.local_addr()))
+        .collect();
     for c in &mut clients {
         c.send(json!({"op": "subscribe", "character": "x", "frames": "bap"}));
         c.ping(0);
@@ -446,7 +368,7 @@ fn shutdown_closes_connections_and_returns() {
 #[test]
 fn an_unknown_lexeme_is_warned_once_even_when_replanned() {
     let server = server(64);
-    let mut c = Client::connect(&server);
+    let mut c = Client::connect(server.local_addr());
     c.send(json!({"op": "hello", "feedback": "json"}));
     let xml = format!(
         r#"<bml xmlns="{NS}" id="u"><gesture id="g" lexeme="NO_SUCH_LEXEME" start="0"/><head id="h" lexeme="NOD" start="0" end="1"/></bml>"#
@@ -479,7 +401,7 @@ fn largest_step(frames: &[Vec<glam::Quat>]) -> f32 {
 #[test]
 fn interrupting_retracts_smoothly_and_characters_are_routed_apart() {
     let server = server(8192);
-    let mut c = Client::connect(&server);
+    let mut c = Client::connect(server.local_addr());
     c.send(json!({"op": "hello", "feedback": "json"}));
     let mut names = std::collections::HashMap::new();
     for name in ["a", "b"] {
@@ -597,11 +519,14 @@ fn audio_streams_the_speech_frame_by_frame_and_an_interrupt_stops_it() {
     }
     let cfg = ServerConfig {
         time_scale: 20.0,
-        frame_queue: 8192,
+        limits: Limits {
+            frame_queue: 8192,
+            ..Limits::default()
+        },
         ..ServerConfig::default()
     };
     let server = Server::start("127.0.0.1:0", cfg, assets).expect("server starts");
-    let mut c = Client::connect(&server);
+    let mut c = Client::connect(server.local_addr());
     let fps = c.welcome["fps"].as_f64().unwrap();
     c.send(json!({"op": "hello", "feedback": "json"}));
     c.send(json!({"op": "subscribe", "character": "a", "audio": true}));

@@ -83,3 +83,106 @@ fn python_client_submits_the_demo_and_receives_feedback_and_frames() {
         assert!(summary["channels"].as_u64().unwrap() > 20, "{summary}");
     }
 }
+
+/// `gestus serve` on 127.0.0.1 with `args`; its port.
+fn serve(args: &[&str]) -> (std::process::Child, String) {
+    let mut server = Command::new(env!("CARGO_BIN_EXE_gestus"))
+        .args([
+            "serve",
+            "--listen",
+            "127.0.0.1:0",
+            "--time-scale",
+            "20",
+            "--seconds",
+            "120",
+        ])
+        .args(args)
+        .stdout(Stdio::piped())
+        .spawn()
+        .expect("gestus serve starts");
+    let mut line = String::new();
+    BufReader::new(server.stdout.take().unwrap())
+        .read_line(&mut line)
+        .unwrap();
+    let port = line.trim().rsplit(':').next().unwrap().to_owned();
+    (server, port)
+}
+
+#[test]
+fn python_client_presents_the_token_and_says_why_it_was_refused() {
+    if Command::new("python3").arg("--version").output().is_err() {
+        println!("skipped: python3 not found");
+        return;
+    }
+    let (mut server, port) = serve(&["--token", "s3cret"]);
+    let root = env!("CARGO_MANIFEST_DIR");
+    let client = |extra: &[&str], env: Option<&str>| {
+        let mut c = Command::new("python3");
+        c.arg(format!("{root}/data/clients/gestus_client.py"))
+            .arg(format!("{root}/data/bml/demo.xml"))
+            .args(["--port", &port])
+            .args(extra)
+            .env_remove("GESTUS_TOKEN");
+        if let Some(t) = env {
+            c.env("GESTUS_TOKEN", t);
+        }
+        c.output().unwrap()
+    };
+    let ok = client(&["--token", "s3cret"], None);
+    let from_env = client(&[], Some("s3cret"));
+    let none = client(&[], None);
+    let wrong = client(&["--token", "guess"], None);
+    let _ = server.kill();
+    let _ = server.wait();
+    for out in [&ok, &from_env] {
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let summary: Value = serde_json::from_slice(&out.stdout).expect("one JSON line");
+        assert_eq!(
+            summary["warnings"].as_array().unwrap().len(),
+            0,
+            "{summary}"
+        );
+    }
+    assert_eq!(none.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&none.stderr).contains("needs a token"));
+    assert_eq!(wrong.status.code(), Some(1));
+    assert!(
+        String::from_utf8_lossy(&wrong.stderr).contains("wrong token"),
+        "{}",
+        String::from_utf8_lossy(&wrong.stderr)
+    );
+}
+
+#[test]
+fn the_load_script_runs_a_small_bounded_load() {
+    if Command::new("python3").arg("--version").output().is_err() {
+        println!("skipped: python3 not found");
+        return;
+    }
+    let root = env!("CARGO_MANIFEST_DIR");
+    let out = Command::new("python3")
+        .arg(format!("{root}/tests/load/server_load.py"))
+        .args(["--gestus", env!("CARGO_BIN_EXE_gestus")])
+        .args(["--clients", "10", "--rate", "4", "--seconds", "2"])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let summary: Value = serde_json::from_slice(&out.stdout).expect("one JSON line");
+    let blocks = summary["blocks"].as_u64().unwrap();
+    assert!(blocks >= 40, "{summary}");
+    assert_eq!(summary["started"], blocks, "{summary}");
+    assert_eq!(summary["not_ended"], 0, "{summary}");
+    assert_eq!(summary["refused"], 0, "{summary}");
+    assert!(
+        summary["start_latency_ms"]["p99"].as_f64().is_some(),
+        "{summary}"
+    );
+}

@@ -16,7 +16,7 @@ use tungstenite::WebSocket;
 use gestus::realize::Assets;
 use gestus::server::http::DEFAULT_THREE_URL;
 use gestus::server::protocol::{self, CrowdHeader, FrameHeader};
-use gestus::server::{CrowdStream, Server, ServerConfig, Three, CROWD_JOINTS};
+use gestus::server::{CrowdStream, Limits, Server, ServerConfig, Three, CROWD_JOINTS};
 
 #[path = "support/cli.rs"]
 mod cli;
@@ -27,7 +27,10 @@ const READ_TIMEOUT: Duration = Duration::from_secs(30);
 fn config() -> ServerConfig {
     ServerConfig {
         time_scale: 20.0,
-        frame_queue: 8192,
+        limits: Limits {
+            frame_queue: 8192,
+            ..Limits::default()
+        },
         ..ServerConfig::default()
     }
 }
@@ -549,4 +552,45 @@ fn the_page_the_ci_and_the_readme_name_the_same_three_release() {
     );
     assert!(read("README.md").contains(&format!("npm install three@{release}")));
     assert!(read("README.md").contains(DEFAULT_THREE_URL));
+}
+
+#[test]
+fn websocket_clients_meet_the_same_token_and_idle_rules() {
+    let cfg = ServerConfig {
+        token: Some(gestus::server::Token::new("s3cret").unwrap()),
+        limits: Limits {
+            idle_client_s: 0.5,
+            ..Limits::default()
+        },
+        ..config()
+    };
+    let server = Server::start_with_viewer(
+        None,
+        "127.0.0.1:0",
+        Three::default(),
+        cfg,
+        Assets::builtin(),
+    )
+    .expect("server starts");
+    let addr = server.http_addr().unwrap();
+    // Without the token: one warning, then the close.
+    let mut c = Client::ws(addr);
+    assert_eq!(c.info_until("welcome")["token"], true);
+    c.send(json!({"op": "subscribe", "character": "anna", "frames": "binary"}));
+    let (t, payload) = c.recv().expect("a warning");
+    assert_eq!(t, protocol::TYPE_FEEDBACK);
+    assert!(String::from_utf8(payload)
+        .unwrap()
+        .contains("hello with the token"));
+    assert!(c.recv().is_none(), "closed");
+    // With it, as the page sends it: served; then, idle, closed with a warning.
+    let mut c = Client::ws(addr);
+    c.info_until("welcome");
+    c.send(json!({"op": "hello", "feedback": "json", "token": "s3cret"}));
+    c.send(json!({"op": "ping", "token": 1}));
+    assert_eq!(c.info_until("pong")["token"], 1);
+    let w = c.feedback_until("connection").pop().unwrap();
+    assert!(w["text"].as_str().unwrap().contains("idle"), "{w}");
+    assert!(c.recv().is_none(), "closed");
+    server.shutdown();
 }

@@ -4,7 +4,9 @@
 Connects to `gestus serve`, submits a BML file, and prints a JSON summary once every
 block it scheduled has ended: the blocks' start and end times, feedback counts, warnings,
 and the frames received (if subscribed). The wire protocol is in the gestus README
-("Realizer server protocol").
+("Realizer server protocol"). A server started with a token needs the same token here
+(--token, --token-file, or the environment variable GESTUS_TOKEN). A server that refuses
+the connection, or closes it, says why: that is printed, and the exit status is 1.
 
     gestus serve --listen 127.0.0.1:7400 &
     python3 data/clients/gestus_client.py --port 7400 data/bml/demo.xml --frames binary
@@ -12,6 +14,7 @@ and the frames received (if subscribed). The wire protocol is in the gestus READ
 
 import argparse
 import json
+import os
 import socket
 import struct
 import sys
@@ -43,6 +46,26 @@ def recv(sock):
     return chr(body[0]), body[1:]
 
 
+def token_of(args):
+    """The token from --token, --token-file or GESTUS_TOKEN, or None."""
+    if args.token is not None:
+        return args.token
+    if args.token_file is not None:
+        with open(args.token_file, encoding="utf-8") as f:
+            return f.readline().rstrip("\r\n")
+    return os.environ.get("GESTUS_TOKEN")
+
+
+def warning_text(payload):
+    """The text of a warning feedback message, in either encoding."""
+    text = payload.decode(errors="replace")
+    try:
+        return json.loads(text).get("text", text)
+    except ValueError:
+        root = ET.fromstring(text)
+        return root.text or text
+
+
 def feedback_of(payload, fmt):
     """A feedback message as a dict with at least kind and id, whatever its encoding."""
     if fmt == "json":
@@ -68,7 +91,10 @@ def main():
     ap.add_argument("--frames", choices=["none", "bap", "binary"], default="none")
     ap.add_argument("--feedback", choices=["xml", "json"], default="xml")
     ap.add_argument("--timeout", type=float, default=30.0, help="seconds without a message")
+    ap.add_argument("--token", help="the server's token (visible to other users: prefer a file)")
+    ap.add_argument("--token-file", help="a file holding the server's token (first line)")
     args = ap.parse_args()
+    token = token_of(args)
 
     with open(args.bml, encoding="utf-8") as f:
         xml = f.read()
@@ -80,8 +106,15 @@ def main():
 
     sock = socket.create_connection((args.host, args.port), timeout=args.timeout)
     kind, payload = recv(sock)
+    if kind != "I":
+        sys.exit(f"refused by the server: {warning_text(payload)}")
     welcome = json.loads(payload)
-    send(sock, {"op": "hello", "feedback": args.feedback})
+    hello = {"op": "hello", "feedback": args.feedback}
+    if token is not None:
+        hello["token"] = token
+    elif welcome.get("token"):
+        sys.exit("the server needs a token (--token, --token-file or GESTUS_TOKEN)")
+    send(sock, hello)
     if args.frames != "none":
         send(sock, {"op": "subscribe", "character": character, "frames": args.frames})
     request = {"op": "bml", "xml": xml}
@@ -94,7 +127,11 @@ def main():
     frames, channels, last_frame, gaps = 0, None, None, 0
     submitted = False
     while not submitted or any("end" not in b for b in blocks.values()):
-        kind, payload = recv(sock)
+        try:
+            kind, payload = recv(sock)
+        except ConnectionError:
+            last = warnings[-1]["text"] if warnings else "no reason given"
+            sys.exit(f"the server closed the connection: {last}")
         if kind == "I":
             info = json.loads(payload)
             submitted = submitted or info.get("token") == "submitted"

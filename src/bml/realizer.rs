@@ -24,6 +24,8 @@ pub struct Submitted {
     pub interrupted: Vec<Interruption>,
     /// Warnings (parse and scheduling) and the prediction for this block.
     pub feedback: Vec<Feedback>,
+    /// Finished blocks forgotten to keep at most [`MAX_LIVE_BLOCKS`].
+    pub forgotten: Vec<Id>,
 }
 
 /// What the voice made of a block's speech, before it is scheduled.
@@ -298,11 +300,12 @@ impl<T: TimingModel> Realizer<T> {
             events,
             cursor: 0,
         });
-        self.forget_old_blocks();
+        let forgotten = self.forget_old_blocks();
         Submitted {
             block: scheduled,
             interrupted,
             feedback,
+            forgotten,
         }
     }
 
@@ -316,14 +319,44 @@ impl<T: TimingModel> Realizer<T> {
         results
     }
 
-    /// Keeps at most [`MAX_LIVE_BLOCKS`], forgetting the oldest finished ones.
-    fn forget_old_blocks(&mut self) {
-        let mut excess = self.blocks.len().saturating_sub(MAX_LIVE_BLOCKS);
+    /// Keeps at most [`MAX_LIVE_BLOCKS`], forgetting the oldest finished ones; returns
+    /// their ids.
+    fn forget_old_blocks(&mut self) -> Vec<Id> {
+        let excess = self.blocks.len().saturating_sub(MAX_LIVE_BLOCKS);
+        self.forget_finished_beyond(excess)
+    }
+
+    /// Forgets the oldest finished blocks but the newest `keep` finished ones; returns
+    /// their ids. Sync references to a forgotten block find nothing (NO_SUCH_TARGET).
+    pub fn forget_finished(&mut self, keep: usize) -> Vec<Id> {
+        let finished = self.blocks.iter().filter(|b| b.finished()).count();
+        self.forget_finished_beyond(finished.saturating_sub(keep))
+    }
+
+    fn forget_finished_beyond(&mut self, mut excess: usize) -> Vec<Id> {
+        let mut forgotten = Vec::new();
+        if excess == 0 {
+            return forgotten;
+        }
         self.blocks.retain(|b| {
             let forget = excess > 0 && b.finished();
-            excess -= usize::from(forget);
+            if forget {
+                excess -= 1;
+                forgotten.push(b.scheduled.id.clone());
+            }
             !forget
         });
+        forgotten
+    }
+
+    /// Every block still known, in the order they arrived.
+    pub fn blocks(&self) -> impl Iterator<Item = &ScheduledBlock> + '_ {
+        self.blocks.iter().map(|b| &b.scheduled)
+    }
+
+    /// The scheduled behaviours of every block still known.
+    pub fn behaviours(&self) -> impl Iterator<Item = &ScheduledBehaviour> + '_ {
+        self.blocks.iter().flat_map(|b| &b.behaviours)
     }
 
     /// Stops block `id` at `now`. A block not yet started never plays; a playing one ends

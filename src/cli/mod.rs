@@ -51,7 +51,7 @@ enum Command {
     Crowd(crowd::CrowdArgs),
     /// Run the realizer server: BML in, feedback and frames out, over TCP and/or to the
     /// browser viewer.
-    Serve(serve::ServeArgs),
+    Serve(Box<serve::ServeArgs>),
 }
 
 pub fn run(cli: Cli) -> Result<()> {

@@ -1,115 +1,223 @@
-//! Builds a character's clip off the engine thread: targeting, gathering and key
-//! postures (IK) take milliseconds, a frame must not wait for them.
+//! Builds a character's clip off the frame and control threads: targeting, gathering
+//! and key postures (IK) take milliseconds, and neither a frame nor a request waits for
+//! them.
 //!
-//! A job carries the behaviours still to play and the character's pose "now" (the
-//! epoch). The clip starts from that pose, so installing it never makes the body jump,
-//! and runs on a clock that starts at the epoch (clip times stay small in f32 however
-//! long the server runs). When nothing remains to play the body retracts to rest.
+//! A job carries the behaviours of a window ahead (see [`WINDOW`]) and the clip playing
+//! now. The new clip starts from that clip's pose at the job's epoch, so installing it
+//! never makes the body jump, and runs on a clock that starts at the epoch (clip times
+//! stay small in f32 however long the server runs). When nothing remains to play the
+//! body retracts to rest.
 
-use std::collections::HashMap;
 use std::sync::mpsc::{Receiver, SyncSender};
 use std::sync::Arc;
 
-use crate::bml::{Feedback, Id, ScheduledBehaviour};
-use crate::body::Pose;
+use super::control::Event;
+use crate::bml::{Feedback, Id, ScheduledBehaviour, WarningType};
+use crate::engine::reference::ScalarAgent;
 use crate::engine::{AgentId, Clip};
-use crate::realize::{plan_feedback, Agent, Assets, Planner};
-use crate::scene::Scene;
-use crate::targeting::{RestPosture, Tracking};
+use crate::realize::{Assets, Planner};
+
+/// Seconds of schedule one clip covers: behaviours that start later are planned by a
+/// later job, and a behaviour's sync points past the window's end are planned at it.
+/// A character's clip (its memory, the time to plan it) is thus bounded by what a
+/// window holds, however many blocks are queued and however long they last.
+pub(crate) const WINDOW: f64 = 20.0;
+/// A clip that does not reach the end of the schedule is planned again this many
+/// seconds before its window ends.
+pub(crate) const LEAD: f64 = 4.0;
+/// Most behaviours one clip is planned from (the earliest first).
+pub(crate) const MAX_PLANNED: usize = 256;
 
 /// A clip to build for `agent`.
-pub(super) struct Job {
+pub(crate) struct Job {
     pub agent: AgentId,
     /// Global time the clip starts at.
     pub epoch: f64,
-    /// Behaviours that end after the epoch, with global times.
+    /// Behaviours of the window, with global times.
     pub behaviours: Vec<ScheduledBehaviour>,
-    /// The agent's pose at the epoch.
-    pub current: Pose,
-    /// Blocks planned for the first time: their planning warnings are reported (once).
+    /// The clip playing now and the global time of its start: the new clip starts from
+    /// its pose at the epoch.
+    pub playing: (Arc<Clip>, f64),
+    /// Blocks submitted since the last job, and the end of the last job's window: a
+    /// behaviour of those blocks, or starting past that end, is planned for the first
+    /// time, and its planning warnings are reported (once).
     pub fresh: Vec<Id>,
-    /// Shift behaviours that ended since the last job: folded into the character's rest
-    /// posture, which the builder keeps (the body keeps its state between blocks).
-    pub settled: Vec<ScheduledBehaviour>,
-    /// The character's name (its placement and own head in the scene).
-    pub character: Id,
-    /// The scene as it is at the epoch (targets resolve there).
-    pub scene: Arc<Scene>,
-}
-
-impl Job {
-    /// The planner's view of the job's character, with rest posture `rest`.
-    fn agent_with<'a>(&'a self, rest: &'a RestPosture) -> Agent<'a> {
-        Agent {
-            character: Some(&self.character),
-            scene: &self.scene,
-            rest,
-            pose: Some(&self.current),
-        }
-    }
+    pub seen_until: f64,
+    /// Where the window ends (infinite: the clip reaches the end of the schedule).
+    pub until: f64,
 }
 
 /// A built clip (its time 0 is the job's epoch), or `None` if planning gave
 /// non-finite postures.
-pub(super) struct Built {
+pub(crate) struct Built {
     pub agent: AgentId,
     pub epoch: f64,
     pub clip: Option<Arc<Clip>>,
-    /// Behaviours of fresh blocks that could not be planned (or only in part).
+    /// Behaviours planned for the first time that could not be (CANNOT_CREATE_BEHAVIOR).
     pub warnings: Vec<Feedback>,
-    /// Where the clip looks at named targets (clip times).
-    pub tracking: Vec<Tracking>,
+    /// The job's window end.
+    pub until: f64,
+}
+
+/// The window of `behaviours` (global times, interrupted ones left out) for a clip
+/// starting at `epoch`: those that end after it and start within [`WINDOW`], at most
+/// [`MAX_PLANNED`], their sync points past the window's end moved to it; and where the
+/// window ends (infinite if nothing starts after it).
+pub(crate) fn window<'a>(
+    behaviours: impl Iterator<Item = &'a ScheduledBehaviour>,
+    epoch: f64,
+) -> (Vec<ScheduledBehaviour>, f64) {
+    let mut until = epoch + WINDOW;
+    let mut later = false;
+    let mut chosen: Vec<&ScheduledBehaviour> = Vec::new();
+    for b in behaviours {
+        if b.interrupted_at.is_some() || b.end() <= epoch {
+            continue;
+        }
+        if b.start() < until {
+            chosen.push(b);
+        } else {
+            later = true;
+        }
+    }
+    if chosen.len() > MAX_PLANNED {
+        chosen.sort_by(|a, b| a.start().total_cmp(&b.start()));
+        // Replanned no sooner than half a window on, even if more start at once.
+        until = chosen[MAX_PLANNED].start().max(epoch + WINDOW / 2.0);
+        chosen.truncate(MAX_PLANNED);
+        later = true;
+    }
+    let until = if later { until } else { f64::INFINITY };
+    let planned = chosen
+        .into_iter()
+        .map(|b| {
+            let mut b = b.clone();
+            for t in &mut b.times {
+                *t = t.min(until);
+            }
+            b
+        })
+        .collect();
+    (planned, until)
 }
 
 /// Serves jobs until the job channel closes; results go to `done` (a closed `done`
 /// ends the loop too).
-pub(super) fn run(assets: Assets, jobs: Receiver<Job>, done: SyncSender<Built>) {
+pub(crate) fn run(assets: Assets, jobs: Receiver<Job>, done: SyncSender<Event>) {
     let planner = Planner::new(&assets).ok();
-    let mut rests: HashMap<AgentId, RestPosture> = HashMap::new();
+    let skeleton = Arc::clone(&assets.skeleton);
     for job in jobs {
         let fresh = |id: &str| {
-            let block = id.split_once(':').map_or(id, |(b, _)| b);
+            let (block, behaviour) = id.split_once(':').unwrap_or((id, ""));
             job.fresh.iter().any(|f| f == block)
+                || job.behaviours.iter().any(|b| {
+                    b.block.as_str() == block
+                        && b.id.as_str() == behaviour
+                        && b.start() >= job.seen_until
+                })
         };
-        let rest = rests.entry(job.agent).or_default();
-        if let (Some(p), false) = (&planner, job.settled.is_empty()) {
-            let settled = shifted(job.settled.clone(), job.epoch);
-            *rest = p.settle(&settled, &assets, &job.agent_with(rest));
-        }
-        let agent = job.agent_with(rest);
-        let behaviours = shifted(job.behaviours.clone(), job.epoch);
+        let (clip, since) = &job.playing;
+        let mut agent = ScalarAgent::new(&skeleton, Arc::clone(clip));
+        agent.step(&skeleton, (job.epoch - since) as f32);
+        let mut current = crate::body::Pose::rest(&skeleton);
+        current.local.copy_from_slice(&agent.local);
+        current.root = agent.root;
+        let behaviours = shifted(&job.behaviours, job.epoch);
         // Non-finite planner output is not played: the agent keeps its clip.
         let motion = planner
             .as_ref()
-            .and_then(|p| p.motion(&behaviours, &assets, &agent).ok());
+            .and_then(|p| p.motion(&behaviours, &assets, Some(&current)).ok());
         let warnings = motion
             .iter()
             .flat_map(|m| &m.plan_warnings)
             .filter(|w| fresh(&w.id))
-            .map(plan_feedback)
+            .map(|w| Feedback::warning(WarningType::CannotCreateBehavior, &w.id, &w.text, w.pos))
             .collect();
         let built = Built {
             agent: job.agent,
             epoch: job.epoch,
-            tracking: motion
-                .as_ref()
-                .map(|m| m.tracking.clone())
-                .unwrap_or_default(),
             clip: motion.map(|m| m.clip),
             warnings,
+            until: job.until,
         };
-        if done.send(built).is_err() {
+        if done.send(Event::Built(built)).is_err() {
             return;
         }
     }
 }
 
 /// The behaviours on the clip's clock (global time minus `epoch`).
-fn shifted(mut behaviours: Vec<ScheduledBehaviour>, epoch: f64) -> Vec<ScheduledBehaviour> {
+fn shifted(behaviours: &[ScheduledBehaviour], epoch: f64) -> Vec<ScheduledBehaviour> {
+    let mut behaviours = behaviours.to_vec();
     for b in &mut behaviours {
         for t in &mut b.times {
             *t -= epoch;
         }
     }
     behaviours
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::bml::{self, Realizer};
+    use crate::realize::AssetTiming;
+
+    fn scheduled(xml: &str) -> Vec<ScheduledBehaviour> {
+        let assets = Assets::builtin();
+        let mut r = Realizer::new(
+            AssetTiming::new(Arc::new(assets.clone())),
+            assets.schedule.clone(),
+        );
+        for b in &bml::parse(xml, "t").unwrap().blocks {
+            r.submit(b, 0.0);
+        }
+        r.schedule().behaviours
+    }
+
+    const NS: &str = "http://www.bml-initiative.org/bml/bml-1.0";
+
+    #[test]
+    fn a_window_holds_what_starts_within_it_and_ends_at_it() {
+        let mut xml = String::from("<x>");
+        for i in 0..60 {
+            xml += &format!(
+                r#"<bml xmlns="{NS}" id="b{i}" composition="APPEND"><head id="h" lexeme="NOD" start="0" end="1"/></bml>"#
+            );
+        }
+        xml += &format!(
+            r#"<bml xmlns="{NS}" id="long"><gesture id="g" lexeme="BEAT" start="0" end="3000"/></bml></x>"#
+        );
+        let all = scheduled(&xml);
+        let (planned, until) = window(all.iter(), 0.0);
+        assert_eq!(until, WINDOW);
+        // 20 one-second nods and the long beat, cut at the window's end.
+        assert_eq!(planned.len(), 21);
+        assert!(planned.iter().all(|b| b.end() <= WINDOW));
+        let beat = planned.iter().find(|b| b.id == "g").unwrap();
+        assert!(beat.times.contains(&WINDOW));
+        // Later: the next twenty nods (the one that ends at the epoch is done).
+        let (planned, until) = window(all.iter(), 30.0);
+        assert_eq!((planned.len(), until), (21, 30.0 + WINDOW));
+        // Past the last nod, the beat alone remains, and nothing starts later.
+        let (planned, until) = window(all.iter(), 61.0);
+        assert_eq!((planned.len(), until), (1, f64::INFINITY));
+        assert_eq!(planned[0].end(), 3000.0);
+    }
+
+    #[test]
+    fn a_crowded_window_is_cut_at_most_planned_behaviours() {
+        let mut xml = String::from("<x>");
+        for i in 0..300 {
+            xml += &format!(
+                r#"<bml xmlns="{NS}" id="b{i}"><head id="h" lexeme="NOD" start="{}" end="30"/></bml>"#,
+                i as f64 * 0.01
+            );
+        }
+        xml += "</x>";
+        let all = scheduled(&xml);
+        let (planned, until) = window(all.iter(), 0.0);
+        assert_eq!(planned.len(), MAX_PLANNED);
+        assert_eq!(until, WINDOW / 2.0);
+    }
 }

@@ -1,43 +1,50 @@
-//! Sockets: the acceptor, and per client a reader thread (messages → engine commands)
-//! and a writer thread (outbox → socket), over TCP or, from the viewer's HTTP side,
-//! over WebSocket ([`Transport`]).
+//! Sockets: the acceptor, and per client a reader thread (messages → control events)
+//! and a writer thread (queue → socket), over TCP or, from the viewer's HTTP side, over
+//! WebSocket ([`Transport`]). A client's reader, writer and queues share one socket (one
+//! file descriptor).
 //!
-//! The engine never blocks on a client. Each client has one bounded queue of outgoing
-//! messages and a fixed pool of frame buffers: a frame is sent only if a pooled buffer
-//! is free (the writer returns each after writing it), so a client that reads slowly
-//! loses frames (newest dropped) but never feedback; if even its feedback queue fills
-//! up, the server disconnects it. Readers block on the engine's bounded command queue,
-//! which slows down only the client that sends too fast (TCP backpressure).
+//! Nothing that runs frames or schedules blocks waits on a client. Each client has one
+//! bounded queue of outgoing messages, limited in count and in bytes, and a fixed pool
+//! of frame buffers: a frame is sent only if a pooled buffer is free (the writer returns
+//! each after writing it), so a client that reads slowly loses frames (newest dropped)
+//! but never feedback; if even its messages pile up past their limit, the server closes
+//! it. Each message must be written within the write timeout from its first byte, so a
+//! client that reads a byte now and then cannot hold its writer. Readers block on the
+//! control thread's bounded queue, which slows down only the client that sends too fast
+//! (TCP backpressure).
 
-use std::io::{BufReader, BufWriter, Write};
+use std::io::{self, BufReader, BufWriter, Read, Write};
 use std::net::{Shutdown, TcpListener, TcpStream};
-use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
 use std::sync::mpsc::{self, Receiver, SyncSender, TryRecvError, TrySendError};
 use std::sync::Arc;
 use std::thread::JoinHandle;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
+use super::access::Token;
+use super::admission::{self, Accepted, Admission, Slot, Spare};
+use super::control::Event;
+use super::limits::{self, Budget, Charge};
 use super::protocol::{self, Incoming, Request};
-use super::stage::Command;
 use super::websocket::{self, Received};
 use crate::bml::{self, Feedback, SourcePos, WarningType};
 
 /// A connection's number, unique for the server's lifetime.
-pub(super) type ClientId = u64;
+pub(crate) type ClientId = u64;
 
-/// Most clients connected at once; more are refused with a warning.
-pub const MAX_CLIENTS: usize = 1024;
-/// Outgoing messages (feedback, info) queued per client beyond its frame pool.
+/// Outgoing messages (feedback, info) queued per client beyond its frame pool; a burst
+/// of a 1 000-block document's predictions fits.
 pub const MESSAGE_QUEUE: usize = 4096;
-/// How long a writer waits for a client that does not read before giving up on it.
-pub(super) const WRITE_TIMEOUT: Duration = Duration::from_secs(5);
 /// How often the acceptor looks at the stop flag.
 const ACCEPT_POLL: Duration = Duration::from_millis(5);
 /// A writer gathers small messages up to this many bytes into one write.
 const WRITE_BUFFER: usize = 16 * 1024;
+/// A reader's payload buffer is given back past this size (it grows to the largest
+/// message, which is charged only while it is handled).
+const KEPT_PAYLOAD: usize = 64 * 1024;
 
 /// How a client's messages are framed on its socket.
-pub(super) enum Transport {
+pub(crate) enum Transport {
     /// The TCP protocol: length-prefixed messages.
     Tcp,
     /// WebSocket after the viewer's HTTP upgrade, with the bytes the client sent after its
@@ -46,7 +53,7 @@ pub(super) enum Transport {
 }
 
 /// One message for a client's writer.
-pub(super) enum Outgoing {
+pub(crate) enum Outgoing {
     /// A pooled frame buffer, returned to the pool once written.
     Frame(Vec<u8>),
     Message(Vec<u8>),
@@ -54,50 +61,106 @@ pub(super) enum Outgoing {
     Control(Vec<u8>),
 }
 
-/// The engine's side of one client: its queue, its frame pool, and its socket (only to
-/// shut it down).
-pub(super) struct Outbox {
+/// The control thread's side of one client: its message queue, and its socket (only to
+/// end the connection).
+pub(crate) struct Outbox {
+    queue: SyncSender<Outgoing>,
+    queued: Arc<AtomicUsize>,
+    max_bytes: usize,
+    socket: Arc<TcpStream>,
+}
+
+/// The frame thread's side of one client: its pool of frame buffers.
+pub(crate) struct Frames {
     queue: SyncSender<Outgoing>,
     free: Receiver<Vec<u8>>,
     recycle: SyncSender<Vec<u8>>,
-    stream: TcpStream,
+}
+
+/// The writer's side of one client's queue.
+pub(crate) struct Queue {
+    outgoing: Receiver<Outgoing>,
+    recycle: SyncSender<Vec<u8>>,
+    queued: Arc<AtomicUsize>,
+}
+
+/// A client's queues on `socket`: `frame_queue` pooled frame buffers, and messages up to
+/// `max_bytes` waiting.
+pub(crate) fn queues(
+    socket: Arc<TcpStream>,
+    frame_queue: usize,
+    max_bytes: usize,
+) -> (Outbox, Frames, Queue) {
+    let (queue, outgoing) = mpsc::sync_channel(frame_queue + MESSAGE_QUEUE);
+    let (recycle, free) = mpsc::sync_channel(frame_queue);
+    for _ in 0..frame_queue {
+        let _ = recycle.try_send(Vec::new());
+    }
+    let queued = Arc::new(AtomicUsize::new(0));
+    let outbox = Outbox {
+        queue: queue.clone(),
+        queued: Arc::clone(&queued),
+        max_bytes,
+        socket,
+    };
+    let frames = Frames {
+        queue,
+        free,
+        recycle: recycle.clone(),
+    };
+    let writer = Queue {
+        outgoing,
+        recycle,
+        queued,
+    };
+    (outbox, frames, writer)
 }
 
 impl Outbox {
-    /// An outbox on `stream` with a pool of `frame_queue` frame buffers; the writer's
-    /// side is the queue's receiver and the pool's return.
-    pub(super) fn new(
-        stream: TcpStream,
-        frame_queue: usize,
-    ) -> (Outbox, Receiver<Outgoing>, SyncSender<Vec<u8>>) {
-        let (queue, outgoing) = mpsc::sync_channel(frame_queue + MESSAGE_QUEUE);
-        let (recycle, free) = mpsc::sync_channel(frame_queue);
-        for _ in 0..frame_queue {
-            let _ = recycle.try_send(Vec::new());
-        }
-        let outbox = Outbox {
-            queue,
-            free,
-            recycle: recycle.clone(),
-            stream,
-        };
-        (outbox, outgoing, recycle)
-    }
-
     /// The queue's sending side, for a WebSocket reader's replies.
-    pub(super) fn replies(&self) -> SyncSender<Outgoing> {
+    pub(crate) fn replies(&self) -> SyncSender<Outgoing> {
         self.queue.clone()
     }
 
+    /// Queues `message` without blocking; false if the client is gone or hopelessly
+    /// behind (its messages are at their limit), and it should be dropped.
+    pub(crate) fn send(&self, message: Vec<u8>) -> bool {
+        let len = message.len();
+        if self.queued.fetch_add(len, Ordering::AcqRel) + len > self.max_bytes {
+            self.queued.fetch_sub(len, Ordering::AcqRel);
+            return false;
+        }
+        match self.queue.try_send(Outgoing::Message(message)) {
+            Ok(()) => true,
+            Err(_) => {
+                self.queued.fetch_sub(len, Ordering::AcqRel);
+                false
+            }
+        }
+    }
+
+    /// Ends the connection: the writer drains what is queued, then closes; the reader
+    /// wakes up and ends. Dropping an outbox does the same.
+    pub(crate) fn close(self) {
+        drop(self);
+    }
+}
+
+impl Drop for Outbox {
+    fn drop(&mut self) {
+        let _ = self.socket.shutdown(Shutdown::Read);
+    }
+}
+
+impl Frames {
     /// A pooled frame buffer, if the client has consumed enough of its frames.
-    pub(super) fn free_buffer(&self) -> Option<Vec<u8>> {
+    pub(crate) fn free_buffer(&self) -> Option<Vec<u8>> {
         self.free.try_recv().ok()
     }
 
-    /// Queues `out` without blocking; false if the client is gone or hopelessly behind
-    /// (its queue is full of messages), and it should be dropped.
-    pub(super) fn send(&self, out: Outgoing) -> bool {
-        match self.queue.try_send(out) {
+    /// Queues a frame built in a pooled buffer; false if the client is gone.
+    pub(crate) fn send(&self, frame: Vec<u8>) -> bool {
+        match self.queue.try_send(Outgoing::Frame(frame)) {
             Ok(()) => true,
             Err(TrySendError::Full(Outgoing::Frame(buf))) => {
                 let _ = self.recycle.try_send(buf);
@@ -106,48 +169,136 @@ impl Outbox {
             Err(_) => false,
         }
     }
-
-    /// Ends the connection: the writer drains what is queued, then closes; the reader
-    /// wakes up and ends. Dropping an outbox does the same.
-    pub(super) fn close(self) {
-        drop(self);
-    }
 }
 
-impl Drop for Outbox {
-    fn drop(&mut self) {
-        let _ = self.stream.shutdown(Shutdown::Read);
-    }
-}
-
-/// Accepts clients until `stop`; each gets a reader and a writer thread and the next
-/// number from `ids`. Joins them all before returning (the engine closes their sockets
-/// when it stops).
-pub(super) fn accept(
-    listener: TcpListener,
-    commands: SyncSender<Command>,
+/// Everything needed to take a client on, shared by the acceptors.
+pub(crate) struct Hub {
+    events: SyncSender<Event>,
+    admission: Arc<Admission>,
+    budget: Arc<Budget>,
+    token: Option<Arc<Token>>,
     frame_queue: usize,
-    ids: Arc<AtomicU64>,
-    stop: Arc<AtomicBool>,
-) {
-    let mut threads: Vec<JoinHandle<()>> = Vec::new();
-    while !stop.load(Ordering::Relaxed) {
-        let stream = match listener.accept() {
-            Ok((stream, _)) => stream,
-            // Nothing pending, or a passing failure (e.g. out of file descriptors).
-            Err(_) => {
-                std::thread::sleep(ACCEPT_POLL);
-                continue;
+    message_bytes: usize,
+    write_timeout: Duration,
+    ids: AtomicU64,
+}
+
+impl Hub {
+    /// A hub admitting clients through `admission`, each with `frame_queue` frame buffers,
+    /// `message_bytes` of messages, and `write_timeout` per message.
+    pub(crate) fn new(
+        events: SyncSender<Event>,
+        admission: Arc<Admission>,
+        budget: Arc<Budget>,
+        token: Option<Token>,
+        frame_queue: usize,
+        message_bytes: usize,
+        write_timeout: Duration,
+    ) -> Hub {
+        Hub {
+            events,
+            admission,
+            budget,
+            token: token.map(Arc::new),
+            frame_queue,
+            message_bytes,
+            write_timeout,
+            ids: AtomicU64::new(0),
+        }
+    }
+
+    /// Bytes charged per client: its queues at their limits and its fixed holdings.
+    pub(crate) fn client_bytes(
+        frame_queue: usize,
+        frame_bytes: usize,
+        message_bytes: usize,
+    ) -> usize {
+        let slots = (frame_queue + MESSAGE_QUEUE) * (std::mem::size_of::<Outgoing>() + 8);
+        frame_queue * frame_bytes + message_bytes + slots + limits::CLIENT_BASE
+    }
+
+    /// Takes a client on: registers it with the control thread and starts its reader and
+    /// writer; or tells it why not and closes it.
+    pub(crate) fn open(&self, stream: TcpStream, transport: Transport) -> Vec<JoinHandle<()>> {
+        let websocket = matches!(transport, Transport::WebSocket(_));
+        let client = self.ids.fetch_add(1, Ordering::Relaxed) + 1;
+        let setup = stream
+            .set_nonblocking(false)
+            .and_then(|()| stream.set_nodelay(true))
+            .and_then(|()| stream.set_read_timeout(None));
+        if setup.is_err() {
+            return Vec::new();
+        }
+        let socket = Arc::new(stream);
+        let slot = match self.admission.admit(client, &socket) {
+            Ok(slot) => slot,
+            Err(why) => {
+                refuse(&socket, websocket, &why);
+                return Vec::new();
             }
         };
-        threads.retain(|t| !t.is_finished());
-        if threads.len() >= 2 * MAX_CLIENTS {
-            refuse(stream);
-            continue;
+        let (outbox, frames, queue) =
+            queues(Arc::clone(&socket), self.frame_queue, self.message_bytes);
+        let replies = outbox.replies();
+        let connect = Event::Connect {
+            client,
+            outbox,
+            frames,
+        };
+        if self.events.send(connect).is_err() {
+            return Vec::new();
         }
-        let client = ids.fetch_add(1, Ordering::Relaxed) + 1;
-        if let Some(pair) = open(stream, client, &commands, frame_queue, Transport::Tcp) {
-            threads.extend(pair);
+        let mut session = Session {
+            client,
+            events: self.events.clone(),
+            token: self.token.clone(),
+            budget: Arc::clone(&self.budget),
+        };
+        let (read_socket, write_socket) = (Arc::clone(&socket), socket);
+        let budget = Arc::clone(&self.budget);
+        let reader = std::thread::Builder::new()
+            .name(format!("gestus-read-{client}"))
+            .spawn(move || {
+                match transport {
+                    Transport::Tcp => read(&read_socket, &mut session),
+                    Transport::WebSocket(leftover) => {
+                        websocket::read(read_socket, leftover, replies, Some(budget), |m| match m {
+                            Received::Message { kind, payload } => session.handle(kind, payload),
+                            Received::Refused(text) => session.warn(text),
+                        })
+                    }
+                }
+                let _ = session.events.send(Event::Disconnect { client });
+            });
+        let timeout = self.write_timeout;
+        let writer = std::thread::Builder::new()
+            .name(format!("gestus-write-{client}"))
+            .spawn(move || {
+                let _slot: Slot = slot;
+                write(&write_socket, queue, websocket, timeout);
+            });
+        reader.into_iter().chain(writer).collect()
+    }
+}
+
+/// Accepts TCP clients until `stop`. Joins every client's threads before returning (the
+/// control thread closes their connections when it stops).
+pub(crate) fn accept(listener: TcpListener, hub: Arc<Hub>, stop: Arc<AtomicBool>) {
+    let mut threads: Vec<JoinHandle<()>> = Vec::new();
+    let mut spare = Spare::new();
+    while !stop.load(Ordering::Relaxed) {
+        match admission::accept(&listener, &mut spare) {
+            Accepted::Stream(stream) => {
+                threads.retain(|t| !t.is_finished());
+                threads.extend(hub.open(stream, Transport::Tcp));
+            }
+            Accepted::OutOfFds(stream) => {
+                let socket = Arc::new(stream);
+                refuse(&socket, false, "the server is out of file descriptors");
+                drop(socket);
+                spare.restore();
+            }
+            Accepted::Nothing => std::thread::sleep(ACCEPT_POLL),
         }
     }
     for t in threads {
@@ -155,120 +306,131 @@ pub(super) fn accept(
     }
 }
 
-/// Tells a client over the limit why, and closes.
-fn refuse(mut stream: TcpStream) {
+/// Tells a client that cannot be served why (a warning in XML, as before any `hello`),
+/// and closes. Never blocks: the warning fits an empty socket buffer, or is lost.
+pub(crate) fn refuse(socket: &TcpStream, websocket: bool, why: &str) {
     let fb = Feedback::warning(
         WarningType::CannotCreateBehavior,
         "connection",
-        format!("at most {MAX_CLIENTS} clients"),
+        format!("{why}; connection closed"),
         SourcePos::default(),
     );
-    let xml = bml::feedback_xml(&fb);
-    let _ = stream.set_write_timeout(Some(WRITE_TIMEOUT));
-    let _ = stream.write_all(&protocol::message(protocol::TYPE_FEEDBACK, xml.as_bytes()));
-    let _ = stream.shutdown(Shutdown::Both);
+    let message = protocol::message(protocol::TYPE_FEEDBACK, bml::feedback_xml(&fb).as_bytes());
+    let mut bytes = Vec::new();
+    if websocket {
+        let _ = websocket::write_message(&mut bytes, &message);
+        let _ = websocket::write_close(&mut bytes);
+    } else {
+        bytes = message;
+    }
+    let _ = socket.set_nonblocking(true);
+    let _ = (&*socket).write_all(&bytes);
+    let _ = socket.shutdown(Shutdown::Both);
 }
 
-/// Registers a client with the engine and starts its threads.
-pub(super) fn open(
-    stream: TcpStream,
+/// What a client's reader keeps: who it is, where its events go, whether it has shown
+/// the token yet (`token` is `None` once it has, or if the server has none).
+struct Session {
     client: ClientId,
-    commands: &SyncSender<Command>,
-    frame_queue: usize,
-    transport: Transport,
-) -> Option<[JoinHandle<()>; 2]> {
-    let setup = stream
-        .set_nonblocking(false)
-        .and_then(|()| stream.set_nodelay(true))
-        .and_then(|()| stream.set_write_timeout(Some(WRITE_TIMEOUT)));
-    let (read_half, write_half, engine_half) =
-        match setup.and_then(|()| Ok((stream.try_clone()?, stream.try_clone()?, stream))) {
-            Ok(halves) => halves,
-            Err(_) => return None,
-        };
-    let (outbox, outgoing, recycle) = Outbox::new(engine_half, frame_queue);
-    let replies = outbox.replies();
-    if commands.send(Command::Connect { client, outbox }).is_err() {
-        let _ = read_half.shutdown(Shutdown::Both);
-        return None;
-    }
-    let commands = commands.clone();
-    let websocket = matches!(transport, Transport::WebSocket(_));
-    let reader = std::thread::Builder::new()
-        .name(format!("gestus-read-{client}"))
-        .spawn(move || match transport {
-            Transport::Tcp => read(read_half, client, commands),
-            Transport::WebSocket(leftover) => {
-                websocket::read(read_half, leftover, replies, |received| {
-                    let command = match received {
-                        Received::Message { kind, payload } => decode(client, kind, payload),
-                        Received::Refused(text) => warn(client, text),
-                    };
-                    commands.send(command).is_ok()
-                });
-                let _ = commands.send(Command::Disconnect { client });
-            }
-        })
-        .ok()?;
-    let writer = std::thread::Builder::new()
-        .name(format!("gestus-write-{client}"))
-        .spawn(move || write(write_half, outgoing, recycle, websocket))
-        .ok()?;
-    Some([reader, writer])
+    events: SyncSender<Event>,
+    token: Option<Arc<Token>>,
+    budget: Arc<Budget>,
 }
 
-/// Turns a client's messages into commands until it closes or the server stops.
-fn read(stream: TcpStream, client: ClientId, commands: SyncSender<Command>) {
-    let mut input = BufReader::new(stream);
-    loop {
-        let command = match protocol::read_message(&mut input) {
-            Ok(Incoming::Closed) | Err(_) => break,
-            Ok(Incoming::Refused { length }) => warn(
-                client,
-                format!(
-                    "message of {length} bytes refused (1..={} allowed); skipped",
-                    protocol::MAX_MESSAGE_BYTES
-                ),
-            ),
-            Ok(Incoming::Message { kind, payload }) => decode(client, kind, &payload),
-        };
-        if commands.send(command).is_err() {
-            return;
+impl Session {
+    /// Handles one message; false when the connection must end.
+    fn handle(&mut self, kind: u8, payload: &[u8]) -> bool {
+        let client = self.client;
+        if kind != protocol::TYPE_REQUEST {
+            return self.warn(format!("unknown message type {kind:#04x}; expected 'J'"));
         }
+        // The request's own copy of its text.
+        let Some(_copy) = self.budget.charge(payload.len()) else {
+            return self.warn(budget_full("request"));
+        };
+        let request = match serde_json::from_slice::<Request>(payload) {
+            Ok(r) => r,
+            Err(e) if self.token.is_some() => {
+                return self.refuse(format!("expected hello with the token; bad request: {e}"))
+            }
+            Err(e) => return self.warn(format!("bad request: {e}")),
+        };
+        if let Some(token) = &self.token {
+            match &request {
+                Request::Hello {
+                    token: Some(presented),
+                    ..
+                } if token.accepts(presented) => self.token = None,
+                Request::Hello { .. } => return self.refuse("wrong token".into()),
+                _ => return self.refuse("the first request must be hello with the token".into()),
+            }
+        }
+        let event = match request {
+            Request::Bml { xml, character } => match self.parse(&xml) {
+                Some((doc, charge)) => Event::Bml {
+                    client,
+                    character,
+                    doc,
+                    bytes: xml.len(),
+                    charge,
+                },
+                None => return true,
+            },
+            request => Event::Request { client, request },
+        };
+        self.events.send(event).is_ok()
     }
-    let _ = commands.send(Command::Disconnect { client });
+
+    /// Parses a document, charged to the budget while it parses and once parsed; or
+    /// warns the client why not.
+    fn parse(&self, xml: &str) -> Option<(bml::Document, Charge)> {
+        let parsing = limits::PARSE_PER_BYTE * xml.len() + limits::PARSE_BASE;
+        let Some(parse_charge) = self.budget.charge(parsing) else {
+            self.warn(budget_full("document"));
+            return None;
+        };
+        let doc = match bml::parse(xml, "request") {
+            Ok(doc) => doc,
+            Err(e) => {
+                let feedback =
+                    Feedback::warning(WarningType::ParsingFailure, "bml", e.message, e.pos);
+                let _ = self.events.send(Event::Warn {
+                    client: self.client,
+                    feedback,
+                });
+                return None;
+            }
+        };
+        drop(parse_charge);
+        let kept =
+            limits::DOCUMENT_PER_BYTE * xml.len() + limits::DOCUMENT_PER_BLOCK * doc.blocks.len();
+        let charge = self.budget.charge(kept);
+        if charge.is_none() {
+            self.warn(budget_full("document"));
+        }
+        Some((doc, charge?))
+    }
+
+    /// Sends a warning about the client's input; false if the server is gone.
+    fn warn(&self, text: String) -> bool {
+        self.events.send(warning(self.client, text)).is_ok()
+    }
+
+    /// Sends a warning, after which the connection closes.
+    fn refuse(&self, text: String) -> bool {
+        let _ = self
+            .events
+            .send(warning(self.client, format!("{text}; connection closed")));
+        false
+    }
 }
 
-/// The command for one message: a request, a parsed BML document, or a warning.
-fn decode(client: ClientId, kind: u8, payload: &[u8]) -> Command {
-    if kind != protocol::TYPE_REQUEST {
-        return warn(
-            client,
-            format!("unknown message type {kind:#04x}; expected 'J'"),
-        );
-    }
-    let request = match serde_json::from_slice::<Request>(payload) {
-        Ok(r) => r,
-        Err(e) => return warn(client, format!("bad request: {e}")),
-    };
-    match request {
-        Request::Bml { xml, character } => match bml::parse(&xml, "request") {
-            Ok(doc) => Command::Bml {
-                client,
-                character,
-                doc,
-            },
-            Err(e) => Command::Warn {
-                client,
-                feedback: Feedback::warning(WarningType::ParsingFailure, "bml", e.message, e.pos),
-            },
-        },
-        request => Command::Request { client, request },
-    }
+fn budget_full(what: &str) -> String {
+    format!("the server's memory budget is full: {what} skipped")
 }
 
-fn warn(client: ClientId, text: String) -> Command {
-    Command::Warn {
+fn warning(client: ClientId, text: String) -> Event {
+    Event::Warn {
         client,
         feedback: Feedback::warning(
             WarningType::ParsingFailure,
@@ -279,25 +441,99 @@ fn warn(client: ClientId, text: String) -> Command {
     }
 }
 
-/// Writes queued messages until the engine drops the client (and a WebSocket reader
-/// ends), then closes the socket. Messages that are already queued are written together;
-/// the socket is flushed whenever the queue runs dry.
-pub(super) fn write(
-    stream: TcpStream,
-    outgoing: Receiver<Outgoing>,
-    recycle: SyncSender<Vec<u8>>,
-    websocket: bool,
-) {
-    let mut out = BufWriter::with_capacity(WRITE_BUFFER, stream);
+/// A shared socket as a reader.
+struct Input<'a>(&'a TcpStream);
+
+impl Read for Input<'_> {
+    fn read(&mut self, buf: &mut [u8]) -> io::Result<usize> {
+        (&*self.0).read(buf)
+    }
+}
+
+/// Turns a TCP client's messages into events until it closes, the server stops, or its
+/// input cannot be trusted any more.
+fn read(socket: &TcpStream, session: &mut Session) {
+    let mut input = BufReader::new(Input(socket));
+    let mut payload = Vec::new();
     loop {
-        let next = match outgoing.try_recv() {
+        let mut charge = None;
+        let reserve = |length: usize| {
+            charge = session.budget.charge(length);
+            charge.is_some()
+        };
+        let more = match protocol::read_message(&mut input, &mut payload, reserve) {
+            Ok(Incoming::Closed) | Err(_) => false,
+            Ok(Incoming::Empty) => session.warn("empty message (length 0) refused".into()),
+            Ok(Incoming::Skipped { length }) => {
+                session.warn(budget_full(&format!("message of {length} bytes")))
+            }
+            Ok(Incoming::TooLong { length }) => session.refuse(format!(
+                "message length {length} is over the maximum of {} bytes",
+                protocol::MAX_MESSAGE_BYTES
+            )),
+            Ok(Incoming::Message { kind }) => session.handle(kind, &payload),
+        };
+        drop(charge);
+        if payload.capacity() > KEPT_PAYLOAD {
+            payload = Vec::new();
+        }
+        if !more {
+            return;
+        }
+    }
+}
+
+/// A shared socket as a writer whose every write must end by a deadline. The deadline
+/// is set once per message, so partial sends to a client that reads slowly do not
+/// restart it.
+struct Deadlined<'a> {
+    socket: &'a TcpStream,
+    deadline: Instant,
+}
+
+impl Write for Deadlined<'_> {
+    fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
+        let left = self.deadline.saturating_duration_since(Instant::now());
+        if left < Duration::from_millis(1) {
+            return Err(io::ErrorKind::TimedOut.into());
+        }
+        self.socket.set_write_timeout(Some(left))?;
+        (&*self.socket).write(buf)
+    }
+
+    fn flush(&mut self) -> io::Result<()> {
+        Ok(())
+    }
+}
+
+/// Writes all of `bytes` to `socket`, or fails once `deadline` has passed.
+pub(crate) fn write_by(socket: &TcpStream, bytes: &[u8], deadline: Instant) -> io::Result<()> {
+    Deadlined { socket, deadline }.write_all(bytes)
+}
+
+/// Writes queued messages until every sender of the queue is gone (the control thread
+/// dropped the client, the frame thread its frames, a WebSocket reader ended), then
+/// closes the socket. A message not written within `timeout` of its first byte ends the
+/// client. Messages already queued are written together; the socket is flushed whenever
+/// the queue runs dry.
+pub(crate) fn write(socket: &TcpStream, queue: Queue, websocket: bool, timeout: Duration) {
+    let mut out = BufWriter::with_capacity(
+        WRITE_BUFFER,
+        Deadlined {
+            socket,
+            deadline: Instant::now() + timeout,
+        },
+    );
+    loop {
+        let next = match queue.outgoing.try_recv() {
             Ok(next) => next,
-            Err(TryRecvError::Empty) => match out.flush().map(|()| outgoing.recv()) {
+            Err(TryRecvError::Empty) => match out.flush().map(|()| queue.outgoing.recv()) {
                 Ok(Ok(next)) => next,
                 _ => break,
             },
             Err(TryRecvError::Disconnected) => break,
         };
+        out.get_mut().deadline = Instant::now() + timeout;
         let written = match &next {
             Outgoing::Frame(bytes) | Outgoing::Message(bytes) if websocket => {
                 websocket::write_message(&mut out, bytes)
@@ -306,16 +542,23 @@ pub(super) fn write(
                 out.write_all(bytes)
             }
         };
+        match next {
+            Outgoing::Frame(bytes) => {
+                let _ = queue.recycle.try_send(bytes);
+            }
+            Outgoing::Message(bytes) => {
+                queue.queued.fetch_sub(bytes.len(), Ordering::AcqRel);
+            }
+            Outgoing::Control(_) => {}
+        }
         if written.is_err() {
             break;
         }
-        if let Outgoing::Frame(bytes) = next {
-            let _ = recycle.try_send(bytes);
-        }
     }
+    out.get_mut().deadline = Instant::now() + timeout.min(Duration::from_secs(1));
     if websocket {
         let _ = websocket::write_close(&mut out);
     }
     let _ = out.flush();
-    let _ = out.get_ref().shutdown(Shutdown::Both);
+    let _ = socket.shutdown(Shutdown::Both);
 }

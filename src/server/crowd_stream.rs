@@ -15,10 +15,11 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{self, Receiver, SyncSender};
 use std::sync::Arc;
 use std::thread::JoinHandle;
+use std::time::Duration;
 
 use glam::Vec3;
 
-use super::connection::{self, Outbox, Outgoing};
+use super::connection::{self, Frames, Outbox};
 use super::http::{self, Site, Three};
 use super::protocol::{self, CrowdHeader};
 use super::websocket;
@@ -53,6 +54,16 @@ pub const CROWD_JOINTS: [&str; 20] = [
 const MAX_VIEWERS: usize = 16;
 /// Frame buffers per viewer: one being written, one waiting.
 const VIEWER_FRAMES: usize = 2;
+/// Bytes of messages that may wait for a viewer (the `crowd` info, replies).
+const VIEWER_MESSAGES: usize = 64 * 1024;
+/// A frame not written to a viewer within this long closes it.
+const WRITE_TIMEOUT: Duration = Duration::from_secs(5);
+
+/// One page watching: its frame pool, and its outbox (dropping it closes the page).
+struct Viewer {
+    frames: Frames,
+    _outbox: Outbox,
+}
 
 /// The streaming side of a crowd run: an HTTP listener for pages, and the viewers
 /// connected to it. [`CrowdStream::publish`] is called once per crowd frame.
@@ -60,8 +71,8 @@ pub struct CrowdStream {
     addr: SocketAddr,
     stop: Arc<AtomicBool>,
     http: Option<JoinHandle<()>>,
-    arrivals: Receiver<Outbox>,
-    viewers: Vec<Outbox>,
+    arrivals: Receiver<Viewer>,
+    viewers: Vec<Viewer>,
     /// Skeleton ids of the streamed joints.
     joints: Vec<usize>,
     skeleton_joints: usize,
@@ -181,12 +192,12 @@ impl CrowdStream {
         let mut i = 0;
         while i < self.viewers.len() {
             let viewer = &self.viewers[i];
-            if let Some(mut buf) = viewer.free_buffer() {
+            if let Some(mut buf) = viewer.frames.free_buffer() {
                 protocol::begin(&mut buf, protocol::TYPE_CROWD);
                 buf.extend_from_slice(bytemuck::bytes_of(&header));
                 buf.extend_from_slice(bytemuck::cast_slice(&self.positions));
                 protocol::finish(&mut buf);
-                if !viewer.send(Outgoing::Frame(buf)) {
+                if !viewer.frames.send(buf) {
                     self.viewers.swap_remove(i); // gone: dropping its outbox closes it
                     continue;
                 }
@@ -221,32 +232,35 @@ impl Drop for CrowdStream {
 }
 
 /// Starts an upgraded page's threads (a reader that answers pings and the close
-/// handshake, a writer) and hands its outbox, the `crowd` info queued, to the crowd.
+/// handshake, a writer) and hands its queues, the `crowd` info queued, to the crowd.
 /// None start when the crowd has as many viewers as it takes waiting.
 fn watch(
     stream: TcpStream,
     leftover: Vec<u8>,
     info: &[u8],
-    arrive: &SyncSender<Outbox>,
+    arrive: &SyncSender<Viewer>,
 ) -> Vec<JoinHandle<()>> {
-    let halves = stream
-        .set_nodelay(true)
-        .and_then(|()| stream.set_write_timeout(Some(connection::WRITE_TIMEOUT)))
-        .and_then(|()| Ok((stream.try_clone()?, stream.try_clone()?)));
-    let Ok((read_half, write_half)) = halves else {
+    if stream.set_nodelay(true).is_err() {
         return Vec::new();
-    };
-    let (outbox, outgoing, recycle) = Outbox::new(stream, VIEWER_FRAMES);
+    }
+    let socket = Arc::new(stream);
+    let (outbox, frames, queue) =
+        connection::queues(Arc::clone(&socket), VIEWER_FRAMES, VIEWER_MESSAGES);
     let replies = outbox.replies();
-    outbox.send(Outgoing::Message(info.to_vec()));
-    if arrive.try_send(outbox).is_err() {
+    outbox.send(info.to_vec());
+    let viewer = Viewer {
+        frames,
+        _outbox: outbox,
+    };
+    if arrive.try_send(viewer).is_err() {
         return Vec::new(); // the outbox, dropped, closes the connection
     }
+    let read_socket = Arc::clone(&socket);
     let reader = std::thread::Builder::new()
         .name("gestus-crowd-read".into())
-        .spawn(move || websocket::read(read_half, leftover, replies, |_| true));
+        .spawn(move || websocket::read(read_socket, leftover, replies, None, |_| true));
     let writer = std::thread::Builder::new()
         .name("gestus-crowd-write".into())
-        .spawn(move || connection::write(write_half, outgoing, recycle, true));
+        .spawn(move || connection::write(&socket, queue, true, WRITE_TIMEOUT));
     reader.into_iter().chain(writer).collect()
 }

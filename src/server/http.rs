@@ -6,7 +6,7 @@
 //! One thread per request and one request per connection (`Connection: close`): a page
 //! load is a handful of requests, so keep-alive would buy nothing worth its state.
 
-use std::io::{self, Read, Write};
+use std::io::{self, Read};
 use std::net::{Shutdown, TcpListener, TcpStream};
 use std::path::{Component, Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -14,7 +14,8 @@ use std::sync::Arc;
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
-use super::connection::MAX_CLIENTS;
+use super::admission::{self, Accepted, Spare};
+use super::connection;
 use crate::body::Skeleton;
 use crate::engine::Recording;
 use crate::export::gltf;
@@ -173,10 +174,19 @@ pub type Upgrade = dyn Fn(TcpStream, Vec<u8>) -> Vec<JoinHandle<()>> + Send + Sy
 pub fn serve(listener: TcpListener, site: Arc<Site>, upgrade: Arc<Upgrade>, stop: Arc<AtomicBool>) {
     let mut requests: Vec<JoinHandle<Vec<JoinHandle<()>>>> = Vec::new();
     let mut connections: Vec<JoinHandle<()>> = Vec::new();
+    let mut spare = Spare::new();
     while !stop.load(Ordering::Relaxed) {
-        let stream = match listener.accept() {
-            Ok((stream, _)) => stream,
-            Err(_) => {
+        let stream = match admission::accept(&listener, &mut spare) {
+            Accepted::Stream(stream) => stream,
+            Accepted::OutOfFds(stream) => {
+                let _ = stream.set_nonblocking(true);
+                let text = b"busy: the server is out of file descriptors\n";
+                respond(&stream, 503, "text/plain", text, &[]);
+                drop(stream);
+                spare.restore();
+                continue;
+            }
+            Accepted::Nothing => {
                 std::thread::sleep(Duration::from_millis(5));
                 continue;
             }
@@ -187,12 +197,9 @@ pub fn serve(listener: TcpListener, site: Arc<Site>, upgrade: Arc<Upgrade>, stop
             connections.extend(t.join().unwrap_or_default());
         }
         connections.retain(|t| !t.is_finished());
-        // Each WebSocket client has a reader and a writer thread.
-        if requests.len() >= MAX_REQUESTS || connections.len() >= 2 * MAX_CLIENTS {
+        if requests.len() >= MAX_REQUESTS {
             let _ = stream.set_nonblocking(false);
-            let text = format!(
-                "busy: at most {MAX_CLIENTS} clients and {MAX_REQUESTS} requests at once\n"
-            );
+            let text = format!("busy: at most {MAX_REQUESTS} requests at once\n");
             respond(&stream, 503, "text/plain", text.as_bytes(), &[]);
             continue;
         }
@@ -221,8 +228,7 @@ fn handle(
 ) -> Vec<JoinHandle<()>> {
     let setup = stream
         .set_nonblocking(false)
-        .and_then(|()| stream.set_read_timeout(Some(POLL)))
-        .and_then(|()| stream.set_write_timeout(Some(HEAD_TIMEOUT)));
+        .and_then(|()| stream.set_read_timeout(Some(POLL)));
     if setup.is_err() {
         return Vec::new();
     }
@@ -352,13 +358,16 @@ fn websocket_upgrade(
     let head = format!(
         "HTTP/1.1 101 Switching Protocols\r\nUpgrade: websocket\r\nConnection: Upgrade\r\nSec-WebSocket-Accept: {accept}\r\n\r\n"
     );
-    if (&stream).write_all(head.as_bytes()).is_err() || stream.set_read_timeout(None).is_err() {
+    let deadline = Instant::now() + HEAD_TIMEOUT;
+    let written = connection::write_by(&stream, head.as_bytes(), deadline);
+    if written.is_err() || stream.set_read_timeout(None).is_err() {
         return Vec::new();
     }
     upgrade(stream, rest)
 }
 
-/// Writes a whole response and closes the connection.
+/// Writes a whole response (within [`HEAD_TIMEOUT`], however slowly the client reads)
+/// and closes the connection.
 fn respond(mut stream: &TcpStream, status: u16, ty: &str, body: &[u8], extra: &[(&str, &str)]) {
     let reason = match status {
         200 => "OK",
@@ -379,10 +388,9 @@ fn respond(mut stream: &TcpStream, status: u16, ty: &str, body: &[u8], extra: &[
         head.push_str(&format!("{name}: {value}\r\n"));
     }
     head.push_str("\r\n");
-    let _ = stream
-        .write_all(head.as_bytes())
-        .and_then(|()| stream.write_all(body));
-    let _ = stream.flush();
+    let deadline = Instant::now() + HEAD_TIMEOUT;
+    let _ = connection::write_by(stream, head.as_bytes(), deadline)
+        .and_then(|()| connection::write_by(stream, body, deadline));
     let _ = stream.shutdown(Shutdown::Write);
     // Let the client read the response before the socket closes (a close with unread
     // input would reset the connection).

@@ -111,10 +111,15 @@ pub enum FrameFormat {
 #[derive(Debug, Deserialize)]
 #[serde(tag = "op", rename_all = "lowercase", deny_unknown_fields)]
 pub enum Request {
-    /// Choose the feedback encoding.
+    /// Choose the feedback encoding; present the server's token (where it has one: then
+    /// this must be the connection's first request).
     Hello {
         /// `xml` (the default) or `json`.
+        #[serde(default)]
         feedback: FeedbackFormat,
+        /// The server's token.
+        #[serde(default)]
+        token: Option<String>,
     },
     /// Realize a BML document (one or more blocks), for `character` if given, else each
     /// block's `characterId`, else `default`.
@@ -158,7 +163,18 @@ pub enum Request {
         #[serde(default)]
         token: serde_json::Value,
     },
+    /// Answered with a `stats` info: the engine's frame intervals and work times (over
+    /// the frames after frame `since`, at most the last [`STATS_FRAMES`]), clients,
+    /// characters, the memory budget.
+    Stats {
+        /// The last frame already reported (none: every frame kept).
+        #[serde(default)]
+        since: Option<u64>,
+    },
 }
+
+/// Most recent frames whose times the engine keeps for `stats`.
+pub const STATS_FRAMES: usize = 4096;
 
 fn no_frames() -> FrameFormat {
     FrameFormat::None
@@ -167,15 +183,21 @@ fn no_frames() -> FrameFormat {
 /// What reading one message gave.
 #[derive(Debug)]
 pub enum Incoming {
-    /// A complete message.
+    /// A message of type `kind`, its payload in the buffer given.
     Message {
         /// Its type byte.
         kind: u8,
-        /// What follows the type byte.
-        payload: Vec<u8>,
     },
-    /// A message over [`MAX_MESSAGE_BYTES`] (its bytes were read and discarded) or empty.
-    Refused {
+    /// An empty message (a length of 0).
+    Empty,
+    /// A message read past without keeping it (see [`read_message`]).
+    Skipped {
+        /// The length the message announced.
+        length: u64,
+    },
+    /// A length over [`MAX_MESSAGE_BYTES`]: nothing after it was read, and the stream
+    /// cannot be trusted to be in step any more.
+    TooLong {
         /// The length the message announced.
         length: u64,
     },
@@ -183,8 +205,14 @@ pub enum Incoming {
     Closed,
 }
 
-/// Reads one message; an oversized one is skipped so that the stream stays in step.
-pub fn read_message(r: &mut impl Read) -> io::Result<Incoming> {
+/// Reads one message, its payload into `payload` (whose allocation is reused).
+/// `reserve` is asked, with the message's length, before the payload is read: if it
+/// says no, the payload is read past and dropped ([`Incoming::Skipped`]).
+pub fn read_message(
+    r: &mut impl Read,
+    payload: &mut Vec<u8>,
+    reserve: impl FnOnce(usize) -> bool,
+) -> io::Result<Incoming> {
     let mut prefix = [0u8; PREFIX];
     match r.read_exact(&mut prefix) {
         Ok(()) => {}
@@ -192,23 +220,29 @@ pub fn read_message(r: &mut impl Read) -> io::Result<Incoming> {
         Err(e) => return Err(e),
     }
     let length = u32::from_be_bytes(prefix) as usize;
-    if length == 0 || length > MAX_MESSAGE_BYTES {
+    if length == 0 {
+        return Ok(Incoming::Empty);
+    }
+    if length > MAX_MESSAGE_BYTES {
+        return Ok(Incoming::TooLong {
+            length: length as u64,
+        });
+    }
+    if !reserve(length) {
         let skipped = io::copy(&mut r.take(length as u64), &mut io::sink())?;
         if skipped < length as u64 {
             return Ok(Incoming::Closed);
         }
-        return Ok(Incoming::Refused {
+        return Ok(Incoming::Skipped {
             length: length as u64,
         });
     }
     let mut kind = [0u8; 1];
     r.read_exact(&mut kind)?;
-    let mut payload = vec![0u8; length - 1];
-    r.read_exact(&mut payload)?;
-    Ok(Incoming::Message {
-        kind: kind[0],
-        payload,
-    })
+    payload.clear();
+    payload.resize(length - 1, 0);
+    r.read_exact(payload)?;
+    Ok(Incoming::Message { kind: kind[0] })
 }
 
 /// Starts a message of `kind` in `buf` (cleared); [`finish`] fills in the length.
@@ -238,33 +272,54 @@ mod tests {
     use super::*;
 
     #[test]
-    fn messages_round_trip_and_oversized_ones_are_skipped_in_step() {
+    fn messages_round_trip_and_an_oversized_length_stops_reading() {
         let mut wire = message(TYPE_REQUEST, br#"{"op":"ping"}"#);
-        wire.extend_from_slice(&((MAX_MESSAGE_BYTES + 1) as u32).to_be_bytes());
-        wire.resize(wire.len() + MAX_MESSAGE_BYTES + 1, b'x');
         wire.extend_from_slice(&0u32.to_be_bytes());
         wire.extend(message(TYPE_REQUEST, b"{}"));
+        wire.extend_from_slice(&((MAX_MESSAGE_BYTES + 1) as u32).to_be_bytes());
+        wire.extend(message(TYPE_REQUEST, b"{}"));
         let mut r = &wire[..];
-        let Incoming::Message { kind, payload } = read_message(&mut r).unwrap() else {
-            panic!()
+        let mut payload = Vec::new();
+        let mut lengths = Vec::new();
+        let mut next = |r: &mut &[u8], payload: &mut Vec<u8>| {
+            read_message(r, payload, |n| {
+                lengths.push(n);
+                true
+            })
+            .unwrap()
         };
-        assert_eq!(
-            (kind, &payload[..]),
-            (TYPE_REQUEST, &br#"{"op":"ping"}"#[..])
-        );
         assert!(matches!(
-            read_message(&mut r).unwrap(),
-            Incoming::Refused { .. }
+            next(&mut r, &mut payload),
+            Incoming::Message { kind: TYPE_REQUEST }
         ));
+        assert_eq!(payload, br#"{"op":"ping"}"#);
+        assert!(matches!(next(&mut r, &mut payload), Incoming::Empty));
         assert!(matches!(
-            read_message(&mut r).unwrap(),
-            Incoming::Refused { length: 0 }
-        ));
-        assert!(matches!(
-            read_message(&mut r).unwrap(),
+            next(&mut r, &mut payload),
             Incoming::Message { .. }
         ));
-        assert!(matches!(read_message(&mut r).unwrap(), Incoming::Closed));
+        assert_eq!(payload, b"{}");
+        assert!(matches!(
+            next(&mut r, &mut payload),
+            Incoming::TooLong { length } if length == MAX_MESSAGE_BYTES as u64 + 1
+        ));
+        // Nothing after the bad length was taken.
+        assert_eq!(r.len(), message(TYPE_REQUEST, b"{}").len());
+        assert_eq!(lengths, [14, 3]);
+        let mut two = message(TYPE_REQUEST, b"{1}");
+        two.extend(message(TYPE_REQUEST, b"{2}"));
+        let mut r = &two[..];
+        let skipped = read_message(&mut r, &mut payload, |_| false).unwrap();
+        assert!(matches!(skipped, Incoming::Skipped { length: 4 }));
+        assert!(matches!(
+            read_message(&mut r, &mut payload, |_| true).unwrap(),
+            Incoming::Message { .. }
+        ));
+        assert_eq!(payload, b"{2}");
+        assert!(matches!(
+            read_message(&mut &[][..], &mut payload, |_| true).unwrap(),
+            Incoming::Closed
+        ));
     }
 
     #[test]
@@ -287,6 +342,14 @@ mod tests {
         ));
         assert!(serde_json::from_str::<Request>(r#"{"op":"bml","xml":"","x":1}"#).is_err());
         assert!(serde_json::from_str::<Request>(r#"{"op":"fly"}"#).is_err());
+        let r: Request = serde_json::from_str(r#"{"op":"hello","token":"t"}"#).unwrap();
+        assert!(matches!(
+            r,
+            Request::Hello {
+                feedback: FeedbackFormat::Xml,
+                token: Some(_)
+            }
+        ));
         assert_eq!(std::mem::size_of::<FrameHeader>(), 16);
     }
 }

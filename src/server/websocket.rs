@@ -12,6 +12,7 @@
 use std::io::{self, Cursor, Read, Write};
 use std::net::TcpStream;
 use std::sync::mpsc::SyncSender;
+use std::sync::Arc;
 
 use tungstenite::error::{CapacityError, Error};
 use tungstenite::protocol::frame::coding::{CloseCode, Control, Data, OpCode};
@@ -19,11 +20,16 @@ use tungstenite::protocol::frame::FrameHeader;
 use tungstenite::protocol::{Message, Role, WebSocket, WebSocketConfig};
 
 use super::connection::Outgoing;
+use super::limits::{Budget, Charge};
 use super::protocol::{self, PREFIX};
+
+/// A message's bytes past the first this many are charged to the memory budget as they
+/// arrive, in steps of as many (the first are a client's fixed holdings).
+const METER_STEP: usize = 64 * 1024;
 
 /// What reading a client's WebSocket gave: a protocol message, or a problem to report
 /// with a warning.
-pub(super) enum Received<'a> {
+pub(crate) enum Received<'a> {
     /// A message: its type byte and payload.
     Message { kind: u8, payload: &'a [u8] },
     /// What was wrong with the input, for a warning.
@@ -33,13 +39,60 @@ pub(super) enum Received<'a> {
 /// The reading half of a client's connection; writes (tungstenite's replies) become
 /// already-framed messages for the writer thread.
 struct Duplex {
-    input: TcpStream,
+    input: Arc<TcpStream>,
     replies: SyncSender<Outgoing>,
+    meter: Option<Meter>,
 }
+
+/// What a message being received is charged so far.
+struct Meter {
+    budget: Arc<Budget>,
+    unmetered: usize,
+    charges: Vec<Charge>,
+}
+
+impl Meter {
+    /// Charges `n` more bytes; false if the budget is full.
+    fn add(&mut self, n: usize) -> bool {
+        self.unmetered += n;
+        while self.unmetered >= 2 * METER_STEP {
+            match self.budget.charge(METER_STEP) {
+                Some(c) => self.charges.push(c),
+                None => return false,
+            }
+            self.unmetered -= METER_STEP;
+        }
+        true
+    }
+
+    /// A message was handled: what it was charged is given back.
+    fn reset(&mut self) {
+        self.charges.clear();
+        self.unmetered = 0;
+    }
+}
+
+/// The error a full budget ends a read with.
+#[derive(Debug)]
+struct BudgetFull;
+
+impl std::fmt::Display for BudgetFull {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("the server's memory budget is full")
+    }
+}
+
+impl std::error::Error for BudgetFull {}
 
 impl Read for Duplex {
     fn read(&mut self, buf: &mut [u8]) -> io::Result<usize> {
-        self.input.read(buf)
+        let n = (&*self.input).read(buf)?;
+        if let Some(meter) = &mut self.meter {
+            if !meter.add(n) {
+                return Err(io::Error::other(BudgetFull));
+            }
+        }
+        Ok(n)
     }
 }
 
@@ -61,10 +114,13 @@ impl Write for Duplex {
 /// request) and hands each to `handle` until the client closes, the connection fails,
 /// or `handle` returns false. A message over [`protocol::MAX_MESSAGE_BYTES`] or text
 /// that is not UTF-8 cannot be skipped in step: it is reported, and the connection ends.
-pub(super) fn read(
-    stream: TcpStream,
+/// With a `budget`, what a message being received holds is charged to it as it arrives;
+/// a message that does not fit is reported, and the connection ends.
+pub(crate) fn read(
+    stream: Arc<TcpStream>,
     leftover: Vec<u8>,
     replies: SyncSender<Outgoing>,
+    budget: Option<Arc<Budget>>,
     mut handle: impl FnMut(Received) -> bool,
 ) {
     let config = WebSocketConfig::default()
@@ -73,6 +129,11 @@ pub(super) fn read(
     let duplex = Duplex {
         input: stream,
         replies,
+        meter: budget.map(|budget| Meter {
+            budget,
+            unmetered: 0,
+            charges: Vec::new(),
+        }),
     };
     let mut ws = WebSocket::from_partially_read(duplex, leftover, Role::Server, Some(config));
     loop {
@@ -98,8 +159,17 @@ pub(super) fn read(
                 )));
                 false
             }
+            Err(Error::Io(e)) if e.get_ref().is_some_and(|e| e.is::<BudgetFull>()) => {
+                handle(Received::Refused(format!(
+                    "{BudgetFull}: message refused; connection closed"
+                )));
+                false
+            }
             Err(_) => false,
         };
+        if let Some(meter) = &mut ws.get_mut().meter {
+            meter.reset();
+        }
         if !more {
             return;
         }
@@ -107,13 +177,13 @@ pub(super) fn read(
 }
 
 /// Writes the length-prefixed protocol `message` as one binary WebSocket message.
-pub(super) fn write_message(out: &mut impl Write, message: &[u8]) -> io::Result<()> {
+pub(crate) fn write_message(out: &mut impl Write, message: &[u8]) -> io::Result<()> {
     let payload = &message[PREFIX.min(message.len())..];
     write_frame(out, OpCode::Data(Data::Binary), payload)
 }
 
 /// Writes a close frame: the server is going away.
-pub(super) fn write_close(out: &mut impl Write) -> io::Result<()> {
+pub(crate) fn write_close(out: &mut impl Write) -> io::Result<()> {
     let code: u16 = CloseCode::Away.into();
     write_frame(out, OpCode::Control(Control::Close), &code.to_be_bytes())
 }
