@@ -45,6 +45,8 @@ pub(crate) struct Job {
     pub seen_until: f64,
     /// Where the window ends (infinite: the clip reaches the end of the schedule).
     pub until: f64,
+    /// The character's count of schedule changes this job covers.
+    pub changes: u64,
 }
 
 /// A built clip (its time 0 is the job's epoch), or `None` if planning gave
@@ -57,6 +59,8 @@ pub(crate) struct Built {
     pub warnings: Vec<Feedback>,
     /// The job's window end.
     pub until: f64,
+    /// The job's count of schedule changes.
+    pub changes: u64,
 }
 
 /// The window of `behaviours` (global times, interrupted ones left out) for a clip
@@ -104,6 +108,7 @@ pub(crate) fn window<'a>(
 /// Serves jobs until the job channel closes; results go to `done` (a closed `done`
 /// ends the loop too).
 pub(crate) fn run(assets: Assets, jobs: Receiver<Job>, done: SyncSender<Event>) {
+    super::stage::raise_priority(super::stage::PLANNING_NICE);
     let planner = Planner::new(&assets).ok();
     let skeleton = Arc::clone(&assets.skeleton);
     for job in jobs {
@@ -139,6 +144,7 @@ pub(crate) fn run(assets: Assets, jobs: Receiver<Job>, done: SyncSender<Event>) 
             clip: motion.map(|m| m.clip),
             warnings,
             until: job.until,
+            changes: job.changes,
         };
         if done.send(Event::Built(built)).is_err() {
             return;

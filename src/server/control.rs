@@ -47,6 +47,12 @@ const MAX_HELD: usize = 4096;
 const KEEP_FINISHED: usize = 16;
 /// How often idle clients and characters are looked for.
 const HOUSEKEEPING: Duration = Duration::from_millis(250);
+/// The fewest frames between a change's arrival and its effect (see [`Control::lead`]).
+const MIN_LEAD_FRAMES: u64 = 2;
+/// The most simulated seconds between a change's arrival and its effect.
+const MAX_LEAD: f64 = 2.0;
+/// Wall seconds a clip is expected to take to plan before any has been timed.
+const FIRST_BUILD: f64 = 0.02;
 
 /// What reaches the control thread: from connections, and from the clip builder.
 pub(crate) enum Event {
@@ -119,12 +125,19 @@ struct Character {
     name: String,
     agent: AgentId,
     realizer: Realizer<AssetTiming>,
-    /// The clip playing and the global time of its start.
+    /// The newest clip sent to the frame thread and the global time it starts at (it
+    /// may lie ahead: the clip then waits there).
     playing: (Arc<Clip>, f64),
     /// The schedule changed since the clip was built.
     dirty: bool,
-    /// A clip is being built.
-    building: bool,
+    /// A clip is being built, since then.
+    building: Option<Instant>,
+    /// Changes to the schedule so far, and the last one the frames show, from frame
+    /// `shown_from` on: progress is reported only while they agree, so feedback never
+    /// runs ahead of the motion it reports, however late a clip is planned.
+    changes: u64,
+    shown: u64,
+    shown_from: u64,
     /// Where the planned window ends (infinite: it reaches the end of the schedule).
     until: f64,
     /// Where the last job's window ended, and blocks submitted since that job.
@@ -143,6 +156,17 @@ struct Character {
 impl Character {
     fn unended(&self) -> usize {
         self.blocks.iter().filter(|b| !b.ended).count()
+    }
+
+    /// The schedule changed: a clip must be planned, and progress waits for it.
+    fn changed(&mut self) {
+        self.dirty = true;
+        self.changes += 1;
+    }
+
+    /// Whether the frames sent by `frame` show every change to the schedule.
+    fn shows_schedule(&self, frame: u64) -> bool {
+        self.shown == self.changes && frame >= self.shown_from
     }
 }
 
@@ -189,6 +213,8 @@ pub(crate) struct Control {
     held: VecDeque<Event>,
     /// The frame whose time progress was last reported up to.
     reported: Option<u64>,
+    /// The clip builder's recent wall time per clip, seconds (the longest lately).
+    build_wall: f64,
     progress: Vec<Feedback>,
     gone: Vec<ClientId>,
 }
@@ -217,6 +243,7 @@ impl Control {
             pending: VecDeque::new(),
             held: VecDeque::new(),
             reported: None,
+            build_wall: FIRST_BUILD,
             progress: Vec::with_capacity(256),
             gone: Vec::new(),
         }
@@ -231,9 +258,26 @@ impl Control {
         self.links.clock.frame() as f64 * self.dt()
     }
 
+    /// Frames between a change's arrival (a block, an interrupt) and its effect: twice
+    /// the clip builder's recent time to plan, in simulated time, so that the clip
+    /// showing it is installed before it is due and the body neither waits nor skips;
+    /// at least [`MIN_LEAD_FRAMES`], at most [`MAX_LEAD`].
+    fn lead(&self) -> u64 {
+        let dt = self.dt();
+        let planned = 2.0 * self.build_wall * self.cfg.time_scale;
+        let max = (MAX_LEAD / dt).ceil() as u64;
+        ((planned.min(MAX_LEAD) / dt).ceil() as u64).clamp(MIN_LEAD_FRAMES, max)
+    }
+
+    /// Global time at which a change arriving now takes effect.
+    fn effective(&self) -> f64 {
+        (self.links.clock.frame() + self.lead()) as f64 * self.dt()
+    }
+
     /// Handles events until `stop`, then ends every running block and closes every
     /// client.
     pub(crate) fn run(mut self, stop: &AtomicBool) {
+        super::stage::raise_priority(super::stage::PLANNING_NICE);
         let wall_dt = Duration::from_secs_f64(self.dt() / self.cfg.time_scale)
             .clamp(Duration::from_millis(1), Duration::from_millis(100));
         let mut housekeeping = Instant::now();
@@ -362,6 +406,7 @@ impl Control {
                 bytes,
                 charge,
             } => {
+                let now = self.effective();
                 self.touch(client);
                 for w in &doc.warnings {
                     self.feedback_to(client, w);
@@ -427,8 +472,9 @@ impl Control {
             }
             Request::Interrupt { block, character } => {
                 let name = character.as_deref().unwrap_or(DEFAULT_CHARACTER);
+                let at = self.effective();
                 let stopped = match self.by_name.get(name) {
-                    Some(&agent) => self.interrupt(agent, &block, now),
+                    Some(&agent) => self.interrupt(agent, &block, at),
                     None => false,
                 };
                 if !stopped {
@@ -448,15 +494,19 @@ impl Control {
         }
     }
 
-    /// Stops block `id` of the character on `agent`; false if no such block plays.
+    /// Stops block `id` of the character on `agent` at `now`; false if no such block
+    /// plays (one that plays but ends before `now` ends by itself).
     fn interrupt(&mut self, agent: AgentId, id: &str, now: f64) -> bool {
+        let playing = self.now();
         let Some(ch) = self.characters[agent].as_mut() else {
             return false;
         };
         let Some(stopped) = ch.realizer.interrupt(id, now) else {
-            return false;
+            return ch.realizer.blocks().any(|b| {
+                b.id == id && b.status == BlockStatus::Ok && b.start <= playing && b.end > playing
+            });
         };
-        ch.dirty = true;
+        ch.changed();
         let unstarted = mark_unstarted(ch, &stopped.block, now);
         self.ended(unstarted);
         true
@@ -539,7 +589,7 @@ impl Control {
         self.assets.apply_baseline(&mut block);
         let ch = self.characters[agent].as_mut().expect("a live character");
         let submitted = ch.realizer.submit(&block, now);
-        ch.dirty = true;
+        ch.changed();
         let mut unstarted = Vec::new();
         for stopped in &submitted.interrupted {
             unstarted.extend(mark_unstarted(ch, &stopped.block, now));
@@ -652,7 +702,10 @@ impl Control {
             realizer: Realizer::new(self.timing.clone(), self.assets.schedule.clone()),
             playing: (Arc::clone(&self.rest), now),
             dirty: false,
-            building: false,
+            building: None,
+            changes: 0,
+            shown: 0,
+            shown_from: 0,
             until: f64::INFINITY,
             seen_until: f64::NEG_INFINITY,
             fresh: Vec::new(),
@@ -667,6 +720,7 @@ impl Control {
     }
 
     fn install(&mut self, built: Built) {
+        let (dt, frame) = (self.dt(), self.links.clock.frame());
         let Some(ch) = self
             .characters
             .get_mut(built.agent)
@@ -675,7 +729,14 @@ impl Control {
             return;
         };
         let name = ch.name.clone();
-        ch.building = false;
+        if let Some(since) = ch.building.take() {
+            let took = since.elapsed().as_secs_f64();
+            self.build_wall = took.max(0.9 * self.build_wall + 0.1 * took);
+        }
+        // The frame thread installs the clip in its next frame but one at the latest,
+        // or at the clip's start if that is later.
+        ch.shown = ch.shown.max(built.changes);
+        ch.shown_from = ((built.epoch / dt).round() as u64).max(frame + 2);
         if let Some(clip) = built.clip {
             ch.playing = (Arc::clone(&clip), built.epoch);
             ch.until = built.until;
@@ -694,26 +755,31 @@ impl Control {
 
     /// Sends a planning job for each character whose schedule changed, or whose planned
     /// window ends soon, with none in flight.
+    /// Each clip starts [`Control::lead`] frames ahead (and waits there in the frame
+    /// thread), planned from the pose the playing clip will have then; one that is
+    /// still waiting is not replanned until it plays.
     fn dispatch_builds(&mut self, now: f64) {
+        let epoch = self.effective();
         for ch in self.characters.iter_mut().flatten() {
             let due = ch.dirty || ch.until - clip_builder::LEAD <= now;
-            if !due || ch.building {
+            if !due || ch.building.is_some() || ch.playing.1 > now {
                 continue;
             }
-            let (behaviours, until) = clip_builder::window(ch.realizer.behaviours(), now);
+            let (behaviours, until) = clip_builder::window(ch.realizer.behaviours(), epoch);
             let job = Job {
                 agent: ch.agent,
-                epoch: now,
+                epoch,
                 behaviours,
                 playing: (Arc::clone(&ch.playing.0), ch.playing.1),
                 fresh: std::mem::take(&mut ch.fresh),
                 seen_until: ch.seen_until,
                 until,
+                changes: ch.changes,
             };
             match self.links.jobs.try_send(job) {
                 Ok(()) => {
-                    (ch.dirty, ch.building) = (false, true);
-                    ch.seen_until = ch.seen_until.max(until.min(now + clip_builder::WINDOW));
+                    (ch.dirty, ch.building) = (false, Some(Instant::now()));
+                    ch.seen_until = ch.seen_until.max(until.min(epoch + clip_builder::WINDOW));
                 }
                 Err(TrySendError::Full(job)) => ch.fresh = job.fresh,
                 Err(TrySendError::Disconnected(_)) => return,
@@ -732,9 +798,13 @@ impl Control {
     /// ended are counted off their clients, and old finished ones forgotten.
     fn progress_of(&mut self, agent: AgentId, now: f64) {
         let prev = now - self.dt();
+        let frame = self.links.clock.frame();
         let Some(ch) = self.characters[agent].as_mut() else {
             return;
         };
+        if !ch.shows_schedule(frame) {
+            return;
+        }
         self.progress.clear();
         ch.realizer.advance(prev, now, &mut self.progress);
         if self.progress.is_empty() {
@@ -784,7 +854,7 @@ impl Control {
             let Some(ch) = self.characters[agent].as_mut() else {
                 continue;
             };
-            let busy = !ch.audience.is_empty() || ch.unended() > 0 || ch.building;
+            let busy = !ch.audience.is_empty() || ch.unended() > 0 || ch.building.is_some();
             match ch.idle_since {
                 _ if busy => ch.idle_since = None,
                 None => ch.idle_since = Some(at),
@@ -837,6 +907,8 @@ impl Control {
             let Some(ch) = self.characters[agent].as_mut() else {
                 continue;
             };
+            // No more frames: progress need not wait for them.
+            (ch.shown, ch.shown_from) = (ch.changes, 0);
             let live: Vec<(Id, f64)> = ch
                 .realizer
                 .blocks()

@@ -32,7 +32,8 @@ pub(crate) enum StageCommand {
     /// Agent `agent` plays `clip` from its start: a new agent (the next id) or one whose
     /// character was released.
     Agent { agent: AgentId, clip: Arc<Clip> },
-    /// `agent` plays `clip`, whose time 0 is global time `epoch`, from now on.
+    /// `agent` plays `clip`, whose time 0 is global time `epoch`, from then on (at once,
+    /// from where it has got to, if that has passed).
     Install {
         agent: AgentId,
         clip: Arc<Clip>,
@@ -143,16 +144,24 @@ fn thread_cpu() -> Option<Duration> {
     }
 }
 
-/// Raises this thread's scheduling priority (nice −10) where the process may (root,
-/// CAP_SYS_NICE, or an RLIMIT_NICE that allows it), so that on a loaded machine a frame
-/// waits less for a core when it is due; elsewhere the priority stays as it was.
-fn raise_priority() {
+/// The frame thread's nice value (see [`raise_priority`]).
+const FRAME_NICE: i32 = -10;
+/// The control thread's and the clip builder's: a change is planned and reported in
+/// time on a loaded machine, yet a frame that is due comes first.
+pub(crate) const PLANNING_NICE: i32 = -5;
+
+/// Raises this thread's scheduling priority to `nice` where the process may (root,
+/// CAP_SYS_NICE, or an RLIMIT_NICE that allows it), so that on a loaded machine the
+/// server's threads wait less for a core; elsewhere the priority stays as it was.
+pub(crate) fn raise_priority(nice: i32) {
     #[cfg(target_os = "linux")]
     // SAFETY: gettid and setpriority touch no memory; a refusal leaves the priority.
     unsafe {
         let tid = libc::syscall(libc::SYS_gettid) as libc::id_t;
-        libc::setpriority(libc::PRIO_PROCESS, tid, -10);
+        libc::setpriority(libc::PRIO_PROCESS, tid, nice);
     }
+    #[cfg(not(target_os = "linux"))]
+    let _ = nice;
 }
 
 fn micros(d: Duration) -> u32 {
@@ -163,6 +172,8 @@ fn micros(d: Duration) -> u32 {
 struct Agent {
     /// Global time of its clip's start.
     epoch: f64,
+    /// A clip that takes over at its start (global time), once that comes.
+    waiting: Option<(Arc<Clip>, f64)>,
     subscribers: Vec<(ClientId, FrameFormat)>,
 }
 
@@ -219,7 +230,7 @@ impl Stage {
 
     /// Runs frames at the configured rate until `stop` is set.
     pub(crate) fn run(mut self, stop: &AtomicBool) {
-        raise_priority();
+        raise_priority(FRAME_NICE);
         let wall_dt = Duration::from_secs_f64(self.dt() / self.time_scale);
         let paced = self.time_scale.is_finite();
         let mut origin = Instant::now();
@@ -256,6 +267,7 @@ impl Stage {
                 Err(_) => break,
             }
         }
+        self.install_due(now);
         self.send_frames(now);
         for client in self.gone.drain(..) {
             self.sinks.remove(&client);
@@ -275,19 +287,19 @@ impl Stage {
                     self.engine.add_agent(clip);
                     self.agents.push(Agent {
                         epoch: now,
+                        waiting: None,
                         subscribers: Vec::new(),
                     });
                 } else if agent < self.agents.len() {
                     self.engine.set_clip(agent, clip);
                     self.engine.seek(agent, 0.0);
                     self.agents[agent].epoch = now;
+                    self.agents[agent].waiting = None;
                 }
             }
             StageCommand::Install { agent, clip, epoch } => {
                 if let Some(a) = self.agents.get_mut(agent) {
-                    a.epoch = epoch;
-                    self.engine.set_clip(agent, clip);
-                    self.engine.seek(agent, (now - epoch) as f32);
+                    a.waiting = Some((clip, epoch));
                 }
             }
             StageCommand::Frames { client, frames } => {
@@ -311,6 +323,20 @@ impl Stage {
                 }
             }
             StageCommand::Forget { client } => self.gone.push(client),
+        }
+    }
+
+    /// Installs each waiting clip whose start has come; one that arrived late plays from
+    /// where it has got to.
+    fn install_due(&mut self, now: f64) {
+        let half_frame = 0.5 * self.dt();
+        for (agent, a) in self.agents.iter_mut().enumerate() {
+            let due = a.waiting.as_ref().is_some_and(|w| w.1 <= now + half_frame);
+            if let Some((clip, epoch)) = a.waiting.take_if(|_| due) {
+                a.epoch = epoch;
+                self.engine.set_clip(agent, clip);
+                self.engine.seek(agent, ((now - epoch) as f32).max(0.0));
+            }
         }
     }
 
