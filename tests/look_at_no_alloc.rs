@@ -10,7 +10,7 @@ use gestus::body::{Pose, Skeleton};
 use gestus::pose::LookAt;
 use gestus::realize::Assets;
 use gestus::server::protocol;
-use gestus::server::{Server, ServerConfig};
+use gestus::server::{Limits, Server, ServerConfig};
 use gestus::targeting::{BodyPart, Influence, Tracking};
 use glam::{Quat, Vec3};
 
@@ -71,7 +71,10 @@ fn recv(stream: &mut TcpStream, buf: &mut Vec<u8>) -> u8 {
 fn frames_that_follow_a_moved_target_allocate_nothing() {
     let cfg = ServerConfig {
         time_scale: 20.0,
-        frame_queue: 8,
+        limits: Limits {
+            frame_queue: 8,
+            ..Limits::default()
+        },
         threads: 1,
         ..ServerConfig::default()
     };

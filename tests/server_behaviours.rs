@@ -10,7 +10,7 @@ use serde_json::json;
 use gestus::body::{Pose, Skeleton};
 use gestus::realize::Assets;
 use gestus::scene::{Placement, Scene};
-use gestus::server::{Server, ServerConfig};
+use gestus::server::{Limits, Server, ServerConfig};
 
 #[path = "support/server_client.rs"]
 mod server_client;
@@ -23,7 +23,10 @@ fn server(scene: Scene) -> Server {
     assets.set_scene(scene);
     let cfg = ServerConfig {
         time_scale: 20.0,
-        frame_queue: 4096,
+        limits: Limits {
+            frame_queue: 4096,
+            ..Limits::default()
+        },
         ..ServerConfig::default()
     };
     Server::start("127.0.0.1:0", cfg, assets).expect("server starts")

@@ -8,14 +8,19 @@
 //! stay small in f32 however long the server runs). When nothing remains to play the
 //! body retracts to rest.
 
+use std::collections::HashMap;
 use std::sync::mpsc::{Receiver, SyncSender};
 use std::sync::Arc;
 
 use super::control::Event;
-use crate::bml::{Feedback, Id, ScheduledBehaviour, WarningType};
+use crate::bml::{BehaviourKind, Feedback, Id, ScheduledBehaviour};
+use crate::body::{Pose, Skeleton};
 use crate::engine::reference::ScalarAgent;
 use crate::engine::{AgentId, Clip};
-use crate::realize::{Assets, Planner};
+use crate::pose::LookAt;
+use crate::realize::{plan_feedback, Agent, Assets, Planner};
+use crate::scene::Scene;
+use crate::targeting::{RestPosture, Tracking};
 
 /// Seconds of schedule one clip covers: behaviours that start later are planned by a
 /// later job, and a behaviour's sync points past the window's end are planned at it.
@@ -47,6 +52,61 @@ pub(crate) struct Job {
     pub until: f64,
     /// The character's count of schedule changes this job covers.
     pub changes: u64,
+    /// Shift behaviours that ended since the last job: folded into the character's rest
+    /// posture, which the builder keeps (the body keeps its state between blocks).
+    pub settled: Vec<ScheduledBehaviour>,
+    /// Where the playing clip looks at named targets (its clip times).
+    pub tracking: Vec<Tracking>,
+    /// The character's name (its placement and own head in the scene).
+    pub character: Id,
+    /// The scene as it is now (targets resolve there).
+    pub scene: Arc<Scene>,
+}
+
+impl Job {
+    /// The planner's view of the job's character, with rest posture `rest`, in `pose`.
+    fn agent_with<'a>(&'a self, rest: &'a RestPosture, pose: &'a Pose) -> Agent<'a> {
+        Agent {
+            character: Some(&self.character),
+            scene: &self.scene,
+            rest,
+            pose: Some(pose),
+        }
+    }
+
+    /// The pose the body is seen in at the epoch: the playing clip's, turned toward
+    /// where its targets are.
+    fn pose_at_epoch(&self, skel: &Skeleton, look: Option<&mut LookAt>) -> Pose {
+        let (clip, since) = &self.playing;
+        let mut agent = ScalarAgent::new(skel, Arc::clone(clip));
+        let t = (self.epoch - since) as f32;
+        agent.step(skel, t);
+        let mut pose = Pose::rest(skel);
+        pose.local.copy_from_slice(&agent.local);
+        pose.root = agent.root;
+        let Some(look) = look else { return pose };
+        let placement = self.scene.placement(Some(&self.character));
+        for track in &self.tracking {
+            let w = track.weight(t);
+            let point = self.scene.objects.get(track.name.as_str());
+            let point = point.or_else(|| self.scene.heads.get(track.name.as_str()));
+            if let (true, Some(&p)) = (w > 0.0, point) {
+                let target = placement.to_local(p);
+                look.apply(skel, &mut pose.local, pose.root, track, target, w);
+            }
+        }
+        pose
+    }
+}
+
+/// Whether a behaviour changes the rest posture (its effect outlasts it).
+pub(crate) fn is_shift(kind: &BehaviourKind) -> bool {
+    matches!(
+        kind,
+        BehaviourKind::PostureShift(_)
+            | BehaviourKind::GazeShift(_)
+            | BehaviourKind::HeadDirectionShift { .. }
+    )
 }
 
 /// A built clip (its time 0 is the job's epoch), or `None` if planning gave
@@ -61,6 +121,8 @@ pub(crate) struct Built {
     pub until: f64,
     /// The job's count of schedule changes.
     pub changes: u64,
+    /// Where the clip looks at named targets (clip times).
+    pub tracking: Vec<Tracking>,
 }
 
 /// The window of `behaviours` (global times, interrupted ones left out) for a clip
@@ -111,6 +173,9 @@ pub(crate) fn run(assets: Assets, jobs: Receiver<Job>, done: SyncSender<Event>) 
     super::stage::raise_priority(super::stage::PLANNING_NICE);
     let planner = Planner::new(&assets).ok();
     let skeleton = Arc::clone(&assets.skeleton);
+    let mut look = LookAt::new(&skeleton);
+    // Each agent's rest posture, with the character it was kept for.
+    let mut rests: HashMap<AgentId, (Id, RestPosture)> = HashMap::new();
     for job in jobs {
         let fresh = |id: &str| {
             let (block, behaviour) = id.split_once(':').unwrap_or((id, ""));
@@ -121,26 +186,35 @@ pub(crate) fn run(assets: Assets, jobs: Receiver<Job>, done: SyncSender<Event>) 
                         && b.start() >= job.seen_until
                 })
         };
-        let (clip, since) = &job.playing;
-        let mut agent = ScalarAgent::new(&skeleton, Arc::clone(clip));
-        agent.step(&skeleton, (job.epoch - since) as f32);
-        let mut current = crate::body::Pose::rest(&skeleton);
-        current.local.copy_from_slice(&agent.local);
-        current.root = agent.root;
+        let current = job.pose_at_epoch(&skeleton, look.as_mut());
+        let kept = rests.entry(job.agent).or_default();
+        if kept.0 != job.character {
+            *kept = (job.character.clone(), RestPosture::default());
+        }
+        let rest = &mut kept.1;
+        if let (Some(p), false) = (&planner, job.settled.is_empty()) {
+            let settled = shifted(&job.settled, job.epoch);
+            *rest = p.settle(&settled, &assets, &job.agent_with(rest, &current));
+        }
+        let agent = job.agent_with(rest, &current);
         let behaviours = shifted(&job.behaviours, job.epoch);
         // Non-finite planner output is not played: the agent keeps its clip.
         let motion = planner
             .as_ref()
-            .and_then(|p| p.motion(&behaviours, &assets, Some(&current)).ok());
-        let warnings = motion
+            .and_then(|p| p.motion(&behaviours, &assets, &agent).ok());
+        let warnings: Vec<Feedback> = motion
             .iter()
             .flat_map(|m| &m.plan_warnings)
             .filter(|w| fresh(&w.id))
-            .map(|w| Feedback::warning(WarningType::CannotCreateBehavior, &w.id, &w.text, w.pos))
+            .map(plan_feedback)
             .collect();
         let built = Built {
             agent: job.agent,
             epoch: job.epoch,
+            tracking: motion
+                .as_ref()
+                .map(|m| m.tracking.clone())
+                .unwrap_or_default(),
             clip: motion.map(|m| m.clip),
             warnings,
             until: job.until,

@@ -23,7 +23,8 @@ use super::clip_builder::{self, Built, Job};
 use super::connection::{ClientId, Frames, Outbox};
 use super::limits::{self, Budget, Charge, Limits};
 use super::protocol::{self, FeedbackFormat, Request};
-use super::stage::{Clock, FrameTimes, StageCommand};
+use super::stage::{Clock, FrameTimes, Heads, StageCommand};
+use super::targets::LiveScene;
 use super::ServerConfig;
 use crate::bml::{
     self, BehaviourKind, BlockStatus, Feedback, FeedbackKind, Id, Realizer, SourcePos, WarningType,
@@ -150,6 +151,12 @@ struct Character {
     subscribers: Vec<ClientId>,
     /// Since when it has had no client, subscription or block.
     idle_since: Option<Instant>,
+    /// Its head's slot in the scene.
+    head: usize,
+    /// Where the newest clip looks at named targets.
+    tracking: Vec<crate::targeting::Tracking>,
+    /// Shift behaviours ending up to this time were handed to the clip builder.
+    settled_until: f64,
     _charge: Charge,
 }
 
@@ -188,6 +195,7 @@ pub(crate) struct Links {
     pub jobs: SyncSender<Job>,
     pub clock: Arc<Clock>,
     pub times: Arc<FrameTimes>,
+    pub heads: Arc<Heads>,
     pub budget: Arc<Budget>,
     pub admission: Arc<Admission>,
     pub token: bool,
@@ -215,12 +223,15 @@ pub(crate) struct Control {
     reported: Option<u64>,
     /// The clip builder's recent wall time per clip, seconds (the longest lately).
     build_wall: f64,
+    /// Named targets: objects, and each character's head.
+    scene: LiveScene,
     progress: Vec<Feedback>,
     gone: Vec<ClientId>,
 }
 
 impl Control {
     pub(crate) fn new(cfg: ServerConfig, assets: Assets, links: Links) -> Control {
+        let scene = assets.scene.clone();
         let rest = Pose::rest(&assets.skeleton);
         let rest = Clip::new(rest.local.len(), &[(0.0, &rest, Ease::Linear)])
             .expect("the rest pose is a valid clip");
@@ -244,6 +255,7 @@ impl Control {
             held: VecDeque::new(),
             reported: None,
             build_wall: FIRST_BUILD,
+            scene: LiveScene::new(&scene),
             progress: Vec::with_capacity(256),
             gone: Vec::new(),
         }
@@ -482,6 +494,16 @@ impl Control {
                     self.warn(client, WarningType::NoSuchTarget, &block, &text);
                 }
             }
+            Request::Target { name, position } => match self.scene.set_object(&name, position) {
+                Ok(slot) => {
+                    let point = self.scene.point(slot);
+                    let _ = self.links.stage.send(StageCommand::Point { slot, point });
+                }
+                Err(text) => {
+                    let id: String = name.chars().take(32).collect();
+                    self.warn(client, WarningType::ParsingFailure, &id, &text);
+                }
+            },
             Request::Ping { token } => {
                 let frame = self.links.clock.frame();
                 let pong = json!({"kind": "pong", "token": token, "time": now, "frame": frame});
@@ -691,9 +713,12 @@ impl Control {
             self.characters.push(None);
         }
         let now = self.now();
+        let head = self.scene.head(name);
         let command = StageCommand::Agent {
             agent,
             clip: Arc::clone(&self.rest),
+            placement: self.scene.placement(name),
+            head,
         };
         let _ = self.links.stage.send(command);
         self.characters[agent] = Some(Character {
@@ -713,6 +738,9 @@ impl Control {
             audience: Vec::new(),
             subscribers: Vec::new(),
             idle_since: None,
+            head,
+            tracking: Vec::new(),
+            settled_until: now,
             _charge: charge,
         });
         self.by_name.insert(name.to_owned(), agent);
@@ -740,10 +768,18 @@ impl Control {
         if let Some(clip) = built.clip {
             ch.playing = (Arc::clone(&clip), built.epoch);
             ch.until = built.until;
+            let scene = &self.scene;
+            let tracks = built
+                .tracking
+                .iter()
+                .filter_map(|t| Some((t.clone(), scene.slot(&t.name)?)))
+                .collect();
+            ch.tracking = built.tracking;
             let command = StageCommand::Install {
                 agent: built.agent,
                 clip,
                 epoch: built.epoch,
+                tracks,
             };
             let _ = self.links.stage.send(command);
         }
@@ -760,12 +796,32 @@ impl Control {
     /// still waiting is not replanned until it plays.
     fn dispatch_builds(&mut self, now: f64) {
         let epoch = self.effective();
+        let due = |ch: &Character| {
+            let wanted = ch.dirty || ch.until - clip_builder::LEAD <= now;
+            wanted && ch.building.is_none() && ch.playing.1 <= now
+        };
+        if !self.characters.iter().flatten().any(due) {
+            return;
+        }
+        for (agent, c) in self.characters.iter().enumerate() {
+            if let (Some(c), Some(p)) = (c, self.links.heads.get(agent)) {
+                self.scene.set(c.head, p);
+            }
+        }
+        let scene = self.scene.snapshot();
         for ch in self.characters.iter_mut().flatten() {
-            let due = ch.dirty || ch.until - clip_builder::LEAD <= now;
-            if !due || ch.building.is_some() || ch.playing.1 > now {
+            if !due(ch) {
                 continue;
             }
             let (behaviours, until) = clip_builder::window(ch.realizer.behaviours(), epoch);
+            let settled = ch
+                .realizer
+                .behaviours()
+                .filter(|b| b.interrupted_at.is_none() && clip_builder::is_shift(&b.kind))
+                .filter(|b| b.end() > ch.settled_until && b.end() <= epoch)
+                .cloned()
+                .collect();
+
             let job = Job {
                 agent: ch.agent,
                 epoch,
@@ -775,6 +831,10 @@ impl Control {
                 seen_until: ch.seen_until,
                 until,
                 changes: ch.changes,
+                settled,
+                tracking: ch.tracking.clone(),
+                character: ch.name.as_str().into(),
+                scene: Arc::clone(&scene),
             };
             match self.links.jobs.try_send(job) {
                 Ok(()) => {

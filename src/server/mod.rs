@@ -24,6 +24,7 @@ pub mod http;
 mod limits;
 pub mod protocol;
 mod stage;
+mod targets;
 mod websocket;
 
 use std::io;
@@ -41,6 +42,7 @@ pub use control::{DEFAULT_CHARACTER, MAX_CHARACTER_NAME};
 pub use crowd_stream::{CrowdStream, CROWD_JOINTS};
 pub use http::Three;
 pub use limits::Limits;
+pub use targets::{MAX_TARGETS, MAX_TARGET_NAME};
 
 use crate::realize::Assets;
 use admission::Admission;
@@ -211,6 +213,7 @@ impl Server {
         let (jobs_tx, jobs) = mpsc::sync_channel(JOB_QUEUE);
         let clock = Arc::new(stage::Clock::default());
         let times = Arc::new(stage::FrameTimes::default());
+        let heads = Arc::new(stage::Heads::new(limits.max_characters));
 
         let stage = stage::Stage::new(
             cfg.fps,
@@ -219,6 +222,7 @@ impl Server {
             stage_rx,
             Arc::clone(&clock),
             Arc::clone(&times),
+            Arc::clone(&heads),
         );
         let engine_stop = Arc::clone(&stop);
         // The loop runs on a pool worker so that each frame's parallel passes use that
@@ -236,6 +240,7 @@ impl Server {
             jobs: jobs_tx,
             clock,
             times,
+            heads,
             budget: Arc::clone(&budget),
             admission: Arc::clone(&admission),
             token: cfg.token.is_some(),

@@ -18,9 +18,12 @@ use glam::{Quat, Vec3};
 
 use super::connection::{ClientId, Frames};
 use super::protocol::{self, FrameFormat, FrameHeader, STATS_FRAMES};
-use crate::body::Skeleton;
+use crate::body::{JointId, Skeleton};
 use crate::engine::{AgentId, Clip, Engine};
 use crate::export::bap;
+use crate::pose::LookAt;
+use crate::scene::Placement;
+use crate::targeting::Tracking;
 
 /// When the loop falls further behind the wall clock than this, it stops catching up.
 const MAX_LAG: Duration = Duration::from_millis(500);
@@ -30,15 +33,24 @@ const MAX_COMMANDS_PER_FRAME: usize = 1024;
 /// What the control thread asks of the frame thread.
 pub(crate) enum StageCommand {
     /// Agent `agent` plays `clip` from its start: a new agent (the next id) or one whose
-    /// character was released.
-    Agent { agent: AgentId, clip: Arc<Clip> },
+    /// character was released; it stands at `placement`, its head in scene slot `head`.
+    Agent {
+        agent: AgentId,
+        clip: Arc<Clip>,
+        placement: Placement,
+        head: usize,
+    },
     /// `agent` plays `clip`, whose time 0 is global time `epoch`, from then on (at once,
     /// from where it has got to, if that has passed).
+    /// `tracks`: where the clip looks at named targets, with the targets' scene slots.
     Install {
         agent: AgentId,
         clip: Arc<Clip>,
         epoch: f64,
+        tracks: Tracks,
     },
+    /// Scene slot `slot` (an object) is at `point` (world) from now on.
+    Point { slot: usize, point: Vec3 },
     /// A client's frame pool.
     Frames { client: ClientId, frames: Frames },
     /// `client` receives `agent`'s frames in `format` from the next frame on (none: no
@@ -168,13 +180,50 @@ fn micros(d: Duration) -> u32 {
     u32::try_from(d.as_micros()).unwrap_or(u32::MAX)
 }
 
+/// Where a clip looks at named targets, with the targets' scene slots.
+type Tracks = Vec<(Tracking, usize)>;
+
 /// What the frame thread keeps per agent.
 struct Agent {
     /// Global time of its clip's start.
     epoch: f64,
-    /// A clip that takes over at its start (global time), once that comes.
-    waiting: Option<(Arc<Clip>, f64)>,
+    /// A clip that takes over at its start (global time), once that comes, with its
+    /// tracks.
+    waiting: Option<(Arc<Clip>, f64, Tracks)>,
     subscribers: Vec<(ClientId, FrameFormat)>,
+    /// Where it stands in the scene, and its head's slot.
+    placement: Placement,
+    head: usize,
+    /// Where its clip looks at named targets.
+    tracks: Tracks,
+}
+
+/// Each agent's head in the world, written by the frame thread every frame and read by
+/// the control thread for planning jobs (f32 bits: no lock).
+pub(crate) struct Heads(Vec<[AtomicU32; 3]>);
+
+impl Heads {
+    /// Room for agents `0..agents`.
+    pub(crate) fn new(agents: usize) -> Heads {
+        Heads((0..agents).map(|_| Default::default()).collect())
+    }
+
+    fn set(&self, agent: AgentId, p: Vec3) {
+        if let Some(h) = self.0.get(agent) {
+            for (a, v) in h.iter().zip(p.to_array()) {
+                a.store(v.to_bits(), Ordering::Relaxed);
+            }
+        }
+    }
+
+    /// Where agent `agent`'s head was in the last frame.
+    pub(crate) fn get(&self, agent: AgentId) -> Option<Vec3> {
+        let h = self.0.get(agent)?;
+        Some(Vec3::from_array(
+            h.each_ref()
+                .map(|a| f32::from_bits(a.load(Ordering::Relaxed))),
+        ))
+    }
 }
 
 /// The frame thread's state.
@@ -189,6 +238,13 @@ pub(crate) struct Stage {
     times: Arc<FrameTimes>,
     bap: bap::Encoder,
     frame: u64,
+    skeleton: Arc<Skeleton>,
+    /// Named targets' world points by scene slot (objects, and each agent's head).
+    points: Vec<Vec3>,
+    heads: Arc<Heads>,
+    look: Option<LookAt>,
+    /// The joints whose midpoint is a character's head (the eyes, or the skull base).
+    head_joints: [JointId; 2],
     // Per-frame scratch, sized once.
     local: Vec<Quat>,
     world: Vec<Vec3>,
@@ -204,9 +260,15 @@ impl Stage {
         commands: Receiver<StageCommand>,
         clock: Arc<Clock>,
         times: Arc<FrameTimes>,
+        heads: Arc<Heads>,
     ) -> Stage {
         let joints = skeleton.len();
         Stage {
+            points: Vec::new(),
+            heads,
+            look: LookAt::new(&skeleton),
+            head_joints: head_joints(&skeleton),
+            skeleton: Arc::clone(&skeleton),
             fps,
             time_scale,
             bap: bap::Encoder::new(&skeleton),
@@ -268,6 +330,7 @@ impl Stage {
             }
         }
         self.install_due(now);
+        self.move_heads();
         self.send_frames(now);
         for client in self.gone.drain(..) {
             self.sinks.remove(&client);
@@ -282,25 +345,47 @@ impl Stage {
 
     fn apply(&mut self, command: StageCommand, now: f64) {
         match command {
-            StageCommand::Agent { agent, clip } => {
+            StageCommand::Agent {
+                agent,
+                clip,
+                placement,
+                head,
+            } => {
+                if self.points.len() <= head {
+                    self.points.resize(head + 1, Vec3::ZERO);
+                }
+                let fresh = Agent {
+                    epoch: now,
+                    waiting: None,
+                    subscribers: Vec::new(),
+                    placement,
+                    head,
+                    tracks: Vec::new(),
+                };
                 if agent == self.engine.agents() {
                     self.engine.add_agent(clip);
-                    self.agents.push(Agent {
-                        epoch: now,
-                        waiting: None,
-                        subscribers: Vec::new(),
-                    });
+                    self.agents.push(fresh);
                 } else if agent < self.agents.len() {
                     self.engine.set_clip(agent, clip);
                     self.engine.seek(agent, 0.0);
-                    self.agents[agent].epoch = now;
-                    self.agents[agent].waiting = None;
+                    self.agents[agent] = fresh;
                 }
             }
-            StageCommand::Install { agent, clip, epoch } => {
+            StageCommand::Install {
+                agent,
+                clip,
+                epoch,
+                tracks,
+            } => {
                 if let Some(a) = self.agents.get_mut(agent) {
-                    a.waiting = Some((clip, epoch));
+                    a.waiting = Some((clip, epoch, tracks));
                 }
+            }
+            StageCommand::Point { slot, point } => {
+                if self.points.len() <= slot {
+                    self.points.resize(slot + 1, Vec3::ZERO);
+                }
+                self.points[slot] = point;
             }
             StageCommand::Frames { client, frames } => {
                 self.sinks.insert(client, frames);
@@ -332,21 +417,55 @@ impl Stage {
         let half_frame = 0.5 * self.dt();
         for (agent, a) in self.agents.iter_mut().enumerate() {
             let due = a.waiting.as_ref().is_some_and(|w| w.1 <= now + half_frame);
-            if let Some((clip, epoch)) = a.waiting.take_if(|_| due) {
+            if let Some((clip, epoch, tracks)) = a.waiting.take_if(|_| due) {
                 a.epoch = epoch;
+                // Targets only the clip knew of (the built-in `user`, `camera`) do not move.
+                a.tracks = tracks;
                 self.engine.set_clip(agent, clip);
                 self.engine.seek(agent, ((now - epoch) as f32).max(0.0));
             }
         }
     }
 
-    fn send_frames(&mut self, now: f64) {
+    /// Puts each agent's head slot where its head is (the last frame's pose).
+    fn move_heads(&mut self) {
         for (agent, a) in self.agents.iter().enumerate() {
-            if a.subscribers.is_empty() {
+            let [l, r] = self
+                .head_joints
+                .map(|j| self.engine.world_position(agent, j));
+            let p = a.placement.to_world((l + r) / 2.0);
+            self.points[a.head] = p;
+            self.heads.set(agent, p);
+        }
+    }
+
+    /// Turns the pose in `local` (with its root at `root`) toward where the targets of
+    /// `agent`'s clip are now, at global time `now`.
+    fn follow_targets(&mut self, agent: AgentId, now: f64, root: Vec3) {
+        let a = &self.agents[agent];
+        let Some(look) = &mut self.look else { return };
+        let t = (now - a.epoch) as f32;
+        for (track, slot) in &a.tracks {
+            let w = track.weight(t);
+            if w > 0.0 {
+                let target = a.placement.to_local(self.points[*slot]);
+                look.apply(&self.skeleton, &mut self.local, root, track, target, w);
+            }
+        }
+    }
+
+    fn send_frames(&mut self, now: f64) {
+        for agent in 0..self.agents.len() {
+            if self.agents[agent].subscribers.is_empty() {
                 continue;
             }
             self.engine
                 .read_pose(agent, &mut self.local, &mut self.world);
+            self.follow_targets(agent, now, self.world[0]);
+            let a = &self.agents[agent];
+            // Frames are in the world: the body where the scene places it.
+            self.world[0] = a.placement.to_world(self.world[0]);
+            self.local[0] = a.placement.rotation() * self.local[0];
             for &(client, format) in &a.subscribers {
                 let Some(sink) = self.sinks.get(&client) else {
                     continue;
@@ -387,6 +506,15 @@ impl Stage {
                 }
             }
         }
+    }
+}
+
+/// The joints whose midpoint is a character's head as a target: the eyes, or the skull
+/// base (the root for a body without one).
+fn head_joints(skel: &Skeleton) -> [JointId; 2] {
+    match (skel.joint("l_eyeball_joint"), skel.joint("r_eyeball_joint")) {
+        (Some(l), Some(r)) => [l, r],
+        _ => [skel.joint("skullbase").unwrap_or(0); 2],
     }
 }
 

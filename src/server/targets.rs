@@ -73,9 +73,9 @@ impl LiveScene {
         self.base.placement(Some(name))
     }
 
-    /// Adds or moves the object `name` to `position` (world, metres); refused for a
-    /// character's name, a bad name or point, or past [`MAX_TARGETS`].
-    pub(super) fn set_object(&mut self, name: &str, position: [f64; 3]) -> Result<(), String> {
+    /// Adds or moves the object `name` to `position` (world, metres) and returns its
+    /// slot; refused for a character's name, a bad name or point, or past [`MAX_TARGETS`].
+    pub(super) fn set_object(&mut self, name: &str, position: [f64; 3]) -> Result<usize, String> {
         if name.trim().is_empty() || name.len() > MAX_TARGET_NAME || name.trim() != name {
             return Err(format!(
                 "target names have 1..={MAX_TARGET_NAME} bytes, no surrounding spaces"
@@ -96,15 +96,12 @@ impl LiveScene {
             )),
             Some(s) => {
                 self.points[s] = p;
-                Ok(())
+                Ok(s)
             }
             None if self.points.len() >= MAX_TARGETS => {
                 Err(format!("at most {MAX_TARGETS} targets; '{name}' refused"))
             }
-            None => {
-                self.insert(name, p, Kind::Object);
-                Ok(())
-            }
+            None => Ok(self.insert(name, p, Kind::Object)),
         }
     }
 
