@@ -1,15 +1,19 @@
 //! A character's voice on the server's timeline: the audio of its scheduled speeches,
 //! cut where their blocks are interrupted, read out frame by frame as PCM chunks (`A`
 //! messages, [`AudioHeader`]) for the clients that asked for audio.
+//!
+//! The control thread takes a block's speeches from its schedule ([`spoken`]); the frame
+//! thread keeps them in a [`SpeechTrack`] and mixes each frame's chunk. The audio itself
+//! was synthesized by the client's reader before the block was scheduled.
 
 use std::sync::Arc;
 
 use super::protocol::{self, AudioHeader};
-use crate::bml::{Id, Schedule};
+use crate::bml::{Id, ScheduledBehaviour};
 use crate::voice::{wav::CUT_FADE, Speech, Viseme};
 
 /// One speech's audio on the global timeline.
-struct Clip {
+pub(crate) struct Spoken {
     block: Id,
     /// Global start, seconds.
     start: f64,
@@ -18,21 +22,18 @@ struct Clip {
     speech: Arc<Speech>,
 }
 
-/// The speeches a character says, in the order they were scheduled.
-#[derive(Default)]
-pub(super) struct SpeechTrack {
-    clips: Vec<Clip>,
-}
-
-impl SpeechTrack {
-    /// Adds the spoken speeches of block `block` from `schedule` (those with audio).
-    pub(super) fn add_block(&mut self, schedule: &Schedule, block: &str) {
-        for b in schedule.behaviours.iter().filter(|b| b.block == block) {
-            let Some(speech) = b.speech.as_ref().filter(|s| s.audio.is_some()) else {
-                continue;
-            };
+/// The speeches with audio of block `block` among `behaviours` (scheduled, global times).
+pub(crate) fn spoken<'a>(
+    behaviours: impl IntoIterator<Item = &'a ScheduledBehaviour>,
+    block: &str,
+) -> Vec<Spoken> {
+    behaviours
+        .into_iter()
+        .filter(|b| b.block == block)
+        .filter_map(|b| {
+            let speech = b.speech.as_ref().filter(|s| s.audio.is_some())?;
             let start = b.start();
-            self.clips.push(Clip {
+            Some(Spoken {
                 block: b.block.clone(),
                 start,
                 stop: b
@@ -40,19 +41,32 @@ impl SpeechTrack {
                     .unwrap_or(f64::INFINITY)
                     .min(start + speech.duration),
                 speech: Arc::clone(speech),
-            });
-        }
+            })
+        })
+        .collect()
+}
+
+/// The speeches a character says, in the order they were scheduled.
+#[derive(Default)]
+pub(crate) struct SpeechTrack {
+    clips: Vec<Spoken>,
+}
+
+impl SpeechTrack {
+    /// Adds speeches (of one block, from [`spoken`]).
+    pub(crate) fn add(&mut self, spoken: Vec<Spoken>) {
+        self.clips.extend(spoken);
     }
 
     /// Block `block` was interrupted at `at`: its speech stops there.
-    pub(super) fn cut(&mut self, block: &str, at: f64) {
+    pub(crate) fn cut(&mut self, block: &str, at: f64) {
         for c in self.clips.iter_mut().filter(|c| c.block == block) {
             c.stop = c.stop.min(at);
         }
     }
 
     /// Whether nothing is left to say after `now`.
-    pub(super) fn is_silent_after(&mut self, now: f64) -> bool {
+    pub(crate) fn is_silent_after(&mut self, now: f64) -> bool {
         self.clips.retain(|c| c.stop > now);
         self.clips.is_empty()
     }
@@ -61,7 +75,7 @@ impl SpeechTrack {
     /// `A` message for character `handle`; false (and `buf` untouched) when nothing
     /// sounds then. Samples are numbered on the global timeline (`round(t × rate)`), so
     /// consecutive frames' chunks join without a gap or an overlap.
-    pub(super) fn chunk(
+    pub(crate) fn chunk(
         &self,
         handle: u32,
         frame: u32,
@@ -115,11 +129,13 @@ impl SpeechTrack {
     }
 }
 
-/// The mouth tracks of block `block`'s speeches in `schedule`, on the global timeline.
-pub(super) fn visemes(schedule: &Schedule, block: &str) -> Vec<Viseme> {
-    schedule
-        .behaviours
-        .iter()
+/// The mouth tracks of block `block`'s speeches among `behaviours`, on the global timeline.
+pub(crate) fn visemes<'a>(
+    behaviours: impl IntoIterator<Item = &'a ScheduledBehaviour>,
+    block: &str,
+) -> Vec<Viseme> {
+    behaviours
+        .into_iter()
         .filter(|b| b.block == block)
         .flat_map(|b| b.visemes())
         .collect()

@@ -24,10 +24,10 @@ use std::time::{Duration, Instant};
 use super::access::Token;
 use super::admission::{self, Accepted, Admission, Slot, Spare};
 use super::control::Event;
-use super::limits::{self, Budget, Charge};
+use super::limits::{self, Budget, Charge, Limits};
 use super::protocol::{self, Incoming, Request};
 use super::websocket::{self, Received};
-use crate::bml::{self, Feedback, SourcePos, WarningType};
+use crate::bml::{self, Feedback, ScheduleConfig, SourcePos, VoicedBlock, WarningType};
 
 /// A connection's number, unique for the server's lifetime.
 pub(crate) type ClientId = u64;
@@ -42,6 +42,9 @@ const WRITE_BUFFER: usize = 16 * 1024;
 /// A reader's payload buffer is given back past this size (it grows to the largest
 /// message, which is charged only while it is handled).
 const KEPT_PAYLOAD: usize = 64 * 1024;
+/// How long a closing connection keeps reading (and dropping) what its client still
+/// sends, at most: see [`close_gently`].
+const CLOSE_LINGER: Duration = Duration::from_millis(250);
 
 /// How a client's messages are framed on its socket.
 pub(crate) enum Transport {
@@ -177,6 +180,8 @@ pub(crate) struct Hub {
     admission: Arc<Admission>,
     budget: Arc<Budget>,
     token: Option<Arc<Token>>,
+    /// The voice that speaks each block's speech in its client's reader.
+    voice: Arc<ScheduleConfig>,
     frame_queue: usize,
     message_bytes: usize,
     write_timeout: Duration,
@@ -184,25 +189,25 @@ pub(crate) struct Hub {
 }
 
 impl Hub {
-    /// A hub admitting clients through `admission`, each with `frame_queue` frame buffers,
-    /// `message_bytes` of messages, and `write_timeout` per message.
+    /// A hub admitting clients through `admission`, each with the frame buffers, bytes of
+    /// messages and write timeout of `limits`; `voice` speaks their blocks' speech.
     pub(crate) fn new(
         events: SyncSender<Event>,
         admission: Arc<Admission>,
         budget: Arc<Budget>,
         token: Option<Token>,
-        frame_queue: usize,
-        message_bytes: usize,
-        write_timeout: Duration,
+        voice: ScheduleConfig,
+        limits: &Limits,
     ) -> Hub {
         Hub {
             events,
             admission,
             budget,
             token: token.map(Arc::new),
-            frame_queue,
-            message_bytes,
-            write_timeout,
+            voice: Arc::new(voice),
+            frame_queue: limits.frame_queue,
+            message_bytes: limits.message_queue_bytes(),
+            write_timeout: Duration::from_secs_f64(limits.write_timeout_s),
             ids: AtomicU64::new(0),
         }
     }
@@ -253,6 +258,7 @@ impl Hub {
             events: self.events.clone(),
             token: self.token.clone(),
             budget: Arc::clone(&self.budget),
+            voice: Arc::clone(&self.voice),
         };
         let (read_socket, write_socket) = (Arc::clone(&socket), socket);
         let budget = Arc::clone(&self.budget);
@@ -325,7 +331,15 @@ pub(crate) fn refuse(socket: &TcpStream, websocket: bool, why: &str) {
     }
     let _ = socket.set_nonblocking(true);
     let _ = (&*socket).write_all(&bytes);
-    let _ = socket.shutdown(Shutdown::Both);
+    // What the client sent already (up to 64 KiB) is read, so that closing does not
+    // reset the connection under the warning; the acceptor cannot wait for more.
+    let mut sink = [0u8; 4096];
+    for _ in 0..16 {
+        if !matches!((&*socket).read(&mut sink), Ok(n) if n > 0) {
+            break;
+        }
+    }
+    let _ = socket.shutdown(Shutdown::Write);
 }
 
 /// What a client's reader keeps: who it is, where its events go, whether it has shown
@@ -335,6 +349,7 @@ struct Session {
     events: SyncSender<Event>,
     token: Option<Arc<Token>>,
     budget: Arc<Budget>,
+    voice: Arc<ScheduleConfig>,
 }
 
 impl Session {
@@ -367,12 +382,16 @@ impl Session {
         }
         let event = match request {
             Request::Bml { xml, character } => match self.parse(&xml) {
-                Some((doc, charge)) => Event::Bml {
-                    client,
-                    character,
-                    doc,
-                    bytes: xml.len(),
-                    charge,
+                Some((doc, charge)) => match self.speak(&doc) {
+                    Some((voiced, audio)) => Event::Bml {
+                        client,
+                        character,
+                        doc,
+                        voiced,
+                        bytes: xml.len(),
+                        charge: charge.merge(audio),
+                    },
+                    None => return true,
                 },
                 None => return true,
             },
@@ -411,6 +430,22 @@ impl Session {
         Some((doc, charge?))
     }
 
+    /// Speaks every block's speech here, off the control and frame threads (a synthesizer
+    /// takes milliseconds a sentence), charged to the budget by its audio; or warns the
+    /// client why not.
+    fn speak(&self, doc: &bml::Document) -> Option<(Vec<VoicedBlock>, Charge)> {
+        let voiced: Vec<VoicedBlock> = doc
+            .blocks
+            .iter()
+            .map(|b| bml::voice_block(b, &self.voice))
+            .collect();
+        let charge = self.budget.charge(voiced.iter().map(audio_bytes).sum());
+        if charge.is_none() {
+            self.warn(budget_full("document's audio"));
+        }
+        Some((voiced, charge?))
+    }
+
     /// Sends a warning about the client's input; false if the server is gone.
     fn warn(&self, text: String) -> bool {
         self.events.send(warning(self.client, text)).is_ok()
@@ -423,6 +458,16 @@ impl Session {
             .send(warning(self.client, format!("{text}; connection closed")));
         false
     }
+}
+
+/// Bytes of a block's synthesized audio.
+pub(crate) fn audio_bytes(voiced: &VoicedBlock) -> usize {
+    let samples = voiced
+        .speech
+        .iter()
+        .flatten()
+        .filter_map(|s| s.audio.as_ref());
+    samples.map(|a| 2 * a.samples.len()).sum()
 }
 
 fn budget_full(what: &str) -> String {
@@ -560,5 +605,26 @@ pub(crate) fn write(socket: &TcpStream, queue: Queue, websocket: bool, timeout: 
         let _ = websocket::write_close(&mut out);
     }
     let _ = out.flush();
+    close_gently(socket, Instant::now() + CLOSE_LINGER);
+}
+
+/// Closes `socket` so that its client reads everything sent before: the end of the
+/// stream is sent (FIN) and what the client still sends is read and dropped until it
+/// closes too or `deadline` passes. Closing a socket with unread input would reset the
+/// connection instead, and the client could lose the last messages (a refusal's reason)
+/// or fail its next send.
+fn close_gently(socket: &TcpStream, deadline: Instant) {
+    let _ = socket.shutdown(Shutdown::Write);
+    let mut sink = [0u8; 4096];
+    loop {
+        let left = deadline.saturating_duration_since(Instant::now());
+        if left < Duration::from_millis(1) || socket.set_read_timeout(Some(left)).is_err() {
+            break;
+        }
+        match (&*socket).read(&mut sink) {
+            Ok(0) | Err(_) => break,
+            Ok(_) => {}
+        }
+    }
     let _ = socket.shutdown(Shutdown::Both);
 }

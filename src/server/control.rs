@@ -19,15 +19,17 @@ use std::time::{Duration, Instant};
 use serde_json::json;
 
 use super::admission::Admission;
+use super::audio;
 use super::clip_builder::{self, Built, Job};
-use super::connection::{ClientId, Frames, Outbox};
+use super::connection::{audio_bytes, ClientId, Frames, Outbox};
 use super::limits::{self, Budget, Charge, Limits};
 use super::protocol::{self, FeedbackFormat, Request};
 use super::stage::{Clock, FrameTimes, Heads, StageCommand};
 use super::targets::LiveScene;
 use super::ServerConfig;
 use crate::bml::{
-    self, BehaviourKind, BlockStatus, Feedback, FeedbackKind, Id, Realizer, SourcePos, WarningType,
+    self, BehaviourKind, BlockStatus, Feedback, FeedbackKind, Id, Realizer, SourcePos, VoicedBlock,
+    WarningType,
 };
 use crate::body::Pose;
 use crate::engine::{AgentId, Clip};
@@ -66,11 +68,13 @@ pub(crate) enum Event {
         client: ClientId,
         request: Request,
     },
-    /// A parsed `bml` request, `bytes` long, charged to the budget until scheduled.
+    /// A parsed `bml` request, `bytes` long, with its blocks' speech spoken, charged to
+    /// the budget until scheduled.
     Bml {
         client: ClientId,
         character: Option<String>,
         doc: bml::Document,
+        voiced: Vec<VoicedBlock>,
         bytes: usize,
         charge: Charge,
     },
@@ -149,6 +153,8 @@ struct Character {
     /// frames or without).
     audience: Vec<ClientId>,
     subscribers: Vec<ClientId>,
+    /// Clients that asked for its speech audio and mouth tracks.
+    listeners: Vec<ClientId>,
     /// Since when it has had no client, subscription or block.
     idle_since: Option<Instant>,
     /// Its head's slot in the scene.
@@ -181,7 +187,7 @@ impl Character {
 struct Pending {
     client: ClientId,
     character: Option<String>,
-    blocks: std::vec::IntoIter<bml::Block>,
+    blocks: std::vec::IntoIter<(bml::Block, VoicedBlock)>,
     /// Bytes of BML per block, for charging.
     share: usize,
     now: f64,
@@ -336,11 +342,12 @@ impl Control {
         let Some(mut p) = self.pending.pop_front() else {
             return;
         };
-        let step: Vec<bml::Block> = p.blocks.by_ref().take(BLOCKS_PER_STEP).collect();
+        let step: Vec<_> = p.blocks.by_ref().take(BLOCKS_PER_STEP).collect();
         let done = step.len() < BLOCKS_PER_STEP;
         let mut touched = Vec::new();
-        for block in step {
-            touched.extend(self.submit(p.client, p.character.as_deref(), block, p.share, p.now));
+        for (block, voiced) in step {
+            let character = p.character.as_deref();
+            touched.extend(self.submit(p.client, character, block, voiced, p.share, p.now));
         }
         // What has started already (a MERGE block starts now) is told at once.
         touched.dedup();
@@ -415,6 +422,7 @@ impl Control {
                 client,
                 character,
                 doc,
+                voiced,
                 bytes,
                 charge,
             } => {
@@ -427,7 +435,12 @@ impl Control {
                 self.pending.push_back(Pending {
                     client,
                     character,
-                    blocks: doc.blocks.into_iter(),
+                    blocks: doc
+                        .blocks
+                        .into_iter()
+                        .zip(voiced)
+                        .collect::<Vec<_>>()
+                        .into_iter(),
                     share,
                     now,
                     _charge: charge,
@@ -456,7 +469,11 @@ impl Control {
                 }
             }
             Request::Bml { .. } => {} // parsed by the reader into Event::Bml
-            Request::Subscribe { character, frames } => {
+            Request::Subscribe {
+                character,
+                frames,
+                audio,
+            } => {
                 let Some(agent) = self.character(client, &character) else {
                     return;
                 };
@@ -467,11 +484,15 @@ impl Control {
                         c.subscriptions += 1;
                     }
                 }
+                ch.listeners.retain(|&l| l != client);
+                if audio {
+                    ch.listeners.push(client);
+                }
                 let skel = &self.assets.skeleton;
                 let info = json!({
                     "kind": "subscribed", "character": character, "handle": agent,
                     "frames": format!("{frames:?}").to_lowercase(), "fps": self.cfg.fps,
-                    "joints": skel.names, "bapMask": self.bap_mask,
+                    "joints": skel.names, "bapMask": self.bap_mask, "audio": audio,
                 });
                 // The info is queued before the first frame can be.
                 self.info(client, &info);
@@ -479,6 +500,7 @@ impl Control {
                     agent,
                     client,
                     format: frames,
+                    audio,
                 };
                 let _ = self.links.stage.send(command);
             }
@@ -531,6 +553,12 @@ impl Control {
         ch.changed();
         let unstarted = mark_unstarted(ch, &stopped.block, now);
         self.ended(unstarted);
+        let cut = StageCommand::Cut {
+            agent,
+            block: stopped.block,
+            at: stopped.at,
+        };
+        let _ = self.links.stage.send(cut);
         true
     }
 
@@ -550,6 +578,7 @@ impl Control {
         client: ClientId,
         character: Option<&str>,
         mut block: bml::Block,
+        voiced: VoicedBlock,
         share: usize,
         now: f64,
     ) -> Option<AgentId> {
@@ -571,7 +600,8 @@ impl Control {
             .min(2);
         let record = limits::BLOCK_BASE
             + limits::BLOCK_PER_BYTE * share
-            + limits::KEYS_PER_BEHAVIOUR * block.behaviours.len() * self.key_bytes;
+            + limits::KEYS_PER_BEHAVIOUR * block.behaviours.len() * self.key_bytes
+            + audio_bytes(&voiced);
         let refusal = {
             let ch = self.characters[agent].as_ref().expect("a live character");
             let queued = self.clients.get(&client).map_or(0, |c| c.queued);
@@ -610,11 +640,17 @@ impl Control {
         block.character = Some(name.clone());
         self.assets.apply_baseline(&mut block);
         let ch = self.characters[agent].as_mut().expect("a live character");
-        let submitted = ch.realizer.submit(&block, now);
+        let submitted = ch.realizer.submit_voiced(&block, now, voiced);
         ch.changed();
         let mut unstarted = Vec::new();
         for stopped in &submitted.interrupted {
             unstarted.extend(mark_unstarted(ch, &stopped.block, now));
+            let cut = StageCommand::Cut {
+                agent,
+                block: stopped.block.clone(),
+                at: stopped.at,
+            };
+            let _ = self.links.stage.send(cut);
         }
         forget(ch, &submitted.forgotten);
         if submitted.block.status == BlockStatus::Ok {
@@ -639,7 +675,28 @@ impl Control {
         for fb in &submitted.feedback {
             self.feedback_to_audience(agent, fb);
         }
+        if submitted.block.status == BlockStatus::Ok {
+            self.speak(agent, &block.id);
+        }
         Some(agent)
+    }
+
+    /// Hands block `block`'s speech audio to the frame thread, and its mouth tracks to the
+    /// character's listeners.
+    fn speak(&mut self, agent: AgentId, block: &str) {
+        let ch = self.characters[agent].as_ref().expect("a live character");
+        let spoken = audio::spoken(ch.realizer.behaviours(), block);
+        if spoken.is_empty() {
+            return;
+        }
+        let visemes = json!({
+            "kind": "visemes", "character": ch.name, "block": block,
+            "visemes": audio::visemes(ch.realizer.behaviours(), block),
+        });
+        let _ = self.links.stage.send(StageCommand::Speak { agent, spoken });
+        for client in ch.listeners.clone() {
+            self.info(client, &visemes);
+        }
     }
 
     /// The character named `name`, created on first use, with `client` in its audience;
@@ -737,6 +794,7 @@ impl Control {
             blocks: Vec::new(),
             audience: Vec::new(),
             subscribers: Vec::new(),
+            listeners: Vec::new(),
             idle_since: None,
             head,
             tracking: Vec::new(),
@@ -942,6 +1000,7 @@ impl Control {
             for ch in self.characters.iter_mut().flatten() {
                 ch.audience.retain(|&a| a != client);
                 ch.subscribers.retain(|&s| s != client);
+                ch.listeners.retain(|&l| l != client);
             }
         }
     }

@@ -13,9 +13,9 @@
 //! submission never stalls a frame. What clients may make the server hold is bounded
 //! ([`Limits`]); who may drive it, by an optional token ([`Token`]).
 
-mod audio;
 mod access;
 mod admission;
+mod audio;
 mod clip_builder;
 mod connection;
 mod control;
@@ -250,9 +250,8 @@ impl Server {
             Arc::clone(&admission),
             budget,
             cfg.token.clone(),
-            limits.frame_queue,
-            limits.message_queue_bytes(),
-            Duration::from_secs_f64(limits.write_timeout_s),
+            assets.schedule.clone(),
+            &limits,
         ));
         let control = control::Control::new(cfg, assets, links);
         let control_stop = Arc::clone(&stop);

@@ -1,8 +1,9 @@
 //! The frame thread: a fixed-rate loop that owns the engine, one agent per character,
 //! and every client's pool of frame buffers.
 //!
-//! Per frame: apply what the control thread sent (agents, clips, subscriptions), send
-//! the frame to subscribers, step the engine, publish the frame's number and times.
+//! Per frame: apply what the control thread sent (agents, clips, speeches,
+//! subscriptions), send the frame and its speech audio to subscribers, step the engine,
+//! publish the frame's number and times.
 //! Nothing here schedules, plans or parses, so a heavy submission cannot stretch a
 //! frame; sockets are never touched either: frames go into bounded per-client queues
 //! that writer threads drain. A frame reuses its buffers (pose, text, pooled frame
@@ -16,8 +17,10 @@ use std::time::{Duration, Instant};
 
 use glam::{Quat, Vec3};
 
+use super::audio::{SpeechTrack, Spoken};
 use super::connection::{ClientId, Frames};
 use super::protocol::{self, FrameFormat, FrameHeader, STATS_FRAMES};
+use crate::bml::Id;
 use crate::body::{JointId, Skeleton};
 use crate::engine::{AgentId, Clip, Engine};
 use crate::export::bap;
@@ -25,6 +28,9 @@ use crate::pose::LookAt;
 use crate::scene::Placement;
 use crate::targeting::Tracking;
 
+/// Room for a frame's audio message, bytes: 1/25 s of 48 kHz PCM (a longer one grows
+/// the buffer once).
+const AUDIO_BYTES: usize = 4096;
 /// When the loop falls further behind the wall clock than this, it stops catching up.
 const MAX_LAG: Duration = Duration::from_millis(500);
 /// Most control commands applied in one frame; the rest wait for the next.
@@ -49,16 +55,21 @@ pub(crate) enum StageCommand {
         epoch: f64,
         tracks: Tracks,
     },
+    /// `agent` says `spoken` (one block's speeches, global times).
+    Speak { agent: AgentId, spoken: Vec<Spoken> },
+    /// `agent`'s speeches of block `block` stop at global time `at`.
+    Cut { agent: AgentId, block: Id, at: f64 },
     /// Scene slot `slot` (an object) is at `point` (world) from now on.
     Point { slot: usize, point: Vec3 },
     /// A client's frame pool.
     Frames { client: ClientId, frames: Frames },
     /// `client` receives `agent`'s frames in `format` from the next frame on (none: no
-    /// more).
+    /// more), and its speech audio if `audio`.
     Subscribe {
         agent: AgentId,
         client: ClientId,
         format: FrameFormat,
+        audio: bool,
     },
     /// The agent's character was released: it sends no more frames.
     Release { agent: AgentId },
@@ -191,6 +202,10 @@ struct Agent {
     /// tracks.
     waiting: Option<(Arc<Clip>, f64, Tracks)>,
     subscribers: Vec<(ClientId, FrameFormat)>,
+    /// Clients that receive its speech audio.
+    listeners: Vec<ClientId>,
+    /// What it says, on the global timeline.
+    voice: SpeechTrack,
     /// Where it stands in the scene, and its head's slot.
     placement: Placement,
     head: usize,
@@ -249,6 +264,8 @@ pub(crate) struct Stage {
     local: Vec<Quat>,
     world: Vec<Vec3>,
     text: String,
+    /// This frame's audio message of one agent.
+    audio: Vec<u8>,
     gone: Vec<ClientId>,
 }
 
@@ -282,6 +299,7 @@ impl Stage {
             local: vec![Quat::IDENTITY; joints],
             world: vec![Vec3::ZERO; joints],
             text: String::with_capacity(4096),
+            audio: Vec::with_capacity(AUDIO_BYTES),
             gone: Vec::new(),
         }
     }
@@ -332,13 +350,16 @@ impl Stage {
         self.install_due(now);
         self.move_heads();
         self.send_frames(now);
+        self.send_audio(now);
         for client in self.gone.drain(..) {
             self.sinks.remove(&client);
             for a in &mut self.agents {
                 a.subscribers.retain(|s| s.0 != client);
+                a.listeners.retain(|&l| l != client);
             }
         }
-        self.engine.step(self.dt() as f32);
+        // `dt` is 1 / fps of a checked config; the engine has no output to size.
+        let _ = self.engine.step(self.dt() as f32);
         self.clock.0.store(self.frame, Ordering::Release);
         self.frame += 1;
     }
@@ -358,6 +379,8 @@ impl Stage {
                     epoch: now,
                     waiting: None,
                     subscribers: Vec::new(),
+                    listeners: Vec::new(),
+                    voice: SpeechTrack::default(),
                     placement,
                     head,
                     tracks: Vec::new(),
@@ -367,7 +390,8 @@ impl Stage {
                     self.agents.push(fresh);
                 } else if agent < self.agents.len() {
                     self.engine.set_clip(agent, clip);
-                    self.engine.seek(agent, 0.0);
+                    // Time 0 is finite: the seek cannot fail.
+                    let _ = self.engine.seek(agent, 0.0);
                     self.agents[agent] = fresh;
                 }
             }
@@ -379,6 +403,16 @@ impl Stage {
             } => {
                 if let Some(a) = self.agents.get_mut(agent) {
                     a.waiting = Some((clip, epoch, tracks));
+                }
+            }
+            StageCommand::Speak { agent, spoken } => {
+                if let Some(a) = self.agents.get_mut(agent) {
+                    a.voice.add(spoken);
+                }
+            }
+            StageCommand::Cut { agent, block, at } => {
+                if let Some(a) = self.agents.get_mut(agent) {
+                    a.voice.cut(&block, at);
                 }
             }
             StageCommand::Point { slot, point } => {
@@ -394,17 +428,24 @@ impl Stage {
                 agent,
                 client,
                 format,
+                audio,
             } => {
                 if let Some(a) = self.agents.get_mut(agent) {
                     a.subscribers.retain(|s| s.0 != client);
                     if format != FrameFormat::None {
                         a.subscribers.push((client, format));
                     }
+                    a.listeners.retain(|&l| l != client);
+                    if audio {
+                        a.listeners.push(client);
+                    }
                 }
             }
             StageCommand::Release { agent } => {
                 if let Some(a) = self.agents.get_mut(agent) {
                     a.subscribers.clear();
+                    a.listeners.clear();
+                    a.voice = SpeechTrack::default();
                 }
             }
             StageCommand::Forget { client } => self.gone.push(client),
@@ -422,7 +463,8 @@ impl Stage {
                 // Targets only the clip knew of (the built-in `user`, `camera`) do not move.
                 a.tracks = tracks;
                 self.engine.set_clip(agent, clip);
-                self.engine.seek(agent, ((now - epoch) as f32).max(0.0));
+                // The time is finite: both are frame times of a checked fps.
+                let _ = self.engine.seek(agent, ((now - epoch) as f32).max(0.0));
             }
         }
     }
@@ -501,6 +543,35 @@ impl Stage {
                     }
                 }
                 protocol::finish(&mut buf);
+                if !sink.send(buf) {
+                    self.gone.push(client);
+                }
+            }
+        }
+    }
+
+    /// This frame's speech audio, to each agent's listeners (dropped for a client that is
+    /// behind, like its frames).
+    fn send_audio(&mut self, now: f64) {
+        // The frame ends where the next begins, to the bit (a speech starting there
+        // sounds in the next frame only).
+        let (frame, t1) = (self.frame as u32, (self.frame + 1) as f64 * self.dt());
+        for (agent, a) in self.agents.iter_mut().enumerate() {
+            if a.listeners.is_empty() || a.voice.is_silent_after(now) {
+                continue;
+            }
+            if !a.voice.chunk(agent as u32, frame, now, t1, &mut self.audio) {
+                continue;
+            }
+            for &client in &a.listeners {
+                let Some(sink) = self.sinks.get(&client) else {
+                    continue;
+                };
+                let Some(mut buf) = sink.free_buffer() else {
+                    continue;
+                };
+                buf.clear();
+                buf.extend_from_slice(&self.audio);
                 if !sink.send(buf) {
                     self.gone.push(client);
                 }
