@@ -114,14 +114,18 @@ def main():
         hello["token"] = token
     elif welcome.get("token"):
         sys.exit("the server needs a token (--token, --token-file or GESTUS_TOKEN)")
-    send(sock, hello)
+    requests = [hello]
     if args.frames != "none":
-        send(sock, {"op": "subscribe", "character": character, "frames": args.frames})
+        requests.append({"op": "subscribe", "character": character, "frames": args.frames})
     request = {"op": "bml", "xml": xml}
     if args.character:
         request["character"] = args.character
-    send(sock, request)
-    send(sock, {"op": "ping", "token": "submitted"})
+    requests += [request, {"op": "ping", "token": "submitted"}]
+    try:
+        for r in requests:
+            send(sock, r)
+    except ConnectionError:
+        pass  # refused: the server's reason is read below
 
     blocks, warnings, counts = {}, [], {}
     frames, channels, last_frame, gaps = 0, None, None, 0
