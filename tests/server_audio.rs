@@ -2,7 +2,7 @@
 //! time): `A` chunks frame by frame, the `visemes` info, an interrupt's cut, and where the
 //! speech is synthesized. No test asserts on durations.
 
-use std::sync::{Arc, Mutex};
+use std::sync::Arc;
 use std::time::Duration;
 
 use serde_json::{json, Value};
@@ -10,13 +10,14 @@ use serde_json::{json, Value};
 use gestus::realize::Assets;
 use gestus::server::protocol;
 use gestus::server::{Limits, Server, ServerConfig};
-use gestus::voice::{
-    Audio, RateModel, Speech, Utterance, Voice, VoiceConfig, VoiceError, VoiceKind,
-};
+use gestus::voice::{Voice, VoiceConfig, VoiceKind};
 
 #[path = "support/client.rs"]
 mod client;
 use client::{Client, NS};
+#[path = "support/ramp_voice.rs"]
+mod ramp_voice;
+use ramp_voice::{ramp, Ramp, RAMP_RATE};
 
 fn config() -> ServerConfig {
     ServerConfig {
@@ -26,41 +27,6 @@ fn config() -> ServerConfig {
             ..Limits::default()
         },
         ..ServerConfig::default()
-    }
-}
-
-/// Sample rate of [`Ramp`].
-const RAMP_RATE: u32 = 16_000;
-
-/// The rate model's timing with a known signal for audio (sample `i` of a speech is
-/// `ramp(i)`), noting the thread each speech is synthesized on.
-#[derive(Debug, Default)]
-struct Ramp {
-    threads: Mutex<Vec<String>>,
-}
-
-fn ramp(i: usize) -> i16 {
-    (i % 2000) as i16 * 10 - 10_000
-}
-
-impl Voice for Ramp {
-    fn name(&self) -> &'static str {
-        "ramp"
-    }
-
-    fn speak(&self, utterance: &Utterance) -> Result<Arc<Speech>, VoiceError> {
-        let thread = std::thread::current()
-            .name()
-            .unwrap_or("unnamed")
-            .to_owned();
-        self.threads.lock().unwrap().push(thread);
-        let mut speech = (*RateModel::new(150.0).speak(utterance)?).clone();
-        let n = (speech.duration * f64::from(RAMP_RATE)).round() as usize;
-        speech.audio = Some(Audio {
-            sample_rate: RAMP_RATE,
-            samples: (0..n).map(ramp).collect(),
-        });
-        Ok(Arc::new(speech))
     }
 }
 

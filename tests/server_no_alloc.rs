@@ -1,12 +1,13 @@
 //! Streaming frames allocates nothing: with one client subscribed and nothing to
 //! schedule, a counting global allocator sees no allocation in any thread of the server
 //! (engine loop, writer, reader, acceptor) while a hundred frames go out, over TCP or
-//! over WebSocket; nor does publishing a crowd's frames to a viewer. The WebSocket
+//! over WebSocket, nor while a speech plays with its audio chunks; nor does publishing a
+//! crowd's frames to a viewer. The WebSocket
 //! clients here read frames by hand into one buffer, so that they allocate nothing either.
 
 use std::io::{Read, Write};
 use std::net::{SocketAddr, TcpStream};
-use std::sync::Mutex;
+use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
 use glam::Vec3;
@@ -14,6 +15,10 @@ use glam::Vec3;
 use gestus::realize::Assets;
 use gestus::server::protocol;
 use gestus::server::{CrowdStream, Limits, Server, ServerConfig, Three};
+
+#[path = "support/ramp_voice.rs"]
+mod ramp_voice;
+use ramp_voice::Ramp;
 
 #[path = "support/counting_alloc.rs"]
 mod counting_alloc;
@@ -66,6 +71,62 @@ fn streaming_frames_allocates_nothing() {
     let during = allocations() - before;
     server.shutdown();
     assert_eq!(during, 0, "100 streamed frames allocated {during} times");
+}
+
+#[test]
+fn streaming_a_speech_with_its_audio_allocates_nothing() {
+    let _turn = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let cfg = ServerConfig {
+        time_scale: 20.0,
+        threads: 1,
+        limits: Limits {
+            frame_queue: 16,
+            ..Limits::default()
+        },
+        ..ServerConfig::default()
+    };
+    let mut assets = Assets::builtin();
+    assets.schedule.voice = Some(Arc::new(Ramp::default()));
+    let server = Server::start("127.0.0.1:0", cfg, assets).unwrap();
+    let mut stream = TcpStream::connect(server.local_addr()).unwrap();
+    stream
+        .set_read_timeout(Some(Duration::from_secs(30)))
+        .unwrap();
+    let subscribe = br#"{"op":"subscribe","character":"default","frames":"binary","audio":true}"#;
+    // 60 words: 24 s of speech, 480 frames; the measure ends within its first 8 s (the
+    // clip's planning window is 20 s, so nothing is planned again meanwhile).
+    let words = "word ".repeat(60);
+    let bml = format!(
+        r#"<bml xmlns="http://www.bml-initiative.org/bml/bml-1.0" id="t"><speech id="s"><text>{words}</text></speech></bml>"#
+    );
+    let request = serde_json::json!({"op": "bml", "xml": bml}).to_string();
+    for r in [&subscribe[..], request.as_bytes()] {
+        stream
+            .write_all(&protocol::message(protocol::TYPE_REQUEST, r))
+            .unwrap();
+    }
+    let mut buf = Vec::with_capacity(1 << 16);
+    let mut chunks = 0;
+    // Warm up: the speech has begun, the pool's buffers reach their size.
+    while chunks < 50 {
+        chunks += usize::from(recv(&mut stream, &mut buf) == protocol::TYPE_AUDIO);
+    }
+    let before = allocations();
+    let (mut frames, mut audio) = (0, 0);
+    while frames < 100 {
+        match recv(&mut stream, &mut buf) {
+            protocol::TYPE_BINARY => frames += 1,
+            protocol::TYPE_AUDIO => audio += 1,
+            _ => {}
+        }
+    }
+    let during = allocations() - before;
+    server.shutdown();
+    assert!(audio >= 95, "{audio} audio chunks with 100 frames");
+    assert_eq!(
+        during, 0,
+        "100 frames with their audio allocated {during} times"
+    );
 }
 
 /// A WebSocket client by hand: the upgrade, then frames read into one buffer.
