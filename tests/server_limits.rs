@@ -319,6 +319,32 @@ fn the_token_must_come_first_in_hello_and_be_exact() {
 }
 
 #[test]
+fn a_refused_connection_ends_without_a_reset() {
+    let server = server(Limits::default(), Some("t0ken"));
+    let mut c = Client::connect(server.local_addr());
+    let sent = Instant::now();
+    c.send(json!({"op": "hello", "token": "guess"}));
+    let (kind, why) = c.recv().expect("the refusal");
+    assert_eq!(kind, protocol::TYPE_FEEDBACK);
+    assert!(String::from_utf8_lossy(&why).contains("wrong token"));
+    // A client that sends on before it reads the refusal: the server, closing, still
+    // takes what it sends for a while instead of answering with a reset, so neither
+    // these sends fail nor what was sent before them is lost.
+    let ping = protocol::message(protocol::TYPE_REQUEST, br#"{"op":"ping","token":1}"#);
+    let first = c.stream.write_all(&ping);
+    std::thread::sleep(Duration::from_millis(20)); // a reset would be back by now
+    let second = c.stream.write_all(&ping);
+    // The server's linger (250 ms) starts after the hello arrives.
+    if sent.elapsed() < Duration::from_millis(200) {
+        assert!(first.is_ok() && second.is_ok(), "{first:?} {second:?}");
+    } else {
+        println!("inconclusive: the test thread waited past the server's linger");
+    }
+    assert!(c.drain().is_empty(), "nothing after the refusal");
+    server.shutdown();
+}
+
+#[test]
 fn a_client_may_drive_only_so_many_characters() {
     let limits = Limits {
         characters_per_client: 2,
