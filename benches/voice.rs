@@ -2,6 +2,7 @@
 //! `voice-espeak` feature), for a sentence with BML markers between its words.
 
 use criterion::{criterion_group, criterion_main, Criterion};
+use gestus::diag::RonConfig;
 use gestus::voice::{RateModel, Utterance, VoiceConfig};
 use std::hint::black_box;
 

@@ -1,5 +1,7 @@
 //! Input diagnostics shared by every loader: errors that name `file:line:col`.
 
+use std::path::Path;
+
 use serde::de::DeserializeOwned;
 
 /// An error in a user-supplied file (RON config, skeleton, lexicon), located at a line and
@@ -53,8 +55,9 @@ fn saturate(n: usize) -> u32 {
     u32::try_from(n).unwrap_or(u32::MAX)
 }
 
-/// Reads a text file; returns its name (for error origins) and contents.
-pub(crate) fn read_text(path: &std::path::Path) -> Result<(String, String), InputError> {
+/// Reads a text file; returns its name (for error origins) and contents. Every loader reads
+/// its files through this, so an unreadable file is reported as `file:1:1: cannot read: …`.
+pub fn read_text(path: &Path) -> Result<(String, String), InputError> {
     let origin = path.display().to_string();
     match std::fs::read_to_string(path) {
         Ok(text) => Ok((origin, text)),
@@ -72,6 +75,79 @@ pub(crate) fn from_ron<T: DeserializeOwned>(text: &str, origin: &str) -> Result<
             e.code.to_string(),
         )
     })
+}
+
+/// The text of a RON file being loaded and where it came from, for locating errors and
+/// finding the files it names.
+#[derive(Debug, Clone, Copy)]
+pub struct RonSource<'a> {
+    /// The file name, or `<builtin …>`; the origin of every error.
+    pub origin: &'a str,
+    /// The whole text.
+    pub text: &'a str,
+    /// The folder of the file on disk, against which the files it names are found; `None`
+    /// for built-in or in-memory text.
+    pub dir: Option<&'a Path>,
+}
+
+impl RonSource<'_> {
+    /// An error about `needle`, located at its first occurrence ([`InputError::near`]).
+    pub fn near(&self, needle: &str, message: impl Into<String>) -> InputError {
+        InputError::near(self.origin, self.text, needle, message)
+    }
+}
+
+/// A data file in RON (settings, lexicons, skeleton, scene): parsed into
+/// [`RonConfig::File`] with syntax errors located by ron, then checked and built by
+/// [`RonConfig::validate`], which locates what it rejects. The built-in copy is compiled
+/// into the binary; `builtin`, `load` and `from_ron_str` are the same for every file.
+pub trait RonConfig: Sized {
+    /// What the text deserialises to before it is checked (often `Self`).
+    type File: DeserializeOwned;
+    /// The built-in file's name (errors name it `<builtin NAME>`).
+    const BUILTIN_NAME: &'static str;
+    /// The built-in file's text.
+    const BUILTIN_TEXT: &'static str;
+
+    /// Checks the parsed file (ranges, finite numbers, names that resolve) and builds the
+    /// value; errors are located in `source`.
+    fn validate(file: Self::File, source: &RonSource<'_>) -> Result<Self, InputError>;
+
+    /// The built-in file, parsed and checked (each type's tests check that it is valid).
+    fn builtin() -> Self {
+        let origin = format!("<builtin {}>", Self::BUILTIN_NAME);
+        let source = RonSource {
+            origin: &origin,
+            text: Self::BUILTIN_TEXT,
+            dir: None,
+        };
+        Self::from_source(&source).unwrap_or_else(|e| panic!("the built-in file is invalid: {e}"))
+    }
+
+    /// Reads, parses and checks the file at `path`; files it names are found beside it.
+    fn load(path: &Path) -> Result<Self, InputError> {
+        let (origin, text) = read_text(path)?;
+        Self::from_source(&RonSource {
+            origin: &origin,
+            text: &text,
+            dir: Some(path.parent().unwrap_or(Path::new("."))),
+        })
+    }
+
+    /// Parses and checks `text`; `origin` names it in errors. Files it names are found
+    /// among the built-in ones.
+    fn from_ron_str(text: &str, origin: &str) -> Result<Self, InputError> {
+        Self::from_source(&RonSource {
+            origin,
+            text,
+            dir: None,
+        })
+    }
+
+    /// Parses and checks `source` (what the three constructors share).
+    fn from_source(source: &RonSource<'_>) -> Result<Self, InputError> {
+        Self::validate(from_ron(source.text, source.origin)?, source)
+    }
 }
 
 /// Checks that every component is finite; `what` names the value in the message.
@@ -106,5 +182,54 @@ mod tests {
         assert_eq!(err.origin, "cfg.ron");
         assert_eq!(err.line, 2);
         assert!(err.to_string().starts_with("cfg.ron:2:"), "{err}");
+    }
+
+    /// A one-field config for the trait's provided constructors.
+    #[derive(serde::Deserialize, Debug, PartialEq)]
+    struct Rate {
+        hz: f32,
+    }
+
+    impl RonConfig for Rate {
+        type File = Rate;
+        const BUILTIN_NAME: &'static str = "rate.ron";
+        const BUILTIN_TEXT: &'static str = "(hz: 25.0)";
+
+        fn validate(r: Rate, src: &RonSource<'_>) -> Result<Rate, InputError> {
+            if r.hz > 0.0 {
+                Ok(r)
+            } else {
+                Err(src.near("hz", format!("hz {} must be positive", r.hz)))
+            }
+        }
+    }
+
+    #[test]
+    fn ron_configs_are_read_checked_and_located_alike() {
+        assert_eq!(Rate::builtin(), Rate { hz: 25.0 });
+        let e = Rate::from_ron_str("(\n  hz: -1.0)", "r.ron").unwrap_err();
+        assert_eq!(
+            (e.origin.as_str(), e.line, e.column),
+            ("r.ron", 2, 3),
+            "{e}"
+        );
+        assert!(e.message.contains("positive"), "{e}");
+
+        let dir = std::env::temp_dir().join(format!("gestus-diag-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("rate.ron");
+        std::fs::write(&path, "(hz: 0.0)").unwrap();
+        let bad = Rate::load(&path).unwrap_err();
+        std::fs::write(&path, "(hz: 50.0)").unwrap();
+        let good = Rate::load(&path);
+        std::fs::remove_dir_all(&dir).unwrap();
+        assert_eq!(bad.origin, path.display().to_string(), "{bad}");
+        assert_eq!(good.unwrap(), Rate { hz: 50.0 });
+        let missing = Rate::load(&path).unwrap_err();
+        assert_eq!((missing.line, missing.column), (1, 1));
+        assert!(
+            missing.to_string().contains("rate.ron:1:1: cannot read"),
+            "{missing}"
+        );
     }
 }

@@ -4,6 +4,7 @@
 use std::sync::Arc;
 
 use gestus::crowd::{feed, BlockPlanner, CrowdConfig, PlanCache};
+use gestus::diag::RonConfig;
 use gestus::engine::{Clip, Engine};
 use gestus::realize::Assets;
 use gestus::scene::{Placement, Scene};
@@ -149,7 +150,7 @@ fn a_change_of_any_input_misses() {
                 "YCC, ZNear), shape: \"open\"",
                 1,
             );
-            a.lexicon = gestus::lexicon::from_ron_str(&text, "edited.ron").unwrap();
+            a.lexicon = gestus::lexicon::Lexicon::from_ron_str(&text, "edited.ron").unwrap();
         }),
         config(),
     ));

@@ -5,6 +5,7 @@
 use gestus::bml;
 use gestus::body::Pose;
 use gestus::body::Skeleton;
+use gestus::diag::RonConfig;
 use gestus::expressivity::RealizationMode;
 use gestus::gather::{GatherConfig, Mode};
 use gestus::realize::{realize, Assets, Realization};

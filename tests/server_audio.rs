@@ -7,6 +7,7 @@ use std::time::Duration;
 
 use serde_json::{json, Value};
 
+use gestus::diag::RonConfig;
 use gestus::realize::Assets;
 use gestus::server::protocol;
 use gestus::server::{Limits, Server, ServerConfig};

@@ -8,6 +8,7 @@ use audio::rms;
 
 use std::sync::Arc;
 
+use gestus::diag::RonConfig;
 use gestus::voice::{
     viseme, Break, ProsodyChange, Speech, Utterance, Voice, VoiceConfig, VoiceKind,
 };

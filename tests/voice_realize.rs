@@ -11,6 +11,7 @@ use std::path::Path;
 use std::sync::Arc;
 
 use gestus::bml::{self, ScheduledBehaviour};
+use gestus::diag::RonConfig;
 use gestus::realize::{realize, Assets, Realization};
 use gestus::voice::{Speech, VoiceConfig, VoiceKind};
 

@@ -9,7 +9,6 @@ mod skeleton;
 
 pub use greta::from_greta_xml;
 pub use pose::Pose;
-pub use ron_file::{from_ron_str, load};
 pub use skeleton::{JointId, JointLimits, Side, Skeleton, Stature, MAX_JOINTS, NO_PARENT};
 
 pub(crate) use skeleton::JointRecord;

@@ -10,20 +10,20 @@
 //! Proportions, not lengths, are what anthropometric tables give, so a body of another
 //! height is the same file with another `stature`.
 
-use std::path::Path;
-
 use glam::Vec3;
 use serde::Deserialize;
 
 use super::{JointLimits, JointRecord, Skeleton};
-use crate::diag::{from_ron, InputError};
+use crate::diag::{InputError, RonConfig, RonSource};
 
 /// Shortest and tallest stature accepted (metres): a guard against unit mistakes.
 const STATURE_RANGE: std::ops::RangeInclusive<f32> = 0.3..=3.0;
 
+/// A skeleton file as written (positions as fractions of stature, limits in degrees),
+/// before [`RonConfig::validate`].
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
-struct SkeletonFile {
+pub struct SkeletonFile {
     name: String,
     stature: f32,
     joints: Vec<JointEntry>,
@@ -31,6 +31,7 @@ struct SkeletonFile {
 
 type Triple = (f32, f32, f32);
 
+/// One joint as written.
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct JointEntry {
@@ -54,56 +55,54 @@ fn vec(t: Triple) -> Vec3 {
     Vec3::new(t.0, t.1, t.2)
 }
 
-/// Reads a skeleton RON file.
-pub fn load(path: &Path) -> Result<Skeleton, InputError> {
-    let (origin, text) = crate::diag::read_text(path)?;
-    from_ron_str(&text, &origin)
-}
+impl RonConfig for Skeleton {
+    type File = SkeletonFile;
+    const BUILTIN_NAME: &'static str = "default.ron";
+    const BUILTIN_TEXT: &'static str = include_str!("../../data/skeletons/default.ron");
 
-/// Parses a skeleton from RON text; `origin` names it in errors.
-pub fn from_ron_str(text: &str, origin: &str) -> Result<Skeleton, InputError> {
-    let file: SkeletonFile = from_ron(text, origin)?;
-    if !file.stature.is_finite() || !STATURE_RANGE.contains(&file.stature) {
-        return Err(InputError::near(
-            origin,
-            text,
-            "stature",
-            format!(
-                "stature {} m is outside {:?} m",
-                file.stature, STATURE_RANGE
-            ),
-        ));
+    /// Checks the stature, scales the positions into offsets and builds the skeleton
+    /// ([`Skeleton::build`]'s checks: names unique, parents known, no cycle).
+    fn validate(file: SkeletonFile, src: &RonSource<'_>) -> Result<Skeleton, InputError> {
+        if !file.stature.is_finite() || !STATURE_RANGE.contains(&file.stature) {
+            return Err(src.near(
+                "stature",
+                format!(
+                    "stature {} m is outside {:?} m",
+                    file.stature, STATURE_RANGE
+                ),
+            ));
+        }
+        let positions: std::collections::HashMap<&str, Vec3> = file
+            .joints
+            .iter()
+            .map(|j| (j.name.as_str(), vec(j.position)))
+            .collect();
+        let records = file
+            .joints
+            .iter()
+            .map(|j| {
+                let here = vec(j.position);
+                let base = j
+                    .parent
+                    .as_deref()
+                    .and_then(|p| positions.get(p).copied())
+                    .unwrap_or(Vec3::ZERO);
+                JointRecord {
+                    name: j.name.clone(),
+                    parent: j.parent.clone(),
+                    offset: (here - base) * file.stature,
+                    limits: j.limits.map_or(JointLimits::FREE, |(lo, hi)| JointLimits {
+                        min: vec(lo).map(f32::to_radians),
+                        max: vec(hi).map(f32::to_radians),
+                    }),
+                    bap: [j.bap.0, j.bap.1, j.bap.2],
+                    mass: j.mass,
+                }
+            })
+            .collect();
+        Skeleton::build(file.name, records)
+            .map_err(|e| src.near(&format!("\"{}\"", e.token), e.message))
     }
-    let positions: std::collections::HashMap<&str, Vec3> = file
-        .joints
-        .iter()
-        .map(|j| (j.name.as_str(), vec(j.position)))
-        .collect();
-    let records = file
-        .joints
-        .iter()
-        .map(|j| {
-            let here = vec(j.position);
-            let base = j
-                .parent
-                .as_deref()
-                .and_then(|p| positions.get(p).copied())
-                .unwrap_or(Vec3::ZERO);
-            JointRecord {
-                name: j.name.clone(),
-                parent: j.parent.clone(),
-                offset: (here - base) * file.stature,
-                limits: j.limits.map_or(JointLimits::FREE, |(lo, hi)| JointLimits {
-                    min: vec(lo).map(f32::to_radians),
-                    max: vec(hi).map(f32::to_radians),
-                }),
-                bap: [j.bap.0, j.bap.1, j.bap.2],
-                mass: j.mass,
-            }
-        })
-        .collect();
-    Skeleton::build(file.name, records)
-        .map_err(|e| InputError::near(origin, text, &format!("\"{}\"", e.token), e.message))
 }
 
 #[cfg(test)]
@@ -119,7 +118,7 @@ mod tests {
 
     #[test]
     fn offsets_scale_with_stature_and_order_is_parents_first() {
-        let s = from_ron_str(TINY, "tiny.ron").unwrap();
+        let s = Skeleton::from_ron_str(TINY, "tiny.ron").unwrap();
         assert_eq!(s.names, ["a", "b", "c"]);
         assert_eq!(s.parents[1], 0);
         assert_eq!(s.parents[2], 1);
@@ -131,29 +130,29 @@ mod tests {
     #[test]
     fn errors_name_line_and_column() {
         let bad_parent = TINY.replace("parent: \"b\"", "parent: \"zz\"");
-        let e = from_ron_str(&bad_parent, "t.ron").unwrap_err();
+        let e = Skeleton::from_ron_str(&bad_parent, "t.ron").unwrap_err();
         assert_eq!((e.line, e.origin.as_str()), (4, "t.ron"), "{e}");
         assert!(e.message.contains("unknown parent"), "{e}");
 
         let syntax = TINY.replace("0.25,", "0.25 ,,");
-        let e = from_ron_str(&syntax, "t.ron").unwrap_err();
+        let e = Skeleton::from_ron_str(&syntax, "t.ron").unwrap_err();
         assert_eq!(e.line, 4, "{e}");
 
         let unknown = TINY.replace("stature: 2.0", "stature: 2.0, height: 3");
-        assert!(from_ron_str(&unknown, "t.ron").is_err());
+        assert!(Skeleton::from_ron_str(&unknown, "t.ron").is_err());
 
         let cycle = TINY.replace(
             "(name: \"a\", position",
             "(name: \"a\", parent: \"c\", position",
         );
-        assert!(from_ron_str(&cycle, "t.ron").is_err());
+        assert!(Skeleton::from_ron_str(&cycle, "t.ron").is_err());
 
         let nan = TINY.replace("stature: 2.0", "stature: NaN");
-        let e = from_ron_str(&nan, "t.ron").unwrap_err();
+        let e = Skeleton::from_ron_str(&nan, "t.ron").unwrap_err();
         assert!(e.message.contains("stature"), "{e}");
 
         let dup = TINY.replace("name: \"c\"", "name: \"b\"");
-        assert!(from_ron_str(&dup, "t.ron")
+        assert!(Skeleton::from_ron_str(&dup, "t.ron")
             .unwrap_err()
             .message
             .contains("duplicate"));

@@ -6,7 +6,7 @@
 
 use glam::{EulerRot, Quat, Vec3};
 
-use super::from_ron_str;
+use crate::diag::RonConfig;
 
 /// Index of a joint in a [`Skeleton`] (and in every per-joint buffer).
 pub type JointId = usize;
@@ -139,13 +139,10 @@ pub struct Skeleton {
 }
 
 impl Skeleton {
-    /// The built-in gestus body (`data/skeletons/default.ron`, compiled in).
+    /// The built-in gestus body (`data/skeletons/default.ron`, compiled in): the
+    /// skeleton's [`RonConfig::builtin`].
     pub fn default_body() -> Skeleton {
-        from_ron_str(
-            include_str!("../../data/skeletons/default.ron"),
-            "<builtin default.ron>",
-        )
-        .expect("the built-in skeleton is valid (checked by tests)")
+        Self::builtin()
     }
 
     /// Number of joints.

@@ -8,11 +8,12 @@ use clap::{Args, ValueEnum};
 
 use gestus::bml::ScheduleConfig;
 use gestus::body;
+use gestus::diag::RonConfig;
 use gestus::expressivity::{ExpressivityConfig, RealizationMode};
 use gestus::gather::GatherConfig;
-use gestus::lexicon::{self, greta, PostureLexicon};
+use gestus::lexicon::{greta, Lexicon, PostureLexicon};
 use gestus::realize::Assets;
-use gestus::scene;
+use gestus::scene::Scene;
 use gestus::voice::{VoiceConfig, VoiceKind};
 
 /// The realisation mode (`data/config/expressivity.ron` documents both).
@@ -146,7 +147,7 @@ impl AssetArgs {
             if path.extension().and_then(|e| e.to_str()) == Some("xml") {
                 import_greta(&mut assets, &greta::GretaSources::from_dir_of(path)?)?;
             } else {
-                assets.lexicon = lexicon::load(path)?;
+                assets.lexicon = Lexicon::load(path)?;
             }
         }
         if let Some(path) = &self.config {
@@ -159,7 +160,7 @@ impl AssetArgs {
             assets.postures = PostureLexicon::load(path)?;
         }
         if let Some(path) = &self.scene {
-            assets.set_scene(scene::load(path)?);
+            assets.set_scene(Scene::load(path)?);
         }
         if let Some(mode) = self.mode {
             assets.expressivity.mode = match mode {

@@ -9,6 +9,7 @@ use clap::Args;
 use serde_json::json;
 
 use gestus::crowd::{Crowd, CrowdConfig, Spread, Variety, PARAMETERS, PASSES};
+use gestus::diag::RonConfig;
 use gestus::engine::Work;
 use gestus::server::CrowdStream;
 
@@ -121,7 +122,7 @@ pub fn run(args: &CrowdArgs) -> Result<()> {
     let budget_ms = cfg.budget_ms;
     let mut assets = args.character.load(false, false)?;
     if let Some(path) = &args.scene {
-        assets.set_scene(gestus::scene::load(path)?);
+        assets.set_scene(gestus::scene::Scene::load(path)?);
     }
     let mut crowd = Crowd::new(Arc::new(assets), significance, cfg)?;
     if let Some(http) = &args.viewer.http {

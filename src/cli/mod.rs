@@ -17,6 +17,7 @@ use std::sync::Arc;
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
 
+use gestus::diag::{read_text, RonConfig};
 use gestus::{bml, body};
 
 #[derive(Parser, Debug)]
@@ -73,9 +74,7 @@ fn read_bml(input: &str) -> Result<(String, bml::Document)> {
         std::io::Read::read_to_string(&mut std::io::stdin(), &mut text).context("reading stdin")?;
         ("<stdin>".to_owned(), text)
     } else {
-        let text = std::fs::read_to_string(Path::new(input))
-            .with_context(|| format!("{input}: cannot read"))?;
-        (input.to_owned(), text)
+        read_text(Path::new(input))?
     };
     let doc = bml::parse(&text, &origin)?;
     Ok((origin, doc))
@@ -87,11 +86,10 @@ fn load_skeleton(path: Option<&Path>) -> Result<Arc<body::Skeleton>> {
         return Ok(Arc::new(body::Skeleton::default_body()));
     };
     let skel = if path.extension().and_then(|e| e.to_str()) == Some("xml") {
-        let text = std::fs::read_to_string(path)
-            .with_context(|| format!("{}: cannot read", path.display()))?;
-        body::from_greta_xml(&text, &path.display().to_string())?
+        let (origin, text) = read_text(path)?;
+        body::from_greta_xml(&text, &origin)?
     } else {
-        body::load(path)?
+        body::Skeleton::load(path)?
     };
     Ok(Arc::new(skel))
 }

@@ -9,6 +9,7 @@ use clap::Args;
 use serde_json::json;
 
 use gestus::bml;
+use gestus::diag::RonConfig;
 use gestus::export::{self, Format};
 use gestus::realize::{realize, Assets, Realization};
 use gestus::voice::{self, Audio, VoiceConfig, VoiceKind};

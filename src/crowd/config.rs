@@ -1,11 +1,9 @@
 //! Crowd settings (`data/config/crowd.ron`): the per-frame budget, the planning share,
 //! the IK rates and the level-of-detail ladder the budget degrades packs along.
 
-use std::path::Path;
-
 use serde::Deserialize;
 
-use crate::diag::{from_ron, InputError};
+use crate::diag::{InputError, RonConfig, RonSource};
 use crate::engine::Rate;
 use crate::ik::IkParams;
 
@@ -67,13 +65,10 @@ pub struct CrowdConfig {
     pub plan_cache_mb: f32,
 }
 
+/// The built-in settings (`data/config/crowd.ron`).
 impl Default for CrowdConfig {
     fn default() -> Self {
-        Self::from_ron_str(
-            include_str!("../../data/config/crowd.ron"),
-            "<builtin crowd.ron>",
-        )
-        .expect("the built-in crowd config is valid (checked by tests)")
+        Self::builtin()
     }
 }
 
@@ -113,17 +108,14 @@ pub(super) fn ik_caps(levels: &[Level]) -> Vec<Option<u32>> {
         .collect()
 }
 
-impl CrowdConfig {
-    /// Reads a crowd RON file.
-    pub fn load(path: &Path) -> Result<CrowdConfig, InputError> {
-        let (origin, text) = crate::diag::read_text(path)?;
-        Self::from_ron_str(&text, &origin)
-    }
+impl RonConfig for CrowdConfig {
+    type File = CrowdConfig;
+    const BUILTIN_NAME: &'static str = "crowd.ron";
+    const BUILTIN_TEXT: &'static str = include_str!("../../data/config/crowd.ron");
 
-    /// Parses and checks ranges.
-    pub fn from_ron_str(text: &str, origin: &str) -> Result<CrowdConfig, InputError> {
-        let c: CrowdConfig = from_ron(text, origin)?;
-        let bad = |field: &str, msg: &str| Err(InputError::near(origin, text, field, msg));
+    /// Range-checks every field and checks that the levels form a ladder.
+    fn validate(c: CrowdConfig, src: &RonSource<'_>) -> Result<CrowdConfig, InputError> {
+        let bad = |field: &str, msg: &str| Err(src.near(field, msg));
         if let Some(b) = c.budget_ms {
             if !(b.is_finite() && b > 0.0 && b <= 10_000.0) {
                 return bad("budget_ms", "budget_ms must lie in (0, 10000]");

@@ -1,11 +1,9 @@
 //! Expressivity settings, from RON (`data/config/expressivity.ron` documents each field).
 
-use std::path::Path;
-
 use serde::Deserialize;
 
 use crate::bml::Expressivity;
-use crate::diag::{from_ron, InputError};
+use crate::diag::{InputError, RonConfig, RonSource};
 
 /// How frames are made from key postures.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
@@ -37,32 +35,23 @@ const MAX_PATH_KEYS: f32 = 200.0;
 /// Most extra repetitions accepted.
 const MAX_EXTRA_REPETITIONS: u32 = 10;
 
+/// The built-in settings (`data/config/expressivity.ron`).
 impl Default for ExpressivityConfig {
     fn default() -> Self {
         Self::builtin()
     }
 }
 
-impl ExpressivityConfig {
-    /// The built-in settings (`data/config/expressivity.ron`).
-    pub fn builtin() -> ExpressivityConfig {
-        Self::from_ron_str(
-            include_str!("../../data/config/expressivity.ron"),
-            "<builtin expressivity.ron>",
-        )
-        .expect("the built-in expressivity config is valid (checked by tests)")
-    }
+impl RonConfig for ExpressivityConfig {
+    type File = ExpressivityConfig;
+    const BUILTIN_NAME: &'static str = "expressivity.ron";
+    const BUILTIN_TEXT: &'static str = include_str!("../../data/config/expressivity.ron");
 
-    /// Reads an expressivity RON file.
-    pub fn load(path: &Path) -> Result<ExpressivityConfig, InputError> {
-        let (origin, text) = crate::diag::read_text(path)?;
-        Self::from_ron_str(&text, &origin)
-    }
-
-    /// Parses and range-checks an expressivity config.
-    pub fn from_ron_str(text: &str, origin: &str) -> Result<ExpressivityConfig, InputError> {
-        let cfg: ExpressivityConfig = from_ron(text, origin)?;
-        let bad = |field: &str, msg: String| InputError::near(origin, text, field, msg);
+    /// Range-checks the baseline, the path key rate and the repetitions.
+    fn validate(
+        cfg: ExpressivityConfig,
+        src: &RonSource<'_>,
+    ) -> Result<ExpressivityConfig, InputError> {
         let b = cfg.baseline;
         let named = [
             ("spc", b.spc),
@@ -77,27 +66,29 @@ impl ExpressivityConfig {
             .iter()
             .find(|(_, v)| !(v.is_finite() && (-1.0..=1.0).contains(v)))
         {
-            return Err(bad(
+            return Err(src.near(
                 &format!("{name}:"),
                 format!("baseline {name} is {v}, must lie in [-1, 1]"),
             ));
         }
         let rate = cfg.path_keys_per_second;
         if !(rate.is_finite() && rate > 0.0 && rate <= MAX_PATH_KEYS) {
-            return Err(bad(
+            return Err(src.near(
                 "path_keys_per_second",
                 format!("path_keys_per_second must lie in (0, {MAX_PATH_KEYS}]"),
             ));
         }
         if cfg.max_extra_repetitions > MAX_EXTRA_REPETITIONS {
-            return Err(bad(
+            return Err(src.near(
                 "max_extra_repetitions",
                 format!("max_extra_repetitions must be at most {MAX_EXTRA_REPETITIONS}"),
             ));
         }
         Ok(cfg)
     }
+}
 
+impl ExpressivityConfig {
     /// A behaviour's values plus the baseline, clamped to [−1, 1].
     pub fn effective(&self, e: Expressivity) -> Expressivity {
         let b = self.baseline;

@@ -9,7 +9,6 @@
 
 use std::collections::HashMap;
 use std::f32::consts::{FRAC_PI_2, PI};
-use std::path::Path;
 use std::sync::Arc;
 
 use glam::Vec3;
@@ -17,7 +16,7 @@ use serde::Deserialize;
 
 use super::tcb::{hermite, Tcb};
 use crate::body::Side;
-use crate::diag::{from_ron, InputError};
+use crate::diag::{from_ron, read_text, InputError, RonConfig, RonSource};
 
 /// Largest offset amplitude accepted, arm lengths.
 const MAX_AMPLITUDE: f32 = 1.0;
@@ -290,9 +289,10 @@ pub struct StrokePaths {
     forms: HashMap<String, PathForm>,
 }
 
+/// A stroke table as written, before [`RonConfig::validate`].
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
-struct StrokeFile {
+pub struct StrokeFile {
     strokes: HashMap<String, PathForm>,
 }
 
@@ -300,55 +300,41 @@ struct StrokeFile {
 const BUILTIN_KEYPOINTS: [(&str, &str); 1] =
     [("figure8.ron", include_str!("../../data/paths/figure8.ron"))];
 
-impl StrokePaths {
-    /// The built-in table (`data/paths/strokes.ron`).
-    pub fn builtin() -> StrokePaths {
-        let text = include_str!("../../data/paths/strokes.ron");
-        Self::from_ron_str(text, "<builtin strokes.ron>", |name| {
-            BUILTIN_KEYPOINTS
-                .iter()
-                .find(|(n, _)| *n == name)
-                .map(|(n, t)| (format!("<builtin {n}>"), t.to_string()))
-                .ok_or_else(|| format!("no built-in keypoint file `{name}`"))
-        })
-        .expect("the built-in stroke paths are valid (checked by tests)")
+/// The keypoint file `name`: beside the stroke table on disk, else a built-in one.
+fn read_keypoints(name: &str, src: &RonSource<'_>) -> Result<(String, String), String> {
+    match src.dir {
+        Some(dir) => read_text(&dir.join(name)).map_err(|e| e.to_string()),
+        None => BUILTIN_KEYPOINTS
+            .iter()
+            .find(|(n, _)| *n == name)
+            .map(|(n, t)| (format!("<builtin {n}>"), t.to_string()))
+            .ok_or_else(|| format!("no built-in keypoint file `{name}`")),
     }
+}
 
-    /// Reads a stroke table; keypoint files are read relative to its folder.
-    pub fn load(path: &Path) -> Result<StrokePaths, InputError> {
-        let (origin, text) = crate::diag::read_text(path)?;
-        let dir = path.parent().unwrap_or(Path::new("."));
-        Self::from_ron_str(&text, &origin, |name| {
-            let p = dir.join(name);
-            std::fs::read_to_string(&p)
-                .map(|t| (p.display().to_string(), t))
-                .map_err(|e| format!("cannot read {}: {e}", p.display()))
-        })
-    }
+impl RonConfig for StrokePaths {
+    type File = StrokeFile;
+    const BUILTIN_NAME: &'static str = "strokes.ron";
+    const BUILTIN_TEXT: &'static str = include_str!("../../data/paths/strokes.ron");
 
-    /// Parses a stroke table; `read(name)` gives `(origin, text)` of a keypoint file.
-    pub fn from_ron_str(
-        text: &str,
-        origin: &str,
-        read: impl Fn(&str) -> Result<(String, String), String>,
-    ) -> Result<StrokePaths, InputError> {
-        let file: StrokeFile = from_ron(text, origin)?;
+    /// Checks each form and reads the keypoint files the table names.
+    fn validate(file: StrokeFile, src: &RonSource<'_>) -> Result<StrokePaths, InputError> {
         let mut forms = HashMap::new();
         for (lexeme, mut form) in file.strokes {
             let token = format!("\"{lexeme}\"");
-            form.check()
-                .map_err(|m| InputError::near(origin, text, &token, format!("{lexeme}: {m}")))?;
+            let bad = |m: String| src.near(&token, format!("{lexeme}: {m}"));
+            form.check().map_err(bad)?;
             if let PathForm::Keypoints { file, points } = &mut form {
-                let (o, t) = read(file).map_err(|m| {
-                    InputError::near(origin, text, &token, format!("{lexeme}: {m}"))
-                })?;
+                let (o, t) = read_keypoints(file, src).map_err(bad)?;
                 *points = keypoints_from_ron(&t, &o)?;
             }
             forms.insert(lexeme.to_ascii_uppercase(), form);
         }
         Ok(StrokePaths { forms })
     }
+}
 
+impl StrokePaths {
     /// The stroke path of a lexeme (case-insensitive); a line when unlisted.
     pub fn get(&self, lexeme: &str) -> PathForm {
         self.forms
@@ -434,13 +420,11 @@ mod tests {
 
     #[test]
     fn bad_path_files_are_located() {
-        let none = |_: &str| Err::<(String, String), _>("none".to_string());
-        let e =
-            StrokePaths::from_ron_str("(strokes: {\n \"X\": Arc(amplitude: 5.0)})", "s.ron", none)
-                .unwrap_err();
-        assert_eq!((e.line, e.origin.as_str()), (2, "s.ron"));
-        let e = StrokePaths::from_ron_str("(strokes: {\n \"X\": Arc(amp: 0.1)})", "s.ron", none)
+        let e = StrokePaths::from_ron_str("(strokes: {\n \"X\": Arc(amplitude: 5.0)})", "s.ron")
             .unwrap_err();
+        assert_eq!((e.line, e.origin.as_str()), (2, "s.ron"));
+        let e =
+            StrokePaths::from_ron_str("(strokes: {\n \"X\": Arc(amp: 0.1)})", "s.ron").unwrap_err();
         assert_eq!(e.line, 2, "{e}");
         let e = keypoints_from_ron("(points: [(0, 0, 0),\n (NaN, 0, 0)])", "k.ron").unwrap_err();
         assert!(e.message.contains("finite"), "{e}");
@@ -448,9 +432,36 @@ mod tests {
         let e = StrokePaths::from_ron_str(
             "(strokes: {\"X\": Keypoints(file: \"missing.ron\")})",
             "s.ron",
-            none,
         )
         .unwrap_err();
-        assert!(e.message.contains("none"), "{e}");
+        assert!(
+            e.message
+                .contains("no built-in keypoint file `missing.ron`"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn a_loaded_table_reads_its_keypoint_files_beside_it() {
+        let dir = std::env::temp_dir().join(format!("gestus-strokes-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let table = dir.join("strokes.ron");
+        std::fs::write(&table, "(strokes: {\"zig\": Keypoints(file: \"zig.ron\")})").unwrap();
+        // Absent beside the table: an error naming the file, not the built-in figure 8.
+        let e = StrokePaths::load(&table).unwrap_err();
+        assert!(
+            e.message.contains("zig.ron") && e.origin.ends_with("strokes.ron"),
+            "{e}"
+        );
+        std::fs::write(
+            dir.join("zig.ron"),
+            "(points: [(0, 0, 0), (0.5, 0.2, 0), (1, 0, 0)])",
+        )
+        .unwrap();
+        let paths = StrokePaths::load(&table).unwrap();
+        std::fs::remove_dir_all(&dir).unwrap();
+        assert!(
+            matches!(paths.get("ZIG"), PathForm::Keypoints { points, .. } if points.len() == 3)
+        );
     }
 }

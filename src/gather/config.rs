@@ -1,11 +1,9 @@
 //! Gathering settings, from RON (`data/config/gathering.ron` documents every field).
 
-use std::collections::BTreeMap;
-use std::path::Path;
-
 use serde::Deserialize;
+use std::collections::BTreeMap;
 
-use crate::diag::{from_ron, InputError};
+use crate::diag::{InputError, RonConfig, RonSource};
 use crate::targeting::BodyPart;
 
 /// How keyframes are completed (paper Fig. 3).
@@ -35,6 +33,7 @@ pub struct GatherConfig {
     pub priorities: BTreeMap<BodyPart, f32>,
 }
 
+/// The built-in settings (`data/config/gathering.ron`).
 impl Default for GatherConfig {
     fn default() -> Self {
         Self::builtin()
@@ -42,45 +41,34 @@ impl Default for GatherConfig {
 }
 
 impl GatherConfig {
-    /// The built-in settings (`data/config/gathering.ron`).
-    pub fn builtin() -> GatherConfig {
-        Self::from_ron_str(
-            include_str!("../../data/config/gathering.ron"),
-            "<builtin gathering.ron>",
-        )
-        .expect("the built-in gathering config is valid (checked by tests)")
-    }
-
     /// The importance of `part` (0 when not listed).
     pub fn priority(&self, part: BodyPart) -> f32 {
         self.priorities.get(&part).copied().unwrap_or(0.0)
     }
+}
 
-    /// Reads a gathering RON file.
-    pub fn load(path: &Path) -> Result<GatherConfig, InputError> {
-        let (origin, text) = crate::diag::read_text(path)?;
-        Self::from_ron_str(&text, &origin)
-    }
+impl RonConfig for GatherConfig {
+    type File = GatherConfig;
+    const BUILTIN_NAME: &'static str = "gathering.ron";
+    const BUILTIN_TEXT: &'static str = include_str!("../../data/config/gathering.ron");
 
-    /// Parses and range-checks a gathering config.
-    pub fn from_ron_str(text: &str, origin: &str) -> Result<GatherConfig, InputError> {
-        let cfg: GatherConfig = from_ron(text, origin)?;
-        let bad = |field: &str, msg: String| InputError::near(origin, text, field, msg);
+    /// Range-checks the window, the threshold and every priority.
+    fn validate(cfg: GatherConfig, src: &RonSource<'_>) -> Result<GatherConfig, InputError> {
         if !(cfg.merge_window.is_finite() && (0.0..=MAX_MERGE_WINDOW).contains(&cfg.merge_window)) {
-            return Err(bad(
+            return Err(src.near(
                 "merge_window",
                 format!("merge_window must lie in [0, {MAX_MERGE_WINDOW}] s"),
             ));
         }
         if !(cfg.threshold.is_finite() && (0.0..=1.0).contains(&cfg.threshold)) {
-            return Err(bad("threshold", "threshold must lie in [0, 1]".into()));
+            return Err(src.near("threshold", "threshold must lie in [0, 1]"));
         }
         if let Some((part, p)) = cfg
             .priorities
             .iter()
             .find(|(_, p)| !(p.is_finite() && (0.0..=1.0).contains(*p)))
         {
-            return Err(bad(
+            return Err(src.near(
                 &format!("{part:?}"),
                 format!("priority of {part:?} is {p}, must lie in [0, 1]"),
             ));

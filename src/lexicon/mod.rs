@@ -22,7 +22,6 @@ pub(crate) use extent::Extent;
 pub(crate) use hand::HandRig;
 pub use hand::{Fingers, HandShape, Palm, FINGERS};
 pub use posture::{ArmPose, PostureLexicon};
-pub use ron_file::{from_ron_str, load};
 pub use sector::{Axis, Coord, GestureSpace};
 pub use torso::TorsoLexicon;
 
@@ -206,15 +205,6 @@ pub struct Lexicon {
 }
 
 impl Lexicon {
-    /// The built-in lexicon (`data/lexicon/default.ron`).
-    pub fn builtin() -> Lexicon {
-        from_ron_str(
-            include_str!("../../data/lexicon/default.ron"),
-            "<builtin default.ron>",
-        )
-        .expect("the built-in lexicon is valid (checked by tests)")
-    }
-
     /// A lexicon of `gestures`, each with its category (`None` for a RON lexeme), in
     /// order; a key given twice keeps its first gesture and is returned.
     fn new(

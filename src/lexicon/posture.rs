@@ -3,14 +3,13 @@
 //! how far the legs stand apart (`data/lexicon/posture.ron` documents the units).
 
 use std::collections::HashMap;
-use std::path::Path;
 
 use glam::Vec3;
 use serde::Deserialize;
 
 use super::HandKey;
 use crate::body::Side;
-use crate::diag::{from_ron, InputError};
+use crate::diag::{InputError, RonConfig, RonSource};
 
 /// Largest head or whole-body rotation accepted, degrees.
 const MAX_DEGREES: f32 = 90.0;
@@ -57,36 +56,24 @@ pub struct PostureLexicon {
     legs: HashMap<String, f32>,
 }
 
+/// A posture lexicon file as written (degrees, arm lengths), before [`RonConfig::validate`].
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
-struct PostureFile {
+pub struct PostureFile {
     arms: HashMap<String, ArmPose>,
     head: HashMap<String, (f32, f32, f32)>,
     wholebody: HashMap<String, (f32, f32, f32)>,
     legs: HashMap<String, f32>,
 }
 
-impl PostureLexicon {
-    /// The built-in lexicon (`data/lexicon/posture.ron`).
-    pub fn builtin() -> PostureLexicon {
-        Self::from_ron_str(
-            include_str!("../../data/lexicon/posture.ron"),
-            "<builtin posture.ron>",
-        )
-        .expect("the built-in posture lexicon is valid (checked by tests)")
-    }
+impl RonConfig for PostureLexicon {
+    type File = PostureFile;
+    const BUILTIN_NAME: &'static str = "posture.ron";
+    const BUILTIN_TEXT: &'static str = include_str!("../../data/lexicon/posture.ron");
 
-    /// Reads a posture lexicon RON file.
-    pub fn load(path: &Path) -> Result<PostureLexicon, InputError> {
-        let (origin, text) = crate::diag::read_text(path)?;
-        Self::from_ron_str(&text, &origin)
-    }
-
-    /// Parses a posture lexicon (degrees, arm lengths) and checks its numbers.
-    pub fn from_ron_str(text: &str, origin: &str) -> Result<PostureLexicon, InputError> {
-        let file: PostureFile = from_ron(text, origin)?;
-        let fail =
-            |name: &str, msg: String| InputError::near(origin, text, &format!("\"{name}\""), msg);
+    /// Checks the numbers and converts angles to radians.
+    fn validate(file: PostureFile, src: &RonSource<'_>) -> Result<PostureLexicon, InputError> {
+        let fail = |name: &str, msg: String| src.near(&format!("\"{name}\""), msg);
         let degrees = |name: &str, (a, b, c): (f32, f32, f32)| {
             if [a, b, c]
                 .iter()
@@ -141,7 +128,9 @@ impl PostureLexicon {
         }
         Ok(out)
     }
+}
 
+impl PostureLexicon {
     /// An arms pose (`ARMS_CROSSED`), ignoring case.
     pub fn arms(&self, lexeme: &str) -> Option<&ArmPose> {
         self.arms.get(&lexeme.to_ascii_uppercase())

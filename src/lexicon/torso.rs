@@ -2,12 +2,11 @@
 //! `TorsoGestures.xml` through the importer).
 
 use std::collections::HashMap;
-use std::path::Path;
 
 use glam::Vec3;
 use serde::Deserialize;
 
-use crate::diag::{from_ron, InputError};
+use crate::diag::{InputError, RonConfig, RonSource};
 
 /// Largest torso or shoulder rotation accepted, degrees.
 const MAX_DEGREES: f32 = 90.0;
@@ -23,37 +22,26 @@ pub struct TorsoLexicon {
     pub shoulders: HashMap<String, (f32, f32)>,
 }
 
+/// A torso lexicon file as written (degrees), before [`RonConfig::validate`].
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
-struct TorsoFile {
+pub struct TorsoFile {
     torso: HashMap<String, Vec<(f32, f32, f32)>>,
     shoulders: HashMap<String, (f32, f32)>,
 }
 
-impl TorsoLexicon {
-    /// The built-in table (`data/lexicon/torso.ron`).
-    pub fn builtin() -> TorsoLexicon {
-        Self::from_ron_str(
-            include_str!("../../data/lexicon/torso.ron"),
-            "<builtin torso.ron>",
-        )
-        .expect("the built-in torso lexicon is valid (checked by tests)")
-    }
+impl RonConfig for TorsoLexicon {
+    type File = TorsoFile;
+    const BUILTIN_NAME: &'static str = "torso.ron";
+    const BUILTIN_TEXT: &'static str = include_str!("../../data/lexicon/torso.ron");
 
-    /// Reads a torso lexicon RON file.
-    pub fn load(path: &Path) -> Result<TorsoLexicon, InputError> {
-        let (origin, text) = crate::diag::read_text(path)?;
-        Self::from_ron_str(&text, &origin)
-    }
-
-    /// Parses a torso table (degrees) and checks its numbers.
-    pub fn from_ron_str(text: &str, origin: &str) -> Result<TorsoLexicon, InputError> {
-        let file: TorsoFile = from_ron(text, origin)?;
+    /// Checks the angles (degrees) and converts them to radians.
+    fn validate(file: TorsoFile, src: &RonSource<'_>) -> Result<TorsoLexicon, InputError> {
         let ok = |v: f32| v.is_finite() && v.abs() <= MAX_DEGREES;
         let mut out = TorsoLexicon::default();
         for (name, pattern) in file.torso {
             if pattern.is_empty() || pattern.iter().any(|&(a, b, c)| !(ok(a) && ok(b) && ok(c))) {
-                return Err(InputError::near(origin, text, &format!("\"{name}\""), format!("torso `{name}`: a non-empty pattern of finite angles within ±{MAX_DEGREES}°")));
+                return Err(src.near(&format!("\"{name}\""), format!("torso `{name}`: a non-empty pattern of finite angles within ±{MAX_DEGREES}°")));
             }
             let rad = pattern
                 .iter()
@@ -62,9 +50,7 @@ impl TorsoLexicon {
         }
         for (name, (l, r)) in file.shoulders {
             if !(ok(l) && ok(r)) {
-                return Err(InputError::near(
-                    origin,
-                    text,
+                return Err(src.near(
                     &format!("\"{name}\""),
                     format!("shoulders `{name}`: finite angles within ±{MAX_DEGREES}°"),
                 ));
@@ -74,7 +60,9 @@ impl TorsoLexicon {
         }
         Ok(out)
     }
+}
 
+impl TorsoLexicon {
     /// Adds (or replaces) the entries of `other`.
     pub fn extend(&mut self, other: TorsoLexicon) {
         self.torso.extend(other.torso);

@@ -19,6 +19,7 @@ use crate::bml::{
     ScheduledBehaviour, TimingModel,
 };
 use crate::body::{Pose, Side, Skeleton};
+use crate::diag::RonConfig;
 use crate::engine::{Clip, ClipError, Engine, Recording, StepError};
 use crate::expressivity::ease::segment_ease;
 use crate::expressivity::lexicon_timing::ExpressiveTiming;

@@ -18,8 +18,6 @@ use std::collections::BTreeMap;
 
 use glam::{Quat, Vec3};
 
-pub use file::{from_ron_str, load};
-
 /// The built-in target a conversational agent talks to: in front of it at eye height.
 pub const USER: &str = "user";
 /// The built-in camera: farther in front, at eye height (the viewer's eye).

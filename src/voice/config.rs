@@ -1,10 +1,8 @@
 //! Voice settings, from RON (`data/config/voice.ron` documents each field and its unit).
 
-use std::path::Path;
-
 use serde::Deserialize;
 
-use crate::diag::{from_ron, read_text, InputError};
+use crate::diag::{InputError, RonConfig, RonSource};
 
 /// Every field is required: a config file states all its choices.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
@@ -23,34 +21,23 @@ pub struct VoiceConfig {
 /// Speaking rates accepted (words per minute): espeak-ng's range.
 pub const WORDS_PER_MINUTE: (f64, f64) = (80.0, 450.0);
 
+/// The built-in settings (`data/config/voice.ron`).
 impl Default for VoiceConfig {
     fn default() -> Self {
         Self::builtin()
     }
 }
 
-impl VoiceConfig {
-    /// The built-in settings (`data/config/voice.ron`).
-    pub fn builtin() -> VoiceConfig {
-        Self::from_ron_str(
-            include_str!("../../data/config/voice.ron"),
-            "<builtin voice.ron>",
-        )
-        .expect("the built-in voice config is valid (checked by tests)")
-    }
+impl RonConfig for VoiceConfig {
+    type File = VoiceConfig;
+    const BUILTIN_NAME: &'static str = "voice.ron";
+    const BUILTIN_TEXT: &'static str = include_str!("../../data/config/voice.ron");
 
-    /// Reads and checks a voice config file.
-    pub fn load(path: &Path) -> Result<VoiceConfig, InputError> {
-        let (origin, text) = read_text(path)?;
-        Self::from_ron_str(&text, &origin)
-    }
-
-    /// Parses and range-checks a voice config.
-    pub fn from_ron_str(text: &str, origin: &str) -> Result<VoiceConfig, InputError> {
-        let cfg: VoiceConfig = from_ron(text, origin)?;
+    /// Checks the voice name and range-checks the rate and the pitch.
+    fn validate(cfg: VoiceConfig, src: &RonSource<'_>) -> Result<VoiceConfig, InputError> {
         let bad = |field: &str, msg: String| {
-            let (line, column) = field_position(text, field);
-            InputError::at(origin, line, column, msg)
+            let (line, column) = field_position(src.text, field);
+            InputError::at(src.origin, line, column, msg)
         };
         let name_ok = (1..=64).contains(&cfg.voice.len())
             && cfg

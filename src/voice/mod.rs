@@ -246,6 +246,7 @@ impl Utterance<'_> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::diag::RonConfig;
 
     #[test]
     fn inlines_follow_document_order() {

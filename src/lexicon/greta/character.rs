@@ -10,7 +10,7 @@
 use std::path::{Path, PathBuf};
 
 use super::{GretaSources, Source};
-use crate::diag::{line_col, InputError};
+use crate::diag::{line_col, read_text, InputError};
 
 /// The file Greta takes missing keys from.
 const DEFAULT_INI: &str = "default.ini";
@@ -34,9 +34,7 @@ struct Ini {
 
 impl Ini {
     fn read(path: &Path) -> Result<Ini, InputError> {
-        let origin = path.display().to_string();
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| InputError::at(&origin, 1, 1, format!("cannot read: {e}")))?;
+        let (origin, text) = read_text(path)?;
         let mut entries = Vec::new();
         let mut offset = 0;
         for line in text.split_inclusive('\n') {
@@ -92,9 +90,7 @@ impl Ini {
                 "{key} names `{value}`, found neither beside the .ini nor in the folder above"
             )));
         };
-        let origin = path.display().to_string();
-        let text = std::fs::read_to_string(&path)
-            .map_err(|e| error(format!("{key}: {origin}: cannot read: {e}")))?;
+        let (origin, text) = read_text(&path).map_err(|e| error(format!("{key}: {e}")))?;
         Ok(Some(Source { origin, text }))
     }
 }
