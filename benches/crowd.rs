@@ -24,7 +24,6 @@ fn crowd_frame(c: &mut Criterion) {
             let mut crowd =
                 Crowd::new(Arc::clone(&assets), significance, CrowdConfig::default()).unwrap();
             pool.install(|| {
-                crowd.engine().prepare_workers();
                 for _ in 0..60 {
                     crowd.frame(1.0 / 60.0).unwrap();
                 }

@@ -88,7 +88,6 @@ fn bench(c: &mut Criterion) {
         ("reach_fewer_ik_1", &reach, 1),
     ] {
         let mut e = engine(&assets, clips, iterations);
-        pool.install(|| e.prepare_workers());
         let mut frame = 0usize;
         g.bench_function(name, |b| {
             b.iter_custom(|iters| {

@@ -27,7 +27,6 @@ fn crowd_frames_without_arrivals_do_not_allocate() {
     let mut crowd = Crowd::new(Arc::new(Assets::builtin()), significance, cfg).unwrap();
     let (mut quiet, mut planning, mut reaching) = (0, 0, 0);
     pool.install(|| {
-        crowd.engine().prepare_workers();
         for frame in 0..400 {
             let before = allocations();
             let r = crowd.frame(1.0 / 60.0).unwrap();

@@ -41,7 +41,7 @@ fn engine_steps_do_not_allocate() {
         engine.set_rate(1, Rate::Interpolate(4));
         engine.set_rate(2, Rate::Hold(4));
         engine.set_rate(3, Rate::Interpolate(2));
-        // Warm up: the rayon pool starts (`play` also sizes every worker's FK scratch).
+        // Warm up: the rayon pool starts.
         engine.play(10, 1.0 / 60.0, |_| {}).unwrap();
         let mut counts = Vec::with_capacity(200);
         // Frames over two seconds (the small crowd: every agent passes every key).
@@ -61,4 +61,37 @@ fn engine_steps_do_not_allocate() {
             "{agents} agents: engine steps allocated {during} times"
         );
     }
+
+    // Engines built in a fresh pool, stepped from their very first frame, two of them in
+    // turn on the same workers: each engine's sampling contexts are its own, sized when
+    // it was built, so neither a first frame on a worker nor a change of engine there
+    // sizes or copies buffers.
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(2)
+        .build()
+        .unwrap();
+    pool.install(|| {
+        let built = || {
+            let mut e = Engine::new(Arc::clone(&skel));
+            for _ in 0..37 {
+                e.add_agent(Arc::clone(&clip));
+            }
+            e.set_rate(1, Rate::Interpolate(4));
+            e
+        };
+        let (mut a, mut b) = (built(), built());
+        let mut world = vec![glam::Vec3::ZERO; a.agents() * skel.len()];
+        rayon::scope(|_| {
+            let before = allocations();
+            for _ in 0..60 {
+                a.step_into(1.0 / 30.0, &mut world).unwrap();
+                b.step(1.0 / 30.0).unwrap();
+            }
+            let during = allocations() - before;
+            assert_eq!(
+                during, 0,
+                "engines in a fresh pool allocated {during} times"
+            );
+        });
+    });
 }

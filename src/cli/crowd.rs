@@ -150,7 +150,6 @@ pub fn run(args: &CrowdArgs) -> Result<()> {
     let (mut fewer_ik, mut ik_arms, mut cached) = (0usize, 0usize, 0usize);
     let wall = std::time::Instant::now();
     pool.install(|| -> Result<()> {
-        crowd.engine().prepare_workers();
         crowd.calibrate();
         for f in 0..frames {
             let r = crowd.frame(dt)?;
@@ -285,7 +284,6 @@ fn stream(args: &CrowdArgs, http: &str, crowd: &mut Crowd) -> Result<()> {
     let frames = args.seconds.map(|s| (s * args.fps).round().max(1.0) as u64);
     let dt = 1.0 / args.fps;
     let period = std::time::Duration::from_secs_f32(dt);
-    crowd.engine().prepare_workers();
     crowd.calibrate();
     let start = std::time::Instant::now();
     let mut frame = 0u64;

@@ -1,14 +1,13 @@
 //! The per-pack pass: sample or blend, the reach pass, FK and the output copy, compiled
-//! for the baseline target and for AVX2, with each worker thread's scratch buffers.
+//! for the baseline target and for AVX2, in a worker's sampling context.
 
-use std::cell::RefCell;
 use std::ops::Range;
 use std::time::Instant;
 
 use glam::Vec3;
 
 use super::pack::{Agent, Pack, ReachWork, StepCtx};
-use super::reach::{self, ArmsIn, ReachRig, ThreadBatch, Wanted};
+use super::reach::{self, ArmsIn, ReachRig, Wanted};
 use crate::body::{Side, Skeleton};
 use crate::ik::ArmBatch;
 use crate::lanes::{self, Kernel, LaneBits, QuatLanes, Vec3Lanes, ALL_LANES, LANES};
@@ -43,9 +42,9 @@ fn advance(pack: &mut Pack, agents: &mut [Agent], dt: f32, sample: Option<f32>) 
 
 /// What of a pack's pose its own buffers keep after a frame. With an output, nothing
 /// but the output reads a pose after its frame, so FK writes its positions to the
-/// thread's scratch (in cache) and the output; a full-rate pack's local rotations go
-/// there too, as its next frame samples afresh. An interpolating pack keeps its local
-/// rotations: its next frames blend from them.
+/// worker's sampling context (in cache) and the output; a full-rate pack's local
+/// rotations go there too, as its next frame samples afresh. An interpolating pack keeps
+/// its local rotations: its next frames blend from them.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Kept {
     /// Local rotations and world positions (no output).
@@ -164,8 +163,8 @@ enum Which {
     /// The pose (`local` into `world_pos`, or where [`Kept`] says), solving the lanes in
     /// the mask.
     Pose(LaneBits, Kept),
-    /// An interpolating pack's sample this many seconds ahead (`next` into the thread's
-    /// scratch positions), solving every lane.
+    /// An interpolating pack's sample this many seconds ahead (`next` into the sampling
+    /// context's positions), solving every lane.
     Ahead(f32),
 }
 
@@ -291,28 +290,34 @@ fn run_avx2(
     run_pass(pack, agents, pass, ctx, buf, out)
 }
 
-/// Runs `pass` and FK with `kernel`'s build. The FK scratch is fetched here, outside
-/// the kernel, so that FK is inlined into (and compiled with) the kernel.
+/// Runs `pass` and FK with `kernel`'s build in the context `sc`. The buffers are
+/// borrowed here, outside the kernel, so that FK is inlined into (and compiled with) the
+/// kernel.
 pub(super) fn run(
     kernel: Kernel,
     pack: &mut Pack,
     agents: &mut [Agent],
     pass: Pass,
     ctx: &StepCtx,
+    sc: &mut SamplingContext,
     out: Option<&mut [Vec3]>,
 ) -> ReachWork {
-    with_scratch(ctx, |mut buf| match kernel {
+    let mut buf = sc.buffers();
+    match kernel {
         #[cfg(target_arch = "x86_64")]
         // SAFETY: `Avx2` is only chosen after `is_x86_feature_detected!("avx2")`
         // (`Kernel::detect`, `Engine::set_kernel`).
         Kernel::Avx2 => unsafe { run_avx2(pack, agents, pass, ctx, &mut buf, out) },
         _ => run_baseline(pack, agents, pass, ctx, &mut buf, out),
-    })
+    }
 }
 
-/// A worker thread's buffers for posing packs: needed only while a pack is posed, so one
-/// set per thread (sized on its first pack) replaces one per pack, and stays in cache.
-struct Scratch {
+/// The buffers one worker poses packs in (as ozz-animation's sampling job context): needed
+/// only while a pack is posed, so one set per worker replaces one per pack and stays in
+/// that core's cache. An engine makes one per worker slot when it is built, sized for its
+/// skeleton and rig, so that no frame allocates them.
+#[derive(Debug, Clone)]
+pub(super) struct SamplingContext {
     /// World rotations of the pack being posed (FK).
     rot: Vec<QuatLanes>,
     /// World positions of an interpolating pack's sample ahead (FK for its reach pass).
@@ -322,24 +327,37 @@ struct Scratch {
     world: Vec<Vec3Lanes>,
     /// A pack's output on its way to a streamed one ([`lanes::stream_agent_major`]).
     stage: Vec<Vec3>,
-    /// The reach pass's solver packs.
-    arms: Option<Box<ThreadBatch>>,
+    /// The reach pass's solver pack (`None` without a rig).
+    arms: Option<ArmBatch>,
 }
 
-thread_local! {
-    static SCRATCH: RefCell<Scratch> = const {
-        RefCell::new(Scratch {
-            rot: Vec::new(),
-            pos: Vec::new(),
-            local: Vec::new(),
-            world: Vec::new(),
-            stage: Vec::new(),
-            arms: None,
-        })
-    };
+impl SamplingContext {
+    /// Buffers for packs of a `joints`-joint skeleton and its reach rig.
+    pub(super) fn new(joints: usize, rig: Option<&ReachRig>) -> SamplingContext {
+        SamplingContext {
+            rot: vec![QuatLanes::IDENTITY; joints],
+            pos: vec![Vec3Lanes::ZERO; joints],
+            local: vec![QuatLanes::IDENTITY; joints],
+            world: vec![Vec3Lanes::ZERO; joints],
+            stage: Vec::with_capacity(LANES * joints),
+            arms: rig.map(ReachRig::solver),
+        }
+    }
+
+    /// The buffers, borrowed for one pack.
+    pub(super) fn buffers(&mut self) -> Buffers<'_> {
+        Buffers {
+            rot: &mut self.rot,
+            pos: &mut self.pos,
+            local: &mut self.local,
+            world: &mut self.world,
+            stage: &mut self.stage,
+            arms: self.arms.as_mut(),
+        }
+    }
 }
 
-/// The calling thread's [`Scratch`], borrowed for one pack.
+/// A [`SamplingContext`]'s buffers, borrowed for one pack.
 pub(super) struct Buffers<'s> {
     rot: &'s mut [QuatLanes],
     pos: &'s mut [Vec3Lanes],
@@ -347,39 +365,6 @@ pub(super) struct Buffers<'s> {
     world: &'s mut [Vec3Lanes],
     stage: &'s mut Vec<Vec3>,
     arms: Option<&'s mut ArmBatch>,
-}
-
-/// Sizes the calling thread's scratch for `joints` joints and `rig` (setup, so that no
-/// frame allocates it).
-pub(super) fn prepare_thread(joints: usize, rig: Option<&ReachRig>) {
-    SCRATCH.with_borrow_mut(|s| {
-        if s.rot.len() < joints {
-            s.rot.resize(joints, QuatLanes::IDENTITY);
-            s.pos.resize(joints, Vec3Lanes::ZERO);
-            s.local.resize(joints, QuatLanes::IDENTITY);
-            s.world.resize(joints, Vec3Lanes::ZERO);
-            s.stage.reserve(LANES * joints);
-        }
-        if let Some(rig) = rig {
-            ThreadBatch::of(&mut s.arms, rig);
-        }
-    });
-}
-
-/// Runs `f` with the calling thread's scratch, prepared for `ctx`.
-pub(super) fn with_scratch<R>(ctx: &StepCtx, f: impl FnOnce(Buffers) -> R) -> R {
-    prepare_thread(ctx.skel.len(), ctx.rig);
-    SCRATCH.with_borrow_mut(|s| {
-        let arms = ctx.rig.map(|rig| ThreadBatch::of(&mut s.arms, rig));
-        f(Buffers {
-            rot: &mut s.rot,
-            pos: &mut s.pos,
-            local: &mut s.local,
-            world: &mut s.world,
-            stage: &mut s.stage,
-            arms,
-        })
-    })
 }
 
 /// FK over runs of joints, parents first: world rotations into `rot` (at least the

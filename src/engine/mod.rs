@@ -30,6 +30,7 @@ pub use pack::{Rate, Work};
 pub use reach_track::{reach_track, ReachTrack};
 pub use record::Recording;
 
+use kernel::SamplingContext;
 use pack::{Agent, Pack, StepCtx};
 use reach::ReachRig;
 use split::{SharedStep, StepInput};
@@ -135,12 +136,17 @@ pub struct Engine {
     kernel: Kernel,
     /// Whether each pack's work is timed ([`FrameStats::busy_ns`]).
     timed: bool,
+    /// One per worker slot of the pool the engine was built in (grown if a step runs
+    /// on a larger one); the first also serves setup ([`Engine::seek`]).
+    contexts: Vec<SamplingContext>,
 }
 
 impl Engine {
-    /// An engine without agents, for bodies of `skel`.
+    /// An engine without agents, for bodies of `skel`, with a sampling context per
+    /// worker of the current rayon pool (build it in the pool that steps it, or its first
+    /// step there sizes the rest).
     pub fn new(skel: Arc<Skeleton>) -> Engine {
-        Engine {
+        let mut engine = Engine {
             rig: ReachRig::new(&skel).map(Arc::new),
             skel,
             agents: Vec::new(),
@@ -148,6 +154,19 @@ impl Engine {
             frame: 0,
             kernel: Kernel::detect(),
             timed: false,
+            contexts: Vec::new(),
+        };
+        engine.size_contexts();
+        engine
+    }
+
+    /// A sampling context for each slot of a step on the current pool (setup: it
+    /// allocates when the pool is larger than any before).
+    fn size_contexts(&mut self) {
+        let slots = SharedStep::slots_for(rayon::current_num_threads());
+        while self.contexts.len() < slots {
+            let sc = SamplingContext::new(self.skel.len(), self.rig.as_deref());
+            self.contexts.push(sc);
         }
     }
 
@@ -263,7 +282,8 @@ impl Engine {
             timed: false,
             stream: false,
         };
-        self.packs[pack].seek(lane, &mut self.agents[agents], time, &ctx);
+        let sc = &mut self.contexts[0];
+        self.packs[pack].seek(lane, &mut self.agents[agents], time, &ctx, sc);
     }
 
     /// Advances every agent by `dt` seconds: sample then FK per pack, packs in parallel.
@@ -325,6 +345,7 @@ impl Engine {
         before: &(impl Fn() + Sync),
     ) -> Result<FrameStats, StepError> {
         let dt = checked_time(dt)?;
+        self.size_contexts();
         let frame = self.frame;
         self.frame = self.frame.wrapping_add(1);
         let stream = world
@@ -334,6 +355,7 @@ impl Engine {
             packs: &mut self.packs,
             agents: &mut self.agents,
             world,
+            contexts: &mut self.contexts,
             ctx: StepCtx {
                 skel: &self.skel,
                 kernel: self.kernel,
@@ -394,7 +416,6 @@ impl Engine {
         mut each: impl FnMut(&Engine) + Send,
     ) -> Result<(), StepError> {
         let dt = checked_time(dt)?;
-        self.prepare_workers();
         rayon::scope(|_| {
             for _ in 0..frames {
                 each(self);
@@ -403,14 +424,6 @@ impl Engine {
             }
         });
         Ok(())
-    }
-
-    /// Sizes the per-thread FK scratch on every worker of the current rayon pool, so
-    /// that no frame allocates it later (setup: `broadcast` itself allocates).
-    pub fn prepare_workers(&self) {
-        let joints = self.skel.len();
-        let rig = self.rig.as_deref();
-        rayon::broadcast(|_| kernel::prepare_thread(joints, rig));
     }
 
     /// Seconds into the agent's clip.

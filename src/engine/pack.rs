@@ -5,7 +5,7 @@ use std::sync::Arc;
 
 use glam::Vec3;
 
-use super::kernel::{self, pose_world, with_scratch, Pass};
+use super::kernel::{self, pose_world, Pass, SamplingContext};
 use super::reach::{Girdle, ReachRig};
 use super::Clip;
 use crate::body::{Side, Skeleton};
@@ -238,11 +238,16 @@ impl Pack {
     /// Jumps the agent in `lane` (of the pack's `agents`) to `time` and poses that lane
     /// only: the others may be blending toward samples ahead. A blending pack holds the
     /// lane until its next update, which starts the lane's blend from here.
-    pub(super) fn seek(&mut self, lane: usize, agents: &mut [Agent], time: f32, ctx: &StepCtx) {
+    pub(super) fn seek(
+        &mut self,
+        lane: usize,
+        agents: &mut [Agent],
+        time: f32,
+        ctx: &StepCtx,
+        sc: &mut SamplingContext,
+    ) {
         self.pose_lane(lane, &mut agents[lane], time);
-        with_scratch(ctx, |mut buf| {
-            pose_world(self, agents, ctx, &mut buf, 1 << lane)
-        });
+        pose_world(self, agents, ctx, &mut sc.buffers(), 1 << lane);
     }
 
     /// [`Pack::seek`] without the FK pass.
@@ -272,13 +277,14 @@ impl Pack {
 
     /// Runs frame `frame` (`dt` seconds) for the pack: a sample, a blend or a hold.
     /// With `out` (the pack's agents' rows of the frame's output), every pose but a held
-    /// one is written there, and only there (see [`Kept`]).
+    /// one is written there, and only there (see [`Kept`]). The pass runs in `sc`.
     pub(super) fn step(
         &mut self,
         agents: &mut [Agent],
         frame: u32,
         dt: f32,
         ctx: &StepCtx,
+        sc: &mut SamplingContext,
         out: Option<&mut [Vec3]>,
     ) -> (Work, ReachWork) {
         // Clips started since the last step restart here, on the pack's worker: posed
@@ -288,11 +294,9 @@ impl Pack {
             self.pose_lane(lane, agent, 0.0);
             restarted |= 1 << lane;
         }
-        let (work, reached) = self.update(agents, frame, dt, ctx, out);
+        let (work, reached) = self.update(agents, frame, dt, ctx, sc, out);
         if restarted != 0 && work == Work::Hold {
-            let r = with_scratch(ctx, |mut buf| {
-                pose_world(self, agents, ctx, &mut buf, restarted)
-            });
+            let r = pose_world(self, agents, ctx, &mut sc.buffers(), restarted);
             return (work, r);
         }
         (work, reached)
@@ -305,6 +309,7 @@ impl Pack {
         frame: u32,
         dt: f32,
         ctx: &StepCtx,
+        sc: &mut SamplingContext,
         out: Option<&mut [Vec3]>,
     ) -> (Work, ReachWork) {
         if self.left > 0 {
@@ -313,7 +318,15 @@ impl Pack {
                 // `left + 2` frames to the target before this one: move 1/that of the way,
                 // which reaches it exactly at the update.
                 let t = 1.0 / (self.left + 2) as f32;
-                let r = kernel::run(ctx.kernel, self, agents, Pass::Blend { dt, t }, ctx, out);
+                let r = kernel::run(
+                    ctx.kernel,
+                    self,
+                    agents,
+                    Pass::Blend { dt, t },
+                    ctx,
+                    sc,
+                    out,
+                );
                 return (Work::Blend, r);
             }
             self.pending += dt;
@@ -337,7 +350,7 @@ impl Pack {
             Pass::Sample { dt: catch_up }
         };
         self.blending = interpolate;
-        let r = kernel::run(ctx.kernel, self, agents, pass, ctx, out);
+        let r = kernel::run(ctx.kernel, self, agents, pass, ctx, sc, out);
         if interpolate {
             (Work::SampleAhead, r)
         } else {

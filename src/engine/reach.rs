@@ -20,7 +20,6 @@
 //! "fewer IK iterations" levels): the girdle then settles less, or lags.
 
 use std::ops::Range;
-use std::sync::atomic::{AtomicU64, Ordering};
 
 use glam::Vec3;
 
@@ -33,8 +32,6 @@ use crate::targeting::SectorBox;
 /// The skeleton's side of the reach pass, found once per engine.
 #[derive(Debug, Clone)]
 pub(super) struct ReachRig {
-    /// Tells a thread's solver packs which rig they were copied from.
-    id: u64,
     /// Chain joints per side, sternoclavicular first, and the chain's base joint.
     chains: [[JointId; 5]; 2],
     base: [JointId; 2],
@@ -70,8 +67,6 @@ fn runs(n: usize, keep: impl Fn(usize) -> bool) -> Box<[Range<usize>]> {
     out.into_boxed_slice()
 }
 
-static NEXT_RIG: AtomicU64 = AtomicU64::new(1);
-
 impl ReachRig {
     /// `None` for a skeleton without both arm chains (its clips play without IK).
     pub(super) fn new(skel: &Skeleton) -> Option<ReachRig> {
@@ -94,7 +89,6 @@ impl ReachRig {
         });
         let n = skel.len();
         Some(ReachRig {
-            id: NEXT_RIG.fetch_add(1, Ordering::Relaxed),
             chains,
             base,
             sector,
@@ -112,33 +106,10 @@ impl ReachRig {
     pub(super) fn fk_walk(&self, sides: u8) -> &FkWalk {
         &self.fk_walks[usize::from(sides & 3)]
     }
-}
 
-/// A thread's solver pack and the rig it was copied from.
-#[derive(Debug)]
-pub(super) struct ThreadBatch {
-    rig: u64,
-    batch: ArmBatch,
-}
-
-impl ThreadBatch {
-    /// The pack in `slot` for `rig`: the slot is filled on a thread's first call (an
-    /// allocation: setup) and overwritten (a copy) when another rig used it last.
-    pub(super) fn of<'s>(
-        slot: &'s mut Option<Box<ThreadBatch>>,
-        rig: &ReachRig,
-    ) -> &'s mut ArmBatch {
-        let b = slot.get_or_insert_with(|| {
-            Box::new(ThreadBatch {
-                rig: rig.id,
-                batch: (*rig.batch).clone(),
-            })
-        });
-        if b.rig != rig.id {
-            b.rig = rig.id;
-            b.batch = (*rig.batch).clone();
-        }
-        &mut b.batch
+    /// A solver pack of the rig's arms, for a sampling context to solve packs in.
+    pub(super) fn solver(&self) -> ArmBatch {
+        (*self.batch).clone()
     }
 }
 

@@ -17,6 +17,7 @@ use std::time::Instant;
 
 use glam::Vec3;
 
+use super::kernel::SamplingContext;
 use super::pack::{Agent, Pack, StepCtx, Work};
 use super::{FrameStats, LANES};
 
@@ -35,6 +36,8 @@ pub(super) struct SharedStep<'e> {
     agent_count: usize,
     /// The output buffer, `agent_count * joints` long.
     world: Option<*mut Vec3>,
+    /// One sampling context per slot (at least `slots`).
+    contexts: *mut SamplingContext,
     /// Packs per chunk.
     chunk: usize,
     chunks: usize,
@@ -51,8 +54,9 @@ pub(super) struct SharedStep<'e> {
 }
 
 // SAFETY: the raw pointers come from `&'e mut` borrows that the step holds for its
-// lifetime; threads reach them only through `claim`, which hands out each chunk index
-// at most once, and chunks are disjoint ranges of packs, agents and output.
+// lifetime; threads reach packs, agents and output only through `claim`, which hands out
+// each chunk index at most once, and chunks are disjoint ranges of them; a context only
+// through its slot's task, which runs once per step.
 unsafe impl Sync for SharedStep<'_> {}
 
 /// What [`SharedStep::new`] borrows.
@@ -60,6 +64,8 @@ pub(super) struct StepInput<'e> {
     pub packs: &'e mut [Pack],
     pub agents: &'e mut [Agent],
     pub world: Option<&'e mut [Vec3]>,
+    /// At least one per slot: [`SharedStep::slots_for`] of the pool's threads.
+    pub contexts: &'e mut [SamplingContext],
     pub ctx: StepCtx<'e>,
     pub frame: u32,
     pub dt: f32,
@@ -69,7 +75,8 @@ impl<'e> SharedStep<'e> {
     /// Cuts the packs into chunks for `threads` threads.
     pub(super) fn new(input: StepInput<'e>, threads: usize) -> SharedStep<'e> {
         let pack_count = input.packs.len();
-        let slots = threads.clamp(1, MAX_SLOTS);
+        let slots = Self::slots_for(threads);
+        assert!(input.contexts.len() >= slots, "a sampling context per slot");
         let chunk = pack_count.div_ceil(slots * CHUNKS_PER_SLOT).max(1);
         let chunks = pack_count.div_ceil(chunk);
         let step = SharedStep {
@@ -78,6 +85,7 @@ impl<'e> SharedStep<'e> {
             agents: input.agents.as_mut_ptr(),
             agent_count: input.agents.len(),
             world: input.world.map(|w| w.as_mut_ptr()),
+            contexts: input.contexts.as_mut_ptr(),
             chunk,
             chunks,
             slots,
@@ -93,6 +101,11 @@ impl<'e> SharedStep<'e> {
             step.next[s].store(step.run_of(s).start, Ordering::Relaxed);
         }
         step
+    }
+
+    /// The slots a step on `threads` threads runs.
+    pub(super) fn slots_for(threads: usize) -> usize {
+        threads.clamp(1, MAX_SLOTS)
     }
 
     /// Runs the whole pass on the current pool: one task per slot, the first on this
@@ -118,13 +131,17 @@ impl<'e> SharedStep<'e> {
         a.merge(b)
     }
 
-    /// Slot `slot`'s share: its own run of chunks, then whatever the others left.
+    /// Slot `slot`'s share: its own run of chunks, then whatever the others left, in
+    /// the slot's sampling context.
     fn run(&self, slot: usize) -> FrameStats {
+        // SAFETY: `slot < slots <= contexts.len()` (`new`), and `fan_out` runs the task
+        // of each slot once, so no other thread holds this context.
+        let sc = unsafe { &mut *self.contexts.add(slot) };
         let mut stats = FrameStats::default();
         for k in 0..self.slots {
             let s = (slot + k) % self.slots;
             while let Some(c) = self.claim(s) {
-                stats = stats.merge(self.run_chunk(c));
+                stats = stats.merge(self.run_chunk(c, sc));
             }
         }
         stats
@@ -154,7 +171,7 @@ impl<'e> SharedStep<'e> {
         (c < self.run_of(s).end).then_some(c)
     }
 
-    fn run_chunk(&self, c: usize) -> FrameStats {
+    fn run_chunk(&self, c: usize, sc: &mut SamplingContext) -> FrameStats {
         let packs = c * self.chunk..((c + 1) * self.chunk).min(self.pack_count);
         let agents = packs.start * LANES..(packs.end * LANES).min(self.agent_count);
         let joints = self.ctx.skel.len();
@@ -191,7 +208,7 @@ impl<'e> SharedStep<'e> {
             let out = world
                 .as_deref_mut()
                 .map(|w| &mut w[i * LANES * joints..(i * LANES + agents.len()) * joints]);
-            stats = stats.merge(self.step_pack(pack, agents, out));
+            stats = stats.merge(self.step_pack(pack, agents, sc, out));
         }
         stats
     }
@@ -200,11 +217,12 @@ impl<'e> SharedStep<'e> {
         &self,
         pack: &mut Pack,
         agents: &mut [Agent],
+        sc: &mut SamplingContext,
         world: Option<&mut [Vec3]>,
     ) -> FrameStats {
         crate::profile::zone!("pack");
         let start = self.ctx.timed.then(Instant::now);
-        let (work, reach) = pack.step(agents, self.frame, self.dt, &self.ctx, world);
+        let (work, reach) = pack.step(agents, self.frame, self.dt, &self.ctx, sc, world);
         let mut stats = FrameStats::default();
         stats.packs[work as usize] = 1;
         if let Some(start) = start {
