@@ -209,3 +209,20 @@ fn a_bad_time_step_is_refused_before_anything_plans_or_moves() {
         "the crowd plays on after a refused frame"
     );
 }
+
+#[test]
+fn pass_times_are_never_negative_zero() {
+    // A frame without arrivals has no ingest or planning time: +0, which prints "0.000".
+    let mut c = crowd(8, None);
+    let mut quiet = 0;
+    for _ in 0..60 {
+        let r = c.frame(1.0 / 60.0).unwrap();
+        assert!(
+            r.pass_s.iter().all(|s| s.is_sign_positive()),
+            "pass times {:?}",
+            r.pass_s
+        );
+        quiet += usize::from(r.arrivals + r.deferred == 0);
+    }
+    assert!(quiet > 0, "no frame without arrivals");
+}

@@ -105,6 +105,11 @@ pub struct Crowd {
     neutral: RestPosture,
     significance: Vec<f32>,
     arrivals: Vec<usize>,
+    /// One slot per arrival a frame may take, filled by its block task (kept from frame
+    /// to frame, so that a frame allocates nothing of its own).
+    slots: Vec<OnceLock<Arrival>>,
+    /// The frame's arrivals after their tasks, in `arrivals` order (kept likewise).
+    planned: Vec<Arrival>,
     output: Vec<Vec3>,
     frame: u32,
     variety: Variety,
@@ -219,6 +224,8 @@ impl Crowd {
             budget: Budget::new(cfg, &pack_significance),
             output: vec![Vec3::ZERO; agents * skel.len()],
             arrivals: Vec::with_capacity(agents),
+            slots: (0..agents).map(|_| OnceLock::new()).collect(),
+            planned: Vec::with_capacity(agents),
             blocks: vec![0; agents],
             rests: vec![None; agents],
             neutral: RestPosture::default(),
@@ -310,9 +317,9 @@ impl Crowd {
 
         let threads = rayon::current_num_threads();
         let t0 = Instant::now();
-        let (engine, planned) = self.plan_and_step(dt, take, threads)?;
+        report.engine = self.plan_and_step(dt, take, threads)?;
         let t1 = Instant::now();
-        report.engine = engine;
+        let planned = std::mem::take(&mut self.planned);
         report.deferred += self.install(&planned);
         report.arrivals = planned
             .iter()
@@ -322,9 +329,12 @@ impl Crowd {
             .iter()
             .filter(|a| matches!(a.outcome, Outcome::Planned(_, _, _, true)))
             .count();
-        let per_thread = |task_s: f64| task_s / threads as f64;
-        let ingest_s = per_thread(planned.iter().map(|a| a.parse_s).sum());
-        let plan_s = per_thread(planned.iter().map(|a| a.plan_s).sum());
+        // Folded from +0.0: an empty f64 sum is −0.0, which would print as "-0.000".
+        let per_thread = |task_s: fn(&Arrival) -> f64| {
+            planned.iter().map(task_s).fold(0.0, |sum, s| sum + s) / threads as f64
+        };
+        let ingest_s = per_thread(|a| a.parse_s);
+        let plan_s = per_thread(|a| a.plan_s);
         report.pass_s = [
             ingest_s,
             plan_s,
@@ -348,6 +358,8 @@ impl Crowd {
             .chain(late)
             .filter(|&a| budget.level(a / LANES) == 0)
             .count();
+        self.planned = planned;
+        self.planned.clear();
         let reduced = self.budget.reduced_rate_packs();
         report.reduced_rate_agents = (reduced * LANES).min(agents);
         report.fewer_ik_agents = ((self.budget.degraded_packs() - reduced) * LANES).min(agents);
@@ -364,13 +376,14 @@ impl Crowd {
     }
 
     /// Plans the first `take` arrivals and steps the engine, on all `threads` at once
-    /// (see the module docs); arrivals whose block did not start come back late.
+    /// (see the module docs), into `self.planned`; arrivals whose block did not start
+    /// come back late.
     fn plan_and_step(
         &mut self,
         dt: f32,
         take: usize,
         threads: usize,
-    ) -> Result<(FrameStats, Vec<Arrival>), StepError> {
+    ) -> Result<FrameStats, StepError> {
         // The allowance is a guess from the mean block; this limit keeps a run of costly
         // blocks inside the planning share too: a block starts only while planning's
         // thread time is under that share of every thread's frame (the first always
@@ -379,8 +392,9 @@ impl Crowd {
             .budget
             .planning_s()
             .map(|s| (s * threads as f64 * 1e9) as u64);
+        self.planned.clear();
         let (next, spent_ns) = (AtomicUsize::new(0), AtomicU64::new(0));
-        let planned: Vec<OnceLock<Arrival>> = (0..take).map(|_| OnceLock::new()).collect();
+        let slots = &self.slots[..take];
         let (planner, feed, blocks) = (&self.planner, &self.feed, &self.blocks);
         let (rests, neutral) = (&self.rests, &self.neutral);
         let arrivals = &self.arrivals[..take];
@@ -393,19 +407,21 @@ impl Crowd {
             let rest = rests[agent].as_deref().unwrap_or(neutral);
             let a = Arrival::plan(planner, feed, agent, blocks[agent], rest);
             spent_ns.fetch_add(((a.parse_s + a.plan_s) * 1e9) as u64, Ordering::Relaxed);
-            let _ = planned[i].set(a);
+            let _ = slots[i].set(a);
         };
         let engine = {
             zone!("plan and sample_fk");
             self.engine
-                .step_into_after(dt, &mut self.output, plan_blocks)?
+                .step_into_after(dt, &mut self.output, plan_blocks)
         };
-        let planned = planned
-            .into_iter()
-            .zip(arrivals)
-            .map(|(a, &agent)| a.into_inner().unwrap_or_else(|| Arrival::late(agent)))
-            .collect();
-        Ok((engine, planned))
+        // The slots are emptied whether or not the step failed, for the next frame.
+        self.planned.extend(
+            self.slots[..take]
+                .iter_mut()
+                .zip(&self.arrivals[..take])
+                .map(|(slot, &agent)| slot.take().unwrap_or_else(|| Arrival::late(agent))),
+        );
+        engine
     }
 
     /// Starts the planned clips at the next step and schedules each agent's next block;
@@ -439,6 +455,12 @@ impl Crowd {
             }
         }
         late
+    }
+
+    /// Blocks agent `agent` has received so far, planned or not: the index in its stream
+    /// of its next block.
+    pub fn blocks_received(&self, agent: usize) -> u32 {
+        self.blocks[agent]
     }
 
     /// The rest posture agent `agent`'s next block starts from.

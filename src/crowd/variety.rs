@@ -99,7 +99,7 @@ impl BlockSample {
 }
 
 /// The figures over every block planned so far.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone)]
 pub struct Variety {
     blocks: u64,
     window: HashSet<u64>,
@@ -114,6 +114,23 @@ pub struct Variety {
     pub gesture_start: Spread,
     /// Blocks' lengths (when each ends after its start), seconds.
     pub block_length: Spread,
+}
+
+impl Default for Variety {
+    /// No blocks yet; the window holds a full one already, so that counting a block
+    /// (in a crowd frame) never allocates.
+    fn default() -> Variety {
+        Variety {
+            blocks: 0,
+            window: HashSet::with_capacity(WINDOW),
+            in_window: 0,
+            distinct: Spread::default(),
+            gestures_per_block: Spread::default(),
+            expressivity: Default::default(),
+            gesture_start: Spread::default(),
+            block_length: Spread::default(),
+        }
+    }
 }
 
 impl Variety {
