@@ -73,7 +73,10 @@ fn per_frame_ik_solves_the_gesturing_arms_and_can_be_turned_off() {
 
 #[test]
 fn a_tight_budget_degrades_but_never_breaks_or_freezes_poses() {
-    let mut c = crowd(96, Some(0.01));
+    // 240 agents start about 1.3 blocks a frame, more than the one a frame this budget
+    // plans: planning falls behind, so blocks wait as well as packs degrading.
+    let agents = 240;
+    let mut c = crowd(agents, Some(0.01));
     let max_hold = c.budget().config().max_hold_frames;
     let (mut degraded, mut deferred) = (0, 0);
     for f in 0..150 {
@@ -85,7 +88,7 @@ fn a_tight_budget_degrades_but_never_breaks_or_freezes_poses() {
             "frame {f}: a pack held {} frames",
             r.engine.max_held
         );
-        assert!(r.degraded_agents <= 96);
+        assert!(r.degraded_agents <= agents);
         if f % 10 == 0 {
             assert_eq!(c.invalid_poses(), 0, "frame {f}");
         }
@@ -225,4 +228,37 @@ fn pass_times_are_never_negative_zero() {
         quiet += usize::from(r.arrivals + r.deferred == 0);
     }
     assert!(quiet > 0, "no frame without arrivals");
+}
+
+#[test]
+fn blocks_are_planned_ahead_at_a_steady_rate_and_start_when_due() {
+    // After the first blocks (the crowd's start staggers them over 3 s), agents' next
+    // blocks are planned before they are due, a share of the upcoming ones per frame:
+    // the blocks planned per frame vary less than the arrivals themselves (which bunch
+    // up: a Poisson-like count's variance is its mean), and no agent waits for its block.
+    let mut c = crowd(160, None);
+    let mut planned = Vec::new();
+    let (mut ahead, mut waited) = (0, 0);
+    for f in 0..480 {
+        let r = c.frame(1.0 / 60.0).unwrap();
+        waited += r.deferred;
+        if f >= 200 {
+            planned.push(r.arrivals as f64);
+            ahead += r.ahead;
+        }
+    }
+    let n = planned.len() as f64;
+    let total: f64 = planned.iter().sum();
+    let mean = total / n;
+    let variance = planned.iter().map(|p| (p - mean).powi(2)).sum::<f64>() / n;
+    assert_eq!(waited, 0);
+    assert!(total > 100.0, "{total} blocks planned");
+    assert!(
+        ahead as f64 >= 0.95 * total,
+        "{ahead} of {total} blocks planned ahead"
+    );
+    assert!(
+        variance < 0.5 * mean,
+        "blocks per frame: mean {mean:.2}, variance {variance:.2}"
+    );
 }

@@ -57,10 +57,17 @@ fn crowd_frames_allocate_only_to_plan_their_arrivals() {
     let (mut quiet, mut reaching, mut planning) = (0, 0, 0);
     pool.install(|| {
         for frame in 0..400 {
-            // Each agent's next block and the rest posture it starts from (outside the
-            // count).
-            let next: Vec<(u32, RestPosture)> = (0..agents)
-                .map(|a| (crowd.blocks_received(a), crowd.rest_posture(a).clone()))
+            // Each agent's next block, whether it is planned, and the rest posture it
+            // starts from (outside the count).
+            let next: Vec<(u32, bool, RestPosture)> = (0..agents)
+                .map(|a| {
+                    let block = crowd.blocks_received(a);
+                    (
+                        block,
+                        crowd.next_block_planned(a),
+                        crowd.rest_posture(a).clone(),
+                    )
+                })
                 .collect();
             let before = allocations();
             let r = crowd.frame(1.0 / 60.0).unwrap();
@@ -75,12 +82,16 @@ fn crowd_frames_allocate_only_to_plan_their_arrivals() {
                 assert_eq!(allocated, 0, "frame {frame} allocated {allocated} times");
                 continue;
             }
-            // The blocks this frame took (planned or failed) and what planning them costs.
+            // The blocks this frame planned (started now, or held until due; planned or
+            // failed) and what planning them costs.
             let replanned: usize = next
                 .iter()
                 .enumerate()
-                .filter(|&(a, (blocks, _))| crowd.blocks_received(a) != *blocks)
-                .map(|(a, (block, rest))| planning_allocations(&planner, &feed, a, *block, rest))
+                .filter(|&(a, (block, was_planned, _))| {
+                    !was_planned
+                        && (crowd.blocks_received(a) != *block || crowd.next_block_planned(a))
+                })
+                .map(|(a, (block, _, rest))| planning_allocations(&planner, &feed, a, *block, rest))
                 .sum();
             planning += usize::from(r.arrivals > 0);
             assert!(

@@ -65,6 +65,11 @@ fn ms_summary(mut samples: Vec<f64>) -> serde_json::Value {
     json!({"p50": ms(0.5), "p99": ms(0.99), "max": ms(1.0)})
 }
 
+fn counts_summary(mut samples: Vec<f64>) -> serde_json::Value {
+    samples.sort_by(f64::total_cmp);
+    json!({"p50": quantile(&samples, 0.5), "p99": quantile(&samples, 0.99), "max": quantile(&samples, 1.0)})
+}
+
 fn spread(s: &Spread) -> serde_json::Value {
     if s.n == 0 {
         return json!(null);
@@ -139,6 +144,7 @@ pub fn run(args: &CrowdArgs) -> Result<()> {
     } else {
         args.fps.round().max(1.0) as usize
     };
+    let mut blocks_per_frame = Vec::with_capacity(frames);
     let (mut frame_s, mut pass_s) = (
         Vec::with_capacity(frames),
         vec![Vec::with_capacity(frames); PASSES.len()],
@@ -147,7 +153,7 @@ pub fn run(args: &CrowdArgs) -> Result<()> {
         (0usize, 0usize, 0usize, 0usize, 0u32);
     let (mut updated, mut migrated) = (0usize, 0usize);
     let (mut reduced, mut waiting, mut pack_work) = (0usize, 0usize, [0usize; 4]);
-    let (mut fewer_ik, mut ik_arms, mut cached) = (0usize, 0usize, 0usize);
+    let (mut fewer_ik, mut ik_arms, mut cached, mut ahead) = (0usize, 0usize, 0usize, 0usize);
     let wall = std::time::Instant::now();
     pool.install(|| -> Result<()> {
         crowd.calibrate();
@@ -166,7 +172,9 @@ pub fn run(args: &CrowdArgs) -> Result<()> {
                 *w += n;
             }
             arrivals += r.arrivals;
+            blocks_per_frame.push(r.arrivals as f64);
             cached += r.cached;
+            ahead += r.ahead;
             max_held = max_held.max(r.engine.max_held);
             updated += r.engine.posed();
             migrated += r.engine.migrated;
@@ -212,6 +220,8 @@ pub fn run(args: &CrowdArgs) -> Result<()> {
         "blocks_planned": arrivals,
         "blocks_planned_per_s": arrivals as f64 / busy.max(1e-9),
         "blocks_from_cache": cached,
+        "blocks_planned_ahead": ahead,
+        "blocks_per_frame": counts_summary(blocks_per_frame),
         "plan_cache": plan_cache,
         "feed": variety(crowd.variety()),
         "ik_arms_per_frame": ik_arms as f64 / frames.max(1) as f64,

@@ -2,7 +2,8 @@
 //! within a per-frame time budget.
 //!
 //! One frame runs three passes on the same threads at once (rayon):
-//! 1. **ingest**: agents whose block is due get the next block of their stream, parsed;
+//! 1. **ingest**: agents whose block is due, or soon due, get the next block of their
+//!    stream, parsed;
 //! 2. **plan**: schedule → targeting → gathering → key postures (IK) → clip
 //!    ([`BlockPlanner`]), or the clip planned before for the same block ([`PlanCache`]);
 //! 3. **sample_fk**: the engine's sample + FK pass over all packs, each pack then writing
@@ -12,7 +13,13 @@
 //! Every thread first claims arriving blocks, most significant first, and parses and
 //! plans them; then it claims chunks of packs, which fill in around the blocks still
 //! being planned: a few costly block tasks and many small chunks, so the threads finish
-//! together. A clip planned in a frame starts playing at the next one. The sample + FK
+//! together. A clip planned in a frame starts playing at the next one.
+//!
+//! Blocks are planned ahead: an agent's next block (after its first, which the crowd's
+//! start staggers evenly) is planned within [`LOOKAHEAD`] seconds of its due time, each frame taking its share of the agents in that window
+//! (soonest first), and starts when due. So planning runs at the arrivals' mean rate,
+//! not in their bursts, and agents do not wait for it; an agent due with nothing
+//! planned (planning fell behind) is planned first, most significant first. The sample + FK
 //! pass allocates nothing; planning builds clips, so it allocates. Under a budget
 //! ([`Budget`]), arrivals beyond the planning share wait (most significant agents go
 //! first) and the least significant packs sample at lower rates, blending between
@@ -48,6 +55,13 @@ use crate::targeting::RestPosture;
 /// Pass names, in frame order (the keys of the crowd JSON's `pass_ms`).
 pub const PASSES: [&str; 3] = ["ingest", "plan", "sample_fk"];
 
+/// Agents whose next block is due within this many seconds have it planned ahead.
+const LOOKAHEAD: f32 = 1.0;
+/// Each frame plans ahead the share `dt / SPREAD` of the agents within [`LOOKAHEAD`]
+/// without a planned block, soonest first: a burst of arrivals spreads over about this
+/// many seconds instead of landing on one frame, and the plans held ahead stay few
+/// (those of about `LOOKAHEAD − SPREAD` seconds of arrivals).
+const SPREAD: f32 = 0.5;
 /// Pause between an agent's blocks, seconds (varied per agent).
 const PAUSE: (f32, f32) = (0.1, 0.8);
 /// Agents start their first block within this many seconds, so arrivals spread out.
@@ -74,6 +88,9 @@ pub struct FrameReport {
     pub arrivals: usize,
     /// See [`FrameReport::arrivals`].
     pub deferred: usize,
+    /// Blocks planned ahead of their agent's due time (part of `arrivals`): they start
+    /// when due, without waiting.
+    pub ahead: usize,
     /// Arrivals whose plan came from the plan cache (part of `arrivals`).
     pub cached: usize,
     /// Agents below full quality this frame (reduced update rate or waiting block).
@@ -104,7 +121,17 @@ pub struct Crowd {
     /// The skeleton's rest posture.
     neutral: RestPosture,
     significance: Vec<f32>,
+    /// The blocks a frame plans, in order (see [`Crowd::choose_arrivals`]).
     arrivals: Vec<usize>,
+    /// Each agent's next block, planned ahead of its due time (`None`: not yet).
+    ahead: Vec<Option<Arrival>>,
+    /// Agents due this frame whose block was planned ahead (scratch).
+    ready: Vec<usize>,
+    /// Agents due this frame that wait for a later one (scratch).
+    waiting: Vec<usize>,
+    /// Agents due within [`LOOKAHEAD`] without a planned block, with the seconds left
+    /// (scratch).
+    upcoming: Vec<(f32, usize)>,
     /// One slot per arrival a frame may take, filled by its block task (kept from frame
     /// to frame, so that a frame allocates nothing of its own).
     slots: Vec<OnceLock<Arrival>>,
@@ -224,6 +251,10 @@ impl Crowd {
             budget: Budget::new(cfg, &pack_significance),
             output: vec![Vec3::ZERO; agents * skel.len()],
             arrivals: Vec::with_capacity(agents),
+            ahead: (0..agents).map(|_| None).collect(),
+            ready: Vec::with_capacity(agents),
+            waiting: Vec::with_capacity(agents),
+            upcoming: Vec::with_capacity(agents),
             slots: (0..agents).map(|_| OnceLock::new()).collect(),
             planned: Vec::with_capacity(agents),
             blocks: vec![0; agents],
@@ -304,26 +335,20 @@ impl Crowd {
         let start = Instant::now();
         let mut report = FrameReport::default();
 
-        // Due agents, most significant first; the budget may let only some plan now.
-        self.arrivals.clear();
-        let engine = &self.engine;
-        self.arrivals
-            .extend((0..self.due.len()).filter(|&a| engine.time(a) + dt >= self.due[a]));
-        let sig = &self.significance;
-        self.arrivals
-            .sort_unstable_by(|&a, &b| sig[b].total_cmp(&sig[a]));
+        let urgent = self.choose_arrivals(dt);
         let take = self.arrivals.len().min(self.budget.arrival_allowance());
-        report.deferred = self.arrivals.len() - take;
+        report.deferred = urgent.saturating_sub(take);
 
         let threads = rayon::current_num_threads();
         let t0 = Instant::now();
         report.engine = self.plan_and_step(dt, take, threads)?;
         let t1 = Instant::now();
-        let planned = std::mem::take(&mut self.planned);
-        report.deferred += self.install(&planned);
-        report.arrivals = planned
+        let mut planned = std::mem::take(&mut self.planned);
+        let is_late = |a: &Arrival| matches!(a.outcome, Outcome::Late);
+        report.arrivals = planned.iter().filter(|a| !is_late(a)).count();
+        report.ahead = planned[urgent.min(take)..]
             .iter()
-            .filter(|a| !matches!(a.outcome, Outcome::Late))
+            .filter(|a| !is_late(a))
             .count();
         report.cached = planned
             .iter()
@@ -340,6 +365,12 @@ impl Crowd {
             plan_s,
             ((t1 - t0).as_secs_f64() - ingest_s - plan_s).max(0.0),
         ];
+        // Due agents still without a block: not taken, or their task came too late.
+        self.waiting.clear();
+        self.waiting
+            .extend_from_slice(&self.arrivals[take.min(urgent)..urgent]);
+        report.deferred += self.install(&mut planned, urgent);
+        self.planned = planned;
         let rest = (t0 - start).as_secs_f64() + t1.elapsed().as_secs_f64();
         self.budget.observe(&report, threads, rest);
         self.budget.adjust(self.frame, &mut self.engine);
@@ -348,18 +379,11 @@ impl Crowd {
         let agents = self.due.len();
         let in_degraded = self.budget.degraded_packs() * LANES;
         let budget = &self.budget;
-        let late = planned
+        let waiting = self
+            .waiting
             .iter()
-            .filter(|a| matches!(a.outcome, Outcome::Late))
-            .map(|a| a.agent);
-        let waiting = self.arrivals[take..]
-            .iter()
-            .copied()
-            .chain(late)
-            .filter(|&a| budget.level(a / LANES) == 0)
+            .filter(|&&a| budget.level(a / LANES) == 0)
             .count();
-        self.planned = planned;
-        self.planned.clear();
         let reduced = self.budget.reduced_rate_packs();
         report.reduced_rate_agents = (reduced * LANES).min(agents);
         report.fewer_ik_agents = ((self.budget.degraded_packs() - reduced) * LANES).min(agents);
@@ -424,37 +448,104 @@ impl Crowd {
         engine
     }
 
-    /// Starts the planned clips at the next step and schedules each agent's next block;
-    /// returns how many arrivals came late.
-    fn install(&mut self, planned: &[Arrival]) -> usize {
+    /// Fills `self.arrivals` with the blocks to plan this frame, in the order they
+    /// should: first the agents due now whose block is not planned yet, most
+    /// significant first (returns how many), then agents past their first block due
+    /// within [`LOOKAHEAD`], soonest first, as many as plan the window's unplanned
+    /// agents over [`SPREAD`].
+    /// Agents due now whose block was planned ahead go to `self.ready`.
+    fn choose_arrivals(&mut self, dt: f32) -> usize {
+        self.arrivals.clear();
+        self.ready.clear();
+        self.upcoming.clear();
+        for a in 0..self.due.len() {
+            let left = self.due[a] - (self.engine.time(a) + dt);
+            match (left <= 0.0, self.ahead[a].is_some()) {
+                (true, true) => self.ready.push(a),
+                (true, false) => self.arrivals.push(a),
+                // First blocks are due at the crowd's stagger, spread evenly already.
+                (false, false) if left <= LOOKAHEAD && self.blocks[a] > 0 => {
+                    self.upcoming.push((left, a))
+                }
+                (false, _) => {}
+            }
+        }
+        let sig = &self.significance;
+        self.arrivals
+            .sort_unstable_by(|&a, &b| sig[b].total_cmp(&sig[a]));
+        let urgent = self.arrivals.len();
+        let quota = (self.upcoming.len() as f32 * dt / SPREAD).ceil() as usize;
+        let quota = quota.min(self.upcoming.len());
+        if quota > 0 && quota < self.upcoming.len() {
+            self.upcoming
+                .select_nth_unstable_by(quota - 1, |x, y| x.0.total_cmp(&y.0));
+        }
+        self.upcoming[..quota].sort_unstable_by(|x, y| x.0.total_cmp(&y.0));
+        self.arrivals
+            .extend(self.upcoming[..quota].iter().map(|&(_, a)| a));
+        urgent
+    }
+
+    /// Starts the planned clips of the first `urgent` arrivals and of the agents whose
+    /// block was planned ahead and is due (`self.ready`) at the next step, keeps the
+    /// rest's plans until their agents are due, and schedules each started agent's next
+    /// block; empties `planned`, adds the urgent arrivals that came late to
+    /// `self.waiting` and returns how many.
+    fn install(&mut self, planned: &mut Vec<Arrival>, urgent: usize) -> usize {
         let mut late = 0;
-        for a in planned {
-            let pause = |blocks: u32| {
-                let (per_agent, per_block) = PAUSE_SPREAD;
-                let hundredths = (a.agent * per_agent + blocks as usize * per_block) % 100;
-                PAUSE.0 + (PAUSE.1 - PAUSE.0) * hundredths as f32 / 100.0
-            };
-            match &a.outcome {
-                Outcome::Planned(clip, end, rest, _) => {
-                    if let Some(sample) = &a.sample {
-                        self.variety.add(sample, *end);
-                    }
-                    self.blocks[a.agent] += 1;
-                    if let Some(rest) = rest {
-                        self.rests[a.agent] = (!rest.is_neutral()).then(|| Arc::clone(rest));
-                    }
-                    self.engine.start_clip(a.agent, Arc::clone(clip));
-                    self.due[a.agent] = end + pause(self.blocks[a.agent]);
-                    profile::message("block start");
+        for (i, a) in planned.drain(..).enumerate() {
+            match (&a.outcome, i < urgent) {
+                (Outcome::Late, true) => {
+                    late += 1;
+                    self.waiting.push(a.agent);
                 }
-                Outcome::Failed => {
-                    self.blocks[a.agent] += 1;
-                    self.due[a.agent] = self.engine.time(a.agent) + pause(self.blocks[a.agent]);
+                (Outcome::Late, false) => {}
+                (_, true) => self.start(a),
+                (_, false) => {
+                    let agent = a.agent;
+                    self.ahead[agent] = Some(a);
                 }
-                Outcome::Late => late += 1,
+            }
+        }
+        for i in 0..self.ready.len() {
+            if let Some(a) = self.ahead[self.ready[i]].take() {
+                self.start(a);
             }
         }
         late
+    }
+
+    /// Starts `a`'s clip at the next step (or skips its block if it failed) and
+    /// schedules the agent's next block.
+    fn start(&mut self, a: Arrival) {
+        let pause = |blocks: u32| {
+            let (per_agent, per_block) = PAUSE_SPREAD;
+            let hundredths = (a.agent * per_agent + blocks as usize * per_block) % 100;
+            PAUSE.0 + (PAUSE.1 - PAUSE.0) * hundredths as f32 / 100.0
+        };
+        self.blocks[a.agent] += 1;
+        match &a.outcome {
+            Outcome::Planned(clip, end, rest, _) => {
+                if let Some(sample) = &a.sample {
+                    self.variety.add(sample, *end);
+                }
+                if let Some(rest) = rest {
+                    self.rests[a.agent] = (!rest.is_neutral()).then(|| Arc::clone(rest));
+                }
+                self.engine.start_clip(a.agent, Arc::clone(clip));
+                self.due[a.agent] = end + pause(self.blocks[a.agent]);
+                profile::message("block start");
+            }
+            // (A late arrival never starts: `install` keeps it waiting.)
+            Outcome::Failed | Outcome::Late => {
+                self.due[a.agent] = self.engine.time(a.agent) + pause(self.blocks[a.agent]);
+            }
+        }
+    }
+
+    /// Whether agent `agent`'s next block is planned already (ahead of its due time).
+    pub fn next_block_planned(&self, agent: usize) -> bool {
+        self.ahead[agent].is_some()
     }
 
     /// Blocks agent `agent` has received so far, planned or not: the index in its stream
