@@ -61,7 +61,7 @@ impl RonConfig for Skeleton {
     const BUILTIN_TEXT: &'static str = include_str!("../../data/skeletons/default.ron");
 
     /// Checks the stature, scales the positions into offsets and builds the skeleton
-    /// ([`Skeleton::build`]'s checks: names unique, parents known, no cycle).
+    /// (names unique, parents known, no cycle, numbers finite).
     fn validate(file: SkeletonFile, src: &RonSource<'_>) -> Result<Skeleton, InputError> {
         if !file.stature.is_finite() || !STATURE_RANGE.contains(&file.stature) {
             return Err(src.near(

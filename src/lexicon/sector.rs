@@ -135,7 +135,7 @@ impl GestureSpace {
     }
 
     /// A world position of the hand on `side` on a path between targets, held within
-    /// the extent ([`Extent::path`]).
+    /// the extent (`Extent::path`).
     pub fn on_path(&self, side: Side, world: Vec3) -> Vec3 {
         let p = self.sector(side, world);
         let out = self.extent.path(p);
