@@ -17,6 +17,11 @@ fn espeak() -> Option<Arc<dyn Voice>> {
     match VoiceKind::Espeak.open(&VoiceConfig::builtin()) {
         Ok(v) => Some(v),
         Err(e) => {
+            // .ci/run installs libespeak-ng and sets GESTUS_ESPEAK: a build with the voice
+            // that cannot open it there is a failure, not a skip.
+            let required =
+                cfg!(feature = "voice-espeak") && std::env::var_os("GESTUS_ESPEAK").is_some();
+            assert!(!required, "GESTUS_ESPEAK is set but: {e}");
             println!("skipped: {e}");
             None
         }

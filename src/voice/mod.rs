@@ -291,6 +291,7 @@ mod tests {
     fn espeak_is_refused_clearly_when_not_built() {
         let r = VoiceKind::Espeak.open(&VoiceConfig::builtin());
         if cfg!(feature = "voice-espeak") {
+            println!("skipped: espeak-ng is built in; the refusal is for builds without it");
             return;
         }
         let e = r.unwrap_err();
