@@ -7,12 +7,14 @@ use std::time::Duration;
 
 use serde_json::{json, Value};
 
-use gestus::diag::RonConfig;
 use gestus::realize::Assets;
 use gestus::server::protocol;
 use gestus::server::{Limits, Server, ServerConfig};
-use gestus::voice::{Voice, VoiceConfig, VoiceKind};
+use gestus::voice::Voice;
 
+#[path = "support/espeak.rs"]
+mod espeak;
+use espeak::espeak;
 #[path = "support/client.rs"]
 mod client;
 use client::{Client, NS};
@@ -108,13 +110,8 @@ fn audio_chunk(payload: &[u8]) -> (protocol::AudioHeader, Vec<i16>) {
 #[test]
 fn audio_streams_the_speech_frame_by_frame_and_an_interrupt_stops_it() {
     let mut assets = Assets::builtin();
-    match VoiceKind::Espeak.open(&VoiceConfig::builtin()) {
-        Ok(v) => assets.schedule.voice = Some(v),
-        Err(e) => {
-            println!("skipped: {e}");
-            return;
-        }
-    }
+    let Some(voice) = espeak() else { return };
+    assets.schedule.voice = Some(voice);
     let server = Server::start("127.0.0.1:0", config(), assets).expect("server starts");
     let mut c = Client::connect(server.local_addr());
     let fps = c.welcome["fps"].as_f64().unwrap();

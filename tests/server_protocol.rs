@@ -351,7 +351,10 @@ fn shutdown_closes_connections_and_returns() {
         .collect();
     for c in &mut clients {
         c.send(json!({"op": "subscribe", "character": "x", "frames": "bap"}));
-        c.ping(0);
+        // The pong proves the subscription was taken before the shutdown.
+        let pong = c.ping(0);
+        assert_eq!(pong["kind"], "pong", "{pong}");
+        assert!(pong["frame"].is_u64(), "{pong}");
     }
     server.shutdown();
     for mut c in clients {

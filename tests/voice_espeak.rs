@@ -5,6 +5,9 @@
 #[path = "support/audio.rs"]
 mod audio;
 use audio::rms;
+#[path = "support/espeak.rs"]
+mod espeak;
+use espeak::espeak;
 
 use std::sync::Arc;
 
@@ -12,21 +15,6 @@ use gestus::diag::RonConfig;
 use gestus::voice::{
     viseme, Break, ProsodyChange, Speech, Utterance, Voice, VoiceConfig, VoiceKind,
 };
-
-fn espeak() -> Option<Arc<dyn Voice>> {
-    match VoiceKind::Espeak.open(&VoiceConfig::builtin()) {
-        Ok(v) => Some(v),
-        Err(e) => {
-            // .ci/run installs libespeak-ng and sets GESTUS_ESPEAK: a build with the voice
-            // that cannot open it there is a failure, not a skip.
-            let required =
-                cfg!(feature = "voice-espeak") && std::env::var_os("GESTUS_ESPEAK").is_some();
-            assert!(!required, "GESTUS_ESPEAK is set but: {e}");
-            println!("skipped: {e}");
-            None
-        }
-    }
-}
 
 /// Byte offsets of the words that follow `|` in `marked`, and the text without the bars.
 fn marked(marked: &str) -> (String, Vec<usize>) {

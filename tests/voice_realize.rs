@@ -5,15 +5,17 @@
 
 #[path = "support/audio.rs"]
 mod audio;
+#[path = "support/espeak.rs"]
+mod espeak;
 use audio::rms;
+use espeak::espeak;
 
 use std::path::Path;
 use std::sync::Arc;
 
 use gestus::bml::{self, ScheduledBehaviour};
-use gestus::diag::RonConfig;
 use gestus::realize::{realize, Assets, Realization};
-use gestus::voice::{Speech, VoiceConfig, VoiceKind};
+use gestus::voice::{Speech, VoiceKind};
 
 #[path = "support/cli.rs"]
 mod cli;
@@ -31,18 +33,7 @@ fn fixture(name: &str) -> String {
 /// The built-in assets speaking with espeak-ng, or `None` (after `skipped:`) without it.
 fn espeak_assets() -> Option<Assets> {
     let mut assets = Assets::builtin();
-    match VoiceKind::Espeak.open(&VoiceConfig::builtin()) {
-        Ok(v) => assets.schedule.voice = Some(v),
-        Err(e) => {
-            // .ci/run installs libespeak-ng and sets GESTUS_ESPEAK: a build with the voice
-            // that cannot open it there is a failure, not a skip.
-            let required =
-                cfg!(feature = "voice-espeak") && std::env::var_os("GESTUS_ESPEAK").is_some();
-            assert!(!required, "GESTUS_ESPEAK is set but: {e}");
-            println!("skipped: {e}");
-            return None;
-        }
-    }
+    assets.schedule.voice = Some(espeak()?);
     Some(assets)
 }
 

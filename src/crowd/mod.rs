@@ -16,7 +16,8 @@
 //! together. A clip planned in a frame starts playing at the next one.
 //!
 //! Blocks are planned ahead: an agent's next block (after its first, which the crowd's
-//! start staggers evenly) is planned within [`LOOKAHEAD`] seconds of its due time, each frame taking its share of the agents in that window
+//! start staggers evenly) is planned within a lookahead (1 s) of its due time, each
+//! frame taking its share of the agents in that window
 //! (soonest first), and starts when due. So planning runs at the arrivals' mean rate,
 //! not in their bursts, and agents do not wait for it; an agent due with nothing
 //! planned (planning fell behind) is planned first, most significant first. The sample + FK

@@ -19,7 +19,7 @@ pub const RESERVED_FDS: u64 = 128;
 /// File descriptors per connected client: its socket, shared by its reader and writer.
 pub const FDS_PER_CLIENT: u64 = 1;
 
-/// The process's file-descriptor limits after [`raise_fd_limit`].
+/// The process's file-descriptor limits after `raise_fd_limit`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct FdLimit {
     /// The soft limit now in force.

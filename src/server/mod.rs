@@ -6,7 +6,7 @@
 //! [`CrowdStream`] streams `gestus crowd` to that page.
 //!
 //! Threads: an acceptor per listener; per client a reader and a writer; the control
-//! thread ([`control`]), which schedules blocks, answers requests and reports progress;
+//! thread (`control`), which schedules blocks, answers requests and reports progress;
 //! one clip builder (`clip_builder.rs`) that builds clips (targeting, gathering, IK);
 //! and the frame thread (`stage`), a fixed-rate loop that owns the engine and streams
 //! frames. They talk only through bounded channels, so a slow client or a heavy
