@@ -17,22 +17,14 @@ use gestus::lexicon::{GestureSpace, Hands};
 use gestus::realize::{realize, Assets, Realization};
 use glam::Vec3;
 
+#[path = "support/shared_data.rs"]
+mod shared_data;
+use shared_data::shared;
+
 fn fixture(rel: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("tests/fixtures/greta_character")
         .join(rel)
-}
-
-fn shared(rel: &str) -> Option<PathBuf> {
-    let p = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../shared/data")
-        .join(rel);
-    if p.exists() {
-        Some(p)
-    } else {
-        println!("skipped: {} is absent", p.display());
-        None
-    }
 }
 
 /// The tiny character's assets on `skel`.

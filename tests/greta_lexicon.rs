@@ -10,17 +10,9 @@ use gestus::body::Skeleton;
 use gestus::lexicon::greta::{import, GretaSources};
 use gestus::realize::{realize, Assets};
 
-fn shared(rel: &str) -> Option<PathBuf> {
-    let p = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../shared/data")
-        .join(rel);
-    if p.exists() {
-        Some(p)
-    } else {
-        println!("skipped: {} is absent", p.display());
-        None
-    }
-}
+#[path = "support/shared_data.rs"]
+mod shared_data;
+use shared_data::shared;
 
 /// Every id and lexeme attribute of the Greta lexicon files, upper case.
 fn greta_names(dir: &Path) -> BTreeSet<String> {

@@ -13,21 +13,7 @@ fn python_client_submits_the_demo_and_receives_feedback_and_frames() {
         println!("skipped: python3 not found");
         return;
     }
-    let mut server = Command::new(env!("CARGO_BIN_EXE_gestus"))
-        .args(["serve", "--listen", "127.0.0.1:0", "--time-scale", "20"])
-        .args(["--frame-queue", "8192", "--seconds", "120"])
-        .stdout(Stdio::piped())
-        .spawn()
-        .expect("gestus serve starts");
-    let mut line = String::new();
-    BufReader::new(server.stdout.take().unwrap())
-        .read_line(&mut line)
-        .unwrap();
-    let port = line
-        .trim()
-        .strip_prefix("listening on 127.0.0.1:")
-        .unwrap_or_else(|| panic!("unexpected first line {line:?}"))
-        .to_owned();
+    let (mut server, port) = serve(&["--frame-queue", "8192"]);
     let root = env!("CARGO_MANIFEST_DIR");
     let mut results = Vec::new();
     for (feedback, frames) in [("xml", "bap"), ("json", "binary")] {
@@ -104,7 +90,11 @@ fn serve(args: &[&str]) -> (std::process::Child, String) {
     BufReader::new(server.stdout.take().unwrap())
         .read_line(&mut line)
         .unwrap();
-    let port = line.trim().rsplit(':').next().unwrap().to_owned();
+    let port = line
+        .trim()
+        .strip_prefix("listening on 127.0.0.1:")
+        .unwrap_or_else(|| panic!("unexpected first line {line:?}"))
+        .to_owned();
     (server, port)
 }
 

@@ -1,21 +1,11 @@
 //! Checks against the shared reference data (`../shared/data`): skipped, with a message,
 //! where that folder is absent.
 
-use std::path::PathBuf;
-
 use gestus::body::{self, Skeleton};
 
-fn shared(rel: &str) -> Option<PathBuf> {
-    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../shared/data")
-        .join(rel);
-    if p.exists() {
-        Some(p)
-    } else {
-        eprintln!("skipped: {} not found", p.display());
-        None
-    }
-}
+#[path = "support/shared_data.rs"]
+mod shared_data;
+use shared_data::shared;
 
 #[test]
 fn bap_ids_of_the_default_body_name_the_right_dofs() {
