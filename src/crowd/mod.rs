@@ -31,6 +31,7 @@ mod config;
 pub mod feed;
 mod plan;
 mod plan_cache;
+mod plan_key;
 mod variety;
 
 use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};

@@ -3,24 +3,24 @@
 //! planned on (assets, crowd planning settings), so the key holds both and a hit returns
 //! the clip planned before, by reference, to the bit.
 //!
-//! The key is complete: the block's content is written out field by field (behaviours,
-//! their kinds, expressivity, sync times as written, constraints, dropped behaviours,
-//! composition and dialect), leaving out only what no plan reads: source positions and
-//! parse warnings, and, in a one-block document whose references name no block, the
-//! block's own id and character (kept where the assets' scene places anything: the
-//! character then says where the agent stands and what it sees). The rest posture the
-//! block starts from (what the agent's earlier shifts left) is part of the key. The planning inputs are registered once per planner
-//! and compared whole ([`PlanInputs`]), so two planners share entries only when their
-//! assets and settings are equal. Memory is bounded: the least recently used plans go
+//! The key is complete: the block's content is written out field by field
+//! ([`super::plan_key`]: behaviours, their kinds, expressivity, sync times as written,
+//! constraints, dropped behaviours, composition and dialect), leaving out only what no
+//! plan reads: source positions and parse warnings, and, in a one-block document whose
+//! references name no block, the block's own id and character (kept where the assets'
+//! scene places anything: the character then says where the agent stands and what it
+//! sees). The rest posture the block starts from (what the agent's earlier shifts left)
+//! is part of the key. The planning inputs are registered once per planner and compared
+//! whole ([`PlanInputs`]), so two planners share entries only when their assets and
+//! settings are equal. Memory is bounded: the least recently used plans go
 //! once their clips' bytes exceed the capacity.
 
-use std::fmt::Write;
 use std::sync::{Arc, Mutex, MutexGuard};
 
 use lru::LruCache;
 
 use super::plan::BlockPlan;
-use crate::bml::{Document, TimeRef};
+use crate::bml::Document;
 use crate::realize::Assets;
 use crate::targeting::RestPosture;
 
@@ -133,11 +133,9 @@ impl PlanCache {
     /// places characters or objects, so the block's character (where it stands, what it
     /// sees) is part of the content.
     pub fn key(inputs: u32, doc: &Document, rest: &RestPosture, in_scene: bool) -> PlanKey {
-        let mut content = content(doc, in_scene);
-        let _ = write!(content, "rest {rest:?}");
         PlanKey {
             inputs,
-            content: content.into_boxed_str(),
+            content: super::plan_key::content(doc, rest, in_scene).into_boxed_str(),
         }
     }
 
@@ -178,55 +176,4 @@ impl PlanCache {
     pub fn stats(&self) -> CacheStats {
         self.state().stats
     }
-}
-
-/// The content of `doc` that plans read, written out (see the module docs).
-fn content(doc: &Document, in_scene: bool) -> String {
-    let mut out = String::with_capacity(1024);
-    let names_blocks = in_scene || doc.blocks.len() > 1 || doc.blocks.iter().any(names_a_block);
-    for block in &doc.blocks {
-        if names_blocks {
-            let _ = write!(out, "block {:?} {:?};", block.id, block.character);
-        }
-        let _ = write!(out, "{:?} {:?};", block.composition, block.dialect);
-        for b in &block.behaviours {
-            let _ = write!(
-                out,
-                "{:?} {:?} {} {:?} {:?} {:?}",
-                b.id, b.kind, b.required, b.expressivity, b.intensity, b.reference
-            );
-            for s in &b.syncs {
-                let _ = write!(out, " {:?}={:?}", s.sync, s.time);
-            }
-            out.push(';');
-        }
-        for c in &block.constraints {
-            let _ = write!(out, "{:?} {:?} {}", c.kind, c.reference, c.required);
-            for (t, _) in &c.syncs {
-                let _ = write!(out, " {t:?}");
-            }
-            out.push(';');
-        }
-        for d in &block.dropped {
-            let _ = write!(out, "dropped {:?} {};", d.id, d.required);
-        }
-        out.push('\n');
-    }
-    out
-}
-
-/// Whether a time of `block` refers to a block by name (its own, or one scheduled before).
-fn names_a_block(block: &crate::bml::Block) -> bool {
-    let named = |t: &TimeRef| matches!(t, TimeRef::Sync(s) if s.block.is_some());
-    block
-        .behaviours
-        .iter()
-        .flat_map(|b| b.syncs.iter().map(|s| &s.time))
-        .chain(
-            block
-                .constraints
-                .iter()
-                .flat_map(|c| c.reference.iter().chain(c.syncs.iter().map(|(t, _)| t))),
-        )
-        .any(named)
 }
