@@ -59,7 +59,7 @@ fn setup() -> Setup {
         .map(|arm| {
             let chain = &chains[arm % 2];
             let ids = chain.joints();
-            let lims = [skel.limits[ids[2]], skel.limits[ids[3]]];
+            let lims = [skel.limits()[ids[2]], skel.limits()[ids[3]]];
             // Angles kept 10% inside each limit and 10° from the Euler gimbal lock.
             let inner = |lo: f32, hi: f32| (lo + 0.1 * (hi - lo), hi - 0.1 * (hi - lo));
             let mut angles: Vec<Vec3> = lims
@@ -134,7 +134,7 @@ fn two_bone(upper: Vec3, fore: Vec3, t: Vec3, pole: Vec3) -> (Quat, Quat) {
 fn k_arm(skel: &Skeleton, chain: &ArmChain) -> k::SerialChain<f32> {
     let ids = chain.joints();
     let p = chain.forward(&[Quat::IDENTITY; 5]).1;
-    let (ls, le) = (skel.limits[ids[2]], skel.limits[ids[3]]);
+    let (ls, le) = (skel.limits()[ids[2]], skel.limits()[ids[3]]);
     let v = |v: Vec3| na::Translation3::new(v.x, v.y, v.z);
     let joint = |name: &str, at: Vec3, axis: na::Unit<na::Vector3<f32>>, lo: f32, hi: f32| {
         k::NodeBuilder::new()

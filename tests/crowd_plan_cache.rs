@@ -130,10 +130,9 @@ fn a_change_of_any_input_misses() {
     variants.push((
         "skeleton",
         with(&|a| {
-            let mut skel = (*a.skeleton).clone();
-            let elbow = skel.joint("l_elbow").unwrap();
-            skel.offsets[elbow] *= 1.05;
-            a.skeleton = Arc::new(skel);
+            let mut offsets = a.skeleton.offsets().to_vec();
+            offsets[a.skeleton.joint("l_elbow").unwrap()] *= 1.05;
+            a.skeleton = Arc::new(a.skeleton.with_offsets(offsets).unwrap());
         }),
         config(),
     ));

@@ -195,15 +195,15 @@ fn bone_lengths_stay_constant_in_every_frame() {
         engine.step(1.0 / 50.0).unwrap();
         for a in 0..engine.agents() {
             for j in 1..skel.len() {
-                let p = skel.parents[j] as usize;
+                let p = skel.parents()[j] as usize;
                 let len = engine
                     .world_position(a, j)
                     .distance(engine.world_position(a, p));
-                let rest = skel.offsets[j].length();
+                let rest = skel.offsets()[j].length();
                 assert!(
                     (len - rest).abs() < 1e-5,
                     "agent {a} joint {} length {len} vs {rest}",
-                    skel.names[j]
+                    skel.names()[j]
                 );
             }
         }
@@ -358,8 +358,8 @@ fn interpolated_packs_move_continuously_between_full_quality_samples() {
                 let p = lod.world_position(a, j);
                 assert!(p.is_finite() && lod.local_rotation(a, j).is_finite());
                 if j > 0 {
-                    let len = p.distance(lod.world_position(a, skel.parents[j] as usize));
-                    assert!((len - skel.offsets[j].length()).abs() < 1e-5, "bone {j}");
+                    let len = p.distance(lod.world_position(a, skel.parents()[j] as usize));
+                    assert!((len - skel.offsets()[j].length()).abs() < 1e-5, "bone {j}");
                 }
                 f_rot.push(full.local_rotation(a, j));
                 l_rot.push(lod.local_rotation(a, j));

@@ -172,9 +172,9 @@ fn lanes_without_paths_play_exactly_as_without_the_pass() {
         for f in 0..frames {
             let w = a.world_at(f);
             for j in 1..skel.len() {
-                let len = w[j].distance(w[skel.parents[j] as usize]);
+                let len = w[j].distance(w[skel.parents()[j] as usize]);
                 assert!(
-                    (len - skel.offsets[j].length()).abs() < 1e-4,
+                    (len - skel.offsets()[j].length()).abs() < 1e-4,
                     "lane {lane} frame {f}"
                 );
             }
@@ -273,8 +273,8 @@ fn interpolating_packs_solve_their_samples_ahead_only() {
             .map(|j| engine.world_position(0, j))
             .collect();
         for j in 1..skel.len() {
-            let len = world[j].distance(world[skel.parents[j] as usize]);
-            assert!((len - skel.offsets[j].length()).abs() < 1e-4, "frame {f}");
+            let len = world[j].distance(world[skel.parents()[j] as usize]);
+            assert!((len - skel.offsets()[j].length()).abs() < 1e-4, "frame {f}");
         }
     }
     assert!(solved > 0);

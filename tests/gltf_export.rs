@@ -36,7 +36,7 @@ fn joints_frames_and_rotations_round_trip() {
     let joints: Vec<_> = skin.joints().collect();
     assert_eq!(joints.len(), skel.len());
     for (j, node) in joints.iter().enumerate() {
-        assert_eq!(node.name(), Some(skel.names[j].as_str()));
+        assert_eq!(node.name(), Some(skel.names()[j].as_str()));
     }
 
     let anim = doc.animations().next().expect("one animation");
@@ -114,7 +114,7 @@ fn node_hierarchy_reproduces_recorded_world_positions() {
             assert!(
                 pos[j].distance(rec.world_at(f)[j]) < 1e-4,
                 "frame {f} joint {}: {} vs {}",
-                skel.names[j],
+                skel.names()[j],
                 pos[j],
                 rec.world_at(f)[j]
             );
@@ -292,7 +292,7 @@ fn assert_body_follows_bones(name: &str, assets: &Assets, r: &Realization) {
     let body = body_of(&bytes);
     let mut children = vec![Vec::new(); skel.len()];
     for j in 1..skel.len() {
-        children[skel.parents[j] as usize].push(j);
+        children[skel.parents()[j] as usize].push(j);
     }
     let rest = skel.rest_positions();
     let dominant: Vec<usize> = body.joints.iter().map(|j| j[0] as usize).collect();
@@ -305,7 +305,7 @@ fn assert_body_follows_bones(name: &str, assets: &Assets, r: &Realization) {
             *d < 0.2,
             "{name}: vertex {i} at {} is {d} m from {}",
             body.positions[i],
-            skel.names[dominant[i]]
+            skel.names()[dominant[i]]
         );
     }
     let (mut worst_rigid, mut moved) = (0.0f32, 0.0f32);
@@ -397,7 +397,7 @@ fn body_is_shaped_like_the_skeleton() {
         body.positions
             .iter()
             .zip(&body.joints)
-            .filter(|(_, j)| pred(&skel.names[j[0] as usize]))
+            .filter(|(_, j)| pred(&skel.names()[j[0] as usize]))
             .map(|(p, _)| *p)
             .collect()
     };
@@ -416,7 +416,7 @@ fn body_is_shaped_like_the_skeleton() {
     assert!(forearm < 0.12, "forearm {forearm} m wide");
     // Left-side joints move the left side of the body (+X), right-side the right.
     for (i, p) in body.positions.iter().enumerate() {
-        let n = &skel.names[body.joints[i][0] as usize];
+        let n = &skel.names()[body.joints[i][0] as usize];
         if n.starts_with("l_") {
             assert!(p.x > 0.0, "{n} vertex at {p}");
         } else if n.starts_with("r_") {

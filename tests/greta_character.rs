@@ -184,7 +184,7 @@ fn touch_positions_put_the_wrist_on_the_body_of_each_skeleton() {
         skeletons.push(body::from_greta_xml(&text, "greta_skeleton.xml").unwrap());
     }
     for skel in skeletons {
-        let name = skel.name.clone();
+        let name = skel.name().to_owned();
         let assets = tiny(skel);
         let rest = assets.skeleton.rest_positions();
         let vl3 = rest[assets.skeleton.joint("vl3").unwrap()];

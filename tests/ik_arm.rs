@@ -45,7 +45,7 @@ fn reachable_targets(skel: &Skeleton, chain: &ArmChain, count: usize, seed: u8) 
         .map(|_| {
             let mut sample = Pose::rest(skel);
             for &j in &ids[2..4] {
-                sample.local[j] = in_limits(&mut r, &skel.limits[j]);
+                sample.local[j] = in_limits(&mut r, &skel.limits()[j]);
             }
             sample.world_positions(skel)[ids[4]]
         })
@@ -85,9 +85,9 @@ fn reachable_targets_are_reached_within_limits_with_exact_bones() {
             }
             for &j in &chain.joints() {
                 assert!(
-                    skel.limits[j].contains(pose.local[j], 1e-4),
+                    skel.limits()[j].contains(pose.local[j], 1e-4),
                     "{} out of limits for {target}",
-                    skel.names[j]
+                    skel.names()[j]
                 );
             }
         }

@@ -125,7 +125,7 @@ fn batch_matches_the_scalar_reference_lane_by_lane() {
             let have = got[lane];
             for (k, &j) in chain.joints().iter().enumerate() {
                 assert!(
-                    within(&skel.limits[j], mine[k]),
+                    within(&skel.limits()[j], mine[k]),
                     "pack {pack} lane {lane} joint {k}"
                 );
             }

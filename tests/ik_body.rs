@@ -35,7 +35,7 @@ fn unreachable_targets_are_pointed_at_with_a_straight_arm() {
     for side in Side::BOTH {
         let chain = ArmChain::new(&skel, side).unwrap();
         let [_, _, sh, el, wr] = chain.joints();
-        let lim = skel.limits[sh];
+        let lim = skel.limits()[sh];
         let mut worst = (0.0f32, 0.0f32);
         for _ in 0..count {
             let q = loop {
@@ -79,7 +79,7 @@ fn torso_stays_for_targets_the_arm_reaches_alone() {
         let body = solve_body(&skel, &mut pose, Some(target), None, &IkParams::default());
         assert!(!body.torso_moved);
         for j in spine_joints(&skel) {
-            assert_eq!(pose.local[j], Quat::IDENTITY, "{}", skel.names[j]);
+            assert_eq!(pose.local[j], Quat::IDENTITY, "{}", skel.names()[j]);
         }
     }
 }
@@ -106,7 +106,7 @@ fn far_targets_lean_the_torso_and_get_nearer() {
             "{with_torso:?} vs {arm_only:?}"
         );
         for j in spine_joints(&skel) {
-            assert!(skel.limits[j].contains(pose.local[j], 1e-4));
+            assert!(skel.limits()[j].contains(pose.local[j], 1e-4));
         }
     }
 }

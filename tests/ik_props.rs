@@ -128,7 +128,7 @@ fn left_and_right_mirror() {
             assert!(
                 wl[*jl].distance(wr[jr] * MIRROR) < 1e-4,
                 "{target}: {}",
-                skel.names[*jl]
+                skel.names()[*jl]
             );
         }
     }

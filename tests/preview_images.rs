@@ -155,14 +155,14 @@ fn inked(pixels: &[u8], w: usize, h: usize, (x, y): (f32, f32)) -> bool {
 /// (in arm lengths) grows with them, the rest framing (by stature) does not.
 fn long_armed(scale: f32) -> Assets {
     let mut assets = Assets::builtin();
-    let mut skel = (*assets.skeleton).clone();
+    let skel = &assets.skeleton;
+    let mut offsets = skel.offsets().to_vec();
     for side in ["l_", "r_"] {
         for joint in ["elbow", "wrist"] {
-            let j = skel.joint(&format!("{side}{joint}")).unwrap();
-            skel.offsets[j] *= scale;
+            offsets[skel.joint(&format!("{side}{joint}")).unwrap()] *= scale;
         }
     }
-    assets.skeleton = std::sync::Arc::new(skel);
+    assets.skeleton = std::sync::Arc::new(skel.with_offsets(offsets).unwrap());
     assets
 }
 
@@ -214,13 +214,13 @@ fn previews_keep_both_hands_of_a_wide_gesture_in_view() {
                 assert!(
                     inside((x, y), pw, ph),
                     "frame {f}: {} at {x},{y}",
-                    skel.names[j]
+                    skel.names()[j]
                 );
                 let at = (x + k as f32 * pw, y);
                 assert!(
                     inked(&frames[g], w as usize, h as usize, at),
                     "frame {f}: no ink at {} ({at:?})",
-                    skel.names[j]
+                    skel.names()[j]
                 );
             }
         }
@@ -259,7 +259,7 @@ fn previews_keep_both_hands_of_a_wide_gesture_in_view() {
                 assert!(
                     inside((x, y), vw, vh),
                     "key {k}: {} at {x},{y}",
-                    skel.names[j]
+                    skel.names()[j]
                 );
                 let at = (
                     cx as f32 + v as f32 * vw + x,
@@ -268,7 +268,7 @@ fn previews_keep_both_hands_of_a_wide_gesture_in_view() {
                 assert!(
                     inked(&indexed, sw, sh, at),
                     "key {k}: no ink at {} ({at:?})",
-                    skel.names[j]
+                    skel.names()[j]
                 );
             }
         }

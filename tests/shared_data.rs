@@ -30,13 +30,13 @@ fn bap_ids_of_the_default_body_name_the_right_dofs() {
     ];
     let skel = Skeleton::default_body();
     let mut checked = 0;
-    for (j, ids) in skel.bap.iter().enumerate() {
+    for (j, ids) in skel.bap().iter().enumerate() {
         for (axis, &id) in ids.iter().enumerate() {
             if id == 0 {
                 continue;
             }
             let name = names[&id];
-            let joint = &skel.names[j];
+            let joint = &skel.names()[j];
             let dof = name
                 .strip_prefix(&format!("{joint}_"))
                 .unwrap_or_else(|| panic!("BAP {id} `{name}` is not a dof of {joint}"));
@@ -58,18 +58,18 @@ fn greta_skeleton_imports_in_metres() {
     };
     let text = std::fs::read_to_string(&path).unwrap();
     let s = body::from_greta_xml(&text, &path.display().to_string()).unwrap();
-    assert_eq!(s.names[0], "HumanoidRoot");
+    assert_eq!(s.names()[0], "HumanoidRoot");
     assert!(s.len() >= 90, "{} joints", s.len());
     for j in 1..s.len() {
-        assert!((s.parents[j] as usize) < j);
+        assert!((s.parents()[j] as usize) < j);
     }
     // Greta's upper arm: l_elbow offset (0.42, -30.19, -2.95) cm.
     let elbow = s.joint("l_elbow").unwrap();
-    assert!((s.offsets[elbow].y + 0.3019).abs() < 1e-5);
+    assert!((s.offsets()[elbow].y + 0.3019).abs() < 1e-5);
     let shoulder = s.joint("l_shoulder").unwrap();
-    assert_eq!(s.mass[shoulder], 100.0);
-    assert!((s.limits[shoulder].max.x - 1.14).abs() < 1e-6);
-    assert_eq!(s.bap[shoulder], [32, 36, 34]);
+    assert_eq!(s.mass()[shoulder], 100.0);
+    assert!((s.limits()[shoulder].max.x - 1.14).abs() < 1e-6);
+    assert_eq!(s.bap()[shoulder], [32, 36, 34]);
     let arm = s.arm_length(body::Side::Left).unwrap();
     assert!((0.5..0.65).contains(&arm), "arm length {arm} m");
 }

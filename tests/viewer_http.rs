@@ -129,7 +129,7 @@ fn the_page_its_modules_and_the_body_are_served() {
     let skel = Assets::builtin().skeleton;
     let skin = doc.skins().next().expect("a skin");
     assert_eq!(skin.joints().count(), skel.len());
-    for (node, name) in skin.joints().zip(&skel.names) {
+    for (node, name) in skin.joints().zip(skel.names()) {
         assert_eq!(node.name(), Some(name.as_str()));
     }
     assert!(doc.meshes().next().is_some());

@@ -21,9 +21,9 @@ pub fn local_to_world(
     world_rot[0] = local[0];
     world_pos[0] = root;
     for j in 1..skel.len() {
-        let p = skel.parents[j] as usize;
+        let p = skel.parents()[j] as usize;
         world_rot[j] = world_rot[p] * local[j];
-        world_pos[j] = world_pos[p] + world_rot[p] * skel.offsets[j];
+        world_pos[j] = world_pos[p] + world_rot[p] * skel.offsets()[j];
     }
 }
 
@@ -61,7 +61,7 @@ fn walk_up(
         None => (local[0], root),
         Some(p) => {
             let (r, t) = walk_up(skel, local, root, from, p);
-            (r * local[j], t + r * skel.offsets[j])
+            (r * local[j], t + r * skel.offsets()[j])
         }
     }
 }
@@ -79,11 +79,11 @@ mod tests {
         let mut pose = Pose::rest(&skel);
         let elbow = skel.joint("l_elbow").unwrap();
         let wrist = skel.joint("l_wrist").unwrap();
-        let forearm = skel.offsets[wrist].length();
+        let forearm = skel.offsets()[wrist].length();
         // Flexion is negative X: the forearm swings from hanging (−Y) to forward (+Z).
         pose.local[elbow] = Quat::from_rotation_x(-FRAC_PI_2);
         let w = pose.world_positions(&skel);
-        let expected = w[elbow] + Vec3::new(skel.offsets[wrist].x, 0.0, forearm);
+        let expected = w[elbow] + Vec3::new(skel.offsets()[wrist].x, 0.0, forearm);
         assert!(
             w[wrist].distance(expected) < 1e-5,
             "{:?} vs {expected:?}",
@@ -97,7 +97,7 @@ mod tests {
         let mut pose = Pose::rest(&skel);
         let sh = skel.joint("l_shoulder").unwrap();
         let el = skel.joint("l_elbow").unwrap();
-        let upper = skel.offsets[el].length();
+        let upper = skel.offsets()[el].length();
         // Abduction (+Z on the left) raises the arm sideways to horizontal: elbow at +X.
         pose.local[sh] = Quat::from_rotation_z(FRAC_PI_2);
         let w = pose.world_positions(&skel);

@@ -51,8 +51,8 @@ pub fn from_greta_xml(text: &str, origin: &str) -> Result<Skeleton, InputError> 
             name: name.to_owned(),
             parent: None,
             offset: offset * CM,
-            limits: known.map_or(JointLimits::FREE, |j| reference.limits[j]),
-            bap: known.map_or([0; 3], |j| reference.bap[j]),
+            limits: known.map_or(JointLimits::FREE, |j| reference.limits()[j]),
+            bap: known.map_or([0; 3], |j| reference.bap()[j]),
             mass: 1.0,
         });
     }
@@ -79,9 +79,8 @@ pub fn from_greta_xml(text: &str, origin: &str) -> Result<Skeleton, InputError> 
             records[i].limits = read_dof(dof, records[i].limits).map_err(|m| err(dof, m))?;
         }
     }
-    let name = Skeleton::build("greta".into(), records)
-        .map_err(|e| InputError::near(origin, text, &format!("\"{}\"", e.token), e.message))?;
-    Ok(name)
+    Skeleton::from_joints("greta", records)
+        .map_err(|e| InputError::near(origin, text, &format!("\"{}\"", e.joint), e.message))
 }
 
 fn number(node: roxmltree::Node, attr: &str) -> Result<f32, String> {
@@ -145,12 +144,12 @@ mod tests {
     #[test]
     fn imports_offsets_in_metres_masses_and_limits() {
         let s = from_greta_xml(MINI, "mini.xml").unwrap();
-        assert_eq!(s.names, ["HumanoidRoot", "l_shoulder", "l_elbow"]);
-        assert!(s.offsets[2].distance(Vec3::new(0.0, -0.3, 0.0)) < 1e-6);
-        assert_eq!(s.mass[1], 100.0);
-        assert_eq!((s.limits[1].min.x, s.limits[1].max.x), (-3.0, 1.0));
+        assert_eq!(s.names(), ["HumanoidRoot", "l_shoulder", "l_elbow"]);
+        assert!(s.offsets()[2].distance(Vec3::new(0.0, -0.3, 0.0)) < 1e-6);
+        assert_eq!(s.mass()[1], 100.0);
+        assert_eq!((s.limits()[1].min.x, s.limits()[1].max.x), (-3.0, 1.0));
         // BAP ids come from the default body's H-ANIM names.
-        assert_eq!(s.bap[1], [32, 36, 34]);
+        assert_eq!(s.bap()[1], [32, 36, 34]);
     }
 
     #[test]

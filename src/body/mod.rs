@@ -9,6 +9,7 @@ mod skeleton;
 
 pub use greta::from_greta_xml;
 pub use pose::Pose;
-pub use skeleton::{JointId, JointLimits, Side, Skeleton, Stature, MAX_JOINTS, NO_PARENT};
-
-pub(crate) use skeleton::JointRecord;
+pub use skeleton::{
+    JointId, JointLimits, JointRecord, Side, Skeleton, SkeletonError, Stature, MAX_JOINTS,
+    NO_PARENT,
+};

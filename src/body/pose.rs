@@ -18,7 +18,7 @@ impl Pose {
     pub fn rest(skel: &Skeleton) -> Pose {
         Pose {
             local: vec![Quat::IDENTITY; skel.len()],
-            root: skel.offsets[0],
+            root: skel.offsets()[0],
         }
     }
 

@@ -100,8 +100,8 @@ impl RonConfig for Skeleton {
                 }
             })
             .collect();
-        Skeleton::build(file.name, records)
-            .map_err(|e| src.near(&format!("\"{}\"", e.token), e.message))
+        Skeleton::from_joints(file.name, records)
+            .map_err(|e| src.near(&format!("\"{}\"", e.joint), e.message))
     }
 }
 
@@ -119,12 +119,12 @@ mod tests {
     #[test]
     fn offsets_scale_with_stature_and_order_is_parents_first() {
         let s = Skeleton::from_ron_str(TINY, "tiny.ron").unwrap();
-        assert_eq!(s.names, ["a", "b", "c"]);
-        assert_eq!(s.parents[1], 0);
-        assert_eq!(s.parents[2], 1);
-        assert!(s.offsets[0].distance(Vec3::new(0.0, 1.0, 0.0)) < 1e-6);
-        assert!(s.offsets[2].distance(Vec3::new(-0.2, -0.5, 0.0)) < 1e-6);
-        assert!((s.limits[1].max.x - std::f32::consts::FRAC_PI_2).abs() < 1e-6);
+        assert_eq!(s.names(), ["a", "b", "c"]);
+        assert_eq!(s.parents()[1], 0);
+        assert_eq!(s.parents()[2], 1);
+        assert!(s.offsets()[0].distance(Vec3::new(0.0, 1.0, 0.0)) < 1e-6);
+        assert!(s.offsets()[2].distance(Vec3::new(-0.2, -0.5, 0.0)) < 1e-6);
+        assert!((s.limits()[1].max.x - std::f32::consts::FRAC_PI_2).abs() < 1e-6);
     }
 
     #[test]

@@ -120,22 +120,20 @@ impl Stature {
 }
 
 /// An articulated body shared by every agent that uses it (immutable at run time).
+///
+/// Built only through [`Skeleton::from_joints`] (or a file reader that calls it), so its
+/// invariants always hold: at least one and at most [`MAX_JOINTS`] joints, one root,
+/// parents before children, unique names, finite offsets and limits, positive masses,
+/// and every per-joint slice as long as [`Skeleton::names`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct Skeleton {
-    /// The body's name (for messages).
-    pub name: String,
-    /// H-ANIM joint names.
-    pub names: Vec<String>,
-    /// Parent index per joint, [`NO_PARENT`] for the root; always less than the child's.
-    pub parents: Vec<u16>,
-    /// Rest translation from the parent (metres; the root's is its world position).
-    pub offsets: Vec<Vec3>,
-    /// Local rotation range per joint.
-    pub limits: Vec<JointLimits>,
-    /// MPEG-4 BAP ids driven by the local X, Y, Z Euler angles (0 = none).
-    pub bap: Vec<[u16; 3]>,
-    /// Relative particle mass for the mass-spring IK (heavier particles move less).
-    pub mass: Vec<f32>,
+    name: String,
+    names: Vec<String>,
+    parents: Vec<u16>,
+    offsets: Vec<Vec3>,
+    limits: Vec<JointLimits>,
+    bap: Vec<[u16; 3]>,
+    mass: Vec<f32>,
 }
 
 impl Skeleton {
@@ -143,6 +141,41 @@ impl Skeleton {
     /// skeleton's [`RonConfig::builtin`].
     pub fn default_body() -> Skeleton {
         Self::builtin()
+    }
+
+    /// The body's name (for messages).
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// H-ANIM joint names, parents first.
+    pub fn names(&self) -> &[String] {
+        &self.names
+    }
+
+    /// Parent index per joint, [`NO_PARENT`] for the root; always less than the child's.
+    pub fn parents(&self) -> &[u16] {
+        &self.parents
+    }
+
+    /// Rest translation from the parent per joint (metres; the root's is its world position).
+    pub fn offsets(&self) -> &[Vec3] {
+        &self.offsets
+    }
+
+    /// Local rotation range per joint.
+    pub fn limits(&self) -> &[JointLimits] {
+        &self.limits
+    }
+
+    /// MPEG-4 BAP ids driven by the local X, Y, Z Euler angles per joint (0 = none).
+    pub fn bap(&self) -> &[[u16; 3]] {
+        &self.bap
+    }
+
+    /// Relative particle mass per joint for the mass-spring IK (heavier particles move less).
+    pub fn mass(&self) -> &[f32] {
+        &self.mass
     }
 
     /// Number of joints.
@@ -232,14 +265,37 @@ impl Skeleton {
         }
     }
 
-    /// Builds a skeleton from unordered joint records, checking names, parents, cycles and
-    /// numbers, and reordering parents-first. `offsets` are local, in metres.
-    pub(crate) fn build(name: String, joints: Vec<JointRecord>) -> Result<Skeleton, BuildError> {
+    /// The same body with other rest offsets (one per joint, finite, metres), e.g. longer
+    /// arms; the error names the first joint whose offset is not finite.
+    pub fn with_offsets(&self, offsets: Vec<Vec3>) -> Result<Skeleton, SkeletonError> {
+        if offsets.len() != self.len() {
+            return Err(SkeletonError::new(
+                "",
+                format!("{} offsets for {} joints", offsets.len(), self.len()),
+            ));
+        }
+        for (name, offset) in self.names.iter().zip(&offsets) {
+            crate::diag::check_finite(&offset.to_array(), &format!("offset of `{name}`"))
+                .map_err(|m| SkeletonError::new(name, m))?;
+        }
+        Ok(Skeleton {
+            offsets,
+            ..self.clone()
+        })
+    }
+
+    /// Builds a skeleton from joint records in any order, checking names, parents, cycles
+    /// and numbers, and reordering parents-first. `offset`s are local, in metres.
+    pub fn from_joints(
+        name: impl Into<String>,
+        joints: Vec<JointRecord>,
+    ) -> Result<Skeleton, SkeletonError> {
+        let name = name.into();
         if joints.is_empty() {
-            return Err(BuildError::new("", "skeleton has no joints"));
+            return Err(SkeletonError::new("", "skeleton has no joints"));
         }
         if joints.len() > MAX_JOINTS {
-            return Err(BuildError::new(
+            return Err(SkeletonError::new(
                 "",
                 format!("{} joints, at most {MAX_JOINTS} supported", joints.len()),
             ));
@@ -247,24 +303,24 @@ impl Skeleton {
         let mut index = std::collections::HashMap::new();
         for (i, j) in joints.iter().enumerate() {
             if index.insert(j.name.as_str(), i).is_some() {
-                return Err(BuildError::new(
+                return Err(SkeletonError::new(
                     &j.name,
                     format!("duplicate joint `{}`", j.name),
                 ));
             }
             crate::diag::check_finite(&j.offset.to_array(), &format!("offset of `{}`", j.name))
-                .map_err(|m| BuildError::new(&j.name, m))?;
+                .map_err(|m| SkeletonError::new(&j.name, m))?;
             let lim = [j.limits.min.to_array(), j.limits.max.to_array()].concat();
             crate::diag::check_finite(&lim, &format!("limits of `{}`", j.name))
-                .map_err(|m| BuildError::new(&j.name, m))?;
+                .map_err(|m| SkeletonError::new(&j.name, m))?;
             if j.limits.min.cmpgt(j.limits.max).any() {
-                return Err(BuildError::new(
+                return Err(SkeletonError::new(
                     &j.name,
                     format!("limits of `{}`: min > max", j.name),
                 ));
             }
             if !(j.mass.is_finite() && j.mass > 0.0) {
-                return Err(BuildError::new(
+                return Err(SkeletonError::new(
                     &j.name,
                     format!("mass of `{}` must be > 0", j.name),
                 ));
@@ -281,7 +337,7 @@ impl Skeleton {
                 Some(p) => match index.get(p.as_str()) {
                     Some(&pi) => parent_of.push(Some(pi)),
                     None => {
-                        return Err(BuildError::new(
+                        return Err(SkeletonError::new(
                             p,
                             format!("`{}` names an unknown parent `{p}`", j.name),
                         ))
@@ -290,7 +346,7 @@ impl Skeleton {
             }
         }
         if roots != 1 {
-            return Err(BuildError::new(
+            return Err(SkeletonError::new(
                 "",
                 format!("need exactly one root joint, found {roots}"),
             ));
@@ -306,7 +362,7 @@ impl Skeleton {
         }
         if order.len() != joints.len() {
             let orphan = (0..joints.len()).find(|i| !order.contains(i)).unwrap_or(0);
-            return Err(BuildError::new(
+            return Err(SkeletonError::new(
                 &joints[orphan].name,
                 format!("`{}` is in a parent cycle", joints[orphan].name),
             ));
@@ -331,32 +387,64 @@ impl Skeleton {
     }
 }
 
-/// One joint as a file describes it, before ordering.
-#[derive(Debug, Clone)]
-pub(crate) struct JointRecord {
+/// One joint as a file or a caller describes it, before [`Skeleton::from_joints`] orders
+/// and checks them.
+#[derive(Debug, Clone, PartialEq)]
+pub struct JointRecord {
+    /// H-ANIM name, unique in the skeleton.
     pub name: String,
+    /// The parent's name; `None` for the one root.
     pub parent: Option<String>,
+    /// Rest translation from the parent (metres; the root's is its world position).
     pub offset: Vec3,
+    /// Local rotation range.
     pub limits: JointLimits,
+    /// MPEG-4 BAP ids driven by the local X, Y, Z Euler angles (0 = none).
     pub bap: [u16; 3],
+    /// Relative particle mass for the mass-spring IK, > 0.
     pub mass: f32,
 }
 
-/// A semantic error found while building, with the token to locate in the source.
-#[derive(Debug)]
-pub(crate) struct BuildError {
-    pub token: String,
+impl JointRecord {
+    /// A joint with free limits, no BAP ids and unit mass.
+    pub fn new(name: impl Into<String>, parent: Option<&str>, offset: Vec3) -> JointRecord {
+        JointRecord {
+            name: name.into(),
+            parent: parent.map(str::to_owned),
+            offset,
+            limits: JointLimits::FREE,
+            bap: [0; 3],
+            mass: 1.0,
+        }
+    }
+}
+
+/// Why joint records do not make a skeleton ([`Skeleton::from_joints`]); file readers
+/// turn it into an error at the file's line and column of [`SkeletonError::joint`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct SkeletonError {
+    /// The joint (or parent) name the error is about; empty when it is about the whole.
+    pub joint: String,
+    /// What is wrong.
     pub message: String,
 }
 
-impl BuildError {
-    fn new(token: &str, message: impl Into<String>) -> Self {
+impl SkeletonError {
+    fn new(joint: &str, message: impl Into<String>) -> Self {
         Self {
-            token: token.to_owned(),
+            joint: joint.to_owned(),
             message: message.into(),
         }
     }
 }
+
+impl std::fmt::Display for SkeletonError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.message)
+    }
+}
+
+impl std::error::Error for SkeletonError {}
 
 #[cfg(test)]
 mod tests {
@@ -415,17 +503,84 @@ mod tests {
         assert!((eyes - st.floor - 0.936 * st.height).abs() < 1e-4);
         assert!((st.top() - 1.75).abs() < 0.02 && (st.scale() - 1.0).abs() < 0.01);
         // Without eyes, skull base or shoulders: the adult, on the lowest joint.
-        let stick = Skeleton {
-            name: "stick".into(),
-            names: vec!["a".into(), "b".into()],
-            parents: vec![NO_PARENT, 0],
-            offsets: vec![Vec3::new(0.0, 0.5, 0.0), Vec3::new(0.0, -0.4, 0.0)],
-            limits: vec![JointLimits::FREE; 2],
-            bap: vec![[0; 3]; 2],
-            mass: vec![1.0; 2],
-        };
+        let stick = Skeleton::from_joints(
+            "stick",
+            vec![
+                JointRecord::new("a", None, Vec3::new(0.0, 0.5, 0.0)),
+                JointRecord::new("b", Some("a"), Vec3::new(0.0, -0.4, 0.0)),
+            ],
+        )
+        .unwrap();
         let st = stick.stature();
         assert!((st.floor - 0.1).abs() < 1e-6 && st.height == Stature::ADULT);
+    }
+
+    fn chain(records: &[(&str, Option<&str>)]) -> Vec<JointRecord> {
+        records
+            .iter()
+            .map(|&(n, p)| JointRecord::new(n, p, Vec3::Y))
+            .collect()
+    }
+
+    #[test]
+    fn from_joints_orders_parents_first_and_rejects_what_breaks_the_invariants() {
+        let s = Skeleton::from_joints(
+            "t",
+            chain(&[("c", Some("b")), ("a", None), ("b", Some("a"))]),
+        )
+        .unwrap();
+        assert_eq!(
+            (s.name(), s.names()),
+            ("t", &["a", "b", "c"].map(String::from)[..])
+        );
+        assert_eq!(s.parents(), [NO_PARENT, 0, 1]);
+        let lens = [
+            s.offsets().len(),
+            s.limits().len(),
+            s.bap().len(),
+            s.mass().len(),
+        ];
+        assert_eq!(lens, [3; 4]);
+
+        let err = |records: Vec<JointRecord>| Skeleton::from_joints("t", records).unwrap_err();
+        assert!(err(vec![]).message.contains("no joints"));
+        let e = err(chain(&[("a", None), ("a", Some("a"))]));
+        assert_eq!(e.joint, "a");
+        assert!(e.message.contains("duplicate"), "{e}");
+        let e = err(chain(&[("a", None), ("b", Some("zz"))]));
+        assert_eq!(e.joint, "zz");
+        assert!(err(chain(&[("a", None), ("b", None)]))
+            .message
+            .contains("one root"));
+        let e = err(chain(&[("a", None), ("b", Some("c")), ("c", Some("b"))]));
+        assert!(e.message.contains("cycle"), "{e}");
+        let mut nan = chain(&[("a", None), ("b", Some("a"))]);
+        nan[1].offset.x = f32::NAN;
+        assert_eq!(err(nan).joint, "b");
+        let mut light = chain(&[("a", None)]);
+        light[0].mass = 0.0;
+        assert!(err(light).message.contains("mass"));
+        let mut inverted = chain(&[("a", None)]);
+        inverted[0].limits.min.x = 1.0;
+        inverted[0].limits.max.x = -1.0;
+        assert!(err(inverted).message.contains("min > max"));
+    }
+
+    #[test]
+    fn with_offsets_checks_count_and_numbers_and_keeps_the_rest() {
+        let s = Skeleton::default_body();
+        let mut longer = s.offsets().to_vec();
+        let elbow = s.joint("l_elbow").unwrap();
+        longer[elbow] *= 2.0;
+        let t = s.with_offsets(longer.clone()).unwrap();
+        assert_eq!(t.offsets(), &longer[..]);
+        assert_eq!(
+            (t.names(), t.parents(), t.mass()),
+            (s.names(), s.parents(), s.mass())
+        );
+        assert!(s.with_offsets(longer[1..].to_vec()).is_err());
+        longer[elbow].y = f32::INFINITY;
+        assert_eq!(s.with_offsets(longer).unwrap_err().joint, "l_elbow");
     }
 
     #[test]

@@ -571,8 +571,8 @@ impl Crowd {
             .filter(|world| {
                 world.iter().any(|p| !p.is_finite())
                     || (1..n).any(|j| {
-                        let len = world[j].distance(world[skel.parents[j] as usize]);
-                        (len - skel.offsets[j].length()).abs() > 1e-4
+                        let len = world[j].distance(world[skel.parents()[j] as usize]);
+                        (len - skel.offsets()[j].length()).abs() > 1e-4
                     })
             })
             .count()

@@ -391,7 +391,7 @@ fn fk_run(pose: &mut Placing, skel: &Skeleton, rot: &mut [QuatLanes], run: Range
         first = 1;
     }
     for j in first..run.end.min(n) {
-        let p = skel.parents[j] as usize;
+        let p = skel.parents()[j] as usize;
         // Parents precede children, so the parent's outputs are final here.
         let (done, rest) = rot.split_at_mut(j);
         let (done_pos, rest_pos) = pos.split_at_mut(j);
@@ -399,7 +399,7 @@ fn fk_run(pose: &mut Placing, skel: &Skeleton, rot: &mut [QuatLanes], run: Range
             &done[p],
             &done_pos[p],
             &local[j],
-            skel.offsets[j],
+            skel.offsets()[j],
             &mut rest[0],
             &mut rest_pos[0],
         );

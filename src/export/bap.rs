@@ -33,7 +33,7 @@ enum Source {
 /// BAP id → source, for the ids this skeleton drives.
 fn sources(skel: &Skeleton) -> Vec<Option<Source>> {
     let mut map = vec![None; BAP_COUNT + 1];
-    for (joint, ids) in skel.bap.iter().enumerate() {
+    for (joint, ids) in skel.bap().iter().enumerate() {
         for (axis, &id) in ids.iter().enumerate() {
             if (1..=BAP_COUNT as u16).contains(&id) {
                 map[id as usize] = Some(Source::Rotation { joint, axis });
@@ -67,7 +67,7 @@ impl Encoder {
         Encoder {
             sources: map[1..].iter().flatten().copied().collect(),
             mask: mask.join(" "),
-            rest_root: skel.offsets[0],
+            rest_root: skel.offsets()[0],
         }
     }
 

@@ -41,7 +41,7 @@ pub fn write(out: &mut impl Write, skel: &Skeleton, rec: &Recording) -> io::Resu
 fn children_of(skel: &Skeleton) -> Vec<Vec<usize>> {
     let mut children = vec![Vec::new(); skel.len()];
     for j in 1..skel.len() {
-        children[skel.parents[j] as usize].push(j);
+        children[skel.parents()[j] as usize].push(j);
     }
     children
 }
@@ -57,20 +57,20 @@ fn write_joint(
     let pad = "  ".repeat(depth);
     order.push(j);
     if j == 0 {
-        writeln!(out, "ROOT {}", skel.names[j])?;
+        writeln!(out, "ROOT {}", skel.names()[j])?;
         writeln!(out, "{{\n{pad}  OFFSET 0.000000 0.000000 0.000000")?;
         writeln!(
             out,
             "{pad}  CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation"
         )?;
     } else {
-        let o = skel.offsets[j];
-        writeln!(out, "{pad}JOINT {}\n{pad}{{", skel.names[j])?;
+        let o = skel.offsets()[j];
+        writeln!(out, "{pad}JOINT {}\n{pad}{{", skel.names()[j])?;
         writeln!(out, "{pad}  OFFSET {:.6} {:.6} {:.6}", o.x, o.y, o.z)?;
         writeln!(out, "{pad}  CHANNELS 3 Zrotation Xrotation Yrotation")?;
     }
     if children[j].is_empty() {
-        let stub = skel.offsets[j] * END_SITE_FRACTION;
+        let stub = skel.offsets()[j] * END_SITE_FRACTION;
         writeln!(out, "{pad}  End Site\n{pad}  {{")?;
         writeln!(
             out,

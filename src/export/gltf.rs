@@ -41,12 +41,12 @@ fn document(skel: &Skeleton, rec: &Recording) -> (json::Root, Vec<u8>) {
     // Joint nodes, in skeleton order so that node i is joint i.
     let mut children = vec![Vec::new(); skel.len()];
     for j in 1..skel.len() {
-        children[skel.parents[j] as usize].push(Index::new(j as u32));
+        children[skel.parents()[j] as usize].push(Index::new(j as u32));
     }
     for (j, kids) in children.into_iter().enumerate() {
         b.root.push(scene::Node {
-            name: Some(skel.names[j].clone()),
-            translation: Some(skel.offsets[j].to_array()),
+            name: Some(skel.names()[j].clone()),
+            translation: Some(skel.offsets()[j].to_array()),
             children: (!kids.is_empty()).then_some(kids),
             ..Default::default()
         });
@@ -59,7 +59,7 @@ fn document(skel: &Skeleton, rec: &Recording) -> (json::Root, Vec<u8>) {
     let ibm = b.accessor(&ibm, accessor::Type::Mat4, None, false);
     let joints = (0..skel.len() as u32).map(Index::new).collect();
     let skin = b.root.push(json::Skin {
-        name: Some(skel.name.clone()),
+        name: Some(skel.name().to_owned()),
         inverse_bind_matrices: Some(ibm),
         joints,
         skeleton: Some(Index::new(0)),
@@ -75,7 +75,7 @@ fn document(skel: &Skeleton, rec: &Recording) -> (json::Root, Vec<u8>) {
         ..Default::default()
     });
     let scene = b.root.push(json::Scene {
-        name: Some(skel.name.clone()),
+        name: Some(skel.name().to_owned()),
         nodes: vec![Index::new(0), mesh_node],
         extensions: None,
         extras: Default::default(),

@@ -37,9 +37,9 @@ pub fn write(
 ) -> io::Result<()> {
     let doc = Document {
         fps: rec.fps,
-        joints: &skel.names,
+        joints: skel.names(),
         parents: skel
-            .parents
+            .parents()
             .iter()
             .map(|&p| if p == NO_PARENT { -1 } else { i32::from(p) })
             .collect(),

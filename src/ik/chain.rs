@@ -88,11 +88,11 @@ impl ArmChain {
             }
         }
         let base_joint = skel.parent(ids[SC])?;
-        let offsets = ids.map(|j| skel.offsets[j]);
+        let offsets = ids.map(|j| skel.offsets()[j]);
         if offsets[AC..].iter().any(|o| o.length() < 1e-4) {
             return None;
         }
-        let limits = ids.map(|j| skel.limits[j]);
+        let limits = ids.map(|j| skel.limits()[j]);
         let flexion = [
             (-limits[ELBOW].max.x).max(0.0),
             (-limits[ELBOW].min.x).min(std::f32::consts::PI),
@@ -108,7 +108,7 @@ impl ArmChain {
             base_joint,
             offsets,
             limits: limits.map(Limits::new),
-            mass: [skel.mass[ids[AC]], skel.mass[ids[SHOULDER]]],
+            mass: [skel.mass()[ids[AC]], skel.mass()[ids[SHOULDER]]],
             rest: [sc, ac, ac + offsets[SHOULDER]],
             flexion,
             reach: 0.0,

@@ -135,7 +135,7 @@ impl HandRig {
         fingers: Fingers,
         pose: &mut Pose,
     ) {
-        let wrist_pos = elbow_pos + elbow_rot * skel.offsets[self.wrist];
+        let wrist_pos = elbow_pos + elbow_rot * skel.offsets()[self.wrist];
         let forearm = (wrist_pos - elbow_pos).normalize_or(Vec3::NEG_Y);
         let s = self.side.sign();
         let finger_dir = match fingers {
@@ -182,7 +182,7 @@ impl HandRig {
         let rest = frame(Vec3::NEG_Y, Vec3::new(-s, 0.0, 0.0)).expect("orthogonal axes");
         let world = Quat::from_mat3(&(target * rest.transpose()));
         let local = elbow_rot.inverse() * world;
-        pose.local[self.wrist] = skel.limits[self.wrist].clamp(local.normalize());
+        pose.local[self.wrist] = skel.limits()[self.wrist].clamp(local.normalize());
     }
 }
 

@@ -140,7 +140,7 @@ pub(crate) fn gaze(
         let (parent_rot, _) = joint_world(skel, &pose.local, pose.root, parent);
         let (_, eye_pos) = joint_world(skel, &pose.local, pose.root, eye);
         let local_dir = (parent_rot.inverse() * (target - eye_pos)).normalize_or(Vec3::Z);
-        let aim = skel.limits[eye].clamp(Quat::from_rotation_arc(Vec3::Z, local_dir));
+        let aim = skel.limits()[eye].clamp(Quat::from_rotation_arc(Vec3::Z, local_dir));
         pose.local[eye] = aim.normalize();
         residual = residual.max((aim * Vec3::Z).angle_between(local_dir));
     }

@@ -75,9 +75,9 @@ mod tests {
         );
         for &(j, _) in &neck {
             assert!(
-                skel.limits[j].contains(pose.local[j], 1e-4),
+                skel.limits()[j].contains(pose.local[j], 1e-4),
                 "{}",
-                skel.names[j]
+                skel.names()[j]
             );
             assert!(pose.local[j].angle_between(Quat::IDENTITY) < 0.3);
         }

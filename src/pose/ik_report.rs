@@ -58,11 +58,11 @@ pub fn solve_report(
         iterations: solve.iterations,
         joints: joints
             .iter()
-            .map(|&j| (skel.names[j].clone(), world[j].to_array()))
+            .map(|&j| (skel.names()[j].clone(), world[j].to_array()))
             .collect(),
         rotations: joints
             .iter()
-            .map(|&j| (skel.names[j].clone(), pose.local[j].to_array()))
+            .map(|&j| (skel.names()[j].clone(), pose.local[j].to_array()))
             .collect(),
     })
 }

@@ -81,7 +81,8 @@ impl PostureSolver {
         let side_joints = |side: Side| -> Vec<JointId> {
             (0..skel.len())
                 .filter(|&j| {
-                    skel.names[j].starts_with(side.prefix()) && !skel.names[j].contains("eyeball")
+                    skel.names()[j].starts_with(side.prefix())
+                        && !skel.names()[j].contains("eyeball")
                 })
                 .collect()
         };
@@ -265,7 +266,7 @@ impl PostureSolver {
                     let Some(j) = j else { continue };
                     let angle = if side == Side::Left { rot.x } else { rot.y };
                     let q = Quat::from_rotation_z(side.sign() * angle);
-                    pose.local[j] = skel.limits[j].clamp(q);
+                    pose.local[j] = skel.limits()[j].clamp(q);
                 }
             }
             BodyPart::Legs => self.legs.set(skel, pose, rot),

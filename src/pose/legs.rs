@@ -41,10 +41,10 @@ impl Legs {
             // Abduction turns the foot outward: about +Z on the left, −Z on the right.
             let out = Quat::from_rotation_z(side.sign() * a);
             if let Some(h) = hip {
-                pose.local[h] = skel.limits[h].clamp(out);
+                pose.local[h] = skel.limits()[h].clamp(out);
             }
             if let Some(k) = ankle {
-                pose.local[k] = skel.limits[k].clamp(out.inverse());
+                pose.local[k] = skel.limits()[k].clamp(out.inverse());
             }
         }
     }

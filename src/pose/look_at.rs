@@ -62,7 +62,7 @@ impl LookAt {
             let (rot, pos) = if i == 0 {
                 (local[j], root)
             } else {
-                (parent.0 * local[j], parent.1 + parent.0 * skel.offsets[j])
+                (parent.0 * local[j], parent.1 + parent.0 * skel.offsets()[j])
             };
             self.world[i] = (rot.normalize(), pos);
             parent = self.world[i];
@@ -73,7 +73,7 @@ impl LookAt {
     /// missing eye).
     fn eyes_at(&self, skel: &Skeleton) -> (Quat, [Vec3; 2]) {
         let (rot, pos) = self.world[self.world.len() - 1];
-        let at = |e: Option<JointId>| e.map_or(pos, |e| pos + rot * skel.offsets[e]);
+        let at = |e: Option<JointId>| e.map_or(pos, |e| pos + rot * skel.offsets()[e]);
         (rot, [at(self.eyes[0]), at(self.eyes[1])])
     }
 
@@ -125,7 +125,7 @@ impl LookAt {
             let Some(eye) = *eye else { continue };
             let wanted = (skull.inverse() * (now - eyes[k])).normalize_or(Vec3::Z);
             let delta = Quat::IDENTITY.slerp(Quat::from_rotation_arc(planned[k], wanted), weight);
-            local[eye] = skel.limits[eye].clamp((delta * local[eye]).normalize());
+            local[eye] = skel.limits()[eye].clamp((delta * local[eye]).normalize());
         }
     }
 }

@@ -42,7 +42,7 @@ pub(crate) fn distribute(
         } else {
             Quat::IDENTITY.slerp(rotation, wanted_so_far)
         };
-        let step = skel.limits[j].clamp((achieved.inverse() * goal).normalize());
+        let step = skel.limits()[j].clamp((achieved.inverse() * goal).normalize());
         local[j] = step;
         achieved = (achieved * step).normalize();
     }
@@ -213,7 +213,7 @@ fn spread_world(skel: &Skeleton, pose: &mut Pose, shares: &[(JointId, f32)], rot
         let part = Quat::IDENTITY.slerp(rotation, share);
         // A world rotation R applied at joint j: local ← P⁻¹·R·P·local.
         let local = (parent_rot.inverse() * part * parent_rot * pose.local[j]).normalize();
-        pose.local[j] = skel.limits[j].clamp(local).normalize();
+        pose.local[j] = skel.limits()[j].clamp(local).normalize();
     }
 }
 

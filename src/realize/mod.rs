@@ -257,7 +257,7 @@ impl Planner {
     /// A planner for `assets`' body.
     pub fn new(assets: &Assets) -> Result<Planner, RealizeError> {
         let skel = &assets.skeleton;
-        let missing = || RealizeError::NoGestureSpace(skel.name.clone());
+        let missing = || RealizeError::NoGestureSpace(skel.name().to_owned());
         Ok(Planner {
             space: GestureSpace::of(skel).ok_or_else(missing)?,
             solver: PostureSolver::new(skel),

@@ -108,7 +108,7 @@ impl CrowdStream {
             .map(|&j| {
                 let mut a = j;
                 while a != 0 {
-                    a = skeleton.parents[a] as usize;
+                    a = skeleton.parents()[a] as usize;
                     if let Some(i) = joints.iter().position(|&k| k == a) {
                         return i as i64;
                     }
@@ -117,7 +117,10 @@ impl CrowdStream {
             })
             .collect();
         let every = (fps / stream_fps).round().max(1.0) as u64;
-        let names: Vec<&str> = joints.iter().map(|&j| skeleton.names[j].as_str()).collect();
+        let names: Vec<&str> = joints
+            .iter()
+            .map(|&j| skeleton.names()[j].as_str())
+            .collect();
         let info = serde_json::json!({
             "kind": "crowd", "version": 1, "agents": agents, "joints": names,
             "parents": parents, "fps": fps, "streamFps": fps / every as f32,

@@ -3,7 +3,7 @@ use std::collections::HashMap;
 use glam::{Vec2, Vec3};
 
 use super::*;
-use crate::body::{JointLimits, Skeleton, NO_PARENT};
+use crate::body::{JointRecord, Skeleton};
 
 fn greta() -> Option<Skeleton> {
     let path = concat!(
@@ -131,20 +131,16 @@ fn gretas_body_is_closed_parts_with_normalised_weights() {
 
 #[test]
 fn a_body_without_hanim_names_gets_a_capsule_per_bone() {
-    let skel = Skeleton {
-        name: "stick".into(),
-        names: vec!["a".into(), "b".into(), "c".into(), "d".into()],
-        parents: vec![NO_PARENT, 0, 1, 1],
-        offsets: vec![
-            Vec3::new(0.0, 1.0, 0.0),
-            Vec3::new(0.0, 0.4, 0.0),
-            Vec3::new(0.3, 0.0, 0.0),
-            Vec3::new(0.0, 0.0, 0.0),
+    let skel = Skeleton::from_joints(
+        "stick",
+        vec![
+            JointRecord::new("a", None, Vec3::new(0.0, 1.0, 0.0)),
+            JointRecord::new("b", Some("a"), Vec3::new(0.0, 0.4, 0.0)),
+            JointRecord::new("c", Some("b"), Vec3::new(0.3, 0.0, 0.0)),
+            JointRecord::new("d", Some("b"), Vec3::ZERO),
         ],
-        limits: vec![JointLimits::FREE; 4],
-        bap: vec![[0; 3]; 4],
-        mass: vec![1.0; 4],
-    };
+    )
+    .unwrap();
     let body = humanoid(&skel);
     // Bones a→b and b→c; b→d has no length.
     assert_eq!(check_closed_and_bound(&skel, &body), 2);

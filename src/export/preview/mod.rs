@@ -221,10 +221,10 @@ impl<'a> Figure<'a> {
         // Far side first: seen from the right (side view), the left limbs are behind.
         for ink in [Ink::Left, Ink::Trunk, Ink::Right] {
             for j in 1..self.skel.len() {
-                if side_ink(&self.skel.names[j]) != ink {
+                if side_ink(&self.skel.names()[j]) != ink {
                     continue;
                 }
-                let p = self.pos[self.skel.parents[j] as usize];
+                let p = self.pos[self.skel.parents()[j] as usize];
                 let length = (self.pos[j] - p).length();
                 let width = if length < SHORT_BONE {
                     FINGER_WIDTH
@@ -330,23 +330,19 @@ fn indexed(pixmap: &Pixmap, out: &mut Vec<u8>) {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::body::JointLimits;
+    use crate::body::JointRecord;
 
     /// A body with its root at the hips (as Greta's): a foot below, a head above.
     fn hips_rooted() -> Skeleton {
-        Skeleton {
-            name: "test".into(),
-            names: vec!["HumanoidRoot".into(), "l_ankle".into(), "skullbase".into()],
-            parents: vec![crate::body::NO_PARENT, 0, 0],
-            offsets: vec![
-                Vec3::ZERO,
-                Vec3::new(0.1, -0.9, 0.0),
-                Vec3::new(0.0, 0.7, 0.05),
+        Skeleton::from_joints(
+            "test",
+            vec![
+                JointRecord::new("HumanoidRoot", None, Vec3::ZERO),
+                JointRecord::new("l_ankle", Some("HumanoidRoot"), Vec3::new(0.1, -0.9, 0.0)),
+                JointRecord::new("skullbase", Some("HumanoidRoot"), Vec3::new(0.0, 0.7, 0.05)),
             ],
-            limits: vec![JointLimits::FREE; 3],
-            bap: vec![[0; 3]; 3],
-            mass: vec![1.0; 3],
-        }
+        )
+        .unwrap()
     }
 
     #[test]

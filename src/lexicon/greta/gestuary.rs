@@ -469,7 +469,7 @@ pub(super) fn rest_poses(
                 continue;
             };
             let deg = |a| number(doc, n, a, 0.0).map(f32::to_radians);
-            pose.local[j] = skel.limits[j].clamp(Quat::from_euler(
+            pose.local[j] = skel.limits()[j].clamp(Quat::from_euler(
                 EulerRot::XYZ,
                 deg("x")?,
                 deg("y")?,

@@ -497,7 +497,7 @@ impl Control {
                 let info = json!({
                     "kind": "subscribed", "character": character, "handle": agent,
                     "frames": format!("{frames:?}").to_lowercase(), "fps": self.cfg.fps,
-                    "joints": skel.names, "bapMask": self.bap_mask, "audio": audio,
+                    "joints": skel.names(), "bapMask": self.bap_mask, "audio": audio,
                 });
                 // The info is queued before the first frame can be.
                 self.info(client, &info);
