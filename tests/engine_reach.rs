@@ -325,3 +325,61 @@ fn elbows_move_as_smoothly_as_the_key_postures() {
         "an elbow stepped {worst} m more than the key postures' did"
     );
 }
+
+/// Packs stepped together pool their arms into shared solver batches: fewer solves, and
+/// every pose exactly as when each pack is stepped alone (lanes solve independently).
+#[test]
+fn packs_solved_together_pose_exactly_as_each_alone() {
+    let assets = Assets::builtin();
+    let skel = Arc::clone(&assets.skeleton);
+    let clips: Vec<Arc<Clip>> = (0..LANES).map(|a| plan(&assets, a, 30.0).reach).collect();
+    // One thread, so that a step cuts these packs into chunks of several (a pair pools
+    // only within a chunk); one engine with every pack, one per pack alone.
+    let packs = 32;
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap();
+    pool.install(|| {
+        let agent_clip = |a: usize| &clips[(a * 3 + a / LANES) % clips.len()];
+        let start = |a: usize| (a as f32 * 0.37) % 2.0;
+        let mut together = Engine::new(Arc::clone(&skel));
+        let mut alone: Vec<Engine> = (0..packs).map(|_| Engine::new(Arc::clone(&skel))).collect();
+        for a in 0..packs * LANES {
+            let id = together.add_agent(Arc::clone(agent_clip(a)));
+            together.seek(id, start(a)).unwrap();
+            let e = &mut alone[a / LANES];
+            let id = e.add_agent(Arc::clone(agent_clip(a)));
+            e.seek(id, start(a)).unwrap();
+        }
+        let (mut pooled, mut separate, mut arms) = (0, 0, 0);
+        for frame in 0..90 {
+            let s = together.step(1.0 / FPS).unwrap();
+            pooled += s.ik_solves;
+            arms += s.ik_arms;
+            let mut alone_arms = 0;
+            for e in &mut alone {
+                let s = e.step(1.0 / FPS).unwrap();
+                separate += s.ik_solves;
+                alone_arms += s.ik_arms;
+            }
+            assert_eq!(s.ik_arms, alone_arms, "frame {frame}: the same arms solved");
+            for a in 0..packs * LANES {
+                for j in 0..skel.len() {
+                    let (got, want) = (
+                        together.world_position(a, j),
+                        alone[a / LANES].world_position(a % LANES, j),
+                    );
+                    assert_eq!(got, want, "frame {frame}, agent {a}, joint {j}");
+                }
+            }
+        }
+        // Solves hold up to LANES arms: pooled, the batches are fuller.
+        assert!(arms > 0 && pooled > 0);
+        assert!(
+            pooled * 10 < separate * 9,
+            "{pooled} pooled solves against {separate} alone ({arms} arms)"
+        );
+        assert!(pooled * LANES >= arms);
+    });
+}

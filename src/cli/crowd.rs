@@ -154,6 +154,7 @@ pub fn run(args: &CrowdArgs) -> Result<()> {
     let (mut updated, mut migrated) = (0usize, 0usize);
     let (mut reduced, mut waiting, mut pack_work) = (0usize, 0usize, [0usize; 4]);
     let (mut fewer_ik, mut ik_arms, mut cached, mut ahead) = (0usize, 0usize, 0usize, 0usize);
+    let mut ik_solves = 0usize;
     let wall = std::time::Instant::now();
     pool.install(|| -> Result<()> {
         crowd.calibrate();
@@ -167,6 +168,7 @@ pub fn run(args: &CrowdArgs) -> Result<()> {
             reduced += r.reduced_rate_agents;
             fewer_ik += r.fewer_ik_agents;
             ik_arms += r.engine.ik_arms;
+            ik_solves += r.engine.ik_solves;
             waiting += r.deferred;
             for (w, n) in pack_work.iter_mut().zip(r.engine.packs) {
                 *w += n;
@@ -225,6 +227,7 @@ pub fn run(args: &CrowdArgs) -> Result<()> {
         "plan_cache": plan_cache,
         "feed": variety(crowd.variety()),
         "ik_arms_per_frame": ik_arms as f64 / frames.max(1) as f64,
+        "ik_solves_per_frame": ik_solves as f64 / frames.max(1) as f64,
         "invalid_poses": invalid,
         "validated_frames": validated,
         "max_held_frames": max_held,

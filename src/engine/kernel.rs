@@ -6,8 +6,9 @@ use std::time::Instant;
 
 use glam::Vec3;
 
-use super::pack::{Agent, Pack, ReachWork, StepCtx};
-use super::reach::{self, ArmsIn, ReachRig, Wanted};
+use super::context::{Buffers, PooledBuffers, PoseBuffers, SamplingContext};
+use super::pack::{Agent, Pack, ReachWork, StepCtx, Work};
+use super::reach::{self, ArmsIn, FkWalk, Girdle, PackArms, ReachRig, Wanted, POOLED};
 use crate::body::{Side, Skeleton};
 use crate::ik::ArmBatch;
 use crate::lanes::{self, Kernel, LaneBits, QuatLanes, Vec3Lanes, ALL_LANES, LANES};
@@ -22,6 +23,17 @@ pub(super) enum Pass {
     SampleAhead { dt: f32, ahead: f32, fresh: bool },
     /// Advance by `dt` and blend the pose the fraction `t` toward `next`.
     Blend { dt: f32, t: f32 },
+}
+
+impl Pass {
+    /// The kind of work the pass is.
+    pub(super) fn work(self) -> Work {
+        match self {
+            Pass::Sample { .. } => Work::Sample,
+            Pass::SampleAhead { .. } => Work::SampleAhead,
+            Pass::Blend { .. } => Work::Blend,
+        }
+    }
 }
 
 /// Advances every lane's time by `dt`; with `sample`, also its cursor to `ahead`
@@ -76,13 +88,97 @@ fn run_pass(
         } else {
             &*buf.world
         };
-        if ctx.stream {
-            lanes::stream_agent_major(pos, out, buf.stage);
-        } else {
-            lanes::store_agent_major(pos, out);
+        write_out(pos, out, ctx, buf.stage);
+    }
+    reached
+}
+
+/// A pack's world positions into its rows of the frame's output.
+#[inline(always)]
+fn write_out(pos: &[Vec3Lanes], out: &mut [Vec3], ctx: &StepCtx, stage: &mut Vec<Vec3>) {
+    if ctx.stream {
+        lanes::stream_agent_major(pos, out, stage);
+    } else {
+        lanes::store_agent_major(pos, out);
+    }
+}
+
+/// [`run_pass`] of [`Pass::Sample`] for [`POOLED`] packs at once (each advancing by its
+/// own `dt`), their arms solved in the same solver batches ([`place_pooled`]), the
+/// packs' `ik_iterations` being the same.
+#[inline(always)]
+fn run_pooled_pass(
+    packs: [&mut Pack; POOLED],
+    agents: [&mut [Agent]; POOLED],
+    dts: [f32; POOLED],
+    ctx: &StepCtx,
+    buf: &mut PooledBuffers,
+    outs: [Option<&mut [Vec3]>; POOLED],
+) -> [ReachWork; POOLED] {
+    let iterations = packs[0].ik_iterations;
+    let PooledBuffers { poses, stage, arms } = buf;
+    let [bufs_a, bufs_b] = poses;
+    let [pack_a, pack_b] = packs;
+    let [agents_a, agents_b] = agents;
+    let [out_a, out_b] = outs;
+    let parts = [
+        sample_part(pack_a, agents_a, dts[0], bufs_a, out_a.is_some()),
+        sample_part(pack_b, agents_b, dts[1], bufs_b, out_b.is_some()),
+    ];
+    let reached = match (ctx.rig, arms.as_deref_mut()) {
+        (Some(rig), Some(batch)) => place_pooled(rig, batch, ctx, iterations, parts),
+        _ => {
+            for mut part in parts {
+                fk_run(&mut part.pose, ctx.skel, part.rot, 0..ctx.skel.len());
+            }
+            [ReachWork::default(); POOLED]
+        }
+    };
+    for (bufs, out) in [(bufs_a, out_a), (bufs_b, out_b)] {
+        if let Some(out) = out {
+            write_out(bufs.world, out, ctx, stage);
         }
     }
     reached
+}
+
+/// The sample pass of one pack of [`run_pooled_pass`], its pose in `bufs` when it goes to
+/// an output (`out`), else in the pack; its part of the reach pass.
+#[inline(always)]
+fn sample_part<'a>(
+    pack: &'a mut Pack,
+    agents: &'a mut [Agent],
+    dt: f32,
+    bufs: &'a mut PoseBuffers<'_>,
+    out: bool,
+) -> PoolPart<'a> {
+    advance(pack, agents, dt, Some(0.0));
+    let Pack {
+        seg,
+        local,
+        root,
+        world_pos,
+        girdle,
+        reaching,
+        ..
+    } = pack;
+    let (local, pos) = if out {
+        (&mut *bufs.local, &mut *bufs.world)
+    } else {
+        (&mut **local, &mut **world_pos)
+    };
+    seg.slerp_into(local, root);
+    PoolPart {
+        agents,
+        pose: Placing {
+            local,
+            root: *root,
+            pos,
+        },
+        rot: &mut *bufs.rot,
+        girdle,
+        lanes: ALL_LANES & *reaching,
+    }
 }
 
 /// [`run_pass`] but the output.
@@ -128,6 +224,7 @@ fn pass_and_place(
             return ReachWork {
                 arms: reached.arms + ahead.arms,
                 ns: reached.ns + ahead.ns,
+                solves: reached.solves + ahead.solves,
             };
         }
         Pass::Blend { dt, t } => {
@@ -221,41 +318,134 @@ fn place(
         fk_run(&mut pose, ctx.skel, rot, 0..ctx.skel.len());
         return ReachWork::default();
     };
-    // Filled in place: built by `array::from_fn`, the 1.4 KB of points would be copied
-    // element by element (3% of a crowd frame).
     let mut wanted: Wanted = [[None; LANES]; 2];
-    for (lane, a) in agents.iter().enumerate().take(LANES) {
-        if lanes & (1 << lane) != 0 {
-            for (side, want) in Side::BOTH.into_iter().zip(&mut wanted) {
-                want[lane] = a.clip.reach(side).and_then(|r| r.at(a.time + ahead));
-            }
-        }
-    }
-    let sides = reach::sides(&wanted);
-    let walk = rig.fk_walk(sides);
-    fk_runs(&mut pose, ctx.skel, rot, &walk.before);
-    if sides == 0 {
+    let Some(walk) = fk_before_solve(rig, agents, ctx, &mut pose, rot, lanes, ahead, &mut wanted)
+    else {
         return ReachWork::default();
-    }
+    };
     let start = ctx.timed.then(Instant::now);
     let arms_in = ArmsIn {
         local: pose.local,
         world_pos: pose.pos,
         world_rot: rot,
     };
-    let girdle = &mut pack.girdle;
-    let arms = reach::solve(
-        rig,
-        &wanted,
-        arms_in,
-        girdle,
-        pack.ik_iterations,
-        ctx.kernel,
-        batch,
-    );
+    let pack_arms = PackArms {
+        wanted: &wanted,
+        pose: arms_in,
+        girdle: &mut pack.girdle,
+    };
+    let ([arms, _], solves) =
+        reach::solve(rig, &mut [pack_arms], pack.ik_iterations, ctx.kernel, batch);
     fk_runs(&mut pose, ctx.skel, rot, &walk.after);
     let ns = start.map_or(0, |s| s.elapsed().as_nanos() as u64);
-    ReachWork { arms, ns }
+    ReachWork { arms, ns, solves }
+}
+
+/// The reach pass's lookups for the lanes in the mask `lanes` (`ahead` seconds on) into
+/// `wanted`, and FK of the body but the arms to solve; `None` when no arm is to be solved
+/// (FK has then walked the whole body), else FK's walk of those arms after the solve.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn fk_before_solve<'r>(
+    rig: &'r ReachRig,
+    agents: &[Agent],
+    ctx: &StepCtx,
+    pose: &mut Placing,
+    rot: &mut [QuatLanes],
+    lanes: LaneBits,
+    ahead: f32,
+    wanted: &mut Wanted,
+) -> Option<&'r FkWalk> {
+    // Filled in place: built by `array::from_fn`, the 1.4 KB of points would be copied
+    // element by element (3% of a crowd frame).
+    for (lane, a) in agents.iter().enumerate().take(LANES) {
+        if lanes & (1 << lane) != 0 {
+            for (side, want) in Side::BOTH.into_iter().zip(wanted.iter_mut()) {
+                want[lane] = a.clip.reach(side).and_then(|r| r.at(a.time + ahead));
+            }
+        }
+    }
+    let sides = reach::sides(wanted);
+    let walk = rig.fk_walk(sides);
+    fk_runs(pose, ctx.skel, rot, &walk.before);
+    (sides != 0).then_some(walk)
+}
+
+/// One pack's part of [`place_pooled`]: its pose and FK rotations, its girdles and the
+/// lanes to solve.
+struct PoolPart<'a> {
+    agents: &'a [Agent],
+    pose: Placing<'a>,
+    rot: &'a mut [QuatLanes],
+    girdle: &'a mut [Girdle; 2],
+    lanes: LaneBits,
+}
+
+impl PoolPart<'_> {
+    /// The part as [`reach::solve`] takes it, with its `wanted` points.
+    #[inline(always)]
+    fn arms<'a>(&'a mut self, wanted: &'a Wanted) -> PackArms<'a> {
+        PackArms {
+            wanted,
+            pose: ArmsIn {
+                local: &mut *self.pose.local,
+                world_pos: &*self.pose.pos,
+                world_rot: &*self.rot,
+            },
+            girdle: &mut *self.girdle,
+        }
+    }
+}
+
+/// [`place`] of two packs' poses (solving the lanes of each part's mask) whose arms pool
+/// into the same solver batches ([`reach::solve`]), with `iterations` relaxation steps.
+/// The thread time of the solve is shared between the packs by their arms.
+#[inline(always)]
+fn place_pooled(
+    rig: &ReachRig,
+    batch: &mut ArmBatch,
+    ctx: &StepCtx,
+    iterations: u32,
+    parts: [PoolPart; POOLED],
+) -> [ReachWork; POOLED] {
+    let [mut a, mut b] = parts;
+    let mut wanted: [Wanted; POOLED] = [[[None; LANES]; 2]; POOLED];
+    let [wa, wb] = &mut wanted;
+    let walks = [
+        fk_before_solve(rig, a.agents, ctx, &mut a.pose, a.rot, a.lanes, 0.0, wa),
+        fk_before_solve(rig, b.agents, ctx, &mut b.pose, b.rot, b.lanes, 0.0, wb),
+    ];
+    let start = ctx.timed.then(Instant::now);
+    let arms_of = PoolPart::arms;
+    let (it, k) = (iterations, ctx.kernel);
+    let (arms, solves) = match walks {
+        [None, None] => return [ReachWork::default(); POOLED],
+        [Some(_), Some(_)] => {
+            let mut both = [arms_of(&mut a, &wanted[0]), arms_of(&mut b, &wanted[1])];
+            reach::solve(rig, &mut both, it, k, batch)
+        }
+        [Some(_), None] => reach::solve(rig, &mut [arms_of(&mut a, &wanted[0])], it, k, batch),
+        [None, Some(_)] => {
+            let ([arms, _], solves) =
+                reach::solve(rig, &mut [arms_of(&mut b, &wanted[1])], it, k, batch);
+            ([0, arms], solves)
+        }
+    };
+    for (part, walk) in [&mut a, &mut b].into_iter().zip(walks) {
+        if let Some(walk) = walk {
+            fk_runs(&mut part.pose, ctx.skel, part.rot, &walk.after);
+        }
+    }
+    let ns = start.map_or(0, |s| s.elapsed().as_nanos() as u64);
+    let total = u64::from(arms[0] + arms[1]).max(1);
+    let mut reached = arms.map(|n| ReachWork {
+        arms: n,
+        ns: ns * u64::from(n) / total,
+        solves: 0,
+    });
+    // The batches are shared: counted once, with the first pack.
+    reached[0].solves = solves;
+    reached
 }
 
 /// The pass compiled for the baseline target (SSE2 on x86-64).
@@ -290,6 +480,53 @@ fn run_avx2(
     run_pass(pack, agents, pass, ctx, buf, out)
 }
 
+/// [`run_pooled_pass`] compiled for the baseline target.
+fn run_pooled_baseline(
+    packs: [&mut Pack; POOLED],
+    agents: [&mut [Agent]; POOLED],
+    dts: [f32; POOLED],
+    ctx: &StepCtx,
+    buf: &mut PooledBuffers,
+    outs: [Option<&mut [Vec3]>; POOLED],
+) -> [ReachWork; POOLED] {
+    run_pooled_pass(packs, agents, dts, ctx, buf, outs)
+}
+
+/// [`run_pooled_pass`] compiled for AVX2 (see [`run_avx2`]).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn run_pooled_avx2(
+    packs: [&mut Pack; POOLED],
+    agents: [&mut [Agent]; POOLED],
+    dts: [f32; POOLED],
+    ctx: &StepCtx,
+    buf: &mut PooledBuffers,
+    outs: [Option<&mut [Vec3]>; POOLED],
+) -> [ReachWork; POOLED] {
+    run_pooled_pass(packs, agents, dts, ctx, buf, outs)
+}
+
+/// Runs [`Pass::Sample`] (by each pack's `dt`) for [`POOLED`] packs with the same
+/// `ik_iterations`, their arms solved together, with `kernel`'s build in the context
+/// `sc`, each pose into its output as [`run`] does.
+pub(super) fn run_pooled(
+    kernel: Kernel,
+    packs: [&mut Pack; POOLED],
+    agents: [&mut [Agent]; POOLED],
+    dts: [f32; POOLED],
+    ctx: &StepCtx,
+    sc: &mut SamplingContext,
+    outs: [Option<&mut [Vec3]>; POOLED],
+) -> [ReachWork; POOLED] {
+    let mut buf = sc.pooled_buffers();
+    match kernel {
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: as in `run`.
+        Kernel::Avx2 => unsafe { run_pooled_avx2(packs, agents, dts, ctx, &mut buf, outs) },
+        _ => run_pooled_baseline(packs, agents, dts, ctx, &mut buf, outs),
+    }
+}
+
 /// Runs `pass` and FK with `kernel`'s build in the context `sc`. The buffers are
 /// borrowed here, outside the kernel, so that FK is inlined into (and compiled with) the
 /// kernel.
@@ -310,61 +547,6 @@ pub(super) fn run(
         Kernel::Avx2 => unsafe { run_avx2(pack, agents, pass, ctx, &mut buf, out) },
         _ => run_baseline(pack, agents, pass, ctx, &mut buf, out),
     }
-}
-
-/// The buffers one worker poses packs in (as ozz-animation's sampling job context): needed
-/// only while a pack is posed, so one set per worker replaces one per pack and stays in
-/// that core's cache. An engine makes one per worker slot when it is built, sized for its
-/// skeleton and rig, so that no frame allocates them.
-#[derive(Debug, Clone)]
-pub(super) struct SamplingContext {
-    /// World rotations of the pack being posed (FK).
-    rot: Vec<QuatLanes>,
-    /// World positions of an interpolating pack's sample ahead (FK for its reach pass).
-    pos: Vec<Vec3Lanes>,
-    /// The pose of a pack that does not keep it ([`Kept`]).
-    local: Vec<QuatLanes>,
-    world: Vec<Vec3Lanes>,
-    /// A pack's output on its way to a streamed one ([`lanes::stream_agent_major`]).
-    stage: Vec<Vec3>,
-    /// The reach pass's solver pack (`None` without a rig).
-    arms: Option<ArmBatch>,
-}
-
-impl SamplingContext {
-    /// Buffers for packs of a `joints`-joint skeleton and its reach rig.
-    pub(super) fn new(joints: usize, rig: Option<&ReachRig>) -> SamplingContext {
-        SamplingContext {
-            rot: vec![QuatLanes::IDENTITY; joints],
-            pos: vec![Vec3Lanes::ZERO; joints],
-            local: vec![QuatLanes::IDENTITY; joints],
-            world: vec![Vec3Lanes::ZERO; joints],
-            stage: Vec::with_capacity(LANES * joints),
-            arms: rig.map(ReachRig::solver),
-        }
-    }
-
-    /// The buffers, borrowed for one pack.
-    pub(super) fn buffers(&mut self) -> Buffers<'_> {
-        Buffers {
-            rot: &mut self.rot,
-            pos: &mut self.pos,
-            local: &mut self.local,
-            world: &mut self.world,
-            stage: &mut self.stage,
-            arms: self.arms.as_mut(),
-        }
-    }
-}
-
-/// A [`SamplingContext`]'s buffers, borrowed for one pack.
-pub(super) struct Buffers<'s> {
-    rot: &'s mut [QuatLanes],
-    pos: &'s mut [Vec3Lanes],
-    local: &'s mut [QuatLanes],
-    world: &'s mut [Vec3Lanes],
-    stage: &'s mut Vec<Vec3>,
-    arms: Option<&'s mut ArmBatch>,
 }
 
 /// FK over runs of joints, parents first: world rotations into `rot` (at least the

@@ -12,6 +12,7 @@
 //! One agent is a pack with one live lane: there is no separate single-agent path.
 
 mod clip;
+mod context;
 mod kernel;
 mod pack;
 mod reach;
@@ -30,7 +31,7 @@ pub use pack::{Rate, Work};
 pub use reach_track::{reach_track, ReachTrack};
 pub use record::Recording;
 
-use kernel::SamplingContext;
+use context::SamplingContext;
 use pack::{Agent, Pack, StepCtx};
 use reach::ReachRig;
 use split::{SharedStep, StepInput};
@@ -92,6 +93,9 @@ pub struct FrameStats {
     pub ik_packs: [usize; 2],
     /// See [`FrameStats::ik_packs`].
     pub ik_ns: [u64; 2],
+    /// Solver batches (of up to [`LANES`] arms) the reach pass ran: packs stepped
+    /// together share them.
+    pub ik_solves: usize,
 }
 
 impl FrameStats {
@@ -104,6 +108,7 @@ impl FrameStats {
             ik_arms: self.ik_arms + o.ik_arms,
             ik_packs: std::array::from_fn(|i| self.ik_packs[i] + o.ik_packs[i]),
             ik_ns: std::array::from_fn(|i| self.ik_ns[i] + o.ik_ns[i]),
+            ik_solves: self.ik_solves + o.ik_solves,
         }
     }
 

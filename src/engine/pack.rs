@@ -5,8 +5,9 @@ use std::sync::Arc;
 
 use glam::Vec3;
 
-use super::kernel::{self, pose_world, Pass, SamplingContext};
-use super::reach::{Girdle, ReachRig};
+use super::context::SamplingContext;
+use super::kernel::{self, pose_world, Pass};
+use super::reach::{Girdle, ReachRig, POOLED};
 use super::Clip;
 use crate::body::{Side, Skeleton};
 use crate::lanes::{self, Kernel, Lane, LaneBits, QuatLanes, QuatLanes16, Vec3Lanes, LANES};
@@ -123,6 +124,8 @@ pub(super) struct ReachWork {
     pub arms: u32,
     /// Thread time of the pass when timed and some arm was solved, nanoseconds.
     pub ns: u64,
+    /// Solver batches run.
+    pub solves: u32,
 }
 
 /// The two key postures around each lane's latest sample, copied from the lane's clip
@@ -287,51 +290,114 @@ impl Pack {
         sc: &mut SamplingContext,
         out: Option<&mut [Vec3]>,
     ) -> (Work, ReachWork) {
-        // Clips started since the last step restart here, on the pack's worker: posed
-        // now, and placed by this frame's FK (a held pack runs its own).
+        let (pass, restarted) = self.begin(agents, frame, dt);
+        let reached = match pass {
+            Some(pass) => kernel::run(ctx.kernel, self, agents, pass, ctx, sc, out),
+            None => ReachWork::default(),
+        };
+        self.finish(agents, ctx, sc, pass, restarted, reached)
+    }
+
+    /// [`Pack::step`] for two packs at once: when both sample at full rate with the same
+    /// relaxation iterations and have agents on wrist paths, their arms are solved in the
+    /// same solver batches (fewer, fuller solves: `reach::solve`), with the same result.
+    #[allow(clippy::too_many_arguments)]
+    pub(super) fn step_pair(
+        packs: [&mut Pack; POOLED],
+        agents: [&mut [Agent]; POOLED],
+        frame: u32,
+        dt: f32,
+        ctx: &StepCtx,
+        sc: &mut SamplingContext,
+        outs: [Option<&mut [Vec3]>; POOLED],
+    ) -> [(Work, ReachWork); POOLED] {
+        let [a, b] = packs;
+        let [agents_a, agents_b] = agents;
+        let [out_a, out_b] = outs;
+        let (pass_a, restarted_a) = a.begin(agents_a, frame, dt);
+        let (pass_b, restarted_b) = b.begin(agents_b, frame, dt);
+        let pools = ctx.rig.is_some()
+            && a.reaching != 0
+            && b.reaching != 0
+            && a.ik_iterations == b.ik_iterations;
+        let reached = match (pass_a, pass_b) {
+            (Some(Pass::Sample { dt: dt_a }), Some(Pass::Sample { dt: dt_b })) if pools => {
+                kernel::run_pooled(
+                    ctx.kernel,
+                    [&mut *a, &mut *b],
+                    [&mut *agents_a, &mut *agents_b],
+                    [dt_a, dt_b],
+                    ctx,
+                    sc,
+                    [out_a, out_b],
+                )
+            }
+            _ => {
+                let mut run = |pack: &mut Pack, agents: &mut [Agent], pass: Option<Pass>, out| {
+                    pass.map_or_else(ReachWork::default, |pass| {
+                        kernel::run(ctx.kernel, pack, agents, pass, ctx, sc, out)
+                    })
+                };
+                [
+                    run(a, agents_a, pass_a, out_a),
+                    run(b, agents_b, pass_b, out_b),
+                ]
+            }
+        };
+        [
+            a.finish(agents_a, ctx, sc, pass_a, restarted_a, reached[0]),
+            b.finish(agents_b, ctx, sc, pass_b, restarted_b, reached[1]),
+        ]
+    }
+
+    /// The start of [`Pack::step`]: restarts the clips started since the last step (on
+    /// the pack's worker: posed now, placed by this frame's FK, or [`Pack::finish`]'s for
+    /// a held pack) and schedules the frame's pass (`None`: hold). Returns the pass and
+    /// the lanes restarted.
+    fn begin(&mut self, agents: &mut [Agent], frame: u32, dt: f32) -> (Option<Pass>, LaneBits) {
         let mut restarted: LaneBits = 0;
         for (lane, agent) in agents.iter_mut().enumerate().filter(|(_, a)| a.restart) {
             self.pose_lane(lane, agent, 0.0);
             restarted |= 1 << lane;
         }
-        let (work, reached) = self.update(agents, frame, dt, ctx, sc, out);
-        if restarted != 0 && work == Work::Hold {
-            let r = pose_world(self, agents, ctx, &mut sc.buffers(), restarted);
-            return (work, r);
-        }
-        (work, reached)
+        (self.schedule(frame, dt), restarted)
     }
 
-    /// [`Pack::step`] after restarts.
-    fn update(
+    /// The end of [`Pack::step`], after the pass (`reached` its reach pass): places the
+    /// restarted lanes of a held pack.
+    fn finish(
         &mut self,
-        agents: &mut [Agent],
-        frame: u32,
-        dt: f32,
+        agents: &[Agent],
         ctx: &StepCtx,
         sc: &mut SamplingContext,
-        out: Option<&mut [Vec3]>,
+        pass: Option<Pass>,
+        restarted: LaneBits,
+        reached: ReachWork,
     ) -> (Work, ReachWork) {
+        match pass {
+            Some(pass) => (pass.work(), reached),
+            None if restarted != 0 => {
+                let r = pose_world(self, agents, ctx, &mut sc.buffers(), restarted);
+                (Work::Hold, r)
+            }
+            None => (Work::Hold, reached),
+        }
+    }
+
+    /// The pass of frame `frame` (`dt` seconds) by the pack's rate, or `None` to hold;
+    /// moves the pack's schedule on by the frame.
+    fn schedule(&mut self, frame: u32, dt: f32) -> Option<Pass> {
         if self.left > 0 {
             self.left -= 1;
             if self.blending {
                 // `left + 2` frames to the target before this one: move 1/that of the way,
                 // which reaches it exactly at the update.
                 let t = 1.0 / (self.left + 2) as f32;
-                let r = kernel::run(
-                    ctx.kernel,
-                    self,
-                    agents,
-                    Pass::Blend { dt, t },
-                    ctx,
-                    sc,
-                    out,
-                );
-                return (Work::Blend, r);
+                return Some(Pass::Blend { dt, t });
             }
             self.pending += dt;
             self.held += 1;
-            return (Work::Hold, ReachWork::default());
+            return None;
         }
         let n = self.rate.interval();
         // The next sample is at the next frame whose phase is a multiple of n.
@@ -350,11 +416,6 @@ impl Pack {
             Pass::Sample { dt: catch_up }
         };
         self.blending = interpolate;
-        let r = kernel::run(ctx.kernel, self, agents, pass, ctx, sc, out);
-        if interpolate {
-            (Work::SampleAhead, r)
-        } else {
-            (Work::Sample, r)
-        }
+        Some(pass)
     }
 }

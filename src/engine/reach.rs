@@ -156,69 +156,91 @@ pub(super) struct ArmsIn<'a> {
     pub world_rot: &'a [QuatLanes],
 }
 
-/// Solves every lane in `wanted` onto its planned wrist, carried by its torso, at most
-/// `iterations` relaxation steps from the pack's `girdle` where it is the last frame's;
-/// returns the arms solved. FK of the arms follows.
+/// The most packs whose arms one [`solve`] pools into its solver batches.
+pub(super) const POOLED: usize = 2;
+
+/// One pack's part of a [`solve`]: its wanted points, its pose and its girdles.
+pub(super) struct PackArms<'a> {
+    pub wanted: &'a Wanted,
+    pub pose: ArmsIn<'a>,
+    pub girdle: &'a mut [Girdle; 2],
+}
+
+/// Solves every lane in each pack's `wanted` onto its planned wrist, carried by its
+/// torso, at most `iterations` relaxation steps from the pack's girdle where it is the
+/// last frame's; returns the arms solved per pack and the solver batches run. FK of the
+/// arms follows.
 ///
-/// The live arms of both sides are packed into the solver's lanes, left ones first (a
-/// pack of agents has about as many gesturing arms as lanes): one solve where two
-/// half-empty ones per side would run, since a solve costs the same for one live lane as
-/// for all.
+/// The live arms of both sides of up to [`POOLED`] packs are packed into the solver's
+/// lanes, left ones first: a pack of agents has fewer gesturing arms than two solver
+/// batches hold (about six of its sixteen in a crowd), and a solve costs the same for
+/// one live lane as for all, so packs solved together run fewer, fuller solves. Lanes
+/// solve independently (a lane's steps and answer do not depend on the others'), so
+/// pooling changes no result.
 #[inline(always)]
 pub(super) fn solve(
     rig: &ReachRig,
-    wanted: &Wanted,
-    pose: ArmsIn<'_>,
-    girdle: &mut [Girdle; 2],
+    packs: &mut [PackArms<'_>],
     iterations: u32,
     kernel: Kernel,
     batch: &mut ArmBatch,
-) -> u32 {
-    // The arms to solve, as (side, agent lane), and their planned points carried.
-    let mut list = [(0usize, 0usize); 2 * LANES];
+) -> ([u32; POOLED], u32) {
+    assert!(packs.len() <= POOLED, "at most POOLED packs per solve");
+    // The arms to solve, as (pack, side, agent lane), left ones first, and their planned
+    // points carried.
+    let mut list = [(0usize, 0usize, 0usize); POOLED * 2 * LANES];
     let mut n = 0;
-    let mut targets = [V3::ZERO; 2];
-    for (s, side) in wanted.iter().enumerate() {
-        let mut planned = V3::ZERO;
-        let mut bits: LaneBits = 0;
-        for (lane, want) in side.iter().enumerate() {
-            if let Some(point) = want {
-                planned.set(lane, point.wrist);
-                bits |= 1 << lane;
-                list[n] = (s, lane);
-                n += 1;
+    let mut targets = [[V3::ZERO; 2]; POOLED];
+    for s in [0, 1] {
+        for (p, pack) in packs.iter_mut().enumerate() {
+            let mut planned = V3::ZERO;
+            let mut bits: LaneBits = 0;
+            for (lane, want) in pack.wanted[s].iter().enumerate() {
+                if let Some(point) = want {
+                    planned.set(lane, point.wrist);
+                    bits |= 1 << lane;
+                    list[n] = (p, s, lane);
+                    n += 1;
+                }
             }
+            if bits != 0 {
+                targets[p][s] = carry(rig, &pack.pose, planned);
+            }
+            // Lanes not solved now start afresh when they are next.
+            let girdle = &mut pack.girdle[s];
+            girdle.warm = girdle.valid & bits;
+            girdle.valid = bits;
         }
-        if bits != 0 {
-            targets[s] = carry(rig, &pose, planned);
-        }
-        // Lanes not solved now start afresh when they are next.
-        girdle[s].warm = girdle[s].valid & bits;
-        girdle[s].valid = bits;
     }
-    let mut arms = 0;
+    let mut arms = [0; POOLED];
+    let mut solves = 0;
     for chunk in list[..n].chunks(LANES) {
-        let left = chunk.iter().filter(|(s, _)| *s == 0).count();
+        solves += 1;
+        let left = chunk.iter().filter(|(_, s, _)| *s == 0).count();
         batch.set_layout(&rig.layouts, left);
         let (mut base_rot, mut base_pos, mut target) =
             (QuatLanes::IDENTITY, Vec3Lanes::ZERO, Vec3Lanes::ZERO);
         let mut warm = [QuatLanes::IDENTITY; 5];
         let mut particles = [Vec3Lanes::ZERO; 2];
         let mut from_girdle: LaneBits = 0;
-        for (k, &(s, lane)) in chunk.iter().enumerate() {
-            let point = wanted[s][lane].as_ref().expect("listed lanes are wanted");
+        for (k, &(p, s, lane)) in chunk.iter().enumerate() {
+            let pack = &packs[p];
+            let point = pack.wanted[s][lane]
+                .as_ref()
+                .expect("listed lanes are wanted");
             batch.set_lane_params(k, &point.params);
             let base = rig.base[s];
-            base_rot.set(k, pose.world_rot[base].get(lane));
-            base_pos.set(k, pose.world_pos[base].get(lane));
-            target.set(k, targets[s].get(lane));
+            base_rot.set(k, pack.pose.world_rot[base].get(lane));
+            base_pos.set(k, pack.pose.world_pos[base].get(lane));
+            target.set(k, targets[p][s].get(lane));
             for (w, &j) in warm.iter_mut().zip(&rig.chains[s]) {
-                w.set(k, pose.local[j].get(lane));
+                w.set(k, pack.pose.local[j].get(lane));
             }
-            if girdle[s].warm & (1 << lane) != 0 {
+            let girdle = &pack.girdle[s];
+            if girdle.warm & (1 << lane) != 0 {
                 from_girdle |= 1 << k;
-                for (p, g) in particles.iter_mut().zip(&girdle[s].particles) {
-                    p.set(k, g.get(lane));
+                for (q, g) in particles.iter_mut().zip(&girdle.particles) {
+                    q.set(k, g.get(lane));
                 }
             }
         }
@@ -228,28 +250,29 @@ pub(super) fn solve(
         batch.set_kernel(kernel);
         let solves = batch.solve(iterations);
         let (solved, relaxed) = (batch.rotation_lanes(), batch.girdle_lanes());
-        for (k, &(s, lane)) in chunk.iter().enumerate() {
+        for (k, &(p, s, lane)) in chunk.iter().enumerate() {
             if solves[k].invalid_input {
                 continue;
             }
-            arms += 1;
+            arms[p] += 1;
+            let pack = &mut packs[p];
             // The wrist (last) keeps its slerped rotation: the palm's orientation.
-            let weight = wanted[s][lane].as_ref().map_or(1.0, |p| p.weight);
+            let weight = pack.wanted[s][lane].as_ref().map_or(1.0, |p| p.weight);
             for (&j, q) in rig.chains[s][..4].iter().zip(&solved) {
                 let q = q.get(k);
                 let q = if weight < 1.0 {
-                    pose.local[j].get(lane).slerp(q, weight)
+                    pack.pose.local[j].get(lane).slerp(q, weight)
                 } else {
                     q
                 };
-                pose.local[j].set(lane, q);
+                pack.pose.local[j].set(lane, q);
             }
-            for (g, p) in girdle[s].particles.iter_mut().zip(&relaxed) {
-                g.set(lane, p.get(k));
+            for (g, q) in pack.girdle[s].particles.iter_mut().zip(&relaxed) {
+                g.set(lane, q.get(k));
             }
         }
     }
-    arms
+    (arms, solves)
 }
 
 /// The planned points of every lane carried by its torso: about vl5, turned by vl5's

@@ -17,8 +17,9 @@ use std::time::Instant;
 
 use glam::Vec3;
 
-use super::kernel::SamplingContext;
-use super::pack::{Agent, Pack, StepCtx, Work};
+use super::context::SamplingContext;
+use super::pack::{Agent, Pack, ReachWork, StepCtx, Work};
+use super::reach::POOLED;
 use super::{FrameStats, LANES};
 
 /// The most thread slots; threads beyond share slots.
@@ -192,25 +193,47 @@ impl<'e> SharedStep<'e> {
         let mut stats = FrameStats::default();
         let count = agents.len();
         let lanes = |i: usize| (i * LANES).min(count)..((i + 1) * LANES).min(count);
-        for (i, pack) in packs.iter_mut().enumerate() {
-            // The clips lie behind chains of pointers, away from the packs: each pack
-            // ahead fetches one more link, which the pack before fetched the pointer to
-            // (three ahead the headers, two ahead the playback data, one ahead the IK
-            // parameters the reach samples index).
-            agents[lanes(i + 3)].iter().for_each(Agent::prefetch_clip);
-            for a in &agents[lanes(i + 2)] {
-                a.prefetch_playback(self.dt);
+        // Packs go in twos, so that their arms can share solver batches (`Pack::step_pair`).
+        let mut i = 0;
+        while i < packs.len() {
+            let pair = (packs.len() - i).min(POOLED);
+            for k in i..i + pair {
+                self.prefetch(agents, lanes, k);
             }
-            for a in &agents[lanes(i + 1)] {
-                a.prefetch_params(self.dt);
-            }
-            let agents = &mut agents[lanes(i)];
-            let out = world
-                .as_deref_mut()
-                .map(|w| &mut w[i * LANES * joints..(i * LANES + agents.len()) * joints]);
-            stats = stats.merge(self.step_pack(pack, agents, sc, out));
+            let (first, second) = agents[lanes(i).start..].split_at_mut(lanes(i).len());
+            let second = &mut second[..lanes(i + 1).len()];
+            let rows = |n: usize| n * joints;
+            let (out_first, out_second) = match world.as_deref_mut() {
+                Some(w) => {
+                    let w = &mut w[rows(lanes(i).start)..rows(lanes(i + 1).end)];
+                    let (a, b) = w.split_at_mut(rows(first.len()));
+                    (Some(a), Some(b))
+                }
+                None => (None, None),
+            };
+            stats = stats.merge(match &mut packs[i..] {
+                [a, b, ..] => self.step_pair([a, b], [first, second], sc, [out_first, out_second]),
+                [pack] => self.step_pack(pack, first, sc, out_first),
+                [] => unreachable!("i < packs.len()"),
+            });
+            i += pair;
         }
         stats
+    }
+
+    /// Prefetches for pack `i` of a chunk's `agents` (`lanes(i)` its agents' range):
+    /// the clips lie behind chains of pointers, away from the packs, so each pack ahead
+    /// fetches one more link, which the pack before fetched the pointer to (three ahead
+    /// the headers, two ahead the playback data, one ahead the IK parameters the reach
+    /// samples index).
+    fn prefetch(&self, agents: &[Agent], lanes: impl Fn(usize) -> Range<usize>, i: usize) {
+        agents[lanes(i + 3)].iter().for_each(Agent::prefetch_clip);
+        for a in &agents[lanes(i + 2)] {
+            a.prefetch_playback(self.dt);
+        }
+        for a in &agents[lanes(i + 1)] {
+            a.prefetch_params(self.dt);
+        }
     }
 
     fn step_pack(
@@ -223,11 +246,50 @@ impl<'e> SharedStep<'e> {
         crate::profile::zone!("pack");
         let start = self.ctx.timed.then(Instant::now);
         let (work, reach) = pack.step(agents, self.frame, self.dt, &self.ctx, sc, world);
+        let busy = start.map(|s| s.elapsed().as_nanos() as u64);
+        self.stats(pack, work, reach, busy)
+    }
+
+    /// Two packs stepped together ([`Pack::step_pair`]); each is charged half the time.
+    fn step_pair(
+        &self,
+        packs: [&mut Pack; POOLED],
+        agents: [&mut [Agent]; POOLED],
+        sc: &mut SamplingContext,
+        world: [Option<&mut [Vec3]>; POOLED],
+    ) -> FrameStats {
+        crate::profile::zone!("pack pair");
+        let start = self.ctx.timed.then(Instant::now);
+        let [a, b] = packs;
+        let done = Pack::step_pair(
+            [&mut *a, &mut *b],
+            agents,
+            self.frame,
+            self.dt,
+            &self.ctx,
+            sc,
+            world,
+        );
+        let busy = start.map(|s| s.elapsed().as_nanos() as u64 / POOLED as u64);
+        let [(work_a, reach_a), (work_b, reach_b)] = done;
+        self.stats(a, work_a, reach_a, busy)
+            .merge(self.stats(b, work_b, reach_b, busy))
+    }
+
+    /// A pack's statistics for one frame of `work` whose thread time was `busy`
+    /// nanoseconds (timed engines), the reach pass's included.
+    fn stats(
+        &self,
+        pack: &mut Pack,
+        work: Work,
+        reach: ReachWork,
+        busy: Option<u64>,
+    ) -> FrameStats {
         let mut stats = FrameStats::default();
         stats.packs[work as usize] = 1;
-        if let Some(start) = start {
-            stats.busy_ns[work as usize] =
-                (start.elapsed().as_nanos() as u64).saturating_sub(reach.ns);
+        stats.ik_solves = reach.solves as usize;
+        if let Some(busy) = busy {
+            stats.busy_ns[work as usize] = busy.saturating_sub(reach.ns);
         }
         if reach.arms > 0 {
             let fewer = self
