@@ -61,7 +61,7 @@ fn excursion(r: &Realization, joint: &str, from: f64, to: f64) -> f32 {
 fn drop_at(r: &Realization, joint: &str, t: f64) -> f32 {
     let j = Assets::builtin().skeleton.joint(joint).unwrap();
     let rec = &r.recording;
-    let f = ((t * f64::from(rec.fps)).round() as usize).min(rec.frames() - 1);
+    let f = ((t * f64::from(rec.fps())).round() as usize).min(rec.frames() - 1);
     rec.world_at(0)[j].y - rec.world_at(f)[j].y
 }
 

@@ -57,7 +57,7 @@ fn engine(skel: &Arc<Skeleton>, clips: &[Arc<Clip>]) -> Engine {
 /// Plays `clips` together (one agent each) and records agent `agent`.
 fn record(skel: &Arc<Skeleton>, clips: &[Arc<Clip>], agent: usize, frames: usize) -> Recording {
     let mut engine = engine(skel, clips);
-    let mut rec = Recording::with_capacity(FPS, skel.len(), frames);
+    let mut rec = Recording::with_capacity(FPS, skel.len(), frames).unwrap();
     engine
         .play(frames, 1.0 / FPS, |e| rec.capture(e, agent))
         .unwrap();
@@ -196,7 +196,7 @@ fn capped_distances(iterations: u32) -> (f32, f32) {
         let mut engine = engine(&skel, std::slice::from_ref(&p.reach));
         engine.set_ik_iterations(0, iterations);
         assert_eq!(engine.ik_iterations(0), iterations);
-        let mut capped = Recording::with_capacity(FPS, skel.len(), p.frames);
+        let mut capped = Recording::with_capacity(FPS, skel.len(), p.frames).unwrap();
         engine
             .play(p.frames, 1.0 / FPS, |e| capped.capture(e, 0))
             .unwrap();

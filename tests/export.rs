@@ -31,7 +31,7 @@ fn recording() -> (Skeleton, Recording) {
     let clip = Arc::new(Clip::new(skel.len(), &keys).unwrap());
     let mut engine = Engine::new(Arc::new(skel.clone()));
     engine.add_agent(clip);
-    let mut rec = Recording::with_capacity(25.0, skel.len(), 40);
+    let mut rec = Recording::with_capacity(25.0, skel.len(), 40).unwrap();
     for _ in 0..40 {
         rec.capture(&engine, 0);
         engine.step(1.0 / 25.0).unwrap();

@@ -61,7 +61,7 @@ fn sync(r: &Realization, id: &str, name: &str) -> f32 {
 fn at(r: &Realization, assets: &Assets, joint: &str, t: f32) -> Vec3 {
     let j = assets.skeleton.joint(joint).unwrap();
     let rec = &r.recording;
-    let f = ((t * rec.fps).round() as usize).min(rec.frames() - 1);
+    let f = ((t * rec.fps()).round() as usize).min(rec.frames() - 1);
     rec.world_at(f)[j]
 }
 

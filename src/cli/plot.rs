@@ -51,7 +51,7 @@ pub fn run(args: &PlotArgs) -> Result<()> {
     let image = draw(&r, &wrists);
     write_png(&args.output, &image)
         .with_context(|| format!("{}: cannot write", args.output.display()))?;
-    let speeds = wrists.each_ref().map(|w| speeds(w, r.recording.fps));
+    let speeds = wrists.each_ref().map(|w| speeds(w, r.recording.fps()));
     let peak = speeds
         .each_ref()
         .map(|s| s.iter().copied().fold(0.0, f32::max));
@@ -202,7 +202,7 @@ fn draw(r: &Realization, wrists: &[Vec<Vec3>; 2]) -> Canvas {
         }
     }
     // Speed over time.
-    let fps = r.recording.fps;
+    let fps = r.recording.fps();
     let sp = wrists.each_ref().map(|w| speeds(w, fps));
     let vmax = sp.iter().flatten().copied().fold(0.1, f32::max);
     let tmax = (r.recording.frames().max(2) - 1) as f32 / fps;

@@ -150,7 +150,7 @@ fn report(r: &Realization, outputs: &[PathBuf], as_json: bool) -> Result<()> {
         "{} frames, {:.2} s at {} fps; {} keyframes ({} IK solves, {} parts slerped)",
         r.recording.frames(),
         r.duration(),
-        r.recording.fps,
+        r.recording.fps(),
         r.postures.keys.len(),
         r.postures.ik_solves,
         r.postures.slerp_filled

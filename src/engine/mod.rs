@@ -29,7 +29,7 @@ pub use crate::lanes::{Kernel, LANES};
 pub use clip::{Clip, ClipError};
 pub use pack::{Rate, Work};
 pub use reach_track::{reach_track, ReachTrack};
-pub use record::Recording;
+pub use record::{Recording, RecordingError};
 
 use context::SamplingContext;
 use pack::{Agent, Pack, StepCtx};

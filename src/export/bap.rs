@@ -98,7 +98,7 @@ impl Encoder {
 /// Writes `rec` as a `.bap` file named `name` in its header.
 pub fn write(out: &mut impl Write, name: &str, skel: &Skeleton, rec: &Recording) -> io::Result<()> {
     let encoder = Encoder::new(skel);
-    writeln!(out, "2.1 {name} {} {}", rec.fps, rec.frames())?;
+    writeln!(out, "2.1 {name} {} {}", rec.fps(), rec.frames())?;
     let mut line = String::new();
     for f in 0..rec.frames() {
         writeln!(out, "{}", encoder.mask())?;

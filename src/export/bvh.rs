@@ -22,7 +22,7 @@ pub fn write(out: &mut impl Write, skel: &Skeleton, rec: &Recording) -> io::Resu
     write_joint(out, skel, &children, 0, 0, &mut order)?;
     writeln!(out, "MOTION")?;
     writeln!(out, "Frames: {}", rec.frames())?;
-    writeln!(out, "Frame Time: {:.6}", 1.0 / rec.fps)?;
+    writeln!(out, "Frame Time: {:.6}", 1.0 / rec.fps())?;
     let mut line = String::new();
     for f in 0..rec.frames() {
         line.clear();

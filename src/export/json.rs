@@ -36,7 +36,7 @@ pub fn write(
     visemes: &[Viseme],
 ) -> io::Result<()> {
     let doc = Document {
-        fps: rec.fps,
+        fps: rec.fps(),
         joints: skel.names(),
         parents: skel
             .parents()

@@ -34,7 +34,7 @@ pub fn follow_paths(
     let chains = Side::BOTH.map(|side| ArmChain::new(skel, side));
     let sector_box = SectorBox::new(skel);
     let n = skel.len();
-    let mut out = Recording::with_capacity(base.fps, base.joints, base.frames());
+    let mut out = base.empty_like();
     let mut stats = FollowStats::default();
     let mut pose = Pose::rest(skel);
     let (mut rot, mut pos) = (vec![Quat::IDENTITY; n], vec![Vec3::ZERO; n]);
@@ -71,8 +71,7 @@ pub fn follow_paths(
             }
         }
         fk::local_to_world(skel, &pose.local, pose.root, &mut rot, &mut pos);
-        out.local.extend_from_slice(&pose.local);
-        out.world.extend_from_slice(&pos);
+        out.push_frame(&pose.local, &pos);
     }
     (out, stats)
 }

@@ -134,7 +134,7 @@ pub struct Realization {
 impl Realization {
     /// Seconds of animation.
     pub fn duration(&self) -> f32 {
-        (self.recording.frames().saturating_sub(1)) as f32 / self.recording.fps
+        (self.recording.frames().saturating_sub(1)) as f32 / self.recording.fps()
     }
 
     /// Scheduler feedback plus planner warnings, as BML warning feedback.
@@ -146,7 +146,7 @@ impl Realization {
 }
 
 /// A planner warning as BML warning feedback.
-pub fn plan_feedback(w: &PlanWarning) -> Feedback {
+pub(crate) fn plan_feedback(w: &PlanWarning) -> Feedback {
     Feedback::warning(w.ty, &w.id, &w.text, w.pos)
 }
 
@@ -432,7 +432,8 @@ pub fn realize(doc: &Document, assets: &Assets, fps: f32) -> Result<Realization,
     let frames = (planned.end * fps).round() as usize + 1;
     let mut engine = Engine::new(Arc::clone(skel));
     let agent = engine.add_agent(Arc::clone(&planned.motion.clip));
-    let mut recording = Recording::with_capacity(fps, skel.len(), frames);
+    let mut recording =
+        Recording::with_capacity(fps, skel.len(), frames).map_err(|_| RealizeError::Fps(fps))?;
     engine.play(frames, 1.0 / fps, |e| recording.capture(e, agent))?;
     let mode = assets.expressivity.mode;
     let mut follow = FollowStats::default();

@@ -34,7 +34,7 @@ pub(crate) type ClientId = u64;
 
 /// Outgoing messages (feedback, info) queued per client beyond its frame pool; a burst
 /// of a 1 000-block document's predictions fits.
-pub const MESSAGE_QUEUE: usize = 4096;
+pub(crate) const MESSAGE_QUEUE: usize = 4096;
 /// How often the acceptor looks at the stop flag.
 const ACCEPT_POLL: Duration = Duration::from_millis(5);
 /// A writer gathers small messages up to this many bytes into one write.

@@ -77,7 +77,7 @@ impl Default for Three {
 }
 
 /// What the viewer's HTTP side serves.
-pub struct Site {
+pub(crate) struct Site {
     index: String,
     three: Option<PathBuf>,
     body: Vec<u8>,
@@ -87,7 +87,7 @@ impl Site {
     /// The page with its import map pointing at `three`, and `skeleton`'s body in its
     /// rest pose as `/body.glb` (written by the glTF exporter, so the page shows the same
     /// body as exported files).
-    pub fn new(three: Three, skeleton: &Skeleton) -> io::Result<Site> {
+    pub(crate) fn new(three: Three, skeleton: &Skeleton) -> io::Result<Site> {
         let (base, dir) = match three {
             Three::Url(url) => (url.trim_end_matches('/').to_owned(), None),
             Three::Dir(dir) => {
@@ -106,12 +106,13 @@ impl Site {
         }});
         // Inside <script>, `<` is the only character that could end the element.
         let map = map.to_string().replace('<', "\\u003c");
-        let rest = Recording {
-            fps: 1.0,
-            joints: skeleton.len(),
-            local: vec![glam::Quat::IDENTITY; skeleton.len()],
-            world: skeleton.rest_positions(),
-        };
+        let rest = Recording::from_frames(
+            1.0,
+            skeleton.len(),
+            vec![glam::Quat::IDENTITY; skeleton.len()],
+            skeleton.rest_positions(),
+        )
+        .map_err(io::Error::other)?;
         let mut body = Vec::new();
         gltf::write(&mut body, skeleton, &rest)?;
         Ok(Site {
@@ -171,7 +172,12 @@ pub type Upgrade = dyn Fn(TcpStream, Vec<u8>) -> Vec<JoinHandle<()>> + Send + Sy
 
 /// Serves `site` and upgrades `/ws` with `upgrade` until `stop`; joins every thread
 /// it started before returning.
-pub fn serve(listener: TcpListener, site: Arc<Site>, upgrade: Arc<Upgrade>, stop: Arc<AtomicBool>) {
+pub(crate) fn serve(
+    listener: TcpListener,
+    site: Arc<Site>,
+    upgrade: Arc<Upgrade>,
+    stop: Arc<AtomicBool>,
+) {
     let mut requests: Vec<JoinHandle<Vec<JoinHandle<()>>>> = Vec::new();
     let mut connections: Vec<JoinHandle<()>> = Vec::new();
     let mut spare = Spare::new();

@@ -37,7 +37,6 @@ use std::time::{Duration, Instant};
 
 pub use access::{Token, TokenError};
 pub use admission::{FdLimit, FDS_PER_CLIENT, RESERVED_FDS};
-pub use connection::MESSAGE_QUEUE;
 pub use control::{DEFAULT_CHARACTER, MAX_CHARACTER_NAME};
 pub use crowd_stream::{CrowdStream, CROWD_JOINTS};
 pub use http::Three;

@@ -16,7 +16,9 @@ pub mod config;
 #[cfg(feature = "voice-espeak")]
 pub mod espeak;
 pub mod rate;
-pub mod ssml;
+// The SSML writer serves the espeak-ng voice only; its parsing helpers serve `bml`.
+#[cfg_attr(not(feature = "voice-espeak"), allow(dead_code))]
+pub(crate) mod ssml;
 pub mod viseme;
 pub mod wav;
 
@@ -191,7 +193,7 @@ impl VoiceKind {
 }
 
 /// The words of a text: byte ranges of its whitespace-separated runs.
-pub fn word_spans(text: &str) -> impl Iterator<Item = (usize, usize)> + '_ {
+pub(crate) fn word_spans(text: &str) -> impl Iterator<Item = (usize, usize)> + '_ {
     text.split_whitespace().map(move |w| {
         let start = w.as_ptr() as usize - text.as_ptr() as usize;
         (start, start + w.len())

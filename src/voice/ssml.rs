@@ -8,7 +8,7 @@ use super::{word_spans, Inline, Utterance};
 
 /// The SSML text of an utterance and where its words start in it.
 #[derive(Clone, Debug, PartialEq)]
-pub struct Ssml {
+pub(crate) struct Ssml {
     /// The SSML document.
     pub text: String,
     /// For each word of the utterance, in order: the index (in characters, from 0) of its
@@ -19,7 +19,7 @@ pub struct Ssml {
 impl Ssml {
     /// The word a character position (from 0) falls in or follows, if any word starts at
     /// or before it.
-    pub fn word_at(&self, char_index: usize) -> Option<usize> {
+    pub(crate) fn word_at(&self, char_index: usize) -> Option<usize> {
         self.word_chars
             .partition_point(|&c| c <= char_index)
             .checked_sub(1)
@@ -30,7 +30,7 @@ impl Ssml {
 /// reads them (`x-slow` 0.6, `slow` 0.8, `medium` and `default` 1, `fast` 1.25, `x-fast`
 /// 1.6), a percentage (`150%`), a relative one (`+20%`, `-10%`) or a multiplier (`1.5`).
 /// `None` when it is none of these or not above 0.
-pub fn rate_factor(text: &str) -> Option<f64> {
+pub(crate) fn rate_factor(text: &str) -> Option<f64> {
     keyword_or_percent(
         text,
         &[
@@ -49,7 +49,7 @@ pub fn rate_factor(text: &str) -> Option<f64> {
 /// `<prosody pitch>` as a factor of the voice's pitch setting, as espeak-ng reads it: the
 /// keywords (`x-low` 0.7, `low` 0.85, `medium` and `default` 1, `high` 1.1, `x-high`
 /// 1.2), a percentage or a relative one, or semitones (`+2st`). Hertz are not accepted.
-pub fn pitch_factor(text: &str) -> Option<f64> {
+pub(crate) fn pitch_factor(text: &str) -> Option<f64> {
     let t = text.trim();
     if let Some(st) = t.strip_suffix("st") {
         return number(st).map(|n| 2f64.powf(n / 12.0));
@@ -71,7 +71,7 @@ pub fn pitch_factor(text: &str) -> Option<f64> {
 /// `<break>`'s pause in seconds: its `time` (`300ms`, `0.3s`), else its `strength` with
 /// espeak-ng's durations (`none` 0, `x-weak` 0.07, `weak` 0.14, `medium` 0.21, `strong`
 /// 0.4, `x-strong` 0.8), else `medium`. `None` for a value that is none of these.
-pub fn break_seconds(time: Option<&str>, strength: Option<&str>) -> Option<f64> {
+pub(crate) fn break_seconds(time: Option<&str>, strength: Option<&str>) -> Option<f64> {
     if let Some(t) = time.map(str::trim) {
         let (n, scale) = match t.strip_suffix("ms") {
             Some(ms) => (ms, 1e-3),
@@ -120,7 +120,7 @@ fn keyword_or_percent(text: &str, table: &[(&str, f64)]) -> Option<f64> {
 }
 
 /// The name of mark `index` in the SSML.
-pub fn mark_name(index: usize) -> String {
+pub(crate) fn mark_name(index: usize) -> String {
     format!("m{index}")
 }
 
@@ -166,7 +166,7 @@ impl Writer {
 }
 
 /// Writes `u` as SSML.
-pub fn ssml(u: &Utterance) -> Ssml {
+pub(crate) fn ssml(u: &Utterance) -> Ssml {
     let mut w = Writer {
         out: Ssml {
             text: String::with_capacity(u.text.len() + 20 * (u.marks.len() + 1)),

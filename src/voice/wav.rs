@@ -7,11 +7,11 @@ use super::Audio;
 
 /// A cut audio clip fades out over this long before the cut (seconds), so an
 /// interruption does not click.
-pub const CUT_FADE: f64 = 0.005;
+pub(crate) const CUT_FADE: f64 = 0.005;
 
 /// One speech's audio placed on a timeline.
 #[derive(Clone, Copy, Debug)]
-pub struct Placed<'a> {
+pub(crate) struct Placed<'a> {
     /// When it starts (seconds on the timeline).
     pub start: f64,
     /// When an interruption stops it, if one does.
@@ -33,7 +33,7 @@ fn sample_at(t: f64, sample_rate: u32, len: usize) -> usize {
 /// A timeline of `seconds` at `sample_rate` with every clip mixed in where it starts
 /// (silence elsewhere; overlapping clips add, saturating), each cut at its `cut` time
 /// and at the timeline's end. Fails if a clip has another sample rate.
-pub fn mix(sample_rate: u32, seconds: f64, clips: &[Placed]) -> Result<Audio, String> {
+pub(crate) fn mix(sample_rate: u32, seconds: f64, clips: &[Placed]) -> Result<Audio, String> {
     if sample_rate == 0 {
         return Err("sample rate 0".into());
     }

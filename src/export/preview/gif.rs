@@ -1,5 +1,5 @@
 //! Animated GIF of a recording: front and side views side by side, the time stamped in
-//! the corner, looping, framed so every frame's pose fits. Frames are written at up to [`MAX_RATE`] per second (GIF delays
+//! the corner, looping, framed so every frame's pose fits. Frames are written at up to 25 per second (GIF delays
 //! are whole centiseconds and viewers slow down delays under 2 cs).
 
 use std::io::{self, Write};
@@ -9,16 +9,16 @@ use crate::body::Skeleton;
 use crate::engine::Recording;
 
 /// Size of one view, pixels.
-pub const PANEL_W: u32 = 180;
+pub(crate) const PANEL_W: u32 = 180;
 /// See [`PANEL_W`].
-pub const PANEL_H: u32 = 260;
+pub(crate) const PANEL_H: u32 = 260;
 /// Most GIF frames per second.
-pub const MAX_RATE: f32 = 25.0;
+pub(crate) const MAX_RATE: f32 = 25.0;
 /// Font pixel size of the time stamp.
 const STAMP_PX: f32 = 2.0;
 
 /// Every how many recorded frames one GIF frame is written, and its delay (centiseconds).
-pub fn frame_step(fps: f32) -> (usize, u16) {
+pub(crate) fn frame_step(fps: f32) -> (usize, u16) {
     let fps = if fps.is_finite() && fps > 0.0 {
         fps
     } else {
@@ -38,7 +38,7 @@ pub fn write(out: &mut impl Write, skel: &Skeleton, rec: &Recording) -> io::Resu
     encoder
         .set_repeat(gif::Repeat::Infinite)
         .map_err(io::Error::other)?;
-    let (step, delay) = frame_step(rec.fps);
+    let (step, delay) = frame_step(rec.fps());
     let mut figure = Figure::new(skel);
     for f in (0..rec.frames()).step_by(step) {
         figure.set_pose(rec.local_at(f), rec.world_at(f)[0]);

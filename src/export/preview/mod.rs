@@ -6,7 +6,7 @@
 //! (seen from the character's right, facing right). Limbs of the left side are red,
 //! of the right side blue, the spine and head dark; the head carries a nose tick so that
 //! nods and shakes show. Drawing is aliased on purpose: every pixel is one of the
-//! [`PALETTE`] colours, so GIF frames need no quantisation.
+//! six palette colours, so GIF frames need no quantisation.
 
 mod digits;
 pub mod gif;
@@ -19,7 +19,7 @@ use crate::body::fk;
 use crate::body::Skeleton;
 
 /// The colours of every preview, as RGB; indices are [`Ink`] values.
-pub const PALETTE: [[u8; 3]; 6] = [
+pub(crate) const PALETTE: [[u8; 3]; 6] = [
     [246, 244, 238], // paper
     [196, 192, 182], // floor and separators
     [58, 62, 70],    // spine and head
@@ -31,7 +31,7 @@ pub const PALETTE: [[u8; 3]; 6] = [
 /// A palette entry.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 #[repr(u8)]
-pub enum Ink {
+pub(crate) enum Ink {
     /// Background.
     Paper = 0,
     /// Ground line and frame.
@@ -58,7 +58,7 @@ impl Ink {
 
 /// The two views of every preview.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum View {
+pub(crate) enum View {
     /// Seen from the front: the character faces you.
     Front,
     /// Seen from the character's right, facing right.
@@ -81,7 +81,7 @@ const HEADROOM: f32 = 0.25;
 const FLOOR_MARGIN: f32 = 2.0;
 
 /// One skeleton's figure: the per-frame pose buffers (sized once) and the framing.
-pub struct Figure<'a> {
+pub(crate) struct Figure<'a> {
     skel: &'a Skeleton,
     rot: Vec<Quat>,
     pos: Vec<Vec3>,
@@ -127,7 +127,7 @@ fn head_points(rot: Quat, pos: Vec3) -> (Vec3, Vec3) {
 
 impl<'a> Figure<'a> {
     /// The figure at rest, framed so the rest pose stands on the floor line with head room.
-    pub fn new(skel: &'a Skeleton) -> Figure<'a> {
+    pub(crate) fn new(skel: &'a Skeleton) -> Figure<'a> {
         let rest = skel.rest_positions();
         let top = rest.iter().map(|p| p.y).fold(f32::MIN, f32::max);
         let floor = rest.iter().map(|p| p.y).fold(f32::MAX, f32::min);
@@ -145,7 +145,7 @@ impl<'a> Figure<'a> {
     }
 
     /// Poses the figure: forward kinematics of local rotations and the root position.
-    pub fn set_pose(&mut self, local: &[Quat], root: Vec3) {
+    pub(crate) fn set_pose(&mut self, local: &[Quat], root: Vec3) {
         fk::local_to_world(self.skel, local, root, &mut self.rot, &mut self.pos);
     }
 
@@ -153,7 +153,7 @@ impl<'a> Figure<'a> {
     /// a preview includes every pose it will draw before drawing any, so the figure
     /// keeps one scale throughout. Framing only grows: poses within the rest framing
     /// leave it as it is.
-    pub fn include_pose(&mut self) {
+    pub(crate) fn include_pose(&mut self) {
         // Nothing is padded below: the lowest joints stand on the floor line.
         let mut include = |p: Vec3, pad: f32| {
             if p.is_finite() {
@@ -197,19 +197,16 @@ impl<'a> Figure<'a> {
         }
     }
 
-    /// Pixel position of world point `p` in a `w`×`h` view of this figure.
-    pub fn project(&self, p: Vec3, view: View, w: f32, h: f32) -> (f32, f32) {
+    /// Pixel position of world point `p` in a `w`×`h` view of this figure (what the
+    /// tests check drawings against).
+    #[cfg(test)]
+    fn project(&self, p: Vec3, view: View, w: f32, h: f32) -> (f32, f32) {
         self.framing(view, w, h).pixel(p, view, w, h)
-    }
-
-    /// World position of joint `j` in the current pose.
-    pub fn joint(&self, j: usize) -> Vec3 {
-        self.pos[j]
     }
 
     /// Draws the posed figure in `view` over the whole of `pixmap` (one view; whatever
     /// leaves it is clipped), on paper with a floor line.
-    pub fn draw(&self, pixmap: &mut Pixmap, view: View) {
+    pub(crate) fn draw(&self, pixmap: &mut Pixmap, view: View) {
         let (w, h) = (pixmap.width() as f32, pixmap.height() as f32);
         let [r, g, b] = PALETTE[Ink::Paper as usize];
         pixmap.fill(Color::from_rgba8(r, g, b, 255));
@@ -328,6 +325,9 @@ fn indexed(pixmap: &Pixmap, out: &mut Vec<u8>) {
 }
 
 #[cfg(test)]
+mod image_tests;
+
+#[cfg(test)]
 mod tests {
     use super::*;
     use crate::body::JointRecord;
@@ -407,5 +407,26 @@ mod tests {
             "not smaller: {head} vs {}",
             at_rest[2].1
         );
+    }
+
+    #[test]
+    fn a_nan_pose_draws_and_leaves_the_framing_as_it_was() {
+        let skel = hips_rooted();
+        let (w, h) = (90.0, 130.0);
+        let mut figure = Figure::new(&skel);
+        figure.set_pose(&[Quat::IDENTITY; 3], Vec3::ZERO);
+        let at_rest: Vec<_> = (0..3)
+            .map(|j| figure.project(figure.pos[j], View::Front, w, h))
+            .collect();
+        figure.set_pose(&[Quat::from_xyzw(f32::NAN, 0.0, 0.0, 1.0); 3], Vec3::NAN);
+        figure.include_pose();
+        let mut pixmap = paper(w as u32, h as u32);
+        for view in [View::Front, View::Side] {
+            figure.draw(&mut pixmap, view);
+        }
+        figure.set_pose(&[Quat::IDENTITY; 3], Vec3::ZERO);
+        for (j, p) in at_rest.iter().enumerate() {
+            assert_eq!(figure.project(figure.pos[j], View::Front, w, h), *p);
+        }
     }
 }

@@ -1,6 +1,6 @@
 //! PNG contact sheet of key postures: one cell per key posture (front and side views),
 //! its time stamped above, in reading order, all framed alike so every posture fits.
-//! Up to [`MAX_CELLS`] postures; more are sampled evenly (the first and last always kept).
+//! Up to 48 postures; more are sampled evenly (the first and last always kept).
 
 use std::io::{self, Write};
 
@@ -9,23 +9,23 @@ use crate::body::Pose;
 use crate::body::Skeleton;
 
 /// Size of one view in a cell, pixels.
-pub const VIEW_W: u32 = 90;
+pub(crate) const VIEW_W: u32 = 90;
 /// See [`VIEW_W`].
-pub const VIEW_H: u32 = 130;
+pub(crate) const VIEW_H: u32 = 130;
 /// Height of the time stamp strip above the views.
 const STAMP_H: u32 = 16;
 const STAMP_PX: f32 = 2.0;
 /// Width of a cell: the two views side by side.
-pub const CELL_W: u32 = 2 * VIEW_W;
+pub(crate) const CELL_W: u32 = 2 * VIEW_W;
 /// Height of a cell: the views and the time stamp.
-pub const CELL_H: u32 = VIEW_H + STAMP_H;
+pub(crate) const CELL_H: u32 = VIEW_H + STAMP_H;
 /// Cells per row, and most cells per sheet.
-pub const COLUMNS: usize = 6;
+pub(crate) const COLUMNS: usize = 6;
 /// See [`COLUMNS`].
-pub const MAX_CELLS: usize = 48;
+pub(crate) const MAX_CELLS: usize = 48;
 
 /// Which of `n` postures the sheet shows.
-pub fn chosen(n: usize) -> Vec<usize> {
+pub(crate) fn chosen(n: usize) -> Vec<usize> {
     if n <= MAX_CELLS {
         return (0..n).collect();
     }
