@@ -3,9 +3,9 @@
 //!
 //! - `instructions run NAME` runs one workload on one thread; only [`measured`] is the
 //!   measured part (its setup is not).
-//! - `instructions check` runs every workload under `valgrind --tool=callgrind`, counting
-//!   the instructions inside [`measured`] only, prints them beside the baselines of
-//!   `benches/instructions.txt` and fails when one is more than [`THRESHOLD`] above its
+//! - `instructions check` runs every workload under `valgrind --tool=callgrind`, one
+//!   valgrind per core at a time, counting the instructions inside [`measured`] only,
+//!   prints them beside the baselines of `benches/instructions.txt` and fails when one is more than [`THRESHOLD`] above its
 //!   baseline. `instructions update` writes the counts as the new baselines.
 //!
 //! Counts depend on the kernel the CPU runs (AVX2 or the SSE2 baseline), so each baseline
@@ -13,7 +13,8 @@
 //! also move a little with the compiler and glibc's maths (ifunc builds chosen per CPU).
 
 use std::process::{Command, ExitCode};
-use std::sync::Arc;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::{Arc, OnceLock};
 
 use gestus::crowd::{feed, BlockPlanner, Crowd, CrowdConfig};
 use gestus::engine::{Clip, Engine, Kernel};
@@ -227,6 +228,27 @@ fn count(w: &Workload) -> Result<u64, String> {
         .ok_or_else(|| format!("{}: no totals in the callgrind output", w.name))
 }
 
+/// [`count`] of every workload, in [`WORKLOADS`] order. Each count is one
+/// single-threaded valgrind process, so they run side by side, one per core.
+fn count_all() -> Result<Vec<u64>, String> {
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let next = AtomicUsize::new(0);
+    let counts: Vec<_> = WORKLOADS.iter().map(|_| OnceLock::new()).collect();
+    std::thread::scope(|s| {
+        for _ in 0..cores.min(WORKLOADS.len()) {
+            s.spawn(|| loop {
+                let i = next.fetch_add(1, Ordering::Relaxed);
+                let Some(w) = WORKLOADS.get(i) else { break };
+                let _ = counts[i].set(count(w));
+            });
+        }
+    });
+    counts
+        .into_iter()
+        .map(|c| c.into_inner().expect("every workload is counted"))
+        .collect()
+}
+
 fn check(update: bool) -> Result<bool, String> {
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(BASELINES);
     let text = std::fs::read_to_string(&path).unwrap_or_default();
@@ -237,9 +259,8 @@ fn check(update: bool) -> Result<bool, String> {
         "{:<16} {:<6} {:>14} {:>14} {:>8} {:>12}",
         "workload", "kernel", "instructions", "baseline", "change", "per unit"
     );
-    for w in &WORKLOADS {
+    for (w, n) in WORKLOADS.iter().zip(count_all()?) {
         let kernel = kernel_name(kernel_of(w));
-        let n = count(w)?;
         let base = baselines
             .iter()
             .find(|(name, k, _)| name == w.name && k == kernel)
