@@ -9,7 +9,7 @@ use serde_json::{json, Value};
 
 use gestus::realize::Assets;
 use gestus::server::protocol;
-use gestus::server::{Limits, Server, ServerConfig};
+use gestus::server::Server;
 use gestus::voice::Voice;
 
 #[path = "support/espeak.rs"]
@@ -17,28 +17,17 @@ mod espeak;
 use espeak::espeak;
 #[path = "support/client.rs"]
 mod client;
-use client::{Client, NS};
+use client::{fast_config, Client, NS};
 #[path = "support/ramp_voice.rs"]
 mod ramp_voice;
 use ramp_voice::{ramp, Ramp, RAMP_RATE};
-
-fn config() -> ServerConfig {
-    ServerConfig {
-        time_scale: 20.0,
-        limits: Limits {
-            frame_queue: 8192,
-            ..Limits::default()
-        },
-        ..ServerConfig::default()
-    }
-}
 
 #[test]
 fn speech_is_synthesized_in_the_readers_and_streamed_sample_exact() {
     let voice = Arc::new(Ramp::default());
     let mut assets = Assets::builtin();
     assets.schedule.voice = Some(Arc::clone(&voice) as Arc<dyn Voice>);
-    let server = Server::start("127.0.0.1:0", config(), assets).expect("server starts");
+    let server = Server::start("127.0.0.1:0", fast_config(), assets).expect("server starts");
     let mut c = Client::connect(server.local_addr());
     let fps = c.welcome["fps"].as_f64().unwrap();
     c.send(json!({"op": "hello", "feedback": "json"}));
@@ -112,7 +101,7 @@ fn audio_streams_the_speech_frame_by_frame_and_an_interrupt_stops_it() {
     let mut assets = Assets::builtin();
     let Some(voice) = espeak() else { return };
     assets.schedule.voice = Some(voice);
-    let server = Server::start("127.0.0.1:0", config(), assets).expect("server starts");
+    let server = Server::start("127.0.0.1:0", fast_config(), assets).expect("server starts");
     let mut c = Client::connect(server.local_addr());
     let fps = c.welcome["fps"].as_f64().unwrap();
     c.send(json!({"op": "hello", "feedback": "json"}));

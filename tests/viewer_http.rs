@@ -21,23 +21,13 @@ use gestus::server::{CrowdStream, Limits, Server, ServerConfig, Three, CROWD_JOI
 #[path = "support/cli.rs"]
 mod cli;
 
-const NS: &str = "http://www.bml-initiative.org/bml/bml-1.0";
-const READ_TIMEOUT: Duration = Duration::from_secs(30);
-
-fn config() -> ServerConfig {
-    ServerConfig {
-        time_scale: 20.0,
-        limits: Limits {
-            frame_queue: 8192,
-            ..Limits::default()
-        },
-        ..ServerConfig::default()
-    }
-}
+#[path = "support/client.rs"]
+mod client;
+use client::{fast_config, NS, READ_TIMEOUT};
 
 fn viewer(tcp: bool, three: Three) -> Server {
     let tcp = tcp.then_some("127.0.0.1:0");
-    Server::start_with_viewer(tcp, "127.0.0.1:0", three, config(), Assets::builtin())
+    Server::start_with_viewer(tcp, "127.0.0.1:0", three, fast_config(), Assets::builtin())
         .expect("server starts")
 }
 
@@ -562,7 +552,7 @@ fn websocket_clients_meet_the_same_token_and_idle_rules() {
             idle_client_s: 0.5,
             ..Limits::default()
         },
-        ..config()
+        ..fast_config()
     };
     let server = Server::start_with_viewer(
         None,

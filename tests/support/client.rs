@@ -11,9 +11,22 @@ use std::time::Duration;
 use serde_json::{json, Value};
 
 use gestus::server::protocol;
+use gestus::server::{Limits, ServerConfig};
 
 pub const NS: &str = "http://www.bml-initiative.org/bml/bml-1.0";
 pub const READ_TIMEOUT: Duration = Duration::from_secs(30);
+
+/// A server 20× faster than real time, with room for every frame a test block makes.
+pub fn fast_config() -> ServerConfig {
+    ServerConfig {
+        time_scale: 20.0,
+        limits: Limits {
+            frame_queue: 8192,
+            ..Limits::default()
+        },
+        ..ServerConfig::default()
+    }
+}
 
 pub struct Client {
     pub stream: TcpStream,
