@@ -345,6 +345,30 @@ fn a_refused_connection_ends_without_a_reset() {
 }
 
 #[test]
+fn a_refused_client_that_sends_after_the_end_of_stream_is_not_reset() {
+    let server = server(Limits::default(), Some("t0ken"));
+    let mut c = Client::connect(server.local_addr());
+    c.send(json!({"op": "hello", "token": "guess"}));
+    let (kind, _) = c.recv().expect("the refusal");
+    assert_eq!(kind, protocol::TYPE_FEEDBACK);
+    // The end of the stream: the server has sent everything and now lingers, reading
+    // and dropping what the client still sends, so these sends are not answered with a
+    // reset (which would fail the second).
+    assert!(c.drain().is_empty(), "nothing after the refusal");
+    let lingering = Instant::now();
+    let ping = protocol::message(protocol::TYPE_REQUEST, br#"{"op":"ping","token":1}"#);
+    let first = c.stream.write_all(&ping);
+    std::thread::sleep(Duration::from_millis(20)); // a reset would be back by now
+    let second = c.stream.write_all(&ping);
+    if lingering.elapsed() < Duration::from_millis(150) {
+        assert!(first.is_ok() && second.is_ok(), "{first:?} {second:?}");
+    } else {
+        println!("inconclusive: the test thread waited past the server's linger");
+    }
+    server.shutdown();
+}
+
+#[test]
 fn a_client_may_drive_only_so_many_characters() {
     let limits = Limits {
         characters_per_client: 2,

@@ -71,6 +71,7 @@ pub(crate) struct Outbox {
     queued: Arc<AtomicUsize>,
     max_bytes: usize,
     socket: Arc<TcpStream>,
+    wake_reader: bool,
 }
 
 /// The frame thread's side of one client: its pool of frame buffers.
@@ -88,11 +89,15 @@ pub(crate) struct Queue {
 }
 
 /// A client's queues on `socket`: `frame_queue` pooled frame buffers, and messages up to
-/// `max_bytes` waiting.
+/// `max_bytes` waiting. `wake_reader`: dropping the outbox shuts the socket's read side,
+/// to end a reader that holds a sender of the queue (a WebSocket reader's replies), which
+/// the writer waits for. Otherwise the writer's close wakes the reader, after lingering:
+/// input that reaches a socket shut both ways is answered with a reset.
 pub(crate) fn queues(
     socket: Arc<TcpStream>,
     frame_queue: usize,
     max_bytes: usize,
+    wake_reader: bool,
 ) -> (Outbox, Frames, Queue) {
     let (queue, outgoing) = mpsc::sync_channel(frame_queue + MESSAGE_QUEUE);
     let (recycle, free) = mpsc::sync_channel(frame_queue);
@@ -105,6 +110,7 @@ pub(crate) fn queues(
         queued: Arc::clone(&queued),
         max_bytes,
         socket,
+        wake_reader,
     };
     let frames = Frames {
         queue,
@@ -142,8 +148,8 @@ impl Outbox {
         }
     }
 
-    /// Ends the connection: the writer drains what is queued, then closes; the reader
-    /// wakes up and ends. Dropping an outbox does the same.
+    /// Ends the connection: the writer drains what is queued, then closes, which ends
+    /// the reader. Dropping an outbox does the same.
     pub(crate) fn close(self) {
         drop(self);
     }
@@ -151,7 +157,9 @@ impl Outbox {
 
 impl Drop for Outbox {
     fn drop(&mut self) {
-        let _ = self.socket.shutdown(Shutdown::Read);
+        if self.wake_reader {
+            let _ = self.socket.shutdown(Shutdown::Read);
+        }
     }
 }
 
@@ -242,8 +250,12 @@ impl Hub {
                 return Vec::new();
             }
         };
-        let (outbox, frames, queue) =
-            queues(Arc::clone(&socket), self.frame_queue, self.message_bytes);
+        let (outbox, frames, queue) = queues(
+            Arc::clone(&socket),
+            self.frame_queue,
+            self.message_bytes,
+            websocket,
+        );
         let replies = outbox.replies();
         let connect = Event::Connect {
             client,
@@ -266,7 +278,10 @@ impl Hub {
             .name(format!("gestus-read-{client}"))
             .spawn(move || {
                 match transport {
-                    Transport::Tcp => read(&read_socket, &mut session),
+                    Transport::Tcp => {
+                        drop(replies); // the writer must not wait for this reader
+                        read(&read_socket, &mut session)
+                    }
                     Transport::WebSocket(leftover) => {
                         websocket::read(read_socket, leftover, replies, Some(budget), |m| match m {
                             Received::Message { kind, payload } => session.handle(kind, payload),

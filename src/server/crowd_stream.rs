@@ -248,7 +248,7 @@ fn watch(
     }
     let socket = Arc::new(stream);
     let (outbox, frames, queue) =
-        connection::queues(Arc::clone(&socket), VIEWER_FRAMES, VIEWER_MESSAGES);
+        connection::queues(Arc::clone(&socket), VIEWER_FRAMES, VIEWER_MESSAGES, true);
     let replies = outbox.replies();
     outbox.send(info.to_vec());
     let viewer = Viewer {
