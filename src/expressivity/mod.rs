@@ -23,6 +23,7 @@ pub(crate) mod tcb;
 
 pub use config::{ExpressivityConfig, RealizationMode};
 pub use ease::Ease;
+pub(crate) use path::StrokeFrame;
 pub use path::{PathForm, Sinus, StrokePaths};
 pub(crate) use tcb::Tcb;
 

@@ -157,15 +157,8 @@ impl PathForm {
     /// [`PathForm::world_offset`] as a function of `s`, with the stroke frame and the
     /// pinning found once: for evaluating one stroke at many points.
     fn world_offsets(&self, a: Vec3, b: Vec3, side: Side, unit: f32) -> impl Fn(f32) -> Vec3 + '_ {
-        let pinned = (*self != PathForm::Line)
-            .then(|| (stroke_frame(a, b, side), self.raw(0.0), self.raw(1.0)));
-        move |s| match pinned {
-            None => Vec3::ZERO,
-            Some(((along, up, toward), f0, f1)) => {
-                let o = self.pinned(s, f0, f1) * unit;
-                along * o.x + up * o.y + toward * o.z
-            }
-        }
+        let stroke = StrokeFrame::new(self, a, b, side, unit);
+        move |s| stroke.offset(self, s)
     }
 
     /// Length of the path from `a` to `b` (in the units of `a`, `b` and `unit`), by 64
@@ -236,6 +229,51 @@ fn catmull_rom(points: &[Vec3], s: f32) -> Vec3 {
 
 /// The stroke frame: along the chord, up (world up orthogonalised; forward when the chord
 /// is vertical), and toward the hand's side.
+/// What [`PathForm::world_offset`] finds once per stroke: the stroke frame, the form's
+/// unpinned ends and the gesture space's unit (`None`: a line, no offset). Kept by
+/// trajectories, whose every evaluation on a stroke would otherwise find them again.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct StrokeFrame(Option<Pinned>);
+
+/// A stroke frame (along the stroke, up, toward the hand's side), the form's unpinned
+/// ends and the unit.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Pinned {
+    frame: [Vec3; 3],
+    ends: [Vec3; 2],
+    unit: f32,
+}
+
+impl StrokeFrame {
+    /// The frame of `form` on the stroke from `a` to `b` of the hand on `side`, for a
+    /// gesture space of `unit` metres per arm length.
+    pub(crate) fn new(form: &PathForm, a: Vec3, b: Vec3, side: Side, unit: f32) -> StrokeFrame {
+        StrokeFrame((*form != PathForm::Line).then(|| {
+            let (along, up, toward) = stroke_frame(a, b, side);
+            Pinned {
+                frame: [along, up, toward],
+                ends: [form.raw(0.0), form.raw(1.0)],
+                unit,
+            }
+        }))
+    }
+
+    /// [`PathForm::world_offset`] of `form` (the form this frame was found for) at `s`.
+    pub(crate) fn offset(&self, form: &PathForm, s: f32) -> Vec3 {
+        match self.0 {
+            None => Vec3::ZERO,
+            Some(Pinned {
+                frame: [along, up, toward],
+                ends: [f0, f1],
+                unit,
+            }) => {
+                let o = form.pinned(s, f0, f1) * unit;
+                along * o.x + up * o.y + toward * o.z
+            }
+        }
+    }
+}
+
 fn stroke_frame(a: Vec3, b: Vec3, side: Side) -> (Vec3, Vec3, Vec3) {
     let along = (b - a).try_normalize().unwrap_or(Vec3::X * side.sign());
     let pick = if along.y.abs() > 0.95 {

@@ -10,7 +10,7 @@ use crate::bml::Expressivity;
 use crate::body::Side;
 use crate::expressivity::ease::{power_warp, warp_shift};
 use crate::expressivity::tcb::{Tcb, TcbSpline};
-use crate::expressivity::{hold_share, ik_params, tcb_of, PathForm};
+use crate::expressivity::{hold_share, ik_params, tcb_of, PathForm, StrokeFrame};
 use crate::ik::{path_weight, IkParams};
 use crate::lexicon::GestureSpace;
 
@@ -33,8 +33,9 @@ struct Key {
 #[derive(Debug, Clone, PartialEq)]
 pub struct WristTrajectory {
     spline: TcbSpline<Vec3>,
-    /// Per key: the stroke path into it, its time-warp shift and its IK settings.
-    strokes: Vec<Option<PathForm>>,
+    /// Per key: the stroke path into it with its frame on the segment into the key (a
+    /// first key's is never evaluated), its time-warp shift and its IK settings.
+    strokes: Vec<Option<(PathForm, StrokeFrame)>>,
     warps: Vec<f32>,
     /// IK settings at their times: each key's, later where the change from the key
     /// before would be quicker than [`IK_RAMP`].
@@ -97,8 +98,20 @@ impl WristTrajectory {
                 (k.time, k.pos, tcb)
             })
             .collect();
+        let spline = TcbSpline::new(&spline_keys, Vec3::ZERO)?;
+        let v = spline.values();
+        let strokes = keys
+            .iter()
+            .enumerate()
+            .map(|(i, k)| {
+                let from = v[i.saturating_sub(1)];
+                let form = k.stroke.clone()?;
+                let frame = StrokeFrame::new(&form, from, v[i], side, space.unit);
+                Some((form, frame))
+            })
+            .collect();
         Some(WristTrajectory {
-            spline: TcbSpline::new(&spline_keys, Vec3::ZERO)?,
+            spline,
             warps: keys
                 .iter()
                 .map(|k| {
@@ -110,7 +123,7 @@ impl WristTrajectory {
                 })
                 .collect(),
             ik: ramped(keys.iter().map(|k| (k.time, ik_params(&k.e)))),
-            strokes: keys.into_iter().map(|k| k.stroke).collect(),
+            strokes,
             side,
             space: *space,
         })
@@ -132,10 +145,7 @@ impl WristTrajectory {
         };
         let p = self.spline.segment(i, w);
         let p = match &self.strokes[dest] {
-            Some(form) => {
-                let v = self.spline.values();
-                p + form.world_offset(w, v[i], v[dest], self.side, self.space.unit)
-            }
+            Some((form, frame)) => p + frame.offset(form, w),
             None => p,
         };
         self.space.on_path(self.side, p)
