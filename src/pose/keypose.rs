@@ -11,12 +11,13 @@ use glam::{EulerRot, Quat, Vec3};
 
 use super::legs::Legs;
 use super::torso::Lean;
+use super::world_frames::WorldFrames;
 use crate::bml::Expressivity;
 use crate::body::fk::{joint_world, joint_world_from};
 use crate::body::{JointId, Pose, Side, Skeleton};
 use crate::expressivity::ik_params;
 use crate::gather::{Fill, Gathered, KeyFrame, Slot};
-use crate::ik::ArmChain;
+use crate::ik::{ArmChain, ChainBase};
 use crate::lexicon::{HandRig, HandShape, Lexicon};
 use crate::targeting::{
     ArmTarget, BodyPart, PartValue, RestPosture, SectorBox, WristTrajectory, PARTS,
@@ -142,6 +143,7 @@ impl PostureSolver {
             [&heads[0], &gazes[0]],
             &[None, None],
             &mut pose,
+            &mut WorldFrames::new(skel.len()),
             &mut out,
         );
         out.keys.pop().map_or(pose, |(_, p)| p)
@@ -162,16 +164,27 @@ impl PostureSolver {
         let mut out = KeyPostures::default();
         let mut pose = self.rest_pose(skel, lexicon, rest);
         let [heads, gazes] = EVERY_FRAME.map(|part| every_frame(gathered, part));
+        let mut frames = WorldFrames::new(skel.len());
         for (k, frame) in gathered.frames.iter().enumerate() {
             let every = [&heads[k], &gazes[k]];
-            self.frame(skel, lexicon, frame, every, paths, &mut pose, &mut out);
+            self.frame(
+                skel,
+                lexicon,
+                frame,
+                every,
+                paths,
+                &mut pose,
+                &mut frames,
+                &mut out,
+            );
         }
         self.fill_deferred(gathered, &mut out);
         out
     }
 
     /// Solves one keyframe on `pose` (which keeps the parts it does not set) and pushes
-    /// its posture; `every` holds the head and gaze slots of [`EVERY_FRAME`].
+    /// its posture; `every` holds the head and gaze slots of [`EVERY_FRAME`]; `frames`
+    /// is scratch for the world frames of its joints.
     #[allow(clippy::too_many_arguments)]
     fn frame(
         &self,
@@ -181,6 +194,7 @@ impl PostureSolver {
         every: [&Option<Slot>; 2],
         paths: &[Option<WristTrajectory>; 2],
         pose: &mut Pose,
+        frames: &mut WorldFrames,
         out: &mut KeyPostures,
     ) {
         let [head, gaze] = every;
@@ -205,14 +219,16 @@ impl PostureSolver {
         }
         // Arm targets, carried by the torso the behaviours set; then the torso leans
         // toward targets out of reach (earlier with power), on a working copy so that
-        // a lean never accumulates from one keyframe to the next.
+        // a lean never accumulates from one keyframe to the next. `frames` holds the
+        // world frames of `pose` as the behaviours set it (and of `work` until a lean).
+        frames.clear();
         let mut work = pose.clone();
         let mut arms: Vec<(Side, &Slot, Option<Vec3>)> = Vec::new();
         let mut carried = None;
         for side in Side::BOTH {
             if let Some(slot) = &frame.parts[BodyPart::arm(side).index()] {
                 let path = paths[side as usize].as_ref().map(|p| p.at(frame.time));
-                let target = self.arm_target(skel, side, slot, path, pose, &mut carried);
+                let target = self.arm_target(skel, side, slot, path, pose, frames, &mut carried);
                 arms.push((side, slot, target));
             }
         }
@@ -227,12 +243,23 @@ impl PostureSolver {
             .filter(|_| !reaching.is_empty())
         {
             out.torso_leans += usize::from(self.lean.as_ref().is_some_and(|lean| {
-                lean.toward(skel, &mut work, &reaching, &ik_params(&strongest))
+                lean.toward(skel, &mut work, frames, &reaching, &ik_params(&strongest))
             }));
         }
         let torso = carried.map(|(rot, _, _)| rot).unwrap_or(Quat::IDENTITY);
-        for (side, slot, target) in arms {
-            self.arm(skel, lexicon, side, slot, target, torso, &mut work, out);
+        // Each reaching arm's base on the torso as it leaned, found before any arm is
+        // solved (a solve moves its own chain only: the bases stay where they are).
+        let reaches: Vec<Option<(Vec3, ChainBase)>> = arms
+            .iter()
+            .map(|&(side, _, target)| {
+                let target = target?;
+                let (chain, _) = self.arms[side as usize].as_ref()?;
+                let (rot, pos) = frames.get(skel, &work, chain.base_joint());
+                Some((target, ChainBase { rot, pos }))
+            })
+            .collect();
+        for ((side, slot, _), reach) in arms.into_iter().zip(reaches) {
+            self.arm(skel, lexicon, side, slot, reach, torso, &mut work, out);
             if let Some((chain, _)) = &self.arms[side as usize] {
                 for j in self.part_joints[BodyPart::arm(side).index()]
                     .iter()
@@ -325,8 +352,10 @@ impl PostureSolver {
         }
     }
 
-    /// Where an arm's wrist must go (carried by the torso of `pose`, whose sector box
-    /// factors `carried` keeps for the other arm); `None` at rest.
+    /// Where an arm's wrist must go (carried by the torso of `pose`, whose world
+    /// `frames` these are and whose sector box factors `carried` keeps for the other
+    /// arm); `None` at rest.
+    #[allow(clippy::too_many_arguments)]
     fn arm_target(
         &self,
         skel: &Skeleton,
@@ -334,6 +363,7 @@ impl PostureSolver {
         slot: &Slot,
         path: Option<Vec3>,
         pose: &Pose,
+        frames: &mut WorldFrames,
         carried: &mut Option<(Quat, f32, Vec3)>,
     ) -> Option<Vec3> {
         let (_, hand) = self.arms[side as usize].as_ref()?;
@@ -349,15 +379,16 @@ impl PostureSolver {
         let planned = path.unwrap_or_else(|| wrist(targets.0).lerp(wrist(targets.1), s));
         Some(match &self.sector_box {
             Some(b) => b.carry_by(
-                *carried.get_or_insert_with(|| b.factors(skel, pose)),
+                *carried.get_or_insert_with(|| b.factors_by(|j| frames.get(skel, pose, j))),
                 planned,
             ),
             None => planned,
         })
     }
 
-    /// Solves one arm onto `target` and shapes and turns its hand; `torso` is the
-    /// rotation the torso carries planned targets (and pointing directions) by.
+    /// Solves one arm onto its `reach` (the wrist target and the chain's base frame in
+    /// `pose`; `None`: at rest) and shapes and turns its hand; `torso` is the rotation
+    /// the torso carries planned targets (and pointing directions) by.
     #[allow(clippy::too_many_arguments)]
     fn arm(
         &self,
@@ -365,7 +396,7 @@ impl PostureSolver {
         lexicon: &Lexicon,
         side: Side,
         slot: &Slot,
-        target: Option<Vec3>,
+        reach: Option<(Vec3, ChainBase)>,
         torso: Quat,
         pose: &mut Pose,
         out: &mut KeyPostures,
@@ -377,11 +408,10 @@ impl PostureSolver {
             return;
         };
         let targets = (hand_of(a), hand_of(b));
-        let Some(target) = target else {
+        let Some((target, base)) = reach else {
             self.rest_arm(side, lexicon, pose);
             return;
         };
-        let base = chain.base(skel, pose);
         let result = chain.solve_on(&base, pose, target, &ik_params(&slot.expressivity));
         out.ik_solves += 1;
         if !result.reached {

@@ -10,6 +10,7 @@ pub(crate) mod keypose;
 pub(crate) mod legs;
 mod look_at;
 pub(crate) mod torso;
+mod world_frames;
 
 pub use ik_report::{solve_report, IkError, IkReport};
 pub use keypose::{KeyPostures, PostureSolver};

@@ -4,7 +4,8 @@
 
 use glam::{Quat, Vec3};
 
-use crate::body::fk::{joint_world, joint_world_from};
+use super::world_frames::WorldFrames;
+use crate::body::fk::joint_world_from;
 use crate::body::Pose;
 use crate::body::{JointId, Side, Skeleton};
 use crate::ik::{ArmChain, ArmSolve, IkParams};
@@ -110,7 +111,10 @@ pub(crate) fn lean_toward(
     targets: &[(Side, Vec3)],
     params: &IkParams,
 ) -> bool {
-    Lean::new(skel).is_some_and(|lean| lean.toward(skel, pose, targets, params))
+    Lean::new(skel).is_some_and(|lean| {
+        let mut frames = WorldFrames::new(skel.len());
+        lean.toward(skel, pose, &mut frames, targets, params)
+    })
 }
 
 /// The joints a lean reads and moves, looked up once per skeleton (a key posture solve
@@ -134,11 +138,12 @@ impl Lean {
         })
     }
 
-    /// [`lean_toward`].
+    /// [`lean_toward`], with `frames` the world frames of `pose` (cleared if it leans).
     pub(crate) fn toward(
         &self,
         skel: &Skeleton,
         pose: &mut Pose,
+        frames: &mut WorldFrames,
         targets: &[(Side, Vec3)],
         params: &IkParams,
     ) -> bool {
@@ -146,9 +151,9 @@ impl Lean {
         let vl5 = self.vl5;
         let onset = 1.0 - POWER_LEAN_ONSET * params.power.max(0.0);
         let pelvis = skel.parent(vl5).unwrap_or(0);
-        let (pelvis_rot, pelvis_pos) = joint_world(skel, &pose.local, pose.root, pelvis);
-        let (vl5_rot, vl5_at) = joint_world_from(skel, pose, (pelvis, pelvis_rot, pelvis_pos), vl5);
-        let at = |j| joint_world_from(skel, pose, (vl5, vl5_rot, vl5_at), j).1;
+        let (pelvis_rot, _) = frames.get(skel, pose, pelvis);
+        let (_, vl5_at) = frames.get(skel, pose, vl5);
+        let mut at = |j| frames.get(skel, pose, j).1;
         let up = pelvis_rot * Vec3::Y;
         let flat = |v: Vec3| v - v.dot(up) * up;
         // Per reaching hand: its shoulder (from vl5) and the excess asked of it.
@@ -197,6 +202,7 @@ impl Lean {
         let (axis, angle) = (tilt * turn).normalize().to_axis_angle();
         let lean = Quat::from_axis_angle(axis, angle * (1.0 + OPENNESS_LEAN * params.openness));
         spread_world(skel, pose, &self.shares, lean);
+        frames.clear();
         true
     }
 }

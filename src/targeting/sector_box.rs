@@ -47,7 +47,23 @@ impl SectorBox {
     /// to the box.
     pub fn factors(&self, skel: &Skeleton, pose: &Pose) -> (Quat, f32, Vec3) {
         let (rot, vl5) = joint_world(skel, &pose.local, pose.root, self.vl5);
-        let (_, vt1) = joint_world_from(skel, pose, (self.vl5, rot, vl5), self.vt1);
+        self.factors_by(|j| {
+            if j == self.vl5 {
+                (rot, vl5)
+            } else {
+                joint_world_from(skel, pose, (self.vl5, rot, vl5), j)
+            }
+        })
+    }
+
+    /// [`SectorBox::factors`] from the world frames (rotation, position) of the pose's
+    /// joints, as `world` gives them.
+    pub(crate) fn factors_by(
+        &self,
+        mut world: impl FnMut(JointId) -> (Quat, Vec3),
+    ) -> (Quat, f32, Vec3) {
+        let (rot, vl5) = world(self.vl5);
+        let (_, vt1) = world(self.vt1);
         (rot, (vt1 - vl5).length() / self.rest_length, vl5)
     }
 
