@@ -460,13 +460,14 @@ fn run_baseline(
     run_pass(pack, agents, pass, ctx, buf, out)
 }
 
-/// The same pass compiled for AVX2: each lane loop becomes one 256-bit instruction per
-/// operation instead of two 128-bit ones.
 #[cfg(target_arch = "x86_64")]
 const _: () = assert!(
     LANES == 8,
     "the AVX2 build pays because 8 f32 lanes fill one 256-bit register: choose the target features for another width"
 );
+
+/// The same pass compiled for AVX2: each lane loop becomes one 256-bit instruction per
+/// operation instead of two 128-bit ones.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 fn run_avx2(

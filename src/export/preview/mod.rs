@@ -369,15 +369,21 @@ mod tests {
         }
     }
 
+    /// The three-joint figure at rest, and its joints projected in the front view.
+    fn at_rest_in_front(skel: &Skeleton, w: f32, h: f32) -> (Figure<'_>, Vec<(f32, f32)>) {
+        let mut figure = Figure::new(skel);
+        figure.set_pose(&[Quat::IDENTITY; 3], Vec3::ZERO);
+        let at_rest = (0..3)
+            .map(|j| figure.project(figure.pos[j], View::Front, w, h))
+            .collect();
+        (figure, at_rest)
+    }
+
     #[test]
     fn framing_grows_only_for_poses_that_leave_it() {
         let skel = hips_rooted();
         let (w, h) = (90.0, 130.0);
-        let mut figure = Figure::new(&skel);
-        figure.set_pose(&[Quat::IDENTITY; 3], Vec3::ZERO);
-        let at_rest: Vec<_> = (0..3)
-            .map(|j| figure.project(figure.pos[j], View::Front, w, h))
-            .collect();
+        let (mut figure, at_rest) = at_rest_in_front(&skel, w, h);
         figure.include_pose();
         for (j, p) in at_rest.iter().enumerate() {
             assert_eq!(figure.project(figure.pos[j], View::Front, w, h), *p);
@@ -413,11 +419,7 @@ mod tests {
     fn a_nan_pose_draws_and_leaves_the_framing_as_it_was() {
         let skel = hips_rooted();
         let (w, h) = (90.0, 130.0);
-        let mut figure = Figure::new(&skel);
-        figure.set_pose(&[Quat::IDENTITY; 3], Vec3::ZERO);
-        let at_rest: Vec<_> = (0..3)
-            .map(|j| figure.project(figure.pos[j], View::Front, w, h))
-            .collect();
+        let (mut figure, at_rest) = at_rest_in_front(&skel, w, h);
         figure.set_pose(&[Quat::from_xyzw(f32::NAN, 0.0, 0.0, 1.0); 3], Vec3::NAN);
         figure.include_pose();
         let mut pixmap = paper(w as u32, h as u32);
