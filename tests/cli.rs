@@ -270,3 +270,43 @@ fn greta_files_play_with_the_imported_greta_lexicon() {
         "Greta's own lexicon knows more of its lexemes ({greta} vs {ours} missing)"
     );
 }
+
+#[test]
+fn crowd_frames_csv_has_a_row_per_frame_that_agrees_with_the_json() {
+    let dir = temp_dir("crowd-csv");
+    let csv = dir.join("frames.csv");
+    let out = gestus(&[
+        "crowd",
+        "--agents",
+        "64",
+        "--seconds",
+        "0.5",
+        "--fps",
+        "30",
+        "--json",
+        "--frames-csv",
+        csv.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let summary: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    assert_eq!(header[0], "frame");
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
+        .collect();
+    assert_eq!(rows.len() as u64, summary["frames"].as_u64().unwrap());
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    for (i, row) in rows.iter().enumerate() {
+        assert_eq!(row.len(), header.len());
+        assert_eq!(row[0], i as f64);
+        assert!(row[col("frame_ms")] > 0.0);
+    }
+    // The blocks in the rows add up to the summary's, and the slowest row is its max.
+    let blocks: f64 = rows.iter().map(|r| r[col("blocks_planned")]).sum();
+    assert_eq!(blocks as u64, summary["blocks_planned"].as_u64().unwrap());
+    let slowest = rows.iter().map(|r| r[col("frame_ms")]).fold(0.0, f64::max);
+    let max = summary["frame_ms"]["max"].as_f64().unwrap();
+    assert!((slowest - max).abs() < 1e-3, "{slowest} vs {max}");
+}

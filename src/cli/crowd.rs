@@ -1,6 +1,7 @@
 //! `gestus crowd`: N agents fed varied BML blocks, as fast as possible, with timings;
 //! with `--http`, in real time, streamed to the browser viewer.
 
+use std::io::Write;
 use std::path::PathBuf;
 use std::sync::Arc;
 
@@ -8,7 +9,7 @@ use anyhow::{bail, Context, Result};
 use clap::Args;
 use serde_json::json;
 
-use gestus::crowd::{Crowd, CrowdConfig, Spread, Variety, PARAMETERS, PASSES};
+use gestus::crowd::{Crowd, CrowdConfig, FrameReport, Spread, Variety, PARAMETERS, PASSES};
 use gestus::diag::RonConfig;
 use gestus::engine::Work;
 use gestus::server::CrowdStream;
@@ -44,6 +45,10 @@ pub struct CrowdArgs {
     character: super::assets::CharacterArg,
     #[arg(long)]
     json: bool,
+    /// Writes one CSV row per frame (its times, blocks and degraded agents) to this file,
+    /// for frame-time histograms and for finding what makes the slow frames slow.
+    #[arg(long)]
+    frames_csv: Option<PathBuf>,
     #[command(flatten)]
     viewer: ViewerArgs,
     /// With --http: frames streamed to the page per second (every n-th crowd frame).
@@ -87,6 +92,26 @@ fn variety(v: &Variety) -> serde_json::Value {
         "gesture_start_s": spread(&v.gesture_start),
         "block_length_s": spread(&v.block_length),
     })
+}
+
+/// The columns of `--frames-csv`: times in milliseconds.
+const FRAMES_CSV_HEADER: &str =
+    "frame,frame_ms,ingest_ms,plan_ms,sample_fk_ms,blocks_planned,blocks_ahead,waiting,degraded_agents";
+
+fn write_frame_row(w: &mut impl Write, frame: usize, r: &FrameReport) -> std::io::Result<()> {
+    let ms = |s: f64| s * 1e3;
+    writeln!(
+        w,
+        "{frame},{:.4},{:.4},{:.4},{:.4},{},{},{},{}",
+        ms(r.frame_s),
+        ms(r.pass_s[0]),
+        ms(r.pass_s[1]),
+        ms(r.pass_s[2]),
+        r.arrivals,
+        r.ahead,
+        r.deferred,
+        r.degraded_agents
+    )
 }
 
 pub fn run(args: &CrowdArgs) -> Result<()> {
@@ -155,11 +180,24 @@ pub fn run(args: &CrowdArgs) -> Result<()> {
     let (mut reduced, mut waiting, mut pack_work) = (0usize, 0usize, [0usize; 4]);
     let (mut fewer_ik, mut ik_arms, mut cached, mut ahead) = (0usize, 0usize, 0usize, 0usize);
     let mut ik_solves = 0usize;
+    let mut csv = match &args.frames_csv {
+        Some(path) => {
+            let file = std::fs::File::create(path)
+                .with_context(|| format!("creating {}", path.display()))?;
+            let mut w = std::io::BufWriter::new(file);
+            writeln!(w, "{FRAMES_CSV_HEADER}")?;
+            Some((w, path))
+        }
+        None => None,
+    };
     let wall = std::time::Instant::now();
     pool.install(|| -> Result<()> {
         crowd.calibrate();
         for f in 0..frames {
             let r = crowd.frame(dt)?;
+            if let Some((w, path)) = &mut csv {
+                write_frame_row(w, f, &r).with_context(|| format!("writing {}", path.display()))?;
+            }
             frame_s.push(r.frame_s);
             for (p, s) in pass_s.iter_mut().zip(r.pass_s) {
                 p.push(s);
@@ -189,6 +227,10 @@ pub fn run(args: &CrowdArgs) -> Result<()> {
         Ok(())
     })?;
     bar.finish_and_clear();
+    if let Some((mut w, path)) = csv {
+        w.flush()
+            .with_context(|| format!("writing {}", path.display()))?;
+    }
     let wall_s = wall.elapsed().as_secs_f64();
     let agent_frames = (args.agents * frames) as f64;
     let busy: f64 = frame_s.iter().sum();
