@@ -5,13 +5,20 @@
 //! pack's frame for each kind of engine work (sample, sample ahead, blend, hold, each
 //! with its output copy: timed per pack, so a held pack's small cost is not charged to
 //! the sampled ones), of one pack's reach pass (per-frame IK) at full and at fewer
-//! iterations, with the share of posing packs that run it, the overhead of running the block tasks and the sample + FK pass
-//! together beyond their work spread over the threads, each planned block's share of
-//! the frame (its task's thread time over the threads), and the rest. The prediction for
-//! the next frame but its planning is `rest + overhead + Σ_packs cost(level)`, where a
-//! level's cost is its work and reach pass per frame averaged over its interval, divided
-//! by the worker threads. It must fit the budget less the planning share and a margin for the spread
-//! of frames around their predictions (their mean overrun plus `overrun_margin` standard
+//! iterations, with the share of posing packs that run it, the overhead of running the
+//! block tasks and the sample + FK pass together beyond their work spread over the
+//! threads, each planned block's share of the frame (its task's thread time over the
+//! threads), and the rest.
+//!
+//! Planning comes first: the next frame's blocks get what they cost at the measured
+//! price, at least `planning_share` of the budget, and at most what the packs leave when
+//! all of them sit at the bottom of the ladder. An agent whose block waits stands still;
+//! a degraded one still moves, so the packs give way before the agents wait. The
+//! prediction for the next frame but its planning is `rest + overhead + Σ_packs
+//! cost(level)`, where a level's cost is its work and reach pass per frame averaged over
+//! its interval, divided by the worker threads. It must fit the budget less the planning
+//! share and a margin for the spread of frames around their predictions (their mean
+//! overrun, planning past its share included, plus `overrun_margin` standard
 //! deviations), so that slow frames fit too. Level changes are throttled per pack
 //! (`min_frames_per_level`) so quality does not flicker.
 
@@ -57,6 +64,9 @@ pub struct Budget {
     /// Worker threads of the last frame.
     threads: f64,
     arrival_cost: Ema,
+    /// Seconds of the frame being set up that planning may take (see
+    /// [`Budget::planning_s`]).
+    planning: f64,
     rest_cost: Ema,
     /// The levels' prediction for the frame now running, and how far frames ran over
     /// their predictions: mean and mean square (seconds).
@@ -70,6 +80,9 @@ impl Budget {
     pub(crate) fn new(cfg: CrowdConfig, significance: &[f32]) -> Budget {
         let mut order: Vec<usize> = (0..significance.len()).collect();
         order.sort_by(|&a, &b| significance[a].total_cmp(&significance[b]));
+        let planning = cfg
+            .budget_ms
+            .map_or(0.0, |b| f64::from(b) / 1e3 * f64::from(cfg.planning_share));
         Budget {
             level: vec![0; significance.len()],
             changed: vec![None; significance.len()],
@@ -82,6 +95,7 @@ impl Budget {
             pass_overhead: Ema::default(),
             threads: 1.0,
             arrival_cost: Ema::default(),
+            planning,
             rest_cost: Ema::default(),
             predicted: None,
             error: Ema::default(),
@@ -112,8 +126,9 @@ impl Budget {
         // the rest of the time the threads took for both.
         let (planning_s, step_s) = (r.pass_s[0] + r.pass_s[1], r.pass_s[2]);
         if let Some(p) = self.predicted {
-            // What the prediction covers: all but planning.
-            let error = rest_s + step_s - p;
+            // What the prediction covers: all but planning, which had its own share; a
+            // block that ran past that share counts as an error too.
+            let error = rest_s + step_s + (planning_s - self.planning).max(0.0) - p;
             self.error.add(error, w);
             self.error_sq.add(error * error, w);
         }
@@ -152,17 +167,29 @@ impl Budget {
     /// planning never starves).
     pub(crate) fn arrival_allowance(&self) -> usize {
         match (self.budget_s(), self.arrival_cost.0) {
-            (Some(b), Some(c)) if c > 0.0 => {
-                ((b * f64::from(self.cfg.planning_share) / c) as usize).max(1)
-            }
+            (Some(_), Some(c)) if c > 0.0 => ((self.planning / c) as usize).max(1),
             _ => usize::MAX,
         }
     }
 
-    /// Seconds of each frame for planning arrivals (none without a budget).
+    /// Seconds of this frame for planning arrivals (none without a budget): what
+    /// [`Budget::adjust`] set aside for them.
     pub fn planning_s(&self) -> Option<f64> {
-        self.budget_s()
-            .map(|b| b * f64::from(self.cfg.planning_share))
+        self.budget_s().map(|_| self.planning)
+    }
+
+    /// Planning's share of the next frame, for `wanted` blocks at the measured cost of
+    /// one: at least `planning_share` of the budget, and as much more as the blocks need
+    /// while the packs, all at the bottom of the ladder, still fit beside it. Agents
+    /// degrade before they wait: a waiting agent stands still, a degraded one moves.
+    fn planning_reserve(&self, budget: f64, margin: f64, wanted: usize) -> f64 {
+        let least = budget * f64::from(self.cfg.planning_share);
+        let bottom = (self.cfg.levels.len() - 1) as u8;
+        let floor = self.rest_cost.get()
+            + self.pass_overhead.get()
+            + self.level.len() as f64 * self.level_s(bottom);
+        let most = (budget - margin - floor).max(least);
+        (wanted as f64 * self.arrival_cost.get()).clamp(least, most)
     }
 
     /// Seconds held back from the budget for the spread of frame times around their
@@ -231,16 +258,17 @@ impl Budget {
         self.rest_cost.get() + self.pass_overhead.get() + packs
     }
 
-    /// Adjusts levels for the next frame and applies them to `engine`; returns the
-    /// number of packs whose level changed.
-    pub(crate) fn adjust(&mut self, frame: u32, engine: &mut Engine) -> usize {
+    /// Adjusts levels for the next frame, in which `wanted` blocks are to be planned,
+    /// and applies them to `engine`; returns the number of packs whose level changed.
+    pub(crate) fn adjust(&mut self, frame: u32, engine: &mut Engine, wanted: usize) -> usize {
         let Some(frame_budget) = self.budget_s() else {
             return 0;
         };
-        // Planning has its own share (see `arrival_allowance`); the packs and the rest of
-        // the frame get what is left, less the margin for the spread of frame times.
-        let budget =
-            (frame_budget * f64::from(1.0 - self.cfg.planning_share) - self.margin_s()).max(0.0);
+        // Planning takes its share first (see `planning_reserve`); the packs and the rest
+        // of the frame get what is left, less the margin for the spread of frame times.
+        let margin = self.margin_s();
+        self.planning = self.planning_reserve(frame_budget, margin, wanted);
+        let budget = (frame_budget - self.planning - margin).max(0.0);
         let top = (self.cfg.levels.len() - 1) as u8;
         let mut predicted = self.predicted_s();
         let cost = self.level_costs();
@@ -316,265 +344,4 @@ impl Budget {
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::body::Pose;
-    use crate::body::Skeleton;
-    use crate::crowd::Level;
-    use crate::engine::{Clip, Engine, FrameStats};
-    use std::sync::Arc;
-
-    fn engine(packs: usize) -> Engine {
-        let skel = Arc::new(Skeleton::default_body());
-        let clip = Arc::new(Clip::hold(&Pose::rest(&skel)));
-        let mut e = Engine::new(skel);
-        for _ in 0..packs * crate::lanes::LANES {
-            e.add_agent(Arc::clone(&clip));
-        }
-        e
-    }
-
-    /// The rate ladder without an IK level.
-    fn config(budget_ms: Option<f32>) -> CrowdConfig {
-        CrowdConfig {
-            budget_ms,
-            min_frames_per_level: 5,
-            levels: vec![
-                Level::Full,
-                Level::Interpolate(2),
-                Level::Interpolate(4),
-                Level::Hold(4),
-                Level::Hold(8),
-            ],
-            ..CrowdConfig::default()
-        }
-    }
-
-    /// A frame of `packs` per kind of work taking `busy_ms` thread milliseconds per kind,
-    /// on two threads with a sample + FK pass overhead of 0.3 ms and 1 ms for the rest,
-    /// planning nothing.
-    fn observe(b: &mut Budget, packs: [usize; 4], busy_ms: [f64; 4]) {
-        observe_with_rest(b, packs, busy_ms, 1.0);
-    }
-
-    /// As [`observe`], with `rest_ms` for the rest.
-    fn observe_with_rest(b: &mut Budget, packs: [usize; 4], busy_ms: [f64; 4], rest_ms: f64) {
-        let engine = FrameStats {
-            packs,
-            busy_ns: busy_ms.map(|m| (m * 1e6).round() as u64),
-            ..FrameStats::default()
-        };
-        let pass_ms = busy_ms.iter().sum::<f64>() / 2.0 + 0.3;
-        let r = FrameReport {
-            pass_s: [0.0, 0.0, pass_ms * 1e-3],
-            engine,
-            ..FrameReport::default()
-        };
-        b.observe(&r, 2, rest_ms * 1e-3);
-    }
-
-    fn levels(b: &Budget) -> Vec<u8> {
-        (0..10).map(|p| b.level(p)).collect()
-    }
-
-    #[test]
-    fn overruns_degrade_least_significant_first_and_room_restores() {
-        let mut e = engine(10);
-        let significance: Vec<f32> = (0..10).map(|p| p as f32).collect();
-        let cfg = CrowdConfig {
-            smoothing: 1.0,
-            planning_share: 0.0,
-            ..config(Some(5.1))
-        };
-        // With half the frame reserved for planning the packs get 2.55 ms: nine degrade.
-        let mut shared = Budget::new(
-            CrowdConfig {
-                planning_share: 0.5,
-                ..cfg.clone()
-            },
-            &significance,
-        );
-        observe(&mut shared, [10, 0, 0, 0], [10.0, 0.0, 0.0, 0.0]);
-        assert!(
-            shared.adjust(100, &mut engine(10)) > 10,
-            "packs drop several levels at once"
-        );
-        assert!(shared.predicted_s() <= 0.00255 + 1e-9);
-        assert_eq!(shared.degraded_packs(), 9);
-        // 10 packs sampled at 1 ms of thread time each on 2 threads: 0.5 ms per pack,
-        // 6.3 ms with the overhead and the rest, against a 5.1 ms budget.
-        let mut b = Budget::new(cfg, &significance);
-        observe(&mut b, [10, 0, 0, 0], [10.0, 0.0, 0.0, 0.0]);
-        assert!((b.predicted_s() - 6.3e-3).abs() < 1e-9);
-        // Blends are not measured yet, so they are priced as samples and save nothing:
-        // the least significant packs go down the whole ladder (Hold(4) saves 0.375 ms,
-        // Hold(8) 0.0625 ms more) before the next is touched.
-        assert_eq!(b.adjust(100, &mut e), 11);
-        assert!((b.predicted_s() - 5.05e-3).abs() < 1e-9);
-        assert_eq!(levels(&b), [4, 4, 3, 0, 0, 0, 0, 0, 0, 0]);
-        assert_eq!(
-            (e.rate(0), e.rate(2), e.rate(9)),
-            (Rate::Hold(8), Rate::Hold(4), Rate::Full)
-        );
-        // Cheaper samples (0.4 ms), holds measured at 0.02 ms: 2.825 ms predicted. There
-        // is room, but changes are throttled at first.
-        observe(&mut b, [7, 0, 0, 3], [2.8, 0.0, 0.0, 0.06]);
-        assert!((b.predicted_s() - 2.825e-3).abs() < 1e-9);
-        assert_eq!(b.adjust(102, &mut e), 0);
-        // Then the most significant degraded packs come back a level each while the
-        // prediction stays under the headroom (2.825 → 3.015 ms ≤ 4.08 ms).
-        assert_eq!(b.adjust(200, &mut e), 3);
-        assert_eq!(levels(&b), [3, 3, 2, 0, 0, 0, 0, 0, 0, 0]);
-        assert!((b.predicted_s() - 3.015e-3).abs() < 1e-9);
-        assert_eq!(b.degraded_packs(), 3);
-        // The camera moves: pack 0 now matters most and is restored first.
-        let mut moved = significance.clone();
-        moved[0] = 100.0;
-        b.set_significance(&moved);
-        assert_eq!(b.adjust(300, &mut e), 3);
-        assert_eq!(levels(&b), [2, 2, 1, 0, 0, 0, 0, 0, 0, 0]);
-    }
-
-    #[test]
-    fn each_kind_of_work_is_priced_by_its_own_measurement() {
-        let mut b = Budget::new(
-            CrowdConfig {
-                smoothing: 1.0,
-                ..config(Some(8.0))
-            },
-            &[0.0; 10],
-        );
-        // Thread ms per pack: sample 1, sample ahead 1.2, blend 0.5, hold 0.02.
-        observe(&mut b, [4, 2, 2, 2], [4.0, 2.4, 1.0, 0.04]);
-        let ms = |l: u8| b.level_s(l) * 1e3;
-        let close = |a: f64, e: f64| (a - e).abs() < 1e-9;
-        // Per frame: work averaged over the interval / 2 threads.
-        assert!(close(ms(0), 1.0 / 2.0));
-        assert!(close(ms(1), (1.2 + 0.5) / 2.0 / 2.0));
-        assert!(close(ms(2), (1.2 + 3.0 * 0.5) / 4.0 / 2.0));
-        assert!(close(ms(4), (1.0 + 7.0 * 0.02) / 8.0 / 2.0));
-        // The frame observed (all packs at full rate in the budget's view) is predicted
-        // from those costs, not from the pass time divided by the sampled packs.
-        assert!(close(b.predicted_s() * 1e3, 1.0 + 0.3 + 10.0 * ms(0)));
-    }
-
-    #[test]
-    fn the_spread_of_frame_times_is_held_back_from_the_budget() {
-        // Ten packs sampled at 1 ms of thread time each: 6.8 ms predicted with a rest of
-        // 1.5 ms, under the 8 ms budget. The calm crowd's rest is always 1.5 ms; the
-        // noisy one's swings between 0.5 and 2.5 ms, the same on average.
-        let cfg = CrowdConfig {
-            planning_share: 0.0,
-            ..config(Some(8.0))
-        };
-        let (mut calm, mut noisy) = (
-            Budget::new(cfg.clone(), &[0.0; 10]),
-            Budget::new(cfg, &[0.0; 10]),
-        );
-        let (mut e_calm, mut e_noisy) = (engine(10), engine(10));
-        for frame in 0..60 {
-            let swing = if frame % 2 == 0 { -1.0 } else { 1.0 };
-            observe_with_rest(&mut calm, [10, 0, 0, 0], [10.0, 0.0, 0.0, 0.0], 1.5);
-            observe_with_rest(
-                &mut noisy,
-                [10, 0, 0, 0],
-                [10.0, 0.0, 0.0, 0.0],
-                1.5 + swing,
-            );
-            calm.adjust(frame, &mut e_calm);
-            noisy.adjust(frame, &mut e_noisy);
-        }
-        assert!(calm.margin_s() < 1e-9, "{}", calm.margin_s());
-        assert_eq!(calm.degraded_packs(), 0);
-        assert!(noisy.margin_s() > 1e-3, "{}", noisy.margin_s());
-        assert!(noisy.degraded_packs() > 0);
-    }
-
-    #[test]
-    fn planning_beside_the_step_is_charged_its_share_only() {
-        let mut b = Budget::new(config(Some(8.0)), &[0.0; 10]);
-        assert_eq!(b.planning_s(), Some(2e-3));
-        // Two blocks took 2 ms of thread time on 2 threads, beside 10 packs sampled at
-        // 1 ms each: 6.3 ms for both, of which 1 ms is planning's share of the frame.
-        let r = FrameReport {
-            pass_s: [0.2e-3, 0.8e-3, 5.3e-3],
-            arrivals: 2,
-            engine: FrameStats {
-                packs: [10, 0, 0, 0],
-                busy_ns: [10_000_000, 0, 0, 0],
-                ..FrameStats::default()
-            },
-            ..FrameReport::default()
-        };
-        b.observe(&r, 2, 1e-3);
-        // Packs 5 ms, overhead 0.3 ms, rest 1 ms: planning is not charged to the packs.
-        assert!((b.predicted_s() - 6.3e-3).abs() < 1e-9);
-        // Each block's share is 0.5 ms: a quarter of 8 ms holds four.
-        assert_eq!(b.arrival_allowance(), 4);
-    }
-
-    #[test]
-    fn fewer_ik_iterations_are_priced_by_their_own_measurement() {
-        let cfg = CrowdConfig {
-            smoothing: 1.0,
-            planning_share: 0.0,
-            levels: vec![
-                Level::Full,
-                Level::FewerIk(4),
-                Level::Interpolate(2),
-                Level::Hold(4),
-            ],
-            ..config(Some(8.0))
-        };
-        let significance: Vec<f32> = (0..10).map(|p| p as f32).collect();
-        let mut b = Budget::new(cfg, &significance);
-        // Ten packs sampled at 1 ms each, all of them running the reach pass.
-        let frame = |ik_packs: [usize; 2], ik_ms: [f64; 2]| FrameReport {
-            pass_s: [0.0, 0.0, (10.0 + ik_ms[0] + ik_ms[1]) / 2.0 * 1e-3],
-            engine: FrameStats {
-                packs: [10, 0, 0, 0],
-                busy_ns: [10_000_000, 0, 0, 0],
-                ik_packs,
-                ik_ns: ik_ms.map(|m| (m * 1e6).round() as u64),
-                ..FrameStats::default()
-            },
-            ..FrameReport::default()
-        };
-        let ms = |b: &Budget, l: u8| b.level_s(l) * 1e3;
-        let close = |a: f64, e: f64| (a - e).abs() < 1e-9;
-        // Full IK at 2 ms a pack: 1.5 ms per pack-frame on 2 threads, 16 ms predicted.
-        // Fewer iterations are not measured yet: priced as full, they save nothing, so
-        // the least significant packs go on to Interpolate(2), IK every other frame,
-        // 1 ms, and Hold(4), 0.375 ms.
-        b.observe(&frame([10, 0], [20.0, 0.0]), 2, 1e-3);
-        assert!(close(ms(&b, 0), 1.5) && close(ms(&b, 1), 1.5));
-        assert!(close(ms(&b, 2), (1.0 + 2.0 + 1.0) / 2.0 / 2.0));
-        assert!(close(ms(&b, 3), (1.0 + 2.0) / 4.0 / 2.0));
-        let mut e = engine(10);
-        b.adjust(100, &mut e);
-        // Seven packs down the ladder save 7.875 ms; the eighth stops where the frame
-        // fits, at Interpolate(2).
-        assert_eq!(levels(&b), [3, 3, 3, 3, 3, 3, 3, 2, 0, 0]);
-        assert_eq!(b.reduced_rate_packs(), 8);
-        // Holding packs keep the fewest iterations; full-quality packs keep them all.
-        assert_eq!((e.rate(0), e.ik_iterations(0)), (Rate::Hold(4), 4));
-        assert_eq!(e.ik_iterations(9), e.full_ik_iterations());
-        // Measured: fewer iterations cost 0.5 ms a pack, the level 0.75 ms.
-        b.observe(&frame([5, 5], [10.0, 2.5]), 2, 1e-3);
-        assert!(
-            close(ms(&b, 0), 1.5) && close(ms(&b, 1), 0.75),
-            "{}",
-            ms(&b, 1)
-        );
-    }
-
-    #[test]
-    fn without_a_budget_nothing_degrades() {
-        let mut e = engine(4);
-        let mut b = Budget::new(config(None), &[0.0; 4]);
-        observe(&mut b, [4, 0, 0, 0], [40.0, 0.0, 0.0, 0.0]);
-        assert_eq!(b.adjust(1000, &mut e), 0);
-        assert_eq!(b.degraded_packs(), 0);
-        assert_eq!(b.arrival_allowance(), usize::MAX);
-    }
-}
+mod tests;

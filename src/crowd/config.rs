@@ -41,7 +41,8 @@ impl Level {
 pub struct CrowdConfig {
     /// Per-frame budget in milliseconds; `None`: full quality always.
     pub budget_ms: Option<f32>,
-    /// Fraction of the budget for planning newly arrived BML blocks; the others wait.
+    /// The least fraction of the budget for planning newly arrived BML blocks (more
+    /// when more are due, as far as the packs can degrade); the others wait.
     pub planning_share: f32,
     /// Path keys per second sampled from crowd agents' wrist paths into key postures.
     pub path_keys_per_second: f32,

@@ -324,7 +324,7 @@ impl Crowd {
         };
         self.budget
             .observe(&report, rayon::current_num_threads(), 0.0);
-        self.budget.adjust(self.frame, &mut self.engine);
+        self.budget.adjust(self.frame, &mut self.engine, 0);
     }
 
     /// Runs one frame of `dt` seconds; a `dt` that is NaN, infinite or negative is
@@ -375,7 +375,10 @@ impl Crowd {
         self.planned = planned;
         let rest = (t0 - start).as_secs_f64() + t1.elapsed().as_secs_f64();
         self.budget.observe(&report, threads, rest);
-        self.budget.adjust(self.frame, &mut self.engine);
+        // The next frame wants about what this one did: the blocks still due, the
+        // newly due and the window's share.
+        let wanted = self.arrivals.len();
+        self.budget.adjust(self.frame, &mut self.engine, wanted);
         self.frame = self.frame.wrapping_add(1);
         // Agents of degraded packs, plus waiting agents whose pack is at full rate.
         let agents = self.due.len();
