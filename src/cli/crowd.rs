@@ -96,13 +96,13 @@ fn variety(v: &Variety) -> serde_json::Value {
 
 /// The columns of `--frames-csv`: times in milliseconds.
 const FRAMES_CSV_HEADER: &str =
-    "frame,frame_ms,ingest_ms,plan_ms,sample_fk_ms,blocks_planned,blocks_ahead,waiting,degraded_agents";
+    "frame,frame_ms,ingest_ms,plan_ms,sample_fk_ms,blocks_planned,blocks_ahead,waiting,degraded_agents,ik_arms,ik_solves";
 
 fn write_frame_row(w: &mut impl Write, frame: usize, r: &FrameReport) -> std::io::Result<()> {
     let ms = |s: f64| s * 1e3;
     writeln!(
         w,
-        "{frame},{:.4},{:.4},{:.4},{:.4},{},{},{},{}",
+        "{frame},{:.4},{:.4},{:.4},{:.4},{},{},{},{},{},{}",
         ms(r.frame_s),
         ms(r.pass_s[0]),
         ms(r.pass_s[1]),
@@ -110,7 +110,9 @@ fn write_frame_row(w: &mut impl Write, frame: usize, r: &FrameReport) -> std::io
         r.arrivals,
         r.ahead,
         r.deferred,
-        r.degraded_agents
+        r.degraded_agents,
+        r.engine.ik_arms,
+        r.engine.ik_solves
     )
 }
 
