@@ -136,7 +136,7 @@ fn bad_requests_get_their_status() {
     )
     .unwrap();
     std::fs::write(dir.parent().unwrap().join("secret.txt"), "no").unwrap();
-    let server = viewer(false, Three::Dir(dir.clone()));
+    let server = viewer(false, Three::Dir(dir.to_path_buf()));
     let addr = server.http_addr().unwrap();
 
     let (status, headers, body) = get(addr, "/three/build/three.module.js");

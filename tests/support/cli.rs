@@ -2,7 +2,7 @@
 //! `#[path = "support/cli.rs"] mod cli;`; each test file uses only some of these.
 #![allow(dead_code)]
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 
 /// Runs `gestus` with `args` and returns what it did, success or not.
@@ -34,11 +34,33 @@ pub fn gestus_stdin(args: &[&str], input: &str) -> Output {
 }
 
 /// A fresh, empty directory for one test (unique per test name and process).
-pub fn temp_dir(name: &str) -> PathBuf {
+/// A fresh folder for one test's files, removed with everything in it when dropped.
+pub struct TempDir(PathBuf);
+
+impl std::ops::Deref for TempDir {
+    type Target = Path;
+    fn deref(&self) -> &Path {
+        &self.0
+    }
+}
+
+impl AsRef<Path> for TempDir {
+    fn as_ref(&self) -> &Path {
+        &self.0
+    }
+}
+
+impl Drop for TempDir {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+pub fn temp_dir(name: &str) -> TempDir {
     let dir = std::env::temp_dir().join(format!("gestus-test-{name}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
-    dir
+    TempDir(dir)
 }
 
 pub fn stderr(o: &Output) -> String {
