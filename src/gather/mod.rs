@@ -67,13 +67,28 @@ pub struct Gathered {
 
 /// Merges the plan's tracks into keyframes as `cfg` says.
 pub fn gather(plan: &MotionPlan, cfg: &GatherConfig) -> Gathered {
-    let mut events: Vec<(f32, BodyPart, usize)> = BodyPart::ALL
-        .iter()
-        .flat_map(|&p| (0..plan.track(p).len()).map(move |i| (plan.track(p)[i].time, p, i)))
-        .collect();
+    let count = BodyPart::ALL.iter().map(|&p| plan.track(p).len()).sum();
+    let mut events: Vec<(f32, BodyPart, usize)> = Vec::with_capacity(count);
+    for p in BodyPart::ALL {
+        events.extend(
+            plan.track(p)
+                .iter()
+                .enumerate()
+                .map(|(i, k)| (k.time, p, i)),
+        );
+    }
     events.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
 
-    let mut out = Gathered::default();
+    let mut frames = 0;
+    let mut i = 0;
+    while i < events.len() {
+        i = merged(&events, i, cfg.merge_window);
+        frames += 1;
+    }
+    let mut out = Gathered {
+        frames: Vec::with_capacity(frames),
+        ..Gathered::default()
+    };
     let mut i = 0;
     while i < events.len() {
         let time = events[i].0;
@@ -81,12 +96,12 @@ pub fn gather(plan: &MotionPlan, cfg: &GatherConfig) -> Gathered {
         let mut path_only = true;
         // Keys closer than the merge window fall into one keyframe; a part keyed twice
         // inside it keeps its later key.
-        while i < events.len() && events[i].0 - time <= cfg.merge_window {
-            let (_, part, k) = events[i];
+        let end = merged(&events, i, cfg.merge_window);
+        for &(_, part, k) in &events[i..end] {
             own[part.index()] = Some(k);
             path_only &= plan.track(part)[k].path_key;
-            i += 1;
         }
+        i = end;
         let parts = BodyPart::ALL.map(|part| {
             let track = plan.track(part);
             if let Some(k) = own[part.index()] {
@@ -113,6 +128,14 @@ pub fn gather(plan: &MotionPlan, cfg: &GatherConfig) -> Gathered {
         });
     }
     out
+}
+
+/// The end of the keyframe that starts at event `i`: keys closer than the merge `window`
+/// to its first fall into it.
+fn merged(events: &[(f32, BodyPart, usize)], i: usize, window: f32) -> usize {
+    let time = events[i].0;
+    let within = events[i + 1..].iter().take_while(|e| e.0 - time <= window);
+    i + 1 + within.count()
 }
 
 /// A part's value at `time` between its keys (held before the first and after the last).

@@ -9,7 +9,9 @@
 
 use glam::{EulerRot, Quat, Vec3};
 
+use super::held::Held;
 use super::legs::Legs;
+use super::slots::{every_frame, rotation_of, value_of};
 use super::torso::Lean;
 use super::world_frames::WorldFrames;
 use crate::bml::Expressivity;
@@ -58,6 +60,25 @@ pub struct PostureSolver {
     sector_box: Option<SectorBox>,
     lean: Option<Lean>,
     legs: Legs,
+}
+
+/// What solving a keyframe reuses from the ones before: scratch for world frames, and the
+/// head and torso as last posed ([`Held`]).
+#[derive(Debug)]
+struct Scratch {
+    frames: WorldFrames,
+    head: Held,
+    torso: Held,
+}
+
+impl Scratch {
+    fn new(skel: &Skeleton) -> Scratch {
+        Scratch {
+            frames: WorldFrames::new(skel.len()),
+            head: Held::default(),
+            torso: Held::default(),
+        }
+    }
 }
 
 /// Key postures with their times, and what solving them cost.
@@ -143,7 +164,7 @@ impl PostureSolver {
             [&heads[0], &gazes[0]],
             &[None, None],
             &mut pose,
-            &mut WorldFrames::new(skel.len()),
+            &mut Scratch::new(skel),
             &mut out,
         );
         out.keys.pop().map_or(pose, |(_, p)| p)
@@ -161,10 +182,13 @@ impl PostureSolver {
         paths: &[Option<WristTrajectory>; 2],
         rest: &RestPosture,
     ) -> KeyPostures {
-        let mut out = KeyPostures::default();
+        let mut out = KeyPostures {
+            keys: Vec::with_capacity(gathered.frames.len()),
+            ..KeyPostures::default()
+        };
         let mut pose = self.rest_pose(skel, lexicon, rest);
         let [heads, gazes] = EVERY_FRAME.map(|part| every_frame(gathered, part));
-        let mut frames = WorldFrames::new(skel.len());
+        let mut scratch = Scratch::new(skel);
         for (k, frame) in gathered.frames.iter().enumerate() {
             let every = [&heads[k], &gazes[k]];
             self.frame(
@@ -174,7 +198,7 @@ impl PostureSolver {
                 every,
                 paths,
                 &mut pose,
-                &mut frames,
+                &mut scratch,
                 &mut out,
             );
         }
@@ -183,8 +207,8 @@ impl PostureSolver {
     }
 
     /// Solves one keyframe on `pose` (which keeps the parts it does not set) and pushes
-    /// its posture; `every` holds the head and gaze slots of [`EVERY_FRAME`]; `frames`
-    /// is scratch for the world frames of its joints.
+    /// its posture; `every` holds the head and gaze slots of [`EVERY_FRAME`]; `scratch`
+    /// is what it reuses from the keyframes before.
     #[allow(clippy::too_many_arguments)]
     fn frame(
         &self,
@@ -194,7 +218,7 @@ impl PostureSolver {
         every: [&Option<Slot>; 2],
         paths: &[Option<WristTrajectory>; 2],
         pose: &mut Pose,
-        frames: &mut WorldFrames,
+        scratch: &mut Scratch,
         out: &mut KeyPostures,
     ) {
         let [head, gaze] = every;
@@ -213,7 +237,7 @@ impl PostureSolver {
                     BodyPart::Gaze => {
                         self.gaze(skel, &slot.fill, head_rot.unwrap_or(Quat::IDENTITY), pose)
                     }
-                    _ => self.apply(skel, part, slot, pose),
+                    _ => self.apply(skel, part, slot, pose, scratch),
                 }
             }
         }
@@ -221,44 +245,53 @@ impl PostureSolver {
         // toward targets out of reach (earlier with power), on a working copy so that
         // a lean never accumulates from one keyframe to the next. `frames` holds the
         // world frames of `pose` as the behaviours set it (and of `work` until a lean).
+        let frames = &mut scratch.frames;
         frames.clear();
         let mut work = pose.clone();
-        let mut arms: Vec<(Side, &Slot, Option<Vec3>)> = Vec::new();
+        // Per side with an arm slot: the slot and its wrist target (`None`: at rest).
+        let mut arms: [Option<(&Slot, Option<Vec3>)>; 2] = [None, None];
         let mut carried = None;
         for side in Side::BOTH {
             if let Some(slot) = &frame.parts[BodyPart::arm(side).index()] {
                 let path = paths[side as usize].as_ref().map(|p| p.at(frame.time));
                 let target = self.arm_target(skel, side, slot, path, pose, frames, &mut carried);
-                arms.push((side, slot, target));
+                arms[side as usize] = Some((slot, target));
             }
         }
-        let reaching: Vec<(Side, Vec3)> = arms
-            .iter()
-            .filter_map(|(s, _, t)| Some((*s, (*t)?)))
-            .collect();
+        let mut reaching = [(Side::Left, Vec3::ZERO); 2];
+        let mut reach_count = 0;
+        for (side, arm) in Side::BOTH.into_iter().zip(&arms) {
+            if let Some((_, Some(t))) = arm {
+                reaching[reach_count] = (side, *t);
+                reach_count += 1;
+            }
+        }
+        let reaching = &reaching[..reach_count];
         if let Some(strongest) = arms
             .iter()
-            .map(|a| a.1.expressivity)
+            .flatten()
+            .map(|a| a.0.expressivity)
             .max_by(|a, b| a.pwr.total_cmp(&b.pwr))
             .filter(|_| !reaching.is_empty())
         {
             out.torso_leans += usize::from(self.lean.as_ref().is_some_and(|lean| {
-                lean.toward(skel, &mut work, frames, &reaching, &ik_params(&strongest))
+                lean.toward(skel, &mut work, frames, reaching, &ik_params(&strongest))
             }));
         }
         let torso = carried.map(|(rot, _, _)| rot).unwrap_or(Quat::IDENTITY);
         // Each reaching arm's base on the torso as it leaned, found before any arm is
         // solved (a solve moves its own chain only: the bases stay where they are).
-        let reaches: Vec<Option<(Vec3, ChainBase)>> = arms
-            .iter()
-            .map(|&(side, _, target)| {
-                let target = target?;
-                let (chain, _) = self.arms[side as usize].as_ref()?;
-                let (rot, pos) = frames.get(skel, &work, chain.base_joint());
-                Some((target, ChainBase { rot, pos }))
-            })
-            .collect();
-        for ((side, slot, _), reach) in arms.into_iter().zip(reaches) {
+        let reaches = Side::BOTH.map(|side| {
+            let target = arms[side as usize]?.1?;
+            let (chain, _) = self.arms[side as usize].as_ref()?;
+            let (rot, pos) = frames.get(skel, &work, chain.base_joint());
+            Some((target, ChainBase { rot, pos }))
+        });
+        for side in Side::BOTH {
+            let Some((slot, _)) = arms[side as usize] else {
+                continue;
+            };
+            let reach = reaches[side as usize];
             self.arm(skel, lexicon, side, slot, reach, torso, &mut work, out);
             if let Some((chain, _)) = &self.arms[side as usize] {
                 for j in self.part_joints[BodyPart::arm(side).index()]
@@ -273,18 +306,32 @@ impl PostureSolver {
         out.keys.push((frame.time, work));
     }
 
-    /// Poses a non-arm part analytically (the gaze: [`PostureSolver::gaze`]).
-    fn apply(&self, skel: &Skeleton, part: BodyPart, slot: &Slot, pose: &mut Pose) {
+    /// Poses a non-arm part analytically (the gaze: [`PostureSolver::gaze`]); the head
+    /// and torso take the joint rotations they last took if their rotation repeats.
+    fn apply(
+        &self,
+        skel: &Skeleton,
+        part: BodyPart,
+        slot: &Slot,
+        pose: &mut Pose,
+        scratch: &mut Scratch,
+    ) {
         let Some(rot) = rotation_of(&slot.fill) else {
             return;
         };
-        let q = Quat::from_euler(EulerRot::XYZ, rot.x, rot.y, rot.z);
+        let q = || Quat::from_euler(EulerRot::XYZ, rot.x, rot.y, rot.z);
         match part {
             BodyPart::Head => {
-                super::head::set_head(skel, pose, &self.neck, q);
+                if !scratch.head.restore(rot, &self.neck, &mut pose.local) {
+                    super::head::set_head(skel, pose, &self.neck, q());
+                    scratch.head.keep(rot, &self.neck, &pose.local);
+                }
             }
             BodyPart::Torso => {
-                super::torso::set_torso(skel, pose, &self.torso, q);
+                if !scratch.torso.restore(rot, &self.torso, &mut pose.local) {
+                    super::torso::set_torso(skel, pose, &self.torso, q());
+                    scratch.torso.keep(rot, &self.torso, &pose.local);
+                }
             }
             BodyPart::Shoulders => {
                 // Elevation lifts each clavicle about the forward axis (the arm IK, where
@@ -517,79 +564,4 @@ fn lerp_shape(a: &HandShape, b: &HandShape, s: f32) -> HandShape {
         pinky: l3(a.pinky, b.pinky),
         thumb,
     }
-}
-
-/// The rotation a head, torso, gaze or shoulder slot holds (interpolated when filled).
-fn rotation_of(fill: &Fill) -> Option<Vec3> {
-    let v = |p: &PartValue| match p {
-        PartValue::Head(r)
-        | PartValue::Torso(r)
-        | PartValue::Gaze(r, _)
-        | PartValue::Shoulders(r)
-        | PartValue::Legs(r) => Some(*r),
-        PartValue::Arm(_) => None,
-    };
-    match fill {
-        Fill::Key(p) => v(p),
-        Fill::Between { a, b, s } => Some(v(a)?.lerp(v(b)?, *s)),
-    }
-}
-
-/// A part's slot at every keyframe: its own, or interpolated between the nearest frames
-/// that have one (held before the first and after the last); all `None` if it has none.
-fn every_frame(gathered: &Gathered, part: BodyPart) -> Vec<Option<Slot>> {
-    let frames = &gathered.frames;
-    let own: Vec<usize> = (0..frames.len())
-        .filter(|&k| frames[k].parts[part.index()].is_some())
-        .collect();
-    let slot = |k: usize| frames[k].parts[part.index()].clone();
-    (0..frames.len())
-        .map(|k| {
-            if frames[k].parts[part.index()].is_some() {
-                return slot(k);
-            }
-            let next = own.partition_point(|&o| o < k);
-            match (next.checked_sub(1).map(|i| own[i]), own.get(next).copied()) {
-                (Some(p), Some(n)) => {
-                    let (a, b) = (slot(p)?, slot(n)?);
-                    let (tp, tn) = (frames[p].time, frames[n].time);
-                    let s = ((frames[k].time - tp) / (tn - tp).max(f32::EPSILON)).clamp(0.0, 1.0);
-                    Some(Slot {
-                        fill: Fill::Between {
-                            a: value_of(&a.fill)?,
-                            b: value_of(&b.fill)?,
-                            s,
-                        },
-                        expressivity: a.expressivity,
-                    })
-                }
-                (Some(o), None) | (None, Some(o)) => slot(o),
-                (None, None) => None,
-            }
-        })
-        .collect()
-}
-
-/// The head or gaze value a fill holds (interpolated for a `Between`).
-fn value_of(fill: &Fill) -> Option<PartValue> {
-    match fill {
-        Fill::Key(v) => Some(v.clone()),
-        Fill::Between { a, b, s } => match (a, b) {
-            (PartValue::Head(x), PartValue::Head(y)) => Some(PartValue::Head(x.lerp(*y, *s))),
-            (PartValue::Gaze(x, i), PartValue::Gaze(y, j)) => {
-                Some(PartValue::Gaze(gaze_lerp(*x, *y, *s), (*i).max(*j)))
-            }
-            _ => None,
-        },
-    }
-}
-
-/// A gaze direction between two: the angles interpolated; the distance too, unless one
-/// is the neutral gaze (distance 0: no point looked at), which takes the other's.
-fn gaze_lerp(a: Vec3, b: Vec3, s: f32) -> Vec3 {
-    let mut v = a.lerp(b, s);
-    if a.z <= 0.0 || b.z <= 0.0 {
-        v.z = a.z.max(b.z);
-    }
-    v
 }

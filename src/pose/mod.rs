@@ -5,10 +5,12 @@
 
 pub(crate) mod gaze;
 pub(crate) mod head;
+mod held;
 mod ik_report;
 pub(crate) mod keypose;
 pub(crate) mod legs;
 mod look_at;
+mod slots;
 pub(crate) mod torso;
 mod world_frames;
 

@@ -7,42 +7,71 @@ use glam::{Quat, Vec3};
 use crate::body::{JointId, Pose, Skeleton};
 
 /// World rotation and position of the joints of one pose, each found on first request by
-/// walking up to the nearest joint found before, with [`crate::body::fk::joint_world`]'s
-/// arithmetic: the same frames to the bit. Cleared whenever the pose changes above the
-/// joints asked for next.
+/// walking up to the nearest joint found before and composing back down, with
+/// [`crate::body::fk::joint_world`]'s arithmetic: the same frames to the bit. Cleared
+/// whenever the pose changes above the joints asked for next (in constant time: a frame
+/// counts as known only if stamped since the last clear).
 #[derive(Debug, Clone)]
 pub(crate) struct WorldFrames {
-    known: Vec<Option<(Quat, Vec3)>>,
+    frames: Vec<(Quat, Vec3)>,
+    /// Per joint, the clear its frame was found after (`now`: known).
+    stamps: Vec<u32>,
+    now: u32,
+    /// Scratch: the joints below the nearest known one, from the asked joint up.
+    walk: Vec<JointId>,
 }
 
 impl WorldFrames {
     /// Frames for a skeleton of `joints` joints, none known.
     pub(crate) fn new(joints: usize) -> WorldFrames {
         WorldFrames {
-            known: vec![None; joints],
+            frames: vec![(Quat::IDENTITY, Vec3::ZERO); joints],
+            stamps: vec![0; joints],
+            now: 1,
+            walk: Vec::with_capacity(joints),
         }
     }
 
     /// Forgets every frame (the pose changed).
     pub(crate) fn clear(&mut self) {
-        self.known.fill(None);
+        if self.now == u32::MAX {
+            self.stamps.fill(0);
+            self.now = 0;
+        }
+        self.now += 1;
     }
 
     /// The world rotation and position of joint `j` in `pose` (the pose these frames
     /// were found in since they were last cleared).
     pub(crate) fn get(&mut self, skel: &Skeleton, pose: &Pose, j: JointId) -> (Quat, Vec3) {
-        if let Some(f) = self.known[j] {
-            return f;
+        if self.stamps[j] == self.now {
+            return self.frames[j];
         }
-        let f = match skel.parent(j) {
-            None => (pose.local[0], pose.root),
-            Some(p) => {
-                let (r, t) = self.get(skel, pose, p);
-                (r * pose.local[j], t + r * skel.offsets()[j])
+        self.walk.clear();
+        let mut k = j;
+        let (mut r, mut t) = loop {
+            match skel.parent(k) {
+                None => {
+                    let root = (pose.local[0], pose.root);
+                    self.frames[k] = root;
+                    self.stamps[k] = self.now;
+                    break root;
+                }
+                Some(p) => {
+                    self.walk.push(k);
+                    if self.stamps[p] == self.now {
+                        break self.frames[p];
+                    }
+                    k = p;
+                }
             }
         };
-        self.known[j] = Some(f);
-        f
+        while let Some(k) = self.walk.pop() {
+            (r, t) = (r * pose.local[k], t + r * skel.offsets()[k]);
+            self.frames[k] = (r, t);
+            self.stamps[k] = self.now;
+        }
+        (r, t)
     }
 }
 
@@ -85,5 +114,13 @@ mod tests {
         frames.clear();
         let want = joint_world(&skel, &pose.local, pose.root, vt1);
         assert_eq!(bits(frames.get(&skel, &pose, vt1)), bits(want));
+        // A clear forgets even when the stamps wrap around.
+        frames.now = u32::MAX;
+        frames.stamps.fill(u32::MAX);
+        pose.local[vt1] = Quat::from_rotation_x(0.3);
+        frames.clear();
+        let wrist = skel.joint("l_wrist").unwrap();
+        let want = joint_world(&skel, &pose.local, pose.root, wrist);
+        assert_eq!(bits(frames.get(&skel, &pose, wrist)), bits(want));
     }
 }
