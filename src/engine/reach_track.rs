@@ -84,7 +84,7 @@ impl ReachTrack {
             end,
             rate: if step > 0.0 { 1.0 / step } else { 0.0 },
             samples: Vec::with_capacity(n),
-            params: Vec::new(),
+            params: Vec::with_capacity(params.len()),
             fades,
         };
         for &(t, p) in params {

@@ -126,6 +126,10 @@ pub(crate) fn stroke_shares(
     strokes: &StrokePaths,
     extent: Option<&Extent>,
 ) -> Vec<f32> {
+    if lex.via.is_empty() {
+        // No key to place: the stroke's lengths are not needed.
+        return Vec::new();
+    }
     let segments = stroke_segments(lex, e, strokes, extent);
     let total: f64 = segments.iter().sum();
     let mut done = 0.0;
@@ -145,5 +149,35 @@ impl TimingModel for ExpressiveTiming<'_> {
             _ => None,
         }
         .unwrap_or_else(|| DefaultTiming.phase_durations(b))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::diag::RonConfig;
+    use crate::lexicon::GestureSpace;
+
+    #[test]
+    fn each_via_key_gets_a_share_of_the_stroke_in_order() {
+        let (lexicon, strokes) = (Lexicon::builtin(), StrokePaths::builtin());
+        let skel = crate::body::Skeleton::default_body();
+        let extent = GestureSpace::of(&skel).unwrap().extent;
+        let e = Expressivity::default();
+        for lex in lexicon.gestures() {
+            // The stroke out to its end, back to its start and out again.
+            let mut through = lex.clone();
+            through.other_hand = None;
+            through.via = vec![lex.stroke_end.clone(), lex.stroke_start.clone()];
+            for g in [lex, &through] {
+                let shares = stroke_shares(g, e, &strokes, Some(&extent));
+                assert_eq!(shares.len(), g.via.len(), "{}", g.lexeme);
+                let mut last = 0.0;
+                for &s in &shares {
+                    assert!(s >= last && s <= 1.0, "{}: {shares:?}", g.lexeme);
+                    last = s;
+                }
+            }
+        }
     }
 }

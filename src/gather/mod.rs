@@ -102,30 +102,33 @@ pub fn gather(plan: &MotionPlan, cfg: &GatherConfig) -> Gathered {
             path_only &= plan.track(part)[k].path_key;
         }
         i = end;
-        let parts = BodyPart::ALL.map(|part| {
+        // Built in place: a keyframe's slots are large, and moving them costs copies.
+        out.frames.push(KeyFrame {
+            time,
+            parts: Default::default(),
+            path_only,
+        });
+        let last = out.frames.len() - 1;
+        let parts = &mut out.frames[last].parts;
+        for part in BodyPart::ALL {
             let track = plan.track(part);
+            let slot = &mut parts[part.index()];
             if let Some(k) = own[part.index()] {
                 out.keys += 1;
-                return Some(Slot {
+                *slot = Some(Slot {
                     fill: Fill::Key(track[k].value.clone()),
                     expressivity: track[k].expressivity,
                 });
-            }
-            if track.is_empty() {
-                return None;
-            }
-            if cfg.mode == Mode::Lazy && cfg.priority(part) < cfg.threshold {
+            } else if track.is_empty() {
+                // The part never moves.
+                continue;
+            } else if cfg.mode == Mode::Lazy && cfg.priority(part) < cfg.threshold {
                 out.deferred += 1;
-                return None;
+            } else {
+                out.filled += 1;
+                *slot = Some(interpolate(track, time));
             }
-            out.filled += 1;
-            Some(interpolate(track, time))
-        });
-        out.frames.push(KeyFrame {
-            time,
-            parts,
-            path_only,
-        });
+        }
     }
     out
 }

@@ -104,7 +104,10 @@ pub(super) fn gesture(
             path_key: false,
             target: None,
         };
-        let mut keys = vec![key(ready, a.clone()), key(stroke_start, a.clone())];
+        // Ready, stroke start, the stroke's via keys and end, stroke end, relax and rest
+        // (repetitions add to them).
+        let mut keys = Vec::with_capacity(via.len() + 6);
+        keys.extend([key(ready, a.clone()), key(stroke_start, a.clone())]);
         // One stroke from `a` at `from` through the `via` keys to `z` at `to`, each
         // segment drawing the lexeme's path.
         let stroke_keys = |from: f32, to: f32, keys: &mut Vec<PartKey>| {
