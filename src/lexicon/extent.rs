@@ -73,36 +73,36 @@ impl Limit {
     }
 }
 
-/// One side's wall: where easing toward it starts (a sector centre) and the wall.
+/// One side's wall: where easing toward it starts (a sector centre) and the wall, with
+/// the limits of targets and paths found once (paths are eased at every sample).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct Wall {
     /// The sector centre where easing starts.
     pub(crate) knee: f32,
     /// The wall itself.
     pub(crate) wall: f32,
+    /// Where targets stop: [`WALL_MARGIN`] short of the wall.
+    target: Limit,
+    /// Paths: kept up to where targets stop, eased into the wall beyond.
+    path: Limit,
 }
 
 impl Wall {
-    /// Toward the wall from the knee: +1 or −1.
-    fn toward(&self) -> f32 {
-        (self.wall - self.knee).signum()
-    }
-
-    /// Where targets stop: [`WALL_MARGIN`] short of the wall.
-    fn target_limit(&self) -> Limit {
-        let bound = self.wall - WALL_MARGIN * self.toward();
-        let soft = (bound - self.knee).abs().max(MIN_SOFT);
-        Limit {
-            knee: bound - soft * self.toward(),
-            bound,
-        }
-    }
-
-    /// Paths: kept up to where targets stop, eased into the wall beyond.
-    fn path_limit(&self) -> Limit {
-        Limit {
-            knee: self.target_limit().bound,
-            bound: self.wall,
+    fn new(knee: f32, wall: f32) -> Wall {
+        let toward = (wall - knee).signum();
+        let bound = wall - WALL_MARGIN * toward;
+        let soft = (bound - knee).abs().max(MIN_SOFT);
+        Wall {
+            knee,
+            wall,
+            target: Limit {
+                knee: bound - soft * toward,
+                bound,
+            },
+            path: Limit {
+                knee: bound,
+                bound: wall,
+            },
         }
     }
 }
@@ -197,10 +197,7 @@ impl Extent {
             _ => origin.y - 0.5 * unit,
         };
         let clearance = s * CHEST_CLEARANCE;
-        let wall = |knee: Coord, wall: f32| Wall {
-            knee: knee.value(),
-            wall,
-        };
+        let wall = |knee: Coord, wall: f32| Wall::new(knee.value(), wall);
         Some(Extent {
             side: wall(Coord::XEP, shoulder_x + REACH_SIDE),
             across: wall(Coord::XOppC, -shoulder_x),
@@ -225,9 +222,9 @@ impl Extent {
     pub(crate) fn target(&self, p: Vec3) -> Vec3 {
         let x = if p.x >= 0.0 { self.side } else { self.across };
         let bounded = Vec3::new(
-            x.target_limit().apply(p.x),
-            self.top.target_limit().apply(p.y),
-            self.front.target_limit().apply(p.z),
+            x.target.apply(p.x),
+            self.top.target.apply(p.y),
+            self.front.target.apply(p.z),
         );
         self.torso.target(bounded)
     }
@@ -237,9 +234,9 @@ impl Extent {
     pub(crate) fn path(&self, p: Vec3) -> Vec3 {
         let x = if p.x >= 0.0 { self.side } else { self.across };
         let bounded = Vec3::new(
-            x.path_limit().apply(p.x),
-            self.top.path_limit().apply(p.y),
-            self.front.path_limit().apply(p.z),
+            x.path.apply(p.x),
+            self.top.path.apply(p.y),
+            self.front.path.apply(p.z),
         );
         self.torso.path(bounded)
     }
@@ -304,7 +301,7 @@ mod tests {
             (far.z, ext.front),
             (across.x, ext.across),
         ] {
-            let toward = w.toward();
+            let toward = (w.wall - w.knee).signum();
             assert!((v - w.knee) * toward > 0.0, "{v} not past {w:?}");
             assert!(
                 (w.wall - v) * toward >= WALL_MARGIN - 1e-5,
