@@ -171,13 +171,10 @@ fn the_spread_of_frame_times_is_held_back_from_the_budget() {
     assert!(noisy.degraded_packs() > 0);
 }
 
-#[test]
-fn planning_beside_the_step_is_charged_its_share_only() {
-    let mut b = Budget::new(config(Some(8.0)), &[0.0; 10]);
-    assert_eq!(b.planning_s(), Some(2e-3));
-    // Two blocks took 2 ms of thread time on 2 threads, beside 10 packs sampled at
-    // 1 ms each: 6.3 ms for both, of which 1 ms is planning's share of the frame.
-    let r = FrameReport {
+/// A frame in which two blocks took 2 ms of thread time on 2 threads (1 ms of the frame)
+/// beside 10 packs sampled at 1 ms of thread time each: 6.3 ms for both.
+fn two_blocks_beside_ten_packs() -> FrameReport {
+    FrameReport {
         pass_s: [0.2e-3, 0.8e-3, 5.3e-3],
         arrivals: 2,
         engine: FrameStats {
@@ -186,7 +183,16 @@ fn planning_beside_the_step_is_charged_its_share_only() {
             ..FrameStats::default()
         },
         ..FrameReport::default()
-    };
+    }
+}
+
+#[test]
+fn planning_beside_the_step_is_charged_its_share_only() {
+    let mut b = Budget::new(config(Some(8.0)), &[0.0; 10]);
+    assert_eq!(b.planning_s(), Some(2e-3));
+    // Two blocks took 2 ms of thread time on 2 threads, beside 10 packs sampled at
+    // 1 ms each: 6.3 ms for both, of which 1 ms is planning's share of the frame.
+    let r = two_blocks_beside_ten_packs();
     b.observe(&r, 2, 1e-3);
     // Packs 5 ms, overhead 0.3 ms, rest 1 ms: planning is not charged to the packs.
     assert!((b.predicted_s() - 6.3e-3).abs() < 1e-9);
@@ -271,16 +277,7 @@ fn planning_takes_what_the_arrivals_need_as_far_as_the_packs_can_degrade() {
     );
     // Two blocks at 0.5 ms of the frame each, beside 10 packs sampled at 1 ms of
     // thread time each on 2 threads; 0.3 ms overhead, 1 ms rest.
-    let r = FrameReport {
-        pass_s: [0.2e-3, 0.8e-3, 5.3e-3],
-        arrivals: 2,
-        engine: FrameStats {
-            packs: [10, 0, 0, 0],
-            busy_ns: [10_000_000, 0, 0, 0],
-            ..FrameStats::default()
-        },
-        ..FrameReport::default()
-    };
+    let r = two_blocks_beside_ten_packs();
     b.observe(&r, 2, 1e-3);
     let mut e = engine(10);
     let close = |a: f64, e: f64| (a - e).abs() < 1e-9;
