@@ -122,6 +122,8 @@ pub(super) struct Girdle {
     valid: LaneBits,
     /// The lanes of `valid` solved again this frame (scratch of [`solve`]).
     warm: LaneBits,
+    /// The lanes whose last solve settled in its first relaxation step (see [`solve`]).
+    settled: LaneBits,
 }
 
 impl Girdle {
@@ -129,6 +131,7 @@ impl Girdle {
         particles: [Vec3Lanes::ZERO; 2],
         valid: 0,
         warm: 0,
+        settled: 0,
     };
 
     /// Forgets `lane`'s particles (its clip restarted or jumped).
@@ -174,9 +177,13 @@ pub(super) struct PackArms<'a> {
 /// The live arms of both sides of up to [`POOLED`] packs are packed into the solver's
 /// lanes, left ones first: a pack of agents has fewer gesturing arms than two solver
 /// batches hold (about six of its sixteen in a crowd), and a solve costs the same for
-/// one live lane as for all, so packs solved together run fewer, fuller solves. Lanes
-/// solve independently (a lane's steps and answer do not depend on the others'), so
-/// pooling changes no result.
+/// one live lane as for all, so packs solved together run fewer, fuller solves. A solve
+/// also runs as many relaxation steps as its slowest lane needs, and most arms (those
+/// holding a stroke, or within reach with the girdle at rest) settle in one step: arms
+/// whose last solve settled at once go into solves of their own, so that the solves of
+/// moving arms are not also paid by still ones. Lanes solve independently (a lane's steps
+/// and answer do not depend on the others'), so neither pooling nor the order changes a
+/// result.
 #[inline(always)]
 pub(super) fn solve(
     rig: &ReachRig,
@@ -186,10 +193,7 @@ pub(super) fn solve(
     batch: &mut ArmBatch,
 ) -> ([u32; POOLED], u32) {
     assert!(packs.len() <= POOLED, "at most POOLED packs per solve");
-    // The arms to solve, as (pack, side, agent lane), left ones first, and their planned
-    // points carried.
-    let mut list = [(0usize, 0usize, 0usize); POOLED * 2 * LANES];
-    let mut n = 0;
+    // The planned points carried, and the lanes wanted.
     let mut targets = [[V3::ZERO; 2]; POOLED];
     for s in [0, 1] {
         for (p, pack) in packs.iter_mut().enumerate() {
@@ -199,8 +203,6 @@ pub(super) fn solve(
                 if let Some(point) = want {
                     planned.set(lane, point.wrist);
                     bits |= 1 << lane;
-                    list[n] = (p, s, lane);
-                    n += 1;
                 }
             }
             if bits != 0 {
@@ -212,11 +214,17 @@ pub(super) fn solve(
             girdle.valid = bits;
         }
     }
+    let mut lanes = [[(0, 0); 2]; POOLED];
+    for (l, pack) in lanes.iter_mut().zip(packs.iter()) {
+        *l = pack.girdle.map(|g| (g.valid, g.warm & g.settled));
+    }
+    let mut list = [(0usize, 0usize, 0usize); POOLED * 2 * LANES];
+    let n = solve_order(&lanes[..packs.len()], &mut list);
     let mut arms = [0; POOLED];
     let mut solves = 0;
-    for chunk in list[..n].chunks(LANES) {
+    for chunk in list[..n].chunks_mut(LANES) {
         solves += 1;
-        let left = chunk.iter().filter(|(_, s, _)| *s == 0).count();
+        let left = left_first(chunk);
         batch.set_layout(&rig.layouts, left);
         let (mut base_rot, mut base_pos, mut target) =
             (QuatLanes::IDENTITY, Vec3Lanes::ZERO, Vec3Lanes::ZERO);
@@ -267,12 +275,59 @@ pub(super) fn solve(
                 };
                 pack.pose.local[j].set(lane, q);
             }
-            for (g, q) in pack.girdle[s].particles.iter_mut().zip(&relaxed) {
+            let girdle = &mut pack.girdle[s];
+            for (g, q) in girdle.particles.iter_mut().zip(&relaxed) {
                 g.set(lane, q.get(k));
+            }
+            if solves[k].iterations <= 1 {
+                girdle.settled |= 1 << lane;
+            } else {
+                girdle.settled &= !(1 << lane);
             }
         }
     }
     (arms, solves)
+}
+
+/// The arms to solve, as (pack, side, agent lane), from each pack's side's (wanted,
+/// expected still) lanes: those expected to move first, then those expected still, each
+/// by side, then pack. Returns how many arms `list` holds.
+fn solve_order(lanes: &[[(LaneBits, LaneBits); 2]], list: &mut [(usize, usize, usize)]) -> usize {
+    let mut n = 0;
+    for still in [false, true] {
+        for s in [0, 1] {
+            for (p, sides) in lanes.iter().enumerate() {
+                let (wanted, expected_still) = sides[s];
+                let mut bits = wanted
+                    & if still {
+                        expected_still
+                    } else {
+                        !expected_still
+                    };
+                while bits != 0 {
+                    list[n] = (p, s, bits.trailing_zeros() as usize);
+                    n += 1;
+                    bits &= bits - 1;
+                }
+            }
+        }
+    }
+    n
+}
+
+/// Orders a solve's arms left ones first (the layouts' order), keeping each side's order,
+/// and returns how many are left arms.
+fn left_first(chunk: &mut [(usize, usize, usize)]) -> usize {
+    let mut sorted = [(0usize, 0usize, 0usize); LANES];
+    let mut n = 0;
+    for side in [0, 1] {
+        for &arm in chunk.iter().filter(|a| a.1 == side) {
+            sorted[n] = arm;
+            n += 1;
+        }
+    }
+    chunk.copy_from_slice(&sorted[..chunk.len()]);
+    chunk.iter().filter(|a| a.1 == 0).count()
 }
 
 /// The planned points of every lane carried by its torso: about vl5, turned by vl5's
@@ -291,6 +346,49 @@ fn carry(rig: &ReachRig, pose: &ArmsIn<'_>, planned: V3) -> V3 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn still_arms_are_solved_apart_from_moving_ones_left_arms_first_in_each_solve() {
+        // Two packs: pack 0 moves five left arms and keeps three still; pack 1 moves two
+        // left arms and three right ones and keeps four right ones still (its right lane 7
+        // is expected still but not wanted).
+        let lanes = [
+            [(0b1111_1111, 0b1110_0000), (0, 0)],
+            [(0b0110_0000, 0), (0b0111_1111, 0b1011_1100)],
+        ];
+        let mut list = [(0, 0, 0); POOLED * 2 * LANES];
+        let n = solve_order(&lanes, &mut list);
+        assert_eq!(n, 8 + 2 + 7);
+        let still = |&(p, s, l): &(usize, usize, usize)| lanes[p][s].1 & (1 << l) != 0;
+        // Every wanted arm once.
+        let mut seen = std::collections::BTreeSet::new();
+        for &(p, s, l) in &list[..n] {
+            assert!(lanes[p][s].0 & (1 << l) != 0, "{p} {s} {l} not wanted");
+            assert!(seen.insert((p, s, l)), "{p} {s} {l} twice");
+        }
+        // The moving ones (5 + 2 + 3) fill the first solve and two lanes of the second.
+        let moving = list[..n].iter().filter(|a| !still(a)).count();
+        assert_eq!(moving, 10);
+        assert!(list[..moving].iter().all(|a| !still(a)));
+        assert!(list[moving..n].iter().all(still));
+        for chunk in list[..n].chunks_mut(LANES) {
+            let before: Vec<_> = chunk.to_vec();
+            let left = left_first(chunk);
+            assert_eq!(left, before.iter().filter(|a| a.1 == 0).count());
+            assert!(chunk[..left].iter().all(|a| a.1 == 0));
+            assert!(chunk[left..].iter().all(|a| a.1 == 1));
+            // The same arms, each side in its order.
+            for side in [0, 1] {
+                let of = |c: &[(usize, usize, usize)]| {
+                    c.iter()
+                        .filter(|a| a.1 == side)
+                        .copied()
+                        .collect::<Vec<_>>()
+                };
+                assert_eq!(of(chunk), of(&before));
+            }
+        }
+    }
 
     #[test]
     fn fk_walks_cover_every_joint_once_parents_first() {
