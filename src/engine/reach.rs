@@ -8,7 +8,8 @@
 //! - FK walks the body but the arms being solved, which gives the chains' base frames
 //!   and the torso that carries the planned points (the sector box of `targeting::SectorBox`);
 //! - the slerped chain rotations are the warm start, and the shoulder girdle relaxes from
-//!   where the last frame left it, so it settles in a few steps;
+//!   where the last frame left it, carried on by how it moved between the last two
+//!   frames (the path moves smoothly), so it settles in a few steps;
 //! - over the path's first and last key segments the solution fades in from and out to
 //!   the slerped arm (`ik::path_weight`: the key postures there are at or toward
 //!   rest, not on the path's swivel);
@@ -114,8 +115,9 @@ impl ReachRig {
 }
 
 /// A pack's girdle particles of one side after its last solve (base frame), and the
-/// lanes where they are the last frame's: the next solve starts there, a few steps from
-/// where the girdle settles now.
+/// lanes where they are the last frame's: the next solve starts there, moved on by the
+/// particles' last step where the frame before was solved too (a first-order prediction
+/// of where the girdle settles now, a step or so closer than the last frame's).
 #[derive(Debug, Clone, Copy)]
 pub(super) struct Girdle {
     particles: [Vec3Lanes; 2],
@@ -124,6 +126,9 @@ pub(super) struct Girdle {
     warm: LaneBits,
     /// The lanes whose last solve settled in its first relaxation step (see [`solve`]).
     settled: LaneBits,
+    /// The particles of the solve before the last, where `steady` has the lane.
+    before: [Vec3Lanes; 2],
+    steady: LaneBits,
 }
 
 impl Girdle {
@@ -132,6 +137,8 @@ impl Girdle {
         valid: 0,
         warm: 0,
         settled: 0,
+        before: [Vec3Lanes::ZERO; 2],
+        steady: 0,
     };
 
     /// Forgets `lane`'s particles (its clip restarted or jumped).
@@ -247,8 +254,14 @@ pub(super) fn solve(
             let girdle = &pack.girdle[s];
             if girdle.warm & (1 << lane) != 0 {
                 from_girdle |= 1 << k;
-                for (q, g) in particles.iter_mut().zip(&girdle.particles) {
-                    q.set(k, g.get(lane));
+                let steady = girdle.steady & (1 << lane) != 0;
+                for ((q, g), b) in particles
+                    .iter_mut()
+                    .zip(&girdle.particles)
+                    .zip(&girdle.before)
+                {
+                    let g = g.get(lane);
+                    q.set(k, if steady { g + (g - b.get(lane)) } else { g });
                 }
             }
         }
@@ -276,8 +289,20 @@ pub(super) fn solve(
                 pack.pose.local[j].set(lane, q);
             }
             let girdle = &mut pack.girdle[s];
-            for (g, q) in girdle.particles.iter_mut().zip(&relaxed) {
+            let warm = girdle.warm & (1 << lane) != 0;
+            for ((g, b), q) in girdle
+                .particles
+                .iter_mut()
+                .zip(&mut girdle.before)
+                .zip(&relaxed)
+            {
+                b.set(lane, g.get(lane));
                 g.set(lane, q.get(k));
+            }
+            if warm {
+                girdle.steady |= 1 << lane;
+            } else {
+                girdle.steady &= !(1 << lane);
             }
             if solves[k].iterations <= 1 {
                 girdle.settled |= 1 << lane;
