@@ -55,7 +55,7 @@ impl Clip {
             joints,
             times: Vec::with_capacity(keys.len()),
             rotations: Vec::with_capacity(keys.len() * joints),
-            fixed: Vec::new(),
+            fixed: Vec::with_capacity(keys.len() * joints),
             roots: Vec::with_capacity(keys.len()),
             ease: Vec::with_capacity(keys.len()),
             reach: [None, None],
@@ -68,17 +68,27 @@ impl Clip {
             if !t.is_finite() || *t < last {
                 return Err(ClipError::Times(k));
             }
-            if !pose.root.is_finite() || pose.local.iter().any(|q| !q.is_finite()) {
+            if !pose.root.is_finite() {
                 return Err(ClipError::NotFinite(k));
             }
+            // One pass checks and normalises the posture, one quantizes it (both extend
+            // by the posture's exact length: no per-rotation capacity test).
+            let start = clip.rotations.len();
+            let mut finite = true;
+            clip.rotations.extend(pose.local.iter().map(|q| {
+                finite &= q.is_finite();
+                q.normalize()
+            }));
+            if !finite {
+                return Err(ClipError::NotFinite(k));
+            }
+            clip.fixed
+                .extend(clip.rotations[start..].iter().map(|&q| quantize(q)));
             last = *t;
             clip.times.push(*t);
-            clip.rotations
-                .extend(pose.local.iter().map(|q| q.normalize()));
             clip.roots.push(pose.root);
             clip.ease.push(*ease);
         }
-        clip.fixed = clip.rotations.iter().map(|&q| quantize(q)).collect();
         Ok(clip)
     }
 

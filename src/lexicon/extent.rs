@@ -65,10 +65,12 @@ impl Limit {
     pub(crate) fn apply(&self, v: f32) -> f32 {
         let d = self.bound - self.knee;
         let t = (v - self.knee) / d;
-        if t <= 0.0 || !t.is_finite() {
-            v
-        } else {
+        // `t` positive and finite: its bits in 1..=f32::MAX's, one unsigned comparison
+        // (the float tests compile to a dozen instructions, and paths ease every sample).
+        if t.to_bits().wrapping_sub(1) < f32::MAX.to_bits() {
             self.knee + d * (1.0 - (-t).exp())
+        } else {
+            v
         }
     }
 }
@@ -118,9 +120,29 @@ pub(crate) struct Torso {
     pub(crate) z: f32,
     /// From the hips to the shoulders (Y).
     pub(crate) heights: (f32, f32),
+    /// Half-axes [`CLEAR_OF_TORSO`] times `half` (infinite if `half` is not positive).
+    clear: Vec2,
 }
 
+/// A point farther than this many half-axes from the torso's axis, across or in depth,
+/// lies beyond the margin paths are eased in, whatever the taper (which only narrows the
+/// section): with room for rounding over `1 + TORSO_MARGIN`.
+const CLEAR_OF_TORSO: f32 = 1.25;
+
 impl Torso {
+    fn new(half: Vec2, z: f32, heights: (f32, f32)) -> Torso {
+        Torso {
+            half,
+            z,
+            heights,
+            clear: if half.min_element() > 0.0 {
+                half * CLEAR_OF_TORSO
+            } else {
+                Vec2::INFINITY
+            },
+        }
+    }
+
     /// `p` with its radius in the torso's section (1 on the surface) mapped by `radius`,
     /// along that radius; untouched where the torso has tapered away.
     fn moved(&self, p: Vec3, radius: impl Fn(f32) -> f32) -> Vec3 {
@@ -150,6 +172,10 @@ impl Torso {
     /// A path point within the margin eased out toward the surface: targets, at the
     /// margin, stay.
     pub(crate) fn path(&self, p: Vec3) -> Vec3 {
+        // Well clear of the section the point is kept, as `moved` would keep it.
+        if p.x.abs() > self.clear.x || (p.z - self.z).abs() > self.clear.y {
+            return p;
+        }
         let limit = Limit {
             knee: 1.0 + TORSO_MARGIN,
             bound: 1.0,
@@ -206,14 +232,14 @@ impl Extent {
                 sector(stature.top() - s * BELOW_CROWN - origin.y),
             ),
             front: wall(Coord::ZFar, REACH_FRONT),
-            torso: Torso {
-                half: Vec2::new(
+            torso: Torso::new(
+                Vec2::new(
                     sector(CHEST_HALF_WIDTH * (shoulder.x - origin.x).abs() + clearance),
                     sector(s * CHEST_HALF_DEPTH + clearance),
                 ),
-                z: sector(s * CHEST_FORWARD + shoulder.z - origin.z),
-                heights: (sector(hips - origin.y), sector(shoulder.y - origin.y)),
-            },
+                sector(s * CHEST_FORWARD + shoulder.z - origin.z),
+                (sector(hips - origin.y), sector(shoulder.y - origin.y)),
+            ),
         })
     }
 
@@ -277,6 +303,87 @@ mod tests {
             let e = 1e-3 * (l.bound - l.knee);
             assert!(((l.apply(l.knee + e) - l.knee) / e - 1.0).abs() < 1e-2);
         }
+    }
+
+    /// `Limit::apply` decides as `t <= 0 || !t.is_finite()` keeps `v`, to the bit, on
+    /// either side of the knee, at the knee, at infinities and NaN, for bounds on either
+    /// side, at the knee and not finite.
+    #[test]
+    fn limits_decide_as_the_finiteness_test() {
+        let reference = |l: &Limit, v: f32| {
+            let d = l.bound - l.knee;
+            let t = (v - l.knee) / d;
+            if t <= 0.0 || !t.is_finite() {
+                v
+            } else {
+                l.knee + d * (1.0 - (-t).exp())
+            }
+        };
+        let specials = [
+            0.0,
+            -0.0,
+            0.8,
+            1.2,
+            -0.4,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            f32::NAN,
+        ];
+        let mut next = crate::lanes::signed_noise(0x5eed_u32);
+        let mut values: Vec<f32> = specials.to_vec();
+        values.extend((0..2000).map(|_| 3.0 * next()));
+        values.extend([f32::MAX, f32::MIN_POSITIVE, 1e-40, -1e-40]);
+        let (mut eased, mut kept) = (0, 0);
+        for knee in [0.8, -0.25, 0.0, f32::NAN, f32::INFINITY] {
+            for bound in [1.2, -0.4, 0.8, 0.0, f32::INFINITY, f32::NAN, 0.8 + 1e-7] {
+                let l = Limit { knee, bound };
+                for &v in &values {
+                    let (got, want) = (l.apply(v), reference(&l, v));
+                    assert_eq!(got.to_bits(), want.to_bits(), "{l:?} at {v}");
+                    if got.to_bits() == v.to_bits() {
+                        kept += 1;
+                    } else {
+                        eased += 1;
+                    }
+                }
+            }
+        }
+        assert!(eased > 5000 && kept > 5000, "{eased} {kept}");
+    }
+
+    /// A torso path point well clear of the section is kept as the eased radius keeps
+    /// it: every point's path is `moved`'s to the bit, near and far, at every height,
+    /// and for torsos of no or non-finite size.
+    #[test]
+    fn torso_paths_clear_of_the_section_are_moveds() {
+        let t = space().extent.torso;
+        let limit = Limit {
+            knee: 1.0 + TORSO_MARGIN,
+            bound: 1.0,
+        };
+        let bits = |v: Vec3| v.to_array().map(f32::to_bits);
+        let mut next = crate::lanes::signed_noise(0x70_850_u32);
+        let (mut eased, mut cleared) = (0, 0);
+        let odd = [
+            Torso::new(Vec2::ZERO, t.z, t.heights),
+            Torso::new(Vec2::new(-0.1, 0.2), t.z, t.heights),
+            Torso::new(Vec2::new(f32::NAN, 0.2), t.z, t.heights),
+        ];
+        for torso in std::iter::once(t).chain(odd) {
+            for _ in 0..20_000 {
+                let y = t.heights.0 + (t.heights.1 - t.heights.0) * (0.5 + 0.7 * next());
+                // Within about two section widths: inside, on the margin and clear of it.
+                let p = Vec3::new(2.6 * t.half.x * next(), y, t.z + 2.6 * t.half.y * next());
+                let (got, want) = (torso.path(p), torso.moved(p, |rho| limit.apply(rho)));
+                assert_eq!(bits(got), bits(want), "{torso:?} {p}");
+                if got != p {
+                    eased += 1;
+                } else if p.x.abs() > torso.clear.x || (p.z - torso.z).abs() > torso.clear.y {
+                    cleared += 1;
+                }
+            }
+        }
+        assert!(eased > 1000 && cleared > 10_000, "{eased} {cleared}");
     }
 
     #[test]

@@ -78,6 +78,26 @@ impl Palm {
     }
 }
 
+/// Finger and thumb joints a hand shape sets.
+const SHAPE_JOINTS: usize = 15;
+
+/// The finger rotations of the hand shape last applied ([`HandRig::apply_shape_kept`]).
+#[derive(Debug, Clone, Default)]
+pub(crate) struct KeptShape {
+    /// The shape's bits (`None`: nothing kept).
+    shape: Option<[u32; 16]>,
+    local: [Quat; SHAPE_JOINTS],
+}
+
+fn shape_bits(s: &HandShape) -> [u32; 16] {
+    let (i, m, r, p, t) = (s.index, s.middle, s.ring, s.pinky, s.thumb);
+    [
+        i[0], i[1], i[2], m[0], m[1], m[2], r[0], r[1], r[2], p[0], p[1], p[2], t[0], t[1], t[2],
+        t[3],
+    ]
+    .map(f32::to_bits)
+}
+
 /// Joint ids of one hand, found once per skeleton so postures never search by name.
 #[derive(Debug, Clone)]
 pub(crate) struct HandRig {
@@ -122,6 +142,42 @@ impl HandRig {
                 pose.local[j] = q;
             }
         }
+    }
+
+    /// [`HandRig::apply_shape`], the finger rotations taken from `kept` when `shape` is
+    /// the one it keeps (bit for bit), else found and kept: keyframes repeat a shape.
+    pub(crate) fn apply_shape_kept(
+        &self,
+        shape: &HandShape,
+        pose: &mut Pose,
+        kept: &mut KeptShape,
+    ) {
+        let key = shape_bits(shape);
+        if kept.shape == Some(key) {
+            for (j, q) in self.shape_joints().iter().zip(&kept.local) {
+                if let Some(j) = *j {
+                    pose.local[j] = *q;
+                }
+            }
+            return;
+        }
+        self.apply_shape(shape, pose);
+        kept.shape = Some(key);
+        for (j, q) in self.shape_joints().iter().zip(&mut kept.local) {
+            if let Some(j) = *j {
+                *q = pose.local[j];
+            }
+        }
+    }
+
+    /// The joints [`HandRig::apply_shape`] sets, in the order it sets them.
+    fn shape_joints(&self) -> [Option<JointId>; SHAPE_JOINTS] {
+        let f = &self.fingers;
+        let t = &self.thumb;
+        [
+            f[0][0], f[0][1], f[0][2], f[1][0], f[1][1], f[1][2], f[2][0], f[2][1], f[2][2],
+            f[3][0], f[3][1], f[3][2], t[0], t[1], t[2],
+        ]
     }
 
     /// Turns the wrist so the palm faces `palm` with the fingers along `fingers`, as far
@@ -228,6 +284,44 @@ mod tests {
                 side.sign() * (tip.x - wrist.x) < -0.01,
                 "{side:?} {tip:?} {wrist:?}"
             );
+        }
+    }
+
+    /// A kept shape writes the joints `apply_shape` writes, to the bit, whatever they
+    /// held; another shape is applied afresh.
+    #[test]
+    fn kept_shapes_apply_as_the_shape_does() {
+        let skel = Skeleton::default_body();
+        let to_bits = |p: &Pose| {
+            p.local
+                .iter()
+                .map(|q| q.to_array().map(f32::to_bits))
+                .collect::<Vec<_>>()
+        };
+        for side in Side::BOTH {
+            let rig = HandRig::new(&skel, side).unwrap();
+            let mut fist = flat();
+            fist.middle = [80.0, 90.0, 60.0];
+            fist.thumb = [40.0, 10.0, 20.0, 30.0];
+            let mut point = fist.clone();
+            point.index = [0.0, 5.0, -0.0];
+            let mut kept = KeptShape::default();
+            let mut pose = Pose::rest(&skel);
+            for (k, shape) in [&fist, &fist, &point, &point, &fist]
+                .into_iter()
+                .enumerate()
+            {
+                let mut want = pose.clone();
+                rig.apply_shape(shape, &mut want);
+                rig.apply_shape_kept(shape, &mut pose, &mut kept);
+                assert_eq!(to_bits(&pose), to_bits(&want), "{side:?} {k}");
+                // Other rotations on the fingers before the next shape.
+                for j in rig.shape_joints().iter().flatten().step_by(2) {
+                    pose.local[*j] = Quat::from_rotation_x(0.1 * k as f32 + 0.1);
+                }
+            }
+            assert_eq!(kept.shape, Some(shape_bits(&fist)));
+            assert_eq!(rig.shape_joints().iter().flatten().count(), SHAPE_JOINTS);
         }
     }
 

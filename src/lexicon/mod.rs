@@ -19,8 +19,8 @@ use glam::Vec3;
 use serde::Deserialize;
 
 pub(crate) use extent::Extent;
-pub(crate) use hand::HandRig;
 pub use hand::{Fingers, HandShape, Palm, FINGERS};
+pub(crate) use hand::{HandRig, KeptShape};
 pub use posture::{ArmPose, PostureLexicon};
 pub use sector::{Axis, Coord, GestureSpace};
 pub use torso::TorsoLexicon;

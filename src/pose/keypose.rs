@@ -20,7 +20,7 @@ use crate::body::{JointId, Pose, Side, Skeleton};
 use crate::expressivity::ik_params;
 use crate::gather::{Fill, Gathered, KeyFrame, Slot};
 use crate::ik::{ArmChain, ChainBase};
-use crate::lexicon::{HandRig, HandShape, Lexicon};
+use crate::lexicon::{HandRig, HandShape, KeptShape, Lexicon};
 use crate::targeting::{
     ArmTarget, BodyPart, PartValue, RestPosture, SectorBox, WristTrajectory, PARTS,
 };
@@ -62,21 +62,26 @@ pub struct PostureSolver {
     legs: Legs,
 }
 
-/// What solving a keyframe reuses from the ones before: scratch for world frames, and the
-/// head and torso as last posed ([`Held`]).
+/// What solving a keyframe reuses from the ones before: world frames, the head and torso
+/// as last posed ([`Held`]) and each hand's rest shape and other shape as last applied.
 #[derive(Debug)]
 struct Scratch {
     frames: WorldFrames,
+    /// The world frames of a key posture's leaned working copy.
+    leaned: WorldFrames,
     head: Held,
     torso: Held,
+    hands: [[KeptShape; 2]; 2],
 }
 
 impl Scratch {
     fn new(skel: &Skeleton) -> Scratch {
         Scratch {
             frames: WorldFrames::new(skel.len()),
+            leaned: WorldFrames::new(skel.len()),
             head: Held::default(),
             torso: Held::default(),
+            hands: Default::default(),
         }
     }
 }
@@ -136,9 +141,25 @@ impl PostureSolver {
 
     /// The rest posture as a full-body pose: what the body holds while nothing moves it.
     pub fn rest_pose(&self, skel: &Skeleton, lexicon: &Lexicon, rest: &RestPosture) -> Pose {
+        self.rest_pose_in(skel, lexicon, rest, &mut Scratch::new(skel))
+    }
+
+    /// [`PostureSolver::rest_pose`] with `scratch`.
+    fn rest_pose_in(
+        &self,
+        skel: &Skeleton,
+        lexicon: &Lexicon,
+        rest: &RestPosture,
+        scratch: &mut Scratch,
+    ) -> Pose {
         let mut pose = Pose::rest(skel);
         for side in Side::BOTH {
-            self.rest_arm(side, lexicon, &mut pose);
+            self.rest_arm(
+                side,
+                lexicon,
+                &mut pose,
+                &mut scratch.hands[side as usize][0],
+            );
         }
         if rest.is_neutral() {
             return pose;
@@ -164,7 +185,7 @@ impl PostureSolver {
             [&heads[0], &gazes[0]],
             &[None, None],
             &mut pose,
-            &mut Scratch::new(skel),
+            scratch,
             &mut out,
         );
         out.keys.pop().map_or(pose, |(_, p)| p)
@@ -186,9 +207,9 @@ impl PostureSolver {
             keys: Vec::with_capacity(gathered.frames.len()),
             ..KeyPostures::default()
         };
-        let mut pose = self.rest_pose(skel, lexicon, rest);
-        let [heads, gazes] = EVERY_FRAME.map(|part| every_frame(gathered, part));
         let mut scratch = Scratch::new(skel);
+        let mut pose = self.rest_pose_in(skel, lexicon, rest, &mut scratch);
+        let [heads, gazes] = EVERY_FRAME.map(|part| every_frame(gathered, part));
         for (k, frame) in gathered.frames.iter().enumerate() {
             let every = [&heads[k], &gazes[k]];
             self.frame(
@@ -244,8 +265,10 @@ impl PostureSolver {
         // Arm targets, carried by the torso the behaviours set; then the torso leans
         // toward targets out of reach (earlier with power), on a working copy so that
         // a lean never accumulates from one keyframe to the next. `frames` holds the
-        // world frames of `pose` as the behaviours set it (and of `work` until a lean).
-        let frames = &mut scratch.frames;
+        // world frames of `pose` as the behaviours set it (and of `work` until a lean);
+        // `work` as it leaned has its own, so that neither pose's frames are found anew
+        // at every keyframe.
+        let mut frames = &mut scratch.frames;
         frames.clear();
         let mut work = pose.clone();
         // Per side with an arm slot: the slot and its wrist target (`None`: at rest).
@@ -274,9 +297,14 @@ impl PostureSolver {
             .max_by(|a, b| a.pwr.total_cmp(&b.pwr))
             .filter(|_| !reaching.is_empty())
         {
-            out.torso_leans += usize::from(self.lean.as_ref().is_some_and(|lean| {
+            let leaned = self.lean.as_ref().is_some_and(|lean| {
                 lean.toward(skel, &mut work, frames, reaching, &ik_params(&strongest))
-            }));
+            });
+            out.torso_leans += usize::from(leaned);
+            if leaned {
+                scratch.leaned.clear();
+                frames = &mut scratch.leaned;
+            }
         }
         let torso = carried.map(|(rot, _, _)| rot).unwrap_or(Quat::IDENTITY);
         // Each reaching arm's base on the torso as it leaned, found before any arm is
@@ -292,7 +320,10 @@ impl PostureSolver {
                 continue;
             };
             let reach = reaches[side as usize];
-            self.arm(skel, lexicon, side, slot, reach, torso, &mut work, out);
+            let kept = &mut scratch.hands[side as usize];
+            self.arm(
+                skel, lexicon, side, slot, reach, torso, &mut work, kept, out,
+            );
             if let Some((chain, _)) = &self.arms[side as usize] {
                 for j in self.part_joints[BodyPart::arm(side).index()]
                     .iter()
@@ -387,7 +418,7 @@ impl PostureSolver {
         );
     }
 
-    fn rest_arm(&self, side: Side, lexicon: &Lexicon, pose: &mut Pose) {
+    fn rest_arm(&self, side: Side, lexicon: &Lexicon, pose: &mut Pose, kept: &mut KeptShape) {
         let Some((chain, hand)) = &self.arms[side as usize] else {
             return;
         };
@@ -395,7 +426,7 @@ impl PostureSolver {
             pose.local[j] = Quat::IDENTITY;
         }
         if let Some(shape) = lexicon.shapes.get(REST_SHAPE) {
-            hand.apply_shape(shape, pose);
+            hand.apply_shape_kept(shape, pose, kept);
         }
     }
 
@@ -446,6 +477,7 @@ impl PostureSolver {
         reach: Option<(Vec3, ChainBase)>,
         torso: Quat,
         pose: &mut Pose,
+        kept: &mut [KeptShape; 2],
         out: &mut KeyPostures,
     ) {
         let Some((chain, hand)) = &self.arms[side as usize] else {
@@ -456,7 +488,7 @@ impl PostureSolver {
         };
         let targets = (hand_of(a), hand_of(b));
         let Some((target, base)) = reach else {
-            self.rest_arm(side, lexicon, pose);
+            self.rest_arm(side, lexicon, pose, &mut kept[0]);
             return;
         };
         let result = chain.solve_on(&base, pose, target, &ik_params(&slot.expressivity));
@@ -467,10 +499,15 @@ impl PostureSolver {
         let shape_of = |t: Option<&crate::targeting::HandTarget>| {
             t.and_then(|h| lexicon.shapes.get(&h.shape))
                 .or_else(|| lexicon.shapes.get(REST_SHAPE))
-                .cloned()
         };
-        if let (Some(sa), Some(sb)) = (shape_of(targets.0), shape_of(targets.1)) {
-            hand.apply_shape(&lerp_shape(&sa, &sb, s), pose);
+        let sa = shape_of(targets.0);
+        // A keyed slot's two targets are one: its shape is looked up once.
+        let sb = match targets {
+            (Some(a), Some(b)) if std::ptr::eq(a, b) => sa,
+            _ => shape_of(targets.1),
+        };
+        if let (Some(sa), Some(sb)) = (sa, sb) {
+            hand.apply_shape_kept(&lerp_shape(sa, sb, s), pose, &mut kept[1]);
         }
         // The palm turns with the nearer key's orientation.
         if let Some(h) = if s < 0.5 {

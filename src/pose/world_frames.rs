@@ -1,6 +1,8 @@
 //! World frames of one pose's joints, each found once: a key posture asks for the same
 //! spine frames several times (the sector box, the lean's shoulders, both arms' bases),
-//! and each walk from the root is some thirty levels to an arm.
+//! and each walk from the root is some thirty levels to an arm. Frames found for an
+//! earlier pose are kept where the joint and every joint above it still hold the same
+//! rotations: keyframes mostly move the arms, not the spine they hang from.
 
 use glam::{Quat, Vec3};
 
@@ -10,11 +12,18 @@ use crate::body::{JointId, Pose, Skeleton};
 /// walking up to the nearest joint found before and composing back down, with
 /// [`crate::body::fk::joint_world`]'s arithmetic: the same frames to the bit. Cleared
 /// whenever the pose changes above the joints asked for next (in constant time: a frame
-/// counts as known only if stamped since the last clear).
+/// counts as checked only if stamped since the last clear); a frame found before the
+/// clear is reused, unchanged, where its joint's local rotation (the root's position too)
+/// is bit for bit the one it was found from and its parent's frame is not newer than it.
 #[derive(Debug, Clone)]
 pub(crate) struct WorldFrames {
     frames: Vec<(Quat, Vec3)>,
-    /// Per joint, the clear its frame was found after (`now`: known).
+    /// Per joint, the local rotation its frame was found from.
+    used: Vec<Quat>,
+    /// Per joint, when its frame was found (a count of frames found; 0: never).
+    made: Vec<u64>,
+    found: u64,
+    /// Per joint, the clear its frame was checked after (`now`: known).
     stamps: Vec<u32>,
     now: u32,
     /// Scratch: the joints below the nearest known one, from the asked joint up.
@@ -26,13 +35,16 @@ impl WorldFrames {
     pub(crate) fn new(joints: usize) -> WorldFrames {
         WorldFrames {
             frames: vec![(Quat::IDENTITY, Vec3::ZERO); joints],
+            used: vec![Quat::IDENTITY; joints],
+            made: vec![0; joints],
+            found: 0,
             stamps: vec![0; joints],
             now: 1,
             walk: Vec::with_capacity(joints),
         }
     }
 
-    /// Forgets every frame (the pose changed).
+    /// Marks every frame to be checked again (the pose changed).
     pub(crate) fn clear(&mut self) {
         if self.now == u32::MAX {
             self.stamps.fill(0);
@@ -42,37 +54,55 @@ impl WorldFrames {
     }
 
     /// The world rotation and position of joint `j` in `pose` (the pose these frames
-    /// were found in since they were last cleared).
+    /// were checked against since they were last cleared).
     pub(crate) fn get(&mut self, skel: &Skeleton, pose: &Pose, j: JointId) -> (Quat, Vec3) {
         if self.stamps[j] == self.now {
             return self.frames[j];
         }
         self.walk.clear();
         let mut k = j;
-        let (mut r, mut t) = loop {
+        let mut above = loop {
+            self.walk.push(k);
             match skel.parent(k) {
-                None => {
-                    let root = (pose.local[0], pose.root);
-                    self.frames[k] = root;
-                    self.stamps[k] = self.now;
-                    break root;
-                }
-                Some(p) => {
-                    self.walk.push(k);
-                    if self.stamps[p] == self.now {
-                        break self.frames[p];
-                    }
-                    k = p;
-                }
+                None => break None,
+                Some(p) if self.stamps[p] == self.now => break Some(p),
+                Some(p) => k = p,
             }
         };
         while let Some(k) = self.walk.pop() {
-            (r, t) = (r * pose.local[k], t + r * skel.offsets()[k]);
-            self.frames[k] = (r, t);
+            let local = pose.local[k];
+            let frame = match above {
+                None => Some((pose.local[0], pose.root))
+                    .filter(|root| self.made[k] == 0 || bits(*root) != bits(self.frames[k])),
+                // Kept if found after its parent's frame, from this rotation.
+                Some(p) if self.made[k] > self.made[p] && same(self.used[k], local) => None,
+                Some(p) => {
+                    let (r, t) = self.frames[p];
+                    Some((r * local, t + r * skel.offsets()[k]))
+                }
+            };
+            if let Some(frame) = frame {
+                self.found += 1;
+                self.made[k] = self.found;
+                self.frames[k] = frame;
+                self.used[k] = local;
+            }
             self.stamps[k] = self.now;
+            above = Some(k);
         }
-        (r, t)
+        self.frames[j]
     }
+}
+
+/// The bits of a frame.
+fn bits((r, t): (Quat, Vec3)) -> [u32; 7] {
+    let (r, t) = (r.to_array(), t.to_array());
+    [r[0], r[1], r[2], r[3], t[0], t[1], t[2]].map(f32::to_bits)
+}
+
+/// Whether two rotations are the same to the bit.
+fn same(a: Quat, b: Quat) -> bool {
+    a.to_array().map(f32::to_bits) == b.to_array().map(f32::to_bits)
 }
 
 #[cfg(test)]
@@ -122,5 +152,59 @@ mod tests {
         let wrist = skel.joint("l_wrist").unwrap();
         let want = joint_world(&skel, &pose.local, pose.root, wrist);
         assert_eq!(bits(frames.get(&skel, &pose, wrist)), bits(want));
+    }
+
+    /// Across clears, with joints turned, turned back and the root moved between them,
+    /// every frame asked for is `joint_world`'s to the bit, and kept frames are reused.
+    #[test]
+    fn frames_kept_across_clears_match_joint_world_to_the_bit() {
+        let skel = Skeleton::default_body();
+        let n = skel.len();
+        let mut next = crate::lanes::signed_noise(0x00f0_a3e5_u32);
+        let mut pose = Pose::rest(&skel);
+        let turns: Vec<Quat> = (0..8)
+            .map(|_| Quat::from_xyzw(next(), next(), next(), 1.0 + next()).normalize())
+            .collect();
+        let bits = |(r, t): (Quat, Vec3)| bits((r, t));
+        let wrist = skel.joint("l_wrist").unwrap();
+        let mut frames = WorldFrames::new(n);
+        let mut fresh_found = 0;
+        for round in 0..300 {
+            // Turn a joint (often one turned before, or back to rest), or move the root.
+            let pick = |v: f32| ((v + 1.0) * 0.5 * n as f32) as usize % n;
+            match round % 4 {
+                0 => pose.root = Vec3::new(next(), 1.0 + next(), next()),
+                1 => pose.local[pick(next())] = Quat::IDENTITY,
+                _ => pose.local[pick(next())] = turns[pick(next()) % turns.len()],
+            }
+            frames.clear();
+            let before = frames.found;
+            let mut fresh = WorldFrames::new(n);
+            for _ in 0..4 {
+                let j = if next() > 0.5 { wrist } else { pick(next()) };
+                let want = joint_world(&skel, &pose.local, pose.root, j);
+                assert_eq!(
+                    bits(frames.get(&skel, &pose, j)),
+                    bits(want),
+                    "round {round}"
+                );
+                assert_eq!(
+                    bits(fresh.get(&skel, &pose, j)),
+                    bits(want),
+                    "round {round}"
+                );
+            }
+            // A moved root moves every frame: all are found again.
+            if round % 4 == 0 {
+                assert_eq!(frames.found - before, fresh.found, "round {round}");
+            }
+            fresh_found += fresh.found;
+        }
+        // Elsewhere most frames are kept.
+        assert!(
+            frames.found * 2 < fresh_found,
+            "{} {fresh_found}",
+            frames.found
+        );
     }
 }
