@@ -350,6 +350,12 @@ impl Pack {
         ]
     }
 
+    /// Whether the pack's next step samples its clips: a held or blending frame reads
+    /// none of them, so there is nothing to prefetch for it.
+    pub(super) fn samples_next(&self) -> bool {
+        self.left == 0
+    }
+
     /// The start of [`Pack::step`]: restarts the clips started since the last step (on
     /// the pack's worker: posed now, placed by this frame's FK, or [`Pack::finish`]'s for
     /// a held pack) and schedules the frame's pass (`None`: hold). Returns the pass and
@@ -417,5 +423,43 @@ impl Pack {
         };
         self.blending = interpolate;
         Some(pass)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `samples_next` says, before each step, whether the step samples the clips (so the
+    /// prefetches for held and blending frames can be skipped).
+    #[test]
+    fn samples_next_foretells_the_frames_that_sample() {
+        for rate in [
+            Rate::Full,
+            Rate::Hold(4),
+            Rate::Interpolate(3),
+            Rate::Hold(8),
+        ] {
+            let mut pack = Pack::new(4, 1, 8);
+            pack.rate = rate;
+            let (mut samples, mut others) = (0, 0);
+            for frame in 0..40 {
+                let foretold = pack.samples_next();
+                let sampled = matches!(
+                    pack.schedule(frame, 1.0 / 60.0),
+                    Some(Pass::Sample { .. } | Pass::SampleAhead { .. })
+                );
+                assert_eq!(foretold, sampled, "{rate:?}, frame {frame}");
+                if sampled {
+                    samples += 1;
+                } else {
+                    others += 1;
+                }
+            }
+            // One sample per interval, and the first frame samples at once.
+            let n = 40 / rate.interval();
+            assert!(samples == n || samples == n + 1, "{rate:?}: {samples}");
+            assert_eq!(others == 0, rate == Rate::Full, "{rate:?}");
+        }
     }
 }

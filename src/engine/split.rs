@@ -198,7 +198,7 @@ impl<'e> SharedStep<'e> {
         while i < packs.len() {
             let pair = (packs.len() - i).min(POOLED);
             for k in i..i + pair {
-                self.prefetch(agents, lanes, k);
+                self.prefetch(packs, agents, lanes, k);
             }
             let (first, second) = agents[lanes(i).start..].split_at_mut(lanes(i).len());
             let second = &mut second[..lanes(i + 1).len()];
@@ -225,14 +225,29 @@ impl<'e> SharedStep<'e> {
     /// the clips lie behind chains of pointers, away from the packs, so each pack ahead
     /// fetches one more link, which the pack before fetched the pointer to (three ahead
     /// the headers, two ahead the playback data, one ahead the IK parameters the reach
-    /// samples index).
-    fn prefetch(&self, agents: &[Agent], lanes: impl Fn(usize) -> Range<usize>, i: usize) {
-        agents[lanes(i + 3)].iter().for_each(Agent::prefetch_clip);
-        for a in &agents[lanes(i + 2)] {
-            a.prefetch_playback(self.dt);
+    /// samples index). Packs that hold or blend this frame read no clip and are skipped:
+    /// under a budget most packs hold, and the playback and parameter prefetches load
+    /// through the clip header, one cache miss per agent for nothing.
+    fn prefetch(
+        &self,
+        packs: &[Pack],
+        agents: &[Agent],
+        lanes: impl Fn(usize) -> Range<usize>,
+        i: usize,
+    ) {
+        let samples = |k: usize| packs.get(k).is_some_and(Pack::samples_next);
+        if samples(i + 3) {
+            agents[lanes(i + 3)].iter().for_each(Agent::prefetch_clip);
         }
-        for a in &agents[lanes(i + 1)] {
-            a.prefetch_params(self.dt);
+        if samples(i + 2) {
+            for a in &agents[lanes(i + 2)] {
+                a.prefetch_playback(self.dt);
+            }
+        }
+        if samples(i + 1) {
+            for a in &agents[lanes(i + 1)] {
+                a.prefetch_params(self.dt);
+            }
         }
     }
 
