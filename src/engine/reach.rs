@@ -289,7 +289,6 @@ pub(super) fn solve(
                 pack.pose.local[j].set(lane, q);
             }
             let girdle = &mut pack.girdle[s];
-            let warm = girdle.warm & (1 << lane) != 0;
             for ((g, b), q) in girdle
                 .particles
                 .iter_mut()
@@ -299,16 +298,11 @@ pub(super) fn solve(
                 b.set(lane, g.get(lane));
                 g.set(lane, q.get(k));
             }
-            if warm {
-                girdle.steady |= 1 << lane;
-            } else {
-                girdle.steady &= !(1 << lane);
-            }
-            if solves[k].iterations <= 1 {
-                girdle.settled |= 1 << lane;
-            } else {
-                girdle.settled &= !(1 << lane);
-            }
+            let bit: LaneBits = 1 << lane;
+            let mark =
+                |bits: &mut LaneBits, on: bool| *bits = (*bits & !bit) | if on { bit } else { 0 };
+            mark(&mut girdle.steady, girdle.warm & bit != 0);
+            mark(&mut girdle.settled, solves[k].iterations <= 1);
         }
     }
     (arms, solves)
