@@ -25,6 +25,12 @@ pub struct Clip {
     reach: [Option<ReachTrack>; 2],
 }
 
+/// Whether two rotations are the same to the bit (what makes them the same key input).
+#[inline(always)]
+fn same_bits(a: Quat, b: Quat) -> bool {
+    bytemuck::cast::<Quat, u128>(a) == bytemuck::cast::<Quat, u128>(b)
+}
+
 /// Why a clip could not be built.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ClipError {
@@ -60,6 +66,11 @@ impl Clip {
             ease: Vec::with_capacity(keys.len()),
             reach: [None, None],
         };
+        // The posture being made, normalised and quantized. Most joints hold from one key
+        // posture to the next (fingers, legs, the spine while the arms move): only a
+        // rotation whose bits differ from the key before's is made anew.
+        let mut made: Vec<Quat> = Vec::with_capacity(joints);
+        let mut made_fixed: Vec<[i16; 4]> = Vec::with_capacity(joints);
         let mut last = f32::NEG_INFINITY;
         for (k, (t, pose, ease)) in keys.iter().enumerate() {
             if pose.local.len() != joints {
@@ -71,19 +82,33 @@ impl Clip {
             if !pose.root.is_finite() {
                 return Err(ClipError::NotFinite(k));
             }
-            // One pass checks and normalises the posture, one quantizes it (both extend
-            // by the posture's exact length: no per-rotation capacity test).
-            let start = clip.rotations.len();
-            let mut finite = true;
-            clip.rotations.extend(pose.local.iter().map(|q| {
-                finite &= q.is_finite();
-                q.normalize()
-            }));
-            if !finite {
-                return Err(ClipError::NotFinite(k));
+            match k.checked_sub(1) {
+                None => {
+                    let mut finite = true;
+                    made.extend(pose.local.iter().map(|q| {
+                        finite &= q.is_finite();
+                        q.normalize()
+                    }));
+                    if !finite {
+                        return Err(ClipError::NotFinite(k));
+                    }
+                    made_fixed.extend(made.iter().map(|&q| quantize(q)));
+                }
+                Some(p) => {
+                    let before = pose.local.iter().zip(&keys[p].1.local);
+                    for ((q, was), (m, f)) in before.zip(made.iter_mut().zip(&mut made_fixed)) {
+                        if !same_bits(*q, *was) {
+                            if !q.is_finite() {
+                                return Err(ClipError::NotFinite(k));
+                            }
+                            *m = q.normalize();
+                            *f = quantize(*m);
+                        }
+                    }
+                }
             }
-            clip.fixed
-                .extend(clip.rotations[start..].iter().map(|&q| quantize(q)));
+            clip.rotations.extend_from_slice(&made);
+            clip.fixed.extend_from_slice(&made_fixed);
             last = *t;
             clip.times.push(*t);
             clip.roots.push(pose.root);
@@ -256,5 +281,49 @@ mod tests {
             Clip::new(2, &[(0.0, &nan, Ease::Linear)]),
             Err(ClipError::NotFinite(0))
         );
+        // A non-finite rotation in a later key, after the same joint held: still refused.
+        let mut bad = pose.clone();
+        bad.local[1].y = f32::INFINITY;
+        let later = [(0.0, &pose, Ease::Linear), (1.0, &bad, Ease::Linear)];
+        assert_eq!(Clip::new(2, &later), Err(ClipError::NotFinite(1)));
+    }
+
+    /// Key postures whose joints partly hold from key to key are stored as each key
+    /// posture alone would be, to the bit (the held rotations are taken from the key
+    /// before, the others made anew).
+    #[test]
+    fn held_joints_are_stored_as_made_alone() {
+        let mut next = crate::lanes::signed_noise(0x5eed_c11f_u32);
+        let mut random = || Quat::from_xyzw(next(), next(), next(), next() + 1.5);
+        let mut poses = vec![Pose {
+            local: (0..9).map(|_| random()).collect(),
+            root: Vec3::ZERO,
+        }];
+        for k in 1..6 {
+            let mut p = poses[k - 1].clone();
+            // Some joints move (not normalised: the clip normalises), the rest hold.
+            for j in (k % 3..9).step_by(3) {
+                p.local[j] = random();
+            }
+            poses.push(p);
+        }
+        let keys: Vec<(f32, &Pose, Ease)> = poses
+            .iter()
+            .enumerate()
+            .map(|(k, p)| (k as f32, p, Ease::Linear))
+            .collect();
+        let clip = Clip::new(9, &keys).unwrap();
+        let bits = |q: &[Quat]| {
+            q.iter()
+                .map(|q| q.to_array().map(f32::to_bits))
+                .collect::<Vec<_>>()
+        };
+        for (k, p) in poses.iter().enumerate() {
+            let alone = Clip::new(9, &[(0.0, p, Ease::Linear)]).unwrap();
+            assert_eq!(bits(clip.posture(k)), bits(alone.posture(0)), "key {k}");
+            assert_eq!(clip.posture_fixed(k), alone.posture_fixed(0), "key {k}");
+            let normalised: Vec<Quat> = p.local.iter().map(|q| q.normalize()).collect();
+            assert_eq!(bits(clip.posture(k)), bits(&normalised), "key {k}");
+        }
     }
 }

@@ -60,6 +60,9 @@ pub struct PostureSolver {
     sector_box: Option<SectorBox>,
     lean: Option<Lean>,
     legs: Legs,
+    /// The joint rotations of the head and of the torso at their zero rotation, the one
+    /// they hold between behaviours and return to after each.
+    neutral: [Held; 2],
 }
 
 /// What solving a keyframe reuses from the ones before: world frames, the head and torso
@@ -118,6 +121,15 @@ impl PostureSolver {
         let eyes = Side::BOTH.map(|s| skel.joint_on(s, "eyeball_joint"));
         let clavicles = Side::BOTH.map(|s| skel.joint_on(s, "sternoclavicular"));
         let legs = Legs::new(skel);
+        let mut posed = Pose::rest(skel);
+        let zero = Quat::from_euler(EulerRot::XYZ, 0.0, 0.0, 0.0);
+        super::head::set_head(skel, &mut posed, &neck, zero);
+        super::torso::set_torso(skel, &mut posed, &torso, zero);
+        let neutral = [&neck, &torso].map(|joints| {
+            let mut held = Held::default();
+            held.keep(Vec3::ZERO, joints, &posed.local);
+            held
+        });
         PostureSolver {
             arms: [arm(Side::Left), arm(Side::Right)],
             part_joints: [
@@ -136,6 +148,7 @@ impl PostureSolver {
             sector_box: SectorBox::new(skel),
             lean: Lean::new(skel),
             legs,
+            neutral,
         }
     }
 
@@ -353,13 +366,17 @@ impl PostureSolver {
         let q = || Quat::from_euler(EulerRot::XYZ, rot.x, rot.y, rot.z);
         match part {
             BodyPart::Head => {
-                if !scratch.head.restore(rot, &self.neck, &mut pose.local) {
+                if !self.neutral[0].restore(rot, &self.neck, &mut pose.local)
+                    && !scratch.head.restore(rot, &self.neck, &mut pose.local)
+                {
                     super::head::set_head(skel, pose, &self.neck, q());
                     scratch.head.keep(rot, &self.neck, &pose.local);
                 }
             }
             BodyPart::Torso => {
-                if !scratch.torso.restore(rot, &self.torso, &mut pose.local) {
+                if !self.neutral[1].restore(rot, &self.torso, &mut pose.local)
+                    && !scratch.torso.restore(rot, &self.torso, &mut pose.local)
+                {
                     super::torso::set_torso(skel, pose, &self.torso, q());
                     scratch.torso.keep(rot, &self.torso, &pose.local);
                 }
@@ -600,5 +617,46 @@ fn lerp_shape(a: &HandShape, b: &HandShape, s: f32) -> HandShape {
         ring: l3(a.ring, b.ring),
         pinky: l3(a.pinky, b.pinky),
         thumb,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::head::set_head;
+    use super::super::torso::set_torso;
+    use super::*;
+
+    /// What the solver keeps for the head's and the torso's zero rotation is what posing
+    /// them at it gives, to the bit, whatever they held before; only those bits restore it.
+    #[test]
+    fn neutral_head_and_torso_are_the_zero_rotation_posed() {
+        let skel = Skeleton::default_body();
+        let solver = PostureSolver::new(&skel);
+        let mut turned = Pose::rest(&skel);
+        set_head(&skel, &mut turned, &solver.neck, Quat::from_rotation_y(0.7));
+        set_torso(
+            &skel,
+            &mut turned,
+            &solver.torso,
+            Quat::from_rotation_x(0.3),
+        );
+        let zero = Quat::from_euler(EulerRot::XYZ, 0.0, 0.0, 0.0);
+        let mut posed = turned.clone();
+        set_head(&skel, &mut posed, &solver.neck, zero);
+        set_torso(&skel, &mut posed, &solver.torso, zero);
+        let mut restored = turned.clone();
+        let [head, torso] = &solver.neutral;
+        assert!(head.restore(Vec3::ZERO, &solver.neck, &mut restored.local));
+        assert!(torso.restore(Vec3::ZERO, &solver.torso, &mut restored.local));
+        let bits = |p: &Pose| {
+            p.local
+                .iter()
+                .map(|q| q.to_array().map(f32::to_bits))
+                .collect::<Vec<_>>()
+        };
+        assert_eq!(bits(&restored), bits(&posed));
+        assert_ne!(bits(&restored), bits(&turned));
+        let negative_zero = Vec3::new(-0.0, 0.0, 0.0);
+        assert!(!head.restore(negative_zero, &solver.neck, &mut restored.local));
     }
 }
