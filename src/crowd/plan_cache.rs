@@ -64,7 +64,7 @@ impl CacheStats {
 #[derive(Debug, Clone, PartialEq, Eq, Hash)]
 pub struct PlanKey {
     inputs: u32,
-    content: Box<str>,
+    content: Box<[u8]>,
 }
 
 impl PlanKey {
@@ -135,7 +135,7 @@ impl PlanCache {
     pub fn key(inputs: u32, doc: &Document, rest: &RestPosture, in_scene: bool) -> PlanKey {
         PlanKey {
             inputs,
-            content: super::plan_key::content(doc, rest, in_scene).into_boxed_str(),
+            content: super::plan_key::content(doc, rest, in_scene).into_boxed_slice(),
         }
     }
 

@@ -1,10 +1,11 @@
 //! The text of a plan key ([`super::PlanKey`]): what a block's plan reads, written out so
-//! that distinct contents give distinct texts. Numbers are written by their bits (exact,
-//! and far cheaper than decimal formatting: the key is built for every arriving block),
-//! names with their lengths, values without numbers by `Debug`; the structs are taken
-//! apart whole, so a field added to one of them does not compile until it is keyed.
+//! that distinct contents give distinct texts. Numbers and counts are written as their
+//! bytes, fixed in width (exact, and no formatting: the key is built for every arriving
+//! block), names with their lengths, values without numbers by `Debug`; the structs are
+//! taken apart whole, so a field added to one of them does not compile until it is keyed.
 
-use std::fmt::{Debug, Write};
+use std::fmt::Debug;
+use std::io::Write;
 
 use glam::Vec3;
 
@@ -16,13 +17,13 @@ use crate::targeting::{ArmTarget, HandTarget, PartValue, RestKey, RestPosture, T
 
 /// The key text of `doc` planned from `rest` (see [`super::plan_cache`]'s module docs
 /// for what it leaves out); `in_scene`: the block's character is part of it.
-pub(super) fn content(doc: &Document, rest: &RestPosture, in_scene: bool) -> String {
-    let mut key = KeyText(String::with_capacity(1024));
+pub(super) fn content(doc: &Document, rest: &RestPosture, in_scene: bool) -> Vec<u8> {
+    let mut key = KeyText(Vec::with_capacity(1024));
     let names_blocks = in_scene || doc.blocks.len() > 1 || doc.blocks.iter().any(names_a_block);
     for block in &doc.blocks {
         key.block(block, names_blocks);
     }
-    key.0.push_str("rest ");
+    key.0.extend_from_slice(b"rest ");
     for (_, part) in rest.parts() {
         key.rest_key(part);
     }
@@ -45,24 +46,31 @@ fn names_a_block(block: &Block) -> bool {
         .any(named)
 }
 
-/// A key text being written; every value ends where the next can begin unambiguously.
-struct KeyText(String);
+/// A key text being written; every value ends where the next can begin unambiguously
+/// (numbers and counts by their width, names by their length, `Debug` text at `;`).
+struct KeyText(Vec<u8>);
 
 impl KeyText {
+    fn push(&mut self, tag: char) {
+        let mut utf8 = [0; 4];
+        self.0
+            .extend_from_slice(tag.encode_utf8(&mut utf8).as_bytes());
+    }
+
     fn num(&mut self, x: f32) {
-        let _ = write!(self.0, "{:x},", x.to_bits());
+        self.0.extend_from_slice(&x.to_bits().to_le_bytes());
     }
 
     fn num64(&mut self, x: f64) {
-        let _ = write!(self.0, "{:x},", x.to_bits());
+        self.0.extend_from_slice(&x.to_bits().to_le_bytes());
     }
 
     fn count(&mut self, n: usize) {
-        let _ = write!(self.0, "{n},");
+        self.0.extend_from_slice(&(n as u64).to_le_bytes());
     }
 
     fn flag(&mut self, b: bool) {
-        self.0.push(if b { 'y' } else { 'n' });
+        self.push(if b { 'y' } else { 'n' });
     }
 
     fn vec3(&mut self, v: Vec3) {
@@ -73,14 +81,14 @@ impl KeyText {
 
     fn name(&mut self, s: &str) {
         self.count(s.len());
-        self.0.push_str(s);
+        self.0.extend_from_slice(s.as_bytes());
     }
 
     fn opt_name(&mut self, s: Option<&str>) {
         match s {
-            None => self.0.push('-'),
+            None => self.push('-'),
             Some(s) => {
-                self.0.push('+');
+                self.push('+');
                 self.name(s);
             }
         }
@@ -94,7 +102,7 @@ impl KeyText {
     fn time(&mut self, t: &TimeRef) {
         match t {
             TimeRef::Absolute(s) => {
-                self.0.push('a');
+                self.push('a');
                 self.num64(*s);
             }
             TimeRef::Sync(SyncRef {
@@ -103,7 +111,7 @@ impl KeyText {
                 sync,
                 offset,
             }) => {
-                self.0.push('s');
+                self.push('s');
                 self.opt_name(block.as_deref());
                 self.name(behaviour);
                 self.name(sync);
@@ -126,7 +134,7 @@ impl KeyText {
             pos: _,
         } = block;
         if names_blocks {
-            self.0.push_str("block ");
+            self.0.extend_from_slice(b"block ");
             self.name(id);
             self.opt_name(character.as_deref());
         }
@@ -145,7 +153,7 @@ impl KeyText {
             self.name(id);
             self.flag(*required);
         }
-        self.0.push('\n');
+        self.push('\n');
     }
 
     fn behaviour(&mut self, b: &Behaviour) {
@@ -196,7 +204,7 @@ impl KeyText {
                 repetition,
                 target,
             }) => {
-                self.0.push('G');
+                self.push('G');
                 self.name(lexeme);
                 self.debug(mode);
                 self.count(*repetition as usize);
@@ -207,29 +215,29 @@ impl KeyText {
                 amount,
                 repetition,
             }) => {
-                self.0.push('H');
+                self.push('H');
                 self.name(lexeme);
                 self.num(*amount);
                 self.num(*repetition);
             }
             BehaviourKind::Gaze(g) => {
-                self.0.push('Z');
+                self.push('Z');
                 self.gaze(g);
             }
             BehaviourKind::GazeShift(g) => {
-                self.0.push('z');
+                self.push('z');
                 self.gaze(g);
             }
             BehaviourKind::Posture(p) => {
-                self.0.push('P');
+                self.push('P');
                 self.posture(p);
             }
             BehaviourKind::PostureShift(p) => {
-                self.0.push('p');
+                self.push('p');
                 self.posture(p);
             }
             other => {
-                self.0.push('D');
+                self.push('D');
                 self.debug(other);
             }
         }
@@ -270,9 +278,9 @@ impl KeyText {
         } = c;
         self.debug(kind);
         match reference {
-            None => self.0.push('-'),
+            None => self.push('-'),
             Some(t) => {
-                self.0.push('+');
+                self.push('+');
                 self.time(t);
             }
         }
@@ -291,17 +299,17 @@ impl KeyText {
         } = key;
         self.part_value(value);
         match target {
-            None => self.0.push('-'),
+            None => self.push('-'),
             Some(Tracked { name, point }) => {
-                self.0.push('+');
+                self.push('+');
                 self.name(name);
                 self.vec3(*point);
             }
         }
         match openness {
-            None => self.0.push('-'),
+            None => self.push('-'),
             Some(o) => {
-                self.0.push('+');
+                self.push('+');
                 self.num(*o);
             }
         }
@@ -310,7 +318,7 @@ impl KeyText {
     fn part_value(&mut self, value: &PartValue) {
         let (tag, v) = match value {
             PartValue::Arm(ArmTarget::Rest) => {
-                self.0.push('r');
+                self.push('r');
                 return;
             }
             PartValue::Arm(ArmTarget::Hand(HandTarget {
@@ -320,22 +328,22 @@ impl KeyText {
                 fingers,
                 aim,
             })) => {
-                self.0.push('h');
+                self.push('h');
                 self.vec3(*wrist);
                 self.name(shape);
                 self.debug(palm);
                 self.debug(fingers);
                 match aim {
-                    None => self.0.push('-'),
+                    None => self.push('-'),
                     Some(a) => {
-                        self.0.push('+');
+                        self.push('+');
                         self.vec3(*a);
                     }
                 }
                 return;
             }
             PartValue::Gaze(v, influence) => {
-                self.0.push('Z');
+                self.push('Z');
                 self.debug(influence);
                 self.vec3(*v);
                 return;
@@ -345,7 +353,7 @@ impl KeyText {
             PartValue::Shoulders(v) => ('S', v),
             PartValue::Legs(v) => ('L', v),
         };
-        self.0.push(tag);
+        self.push(tag);
         self.vec3(*v);
     }
 }
@@ -420,10 +428,10 @@ mod tests {
         assert_eq!(content(&d, &rest, false), base);
         assert_ne!(content(&d, &rest, true), content(&doc, &rest, true));
         // Names cannot run into the next value: "ab"+"c" is not "a"+"bc".
-        let mut a = KeyText(String::new());
+        let mut a = KeyText(Vec::new());
         a.name("ab");
         a.name("c");
-        let mut b = KeyText(String::new());
+        let mut b = KeyText(Vec::new());
         b.name("a");
         b.name("bc");
         assert_ne!(a.0, b.0);
