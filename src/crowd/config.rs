@@ -175,7 +175,7 @@ mod tests {
     #[test]
     fn config_ranges_are_checked() {
         let text = include_str!("../../data/config/crowd.ron");
-        let levels = "levels: [Full, FewerIk(4), FewerIk(1), Interpolate(2), Interpolate(4), Hold(4), Hold(8)]";
+        let levels = "levels: [Full, FewerIk(4), FewerIk(1), Interpolate(2), Interpolate(4), Hold(4), Hold(8), Hold(16), Hold(32)]";
         for (from, to) in [
             (levels, "levels: [Interpolate(2), Hold(4)]"),
             (levels, "levels: [Full, Interpolate(2), FewerIk(4)]"),
@@ -189,7 +189,7 @@ mod tests {
             ("smoothing: 0.1", "smoothing: 0"),
             ("overrun_margin: 3.0", "overrun_margin: -1.0"),
             ("budget_ms: None", "budget_ms: Some(-1)"),
-            ("max_hold_frames: 7", "max_hold_frames: 2"),
+            ("max_hold_frames: 31", "max_hold_frames: 2"),
             ("plan_cache_mb: 64.0", "plan_cache_mb: -1.0"),
             ("plan_cache_mb: 64.0", "plan_cache_mb: inf"),
         ] {
