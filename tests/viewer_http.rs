@@ -128,15 +128,17 @@ fn the_page_its_modules_and_the_body_are_served() {
 
 #[test]
 fn bad_requests_get_their_status() {
-    let dir = cli::temp_dir("viewer-three");
+    // The served folder inside the test's own, beside a file it must not serve.
+    let root = cli::temp_dir("viewer-three");
+    let dir = root.join("three");
     std::fs::create_dir_all(dir.join("build")).unwrap();
     std::fs::write(
         dir.join("build/three.module.js"),
         "export const REVISION = 'x';",
     )
     .unwrap();
-    std::fs::write(dir.parent().unwrap().join("secret.txt"), "no").unwrap();
-    let server = viewer(false, Three::Dir(dir.to_path_buf()));
+    std::fs::write(root.join("secret.txt"), "no").unwrap();
+    let server = viewer(false, Three::Dir(dir));
     let addr = server.http_addr().unwrap();
 
     let (status, headers, body) = get(addr, "/three/build/three.module.js");
@@ -191,7 +193,6 @@ fn bad_requests_get_their_status() {
     assert!(head.contains("Sec-WebSocket-Accept: s3pPLMBiTxaQ9kYGzzhZRbK+xOo=\r\n"));
     drop(s);
     server.shutdown();
-    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 /// A protocol client over either transport.
