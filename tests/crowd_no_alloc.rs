@@ -5,7 +5,7 @@
 
 use std::sync::Arc;
 
-use gestus::crowd::{feed::Feed, BlockPlanner, BlockSample, Crowd, CrowdConfig};
+use gestus::crowd::{feed::Feed, BlockPlanner, BlockSample, Crowd, CrowdConfig, Level};
 use gestus::realize::Assets;
 use gestus::targeting::RestPosture;
 
@@ -42,10 +42,21 @@ fn crowd_frames_allocate_only_to_plan_their_arrivals() {
         .unwrap();
     // With a budget, so that the timed step, the budget's bookkeeping, level changes and
     // late arrivals run too; without a plan cache, so that planning a block again
-    // allocates as the crowd's planning did.
+    // allocates as the crowd's planning did; with a ladder whose bottom samples every
+    // eighth frame, so that many quiet frames run the per-frame IK too.
     let cfg = CrowdConfig {
         budget_ms: Some(0.5),
         plan_cache_mb: 0.0,
+        levels: vec![
+            Level::Full,
+            Level::FewerIk(4),
+            Level::FewerIk(1),
+            Level::Interpolate(2),
+            Level::Interpolate(4),
+            Level::Hold(4),
+            Level::Hold(8),
+        ],
+        max_hold_frames: 7,
         ..CrowdConfig::default()
     };
     let assets = Arc::new(Assets::builtin());
