@@ -170,7 +170,7 @@ pub(crate) fn window<'a>(
 /// Serves jobs until the job channel closes; results go to `done` (a closed `done`
 /// ends the loop too).
 pub(crate) fn run(assets: Assets, jobs: Receiver<Job>, done: SyncSender<Event>) {
-    super::stage::raise_priority(super::stage::PLANNING_NICE);
+    super::timing::raise_priority(super::timing::PLANNING_NICE);
     let planner = Planner::new(&assets).ok();
     let skeleton = Arc::clone(&assets.skeleton);
     let mut look = LookAt::new(&skeleton);

@@ -25,6 +25,7 @@ mod limits;
 pub mod protocol;
 mod stage;
 mod targets;
+mod timing;
 mod websocket;
 
 use std::io;
@@ -210,8 +211,8 @@ impl Server {
         let (events_tx, events) = mpsc::sync_channel(EVENT_QUEUE);
         let (stage_tx, stage_rx) = mpsc::sync_channel(STAGE_QUEUE);
         let (jobs_tx, jobs) = mpsc::sync_channel(JOB_QUEUE);
-        let clock = Arc::new(stage::Clock::default());
-        let times = Arc::new(stage::FrameTimes::default());
+        let clock = Arc::new(timing::Clock::default());
+        let times = Arc::new(timing::FrameTimes::default());
         let heads = Arc::new(stage::Heads::new(limits.max_characters));
 
         let stage = stage::Stage::new(

@@ -31,8 +31,9 @@ use super::clip_builder::{Built, Job};
 use super::connection::{ClientId, Frames, Outbox};
 use super::limits::{Budget, Charge, Limits};
 use super::protocol::{self, FeedbackFormat, Request};
-use super::stage::{Clock, FrameTimes, Heads, StageCommand};
+use super::stage::{Heads, StageCommand};
 use super::targets::LiveScene;
+use super::timing::{Clock, FrameTimes};
 use super::ServerConfig;
 use crate::bml::{self, BlockStatus, Feedback, Id, Realizer, SourcePos, VoicedBlock, WarningType};
 use crate::body::Pose;
@@ -300,7 +301,7 @@ impl Control {
     /// Handles events until `stop`, then ends every running block and closes every
     /// client.
     pub(crate) fn run(mut self, stop: &AtomicBool) {
-        super::stage::raise_priority(super::stage::PLANNING_NICE);
+        super::timing::raise_priority(super::timing::PLANNING_NICE);
         let wall_dt = Duration::from_secs_f64(self.dt() / self.cfg.time_scale)
             .clamp(Duration::from_millis(1), Duration::from_millis(100));
         let mut housekeeping = Instant::now();
@@ -651,7 +652,7 @@ impl Control {
     /// The `stats` info: the frame thread's timings since frame `since`, and the limits.
     fn stats(&self, since: Option<u64>) -> serde_json::Value {
         let times = self.links.times.since(since);
-        let summary = |pick: fn(&super::stage::FrameTime) -> u32| {
+        let summary = |pick: fn(&super::timing::FrameTime) -> u32| {
             let mut v: Vec<u32> = times.iter().map(pick).collect();
             v.sort_unstable();
             let at = |q: f64| {
