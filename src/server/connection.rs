@@ -13,13 +13,13 @@
 //! control thread's bounded queue, which slows down only the client that sends too fast
 //! (TCP backpressure).
 
-use std::io::{self, BufReader, BufWriter, Read, Write};
+use std::io::{self, BufReader, Read, Write};
 use std::net::{Shutdown, TcpListener, TcpStream};
 use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
-use std::sync::mpsc::{self, Receiver, SyncSender, TryRecvError, TrySendError};
+use std::sync::mpsc::{self, Receiver, SyncSender, TrySendError};
 use std::sync::Arc;
 use std::thread::JoinHandle;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use super::access::Token;
 use super::admission::{self, Accepted, Admission, Slot, Spare};
@@ -27,6 +27,7 @@ use super::control::Event;
 use super::limits::{self, Budget, Charge, Limits};
 use super::protocol::{self, Incoming, Request};
 use super::websocket::{self, Received};
+use super::writer;
 use crate::bml::{self, Feedback, ScheduleConfig, SourcePos, VoicedBlock, WarningType};
 
 /// A connection's number, unique for the server's lifetime.
@@ -37,14 +38,9 @@ pub(crate) type ClientId = u64;
 pub(crate) const MESSAGE_QUEUE: usize = 4096;
 /// How often the acceptor looks at the stop flag.
 const ACCEPT_POLL: Duration = Duration::from_millis(5);
-/// A writer gathers small messages up to this many bytes into one write.
-const WRITE_BUFFER: usize = 16 * 1024;
 /// A reader's payload buffer is given back past this size (it grows to the largest
 /// message, which is charged only while it is handled).
 const KEPT_PAYLOAD: usize = 64 * 1024;
-/// How long a closing connection keeps reading (and dropping) what its client still
-/// sends, at most: see [`close_gently`].
-const CLOSE_LINGER: Duration = Duration::from_millis(250);
 
 /// How a client's messages are framed on its socket.
 pub(crate) enum Transport {
@@ -83,9 +79,9 @@ pub(crate) struct Frames {
 
 /// The writer's side of one client's queue.
 pub(crate) struct Queue {
-    outgoing: Receiver<Outgoing>,
-    recycle: SyncSender<Vec<u8>>,
-    queued: Arc<AtomicUsize>,
+    pub(super) outgoing: Receiver<Outgoing>,
+    pub(super) recycle: SyncSender<Vec<u8>>,
+    pub(super) queued: Arc<AtomicUsize>,
 }
 
 /// A client's queues on `socket`: `frame_queue` pooled frame buffers, and messages up to
@@ -296,7 +292,7 @@ impl Hub {
             .name(format!("gestus-write-{client}"))
             .spawn(move || {
                 let _slot: Slot = slot;
-                write(&write_socket, queue, websocket, timeout);
+                writer::write(&write_socket, queue, websocket, timeout);
             });
         reader.into_iter().chain(writer).collect()
     }
@@ -541,105 +537,4 @@ fn read(socket: &TcpStream, session: &mut Session) {
             return;
         }
     }
-}
-
-/// A shared socket as a writer whose every write must end by a deadline. The deadline
-/// is set once per message, so partial sends to a client that reads slowly do not
-/// restart it.
-struct Deadlined<'a> {
-    socket: &'a TcpStream,
-    deadline: Instant,
-}
-
-impl Write for Deadlined<'_> {
-    fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
-        let left = self.deadline.saturating_duration_since(Instant::now());
-        if left < Duration::from_millis(1) {
-            return Err(io::ErrorKind::TimedOut.into());
-        }
-        self.socket.set_write_timeout(Some(left))?;
-        (&*self.socket).write(buf)
-    }
-
-    fn flush(&mut self) -> io::Result<()> {
-        Ok(())
-    }
-}
-
-/// Writes all of `bytes` to `socket`, or fails once `deadline` has passed.
-pub(crate) fn write_by(socket: &TcpStream, bytes: &[u8], deadline: Instant) -> io::Result<()> {
-    Deadlined { socket, deadline }.write_all(bytes)
-}
-
-/// Writes queued messages until every sender of the queue is gone (the control thread
-/// dropped the client, the frame thread its frames, a WebSocket reader ended), then
-/// closes the socket. A message not written within `timeout` of its first byte ends the
-/// client. Messages already queued are written together; the socket is flushed whenever
-/// the queue runs dry.
-pub(crate) fn write(socket: &TcpStream, queue: Queue, websocket: bool, timeout: Duration) {
-    let mut out = BufWriter::with_capacity(
-        WRITE_BUFFER,
-        Deadlined {
-            socket,
-            deadline: Instant::now() + timeout,
-        },
-    );
-    loop {
-        let next = match queue.outgoing.try_recv() {
-            Ok(next) => next,
-            Err(TryRecvError::Empty) => match out.flush().map(|()| queue.outgoing.recv()) {
-                Ok(Ok(next)) => next,
-                _ => break,
-            },
-            Err(TryRecvError::Disconnected) => break,
-        };
-        out.get_mut().deadline = Instant::now() + timeout;
-        let written = match &next {
-            Outgoing::Frame(bytes) | Outgoing::Message(bytes) if websocket => {
-                websocket::write_message(&mut out, bytes)
-            }
-            Outgoing::Frame(bytes) | Outgoing::Message(bytes) | Outgoing::Control(bytes) => {
-                out.write_all(bytes)
-            }
-        };
-        match next {
-            Outgoing::Frame(bytes) => {
-                let _ = queue.recycle.try_send(bytes);
-            }
-            Outgoing::Message(bytes) => {
-                queue.queued.fetch_sub(bytes.len(), Ordering::AcqRel);
-            }
-            Outgoing::Control(_) => {}
-        }
-        if written.is_err() {
-            break;
-        }
-    }
-    out.get_mut().deadline = Instant::now() + timeout.min(Duration::from_secs(1));
-    if websocket {
-        let _ = websocket::write_close(&mut out);
-    }
-    let _ = out.flush();
-    close_gently(socket, Instant::now() + CLOSE_LINGER);
-}
-
-/// Closes `socket` so that its client reads everything sent before: the end of the
-/// stream is sent (FIN) and what the client still sends is read and dropped until it
-/// closes too or `deadline` passes. Closing a socket with unread input would reset the
-/// connection instead, and the client could lose the last messages (a refusal's reason)
-/// or fail its next send.
-fn close_gently(socket: &TcpStream, deadline: Instant) {
-    let _ = socket.shutdown(Shutdown::Write);
-    let mut sink = [0u8; 4096];
-    loop {
-        let left = deadline.saturating_duration_since(Instant::now());
-        if left < Duration::from_millis(1) || socket.set_read_timeout(Some(left)).is_err() {
-            break;
-        }
-        match (&*socket).read(&mut sink) {
-            Ok(0) | Err(_) => break,
-            Ok(_) => {}
-        }
-    }
-    let _ = socket.shutdown(Shutdown::Both);
 }

@@ -23,6 +23,7 @@ use super::connection::{self, Frames, Outbox};
 use super::http::{self, Site, Three};
 use super::protocol::{self, CrowdHeader};
 use super::websocket;
+use super::writer;
 use crate::body::Skeleton;
 
 /// The H-ANIM joints streamed per agent (those the body has): pelvis, legs, spine,
@@ -264,6 +265,6 @@ fn watch(
         .spawn(move || websocket::read(read_socket, leftover, replies, None, |_| true));
     let writer = std::thread::Builder::new()
         .name("gestus-crowd-write".into())
-        .spawn(move || connection::write(&socket, queue, true, WRITE_TIMEOUT));
+        .spawn(move || writer::write(&socket, queue, true, WRITE_TIMEOUT));
     reader.into_iter().chain(writer).collect()
 }

@@ -15,7 +15,7 @@ use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
 use super::admission::{self, Accepted, Spare};
-use super::connection;
+use super::writer;
 use crate::body::Skeleton;
 use crate::engine::Recording;
 use crate::export::gltf;
@@ -365,7 +365,7 @@ fn websocket_upgrade(
         "HTTP/1.1 101 Switching Protocols\r\nUpgrade: websocket\r\nConnection: Upgrade\r\nSec-WebSocket-Accept: {accept}\r\n\r\n"
     );
     let deadline = Instant::now() + HEAD_TIMEOUT;
-    let written = connection::write_by(&stream, head.as_bytes(), deadline);
+    let written = writer::write_by(&stream, head.as_bytes(), deadline);
     if written.is_err() || stream.set_read_timeout(None).is_err() {
         return Vec::new();
     }
@@ -395,8 +395,8 @@ fn respond(mut stream: &TcpStream, status: u16, ty: &str, body: &[u8], extra: &[
     }
     head.push_str("\r\n");
     let deadline = Instant::now() + HEAD_TIMEOUT;
-    let _ = connection::write_by(stream, head.as_bytes(), deadline)
-        .and_then(|()| connection::write_by(stream, body, deadline));
+    let _ = writer::write_by(stream, head.as_bytes(), deadline)
+        .and_then(|()| writer::write_by(stream, body, deadline));
     let _ = stream.shutdown(Shutdown::Write);
     // Let the client read the response before the socket closes (a close with unread
     // input would reset the connection).

@@ -27,6 +27,7 @@ mod stage;
 mod targets;
 mod timing;
 mod websocket;
+mod writer;
 
 use std::io;
 use std::net::{SocketAddr, TcpListener, ToSocketAddrs};
