@@ -50,9 +50,16 @@ fn shutdown_ends_running_blocks_and_a_client_that_never_reads_does_not_delay_it(
     }
     let later = nod("later", "APPEND", 1.0);
     reader.send(json!({"op": "bml", "xml": later, "character": "r1"}));
-    for name in ["r1", "r2", "r3"] {
-        reader.feedback_until(&format!("{name}-long:start"));
-    }
+    // The characters' starts may come in any order (each is reported once its clip
+    // plays, and the three are planned apart).
+    let mut waiting = vec!["r1-long:start", "r2-long:start", "r3-long:start"];
+    reader.until(|kind, payload| {
+        if kind == protocol::TYPE_FEEDBACK {
+            let v: Value = serde_json::from_slice(payload).expect("JSON feedback");
+            waiting.retain(|id| v["id"] != *id);
+        }
+        waiting.is_empty()
+    });
     // Wait until the server's send queue to the stuck client stops growing while frames
     // keep coming: its send buffer is full and its writer blocked.
     let (server_port, stuck_port) = (addr.port(), stuck.stream.local_addr().unwrap().port());
