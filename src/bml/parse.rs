@@ -101,6 +101,11 @@ pub fn parse(text: &str, origin: &str) -> Result<Document, BmlError> {
 /// Byte offset of a DOCTYPE or ENTITY declaration, if any.
 fn find_dtd(text: &str) -> Option<usize> {
     let upper = text.as_bytes();
+    // Most documents hold no `!` at all: one byte search says so (a block is parsed
+    // whenever it arrives).
+    if !upper.contains(&b'!') {
+        return None;
+    }
     (0..upper.len()).find(|&i| {
         upper[i] == b'<'
             && upper.get(i + 1) == Some(&b'!')

@@ -52,6 +52,9 @@ pub struct ArmChain {
     pub(super) base_joint: JointId,
     /// Rest translation of each chain joint from its parent (index `SC` is from the base).
     pub(super) offsets: [Vec3; 5],
+    /// The acromioclavicular and shoulder offsets' directions: where the clavicle's
+    /// shortest arcs start ([`super::joint_limits::clavicle`]).
+    pub(super) bone_dirs: [Vec3; 2],
     pub(super) limits: [Limits; 5],
     /// Particle masses of the acromioclavicular joint and the shoulder (skeleton data).
     pub(super) mass: [f32; 2],
@@ -107,6 +110,7 @@ impl ArmChain {
             ids,
             base_joint,
             offsets,
+            bone_dirs: [offsets[AC].normalize(), offsets[SHOULDER].normalize()],
             limits: limits.map(Limits::new),
             mass: [skel.mass()[ids[AC]], skel.mass()[ids[SHOULDER]]],
             rest: [sc, ac, ac + offsets[SHOULDER]],
@@ -219,7 +223,10 @@ impl TwoBone {
         let (k, a, b) = self.distance_coefficients();
         let r = a.hypot(b).max(1e-12);
         let c = ((d * d - k) / r).clamp(-1.0, 1.0);
-        (self.longest() + c.acos()).clamp(self.straightest(), self.flexion[1])
+        // `longest` and `straightest`, from the coefficients found once.
+        let longest = b.atan2(a);
+        let straightest = longest.clamp(self.flexion[0], self.flexion[1]);
+        (longest + c.acos()).clamp(straightest, self.flexion[1])
     }
 
     pub(super) fn distance(&self, theta: f32) -> f32 {
@@ -260,6 +267,26 @@ mod tests {
         for (k, &j) in chain.joints().iter().enumerate() {
             let want = rest[j] - rest[chain.base_joint];
             assert!(pos[k].distance(want) < 1e-5);
+        }
+    }
+
+    /// The flexion for a distance, with the arm's longest flexion found once, is the
+    /// one the two-step formula (`longest`, then `straightest`) gives, to the bit.
+    #[test]
+    fn flexion_for_is_the_two_step_formula() {
+        let skel = Skeleton::default_body();
+        for side in Side::BOTH {
+            let chain = ArmChain::new(&skel, side).unwrap();
+            for twist in [-1.2, -0.3, 0.0, 0.7, 1.5] {
+                let two = chain.arm(Quat::from_rotation_y(twist));
+                for i in 0..=200 {
+                    let d = i as f32 * 0.004;
+                    let (k, a, b) = two.distance_coefficients();
+                    let c = ((d * d - k) / a.hypot(b).max(1e-12)).clamp(-1.0, 1.0);
+                    let want = (two.longest() + c.acos()).clamp(two.straightest(), two.flexion[1]);
+                    assert_eq!(two.flexion_for(d).to_bits(), want.to_bits(), "{d} {twist}");
+                }
+            }
         }
     }
 

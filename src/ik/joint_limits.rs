@@ -133,11 +133,10 @@ pub(super) fn clamp(limits: &Limits, q: Quat) -> (Quat, bool) {
 /// joint and the shoulder as near the particles as the limits allow; `true` if clamped.
 pub(super) fn clavicle(chain: &ArmChain, particles: &[Vec3; 2]) -> ([Quat; 2], bool) {
     let sc_pos = chain.rest[SC];
-    let rest_ac = chain.offsets[AC].normalize();
+    let [rest_ac, rest_sh] = chain.bone_dirs;
     let to_ac = (particles[0] - sc_pos).normalize_or(rest_ac);
     let (q_sc, l0) = clamp(&chain.limits[SC], Quat::from_rotation_arc(rest_ac, to_ac));
     let ac_pos = sc_pos + q_sc * chain.offsets[AC];
-    let rest_sh = chain.offsets[SHOULDER].normalize();
     let to_sh = (q_sc.inverse() * (particles[1] - ac_pos)).normalize_or(rest_sh);
     let (q_ac, l1) = clamp(&chain.limits[AC], Quat::from_rotation_arc(rest_sh, to_sh));
     ([q_sc, q_ac], l0 || l1)

@@ -75,18 +75,21 @@ impl Springs {
 }
 
 /// Relaxes the girdle particles `[acromioclavicular, shoulder]` (base frame) in place;
-/// returns the steps run (it stops early once no particle moves `tolerance` in a step).
+/// returns the steps run (it stops early once no particle moves `tolerance` in a step)
+/// and, when the last step's clavicle rotations were within limits (so the particles
+/// stayed where they put them), those rotations: [`clavicle`] of the particles.
 pub(super) fn relax(
     chain: &ArmChain,
     springs: &Springs,
     particles: &mut [Vec3; 2],
     max_iterations: u32,
     tolerance: f32,
-) -> u32 {
+) -> (u32, Option<[Quat; 2]>) {
     let sc = chain.rest[SC];
     let clavicle = chain.offsets[AC].length();
     let girdle = chain.offsets[SHOULDER].length();
     let mut prev = *particles;
+    let mut within = None;
     for step in 0..max_iterations {
         let [ac, sh] = *particles;
         let to = springs.target - sh;
@@ -116,16 +119,17 @@ pub(super) fn relax(
             ac_n = sc + q_sc * chain.offsets[AC];
             sh_n = ac_n + q_sc * q_ac * chain.offsets[SHOULDER];
         }
+        within = (!limited).then_some([q_sc, q_ac]);
 
         let moved = (ac_n - ac)
             .length_squared()
             .max((sh_n - sh).length_squared());
         *particles = [ac_n, sh_n];
         if moved <= tolerance * tolerance {
-            return step + 1;
+            return (step + 1, within);
         }
     }
-    max_iterations
+    (max_iterations, within)
 }
 
 impl ArmChain {
@@ -175,14 +179,15 @@ impl ArmChain {
         let (_, pos) = self.forward(&warm);
         let mut particles = [pos[AC], pos[SHOULDER]];
         let springs = Springs::new(self, t, &params);
-        let iterations = relax(
+        let (iterations, within) = relax(
             self,
             &springs,
             &mut particles,
             params.max_iterations,
             params.tolerance,
         );
-        let (best, solve) = self.conclude(base, &warm, t, &particles, iterations, &params);
+        let girdle = within.map_or_else(|| clavicle(self, &particles), |q| (q, false));
+        let (best, solve) = self.concluded(base, &warm, t, girdle, iterations, &params);
         *rotations = best;
         solve
     }
@@ -199,13 +204,27 @@ impl ArmChain {
         iterations: u32,
         params: &IkParams,
     ) -> ([Quat; 5], ArmSolve) {
-        let (mut best, limited) = self.finish(base, warm, t, particles, params);
+        let girdle = clavicle(self, particles);
+        self.concluded(base, warm, t, girdle, iterations, params)
+    }
+
+    /// [`ArmChain::conclude`] from the relaxed particles' [`clavicle`] rotations.
+    fn concluded(
+        &self,
+        base: &ChainBase,
+        warm: &[Quat; 5],
+        t: Vec3,
+        girdle: ([Quat; 2], bool),
+        iterations: u32,
+        params: &IkParams,
+    ) -> ([Quat; 5], ArmSolve) {
+        let (mut best, limited) = self.finish(base, warm, t, girdle, params);
         let mut solve = self.outcome(&best, t, iterations, limited);
         if !solve.reached && limited {
             // The shoulder's limits may reject every swivel from where the girdle went;
             // the girdle at rest is the other candidate (the nearer wrist wins).
-            let rest = [self.rest[AC], self.rest[SHOULDER]];
-            let (other, other_limited) = self.finish(base, warm, t, &rest, params);
+            let rest = clavicle(self, &[self.rest[AC], self.rest[SHOULDER]]);
+            let (other, other_limited) = self.finish(base, warm, t, rest, params);
             let retry = self.outcome(&other, t, iterations, other_limited);
             if retry.error < solve.error {
                 (best, solve) = (other, retry);
@@ -220,17 +239,18 @@ impl ArmChain {
         (target.is_finite() && base.is_finite() && t.is_finite()).then_some(t)
     }
 
-    /// Rotations from relaxed particles: clavicle rebuild, arm closure, wrist orientation;
-    /// `true` when a joint limit bound.
-    pub(super) fn finish(
+    /// Rotations from the relaxed particles' clavicle rebuild (`girdle`: [`clavicle`]'s
+    /// rotations and whether a limit bound): arm closure, wrist orientation; `true` when a
+    /// joint limit bound.
+    fn finish(
         &self,
         base: &ChainBase,
         warm: &[Quat; 5],
         t: Vec3,
-        particles: &[Vec3; 2],
+        girdle: ([Quat; 2], bool),
         params: &IkParams,
     ) -> ([Quat; 5], bool) {
-        let ([q_sc, q_ac], clavicle_limited) = clavicle(self, particles);
+        let ([q_sc, q_ac], clavicle_limited) = girdle;
         let parent = q_sc * q_ac;
         let shoulder = self.rest[SC] + q_sc * self.offsets[AC] + parent * self.offsets[SHOULDER];
         let to = t - shoulder;
@@ -302,4 +322,43 @@ pub(super) fn sanitize(rotations: &[Quat; 5]) -> [Quat; 5] {
             Quat::IDENTITY
         }
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::body::{Side, Skeleton};
+
+    /// The clavicle rotations a relaxation hands on are those the particles it leaves
+    /// give, to the bit; where its last step met a limit it hands none on.
+    #[test]
+    fn relaxed_clavicle_is_the_particles_clavicle() {
+        let skel = Skeleton::default_body();
+        let mut next = crate::lanes::signed_noise(0x0c1a_71c1_u32);
+        let (mut handed, mut limited) = (0, 0);
+        for side in Side::BOTH {
+            let chain = ArmChain::new(&skel, side).unwrap();
+            for k in 0..400 {
+                let target = chain.rest[SHOULDER] + Vec3::new(next(), next(), next()) * 0.9;
+                let params = IkParams {
+                    power: next(),
+                    ..IkParams::default()
+                };
+                let springs = Springs::new(&chain, target, &params);
+                let mut particles = [chain.rest[AC], chain.rest[SHOULDER]];
+                let (_, within) = relax(&chain, &springs, &mut particles, 1 + k % 40, 1e-5);
+                let bits = |q: [Quat; 2]| q.map(|q| q.to_array().map(f32::to_bits));
+                let (q, was_limited) = clavicle(&chain, &particles);
+                match within {
+                    Some(w) => {
+                        assert!(!was_limited);
+                        assert_eq!(bits(w), bits(q));
+                        handed += 1;
+                    }
+                    None => limited += 1,
+                }
+            }
+        }
+        assert!(handed > 50 && limited > 50, "{handed} {limited}");
+    }
 }

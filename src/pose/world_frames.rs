@@ -17,37 +17,47 @@ use crate::body::{JointId, Pose, Skeleton};
 /// is bit for bit the one it was found from and its parent's frame is not newer than it.
 #[derive(Debug, Clone)]
 pub(crate) struct WorldFrames {
-    frames: Vec<(Quat, Vec3)>,
-    /// Per joint, the local rotation its frame was found from.
-    used: Vec<Quat>,
-    /// Per joint, when its frame was found (a count of frames found; 0: never).
-    made: Vec<u64>,
+    joints: Vec<Known>,
     found: u64,
-    /// Per joint, the clear its frame was checked after (`now`: known).
-    stamps: Vec<u32>,
     now: u32,
-    /// Scratch: the joints below the nearest known one, from the asked joint up.
+    /// Scratch (one place per joint): the joints below the nearest known one, from the
+    /// asked joint up.
     walk: Vec<JointId>,
+}
+
+/// What [`WorldFrames`] knows of one joint, side by side: a walk reads them together.
+#[derive(Debug, Clone, Copy)]
+struct Known {
+    frame: (Quat, Vec3),
+    /// The local rotation the frame was found from.
+    used: Quat,
+    /// When the frame was found (a count of frames found; 0: never).
+    made: u64,
+    /// The clear the frame was checked after (`now`: known).
+    stamp: u32,
 }
 
 impl WorldFrames {
     /// Frames for a skeleton of `joints` joints, none known.
     pub(crate) fn new(joints: usize) -> WorldFrames {
+        let unknown = Known {
+            frame: (Quat::IDENTITY, Vec3::ZERO),
+            used: Quat::IDENTITY,
+            made: 0,
+            stamp: 0,
+        };
         WorldFrames {
-            frames: vec![(Quat::IDENTITY, Vec3::ZERO); joints],
-            used: vec![Quat::IDENTITY; joints],
-            made: vec![0; joints],
+            joints: vec![unknown; joints],
             found: 0,
-            stamps: vec![0; joints],
             now: 1,
-            walk: Vec::with_capacity(joints),
+            walk: vec![0; joints],
         }
     }
 
     /// Marks every frame to be checked again (the pose changed).
     pub(crate) fn clear(&mut self) {
         if self.now == u32::MAX {
-            self.stamps.fill(0);
+            self.joints.iter_mut().for_each(|k| k.stamp = 0);
             self.now = 0;
         }
         self.now += 1;
@@ -56,41 +66,47 @@ impl WorldFrames {
     /// The world rotation and position of joint `j` in `pose` (the pose these frames
     /// were checked against since they were last cleared).
     pub(crate) fn get(&mut self, skel: &Skeleton, pose: &Pose, j: JointId) -> (Quat, Vec3) {
-        if self.stamps[j] == self.now {
-            return self.frames[j];
+        let now = self.now;
+        let known = &mut self.joints[..];
+        if known[j].stamp == now {
+            return known[j].frame;
         }
-        self.walk.clear();
+        // Up to the nearest joint known since the clear (a tree has no path longer than
+        // its joints: the walk fits its scratch).
+        let mut depth = 0;
         let mut k = j;
         let mut above = loop {
-            self.walk.push(k);
+            self.walk[depth] = k;
+            depth += 1;
             match skel.parent(k) {
                 None => break None,
-                Some(p) if self.stamps[p] == self.now => break Some(p),
+                Some(p) if known[p].stamp == now => break Some(p),
                 Some(p) => k = p,
             }
         };
-        while let Some(k) = self.walk.pop() {
+        for &k in self.walk[..depth].iter().rev() {
             let local = pose.local[k];
             let frame = match above {
                 None => Some((pose.local[0], pose.root))
-                    .filter(|root| self.made[k] == 0 || bits(*root) != bits(self.frames[k])),
+                    .filter(|root| known[k].made == 0 || bits(*root) != bits(known[k].frame)),
                 // Kept if found after its parent's frame, from this rotation.
-                Some(p) if self.made[k] > self.made[p] && same(self.used[k], local) => None,
+                Some(p) if known[k].made > known[p].made && same(known[k].used, local) => None,
                 Some(p) => {
-                    let (r, t) = self.frames[p];
+                    let (r, t) = known[p].frame;
                     Some((r * local, t + r * skel.offsets()[k]))
                 }
             };
+            let known = &mut known[k];
             if let Some(frame) = frame {
                 self.found += 1;
-                self.made[k] = self.found;
-                self.frames[k] = frame;
-                self.used[k] = local;
+                known.made = self.found;
+                known.frame = frame;
+                known.used = local;
             }
-            self.stamps[k] = self.now;
+            known.stamp = now;
             above = Some(k);
         }
-        self.frames[j]
+        known[j].frame
     }
 }
 
@@ -146,7 +162,7 @@ mod tests {
         assert_eq!(bits(frames.get(&skel, &pose, vt1)), bits(want));
         // A clear forgets even when the stamps wrap around.
         frames.now = u32::MAX;
-        frames.stamps.fill(u32::MAX);
+        frames.joints.iter_mut().for_each(|k| k.stamp = u32::MAX);
         pose.local[vt1] = Quat::from_rotation_x(0.3);
         frames.clear();
         let wrist = skel.joint("l_wrist").unwrap();
