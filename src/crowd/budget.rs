@@ -173,7 +173,7 @@ impl Budget {
     }
 
     /// Seconds of this frame for planning arrivals (none without a budget): what
-    /// [`Budget::adjust`] set aside for them.
+    /// the last level adjustment set aside for them.
     pub fn planning_s(&self) -> Option<f64> {
         self.budget_s().map(|_| self.planning)
     }
