@@ -212,7 +212,15 @@ impl<'e> SharedStep<'e> {
                 None => (None, None),
             };
             stats = stats.merge(match &mut packs[i..] {
-                [a, b, ..] => self.step_pair([a, b], [first, second], sc, [out_first, out_second]),
+                // Only packs that both sample can share solves; stepped together, each is
+                // charged half their time, so a held pack beside a sampling one would be
+                // charged half a sample.
+                [a, b, ..] if a.samples_next() && b.samples_next() => {
+                    self.step_pair([a, b], [first, second], sc, [out_first, out_second])
+                }
+                [a, b, ..] => self
+                    .step_pack(a, first, sc, out_first)
+                    .merge(self.step_pack(b, second, sc, out_second)),
                 [pack] => self.step_pack(pack, first, sc, out_first),
                 [] => unreachable!("i < packs.len()"),
             });
