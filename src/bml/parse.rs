@@ -166,10 +166,18 @@ fn read_document(doc: &roxmltree::Document, shift: u32) -> Result<Document, Read
     let line_starts: Vec<usize> = std::iter::once(0)
         .chain(text.match_indices('\n').map(|(i, _)| i + 1))
         .collect();
+    // In ASCII text a column is a byte count: no count of characters along the line (a
+    // generated block is one long line).
+    let ascii = text.is_ascii();
     let pos = |n: usize| {
         let line = line_starts.partition_point(|&s| s <= n);
         let start = line_starts[line - 1];
-        let column = text.get(start..n).map_or(0, |l| l.chars().count()) as u32 + 1;
+        let column = if ascii && n <= text.len() {
+            n - start
+        } else {
+            text.get(start..n).map_or(0, |l| l.chars().count())
+        } as u32
+            + 1;
         unshift(
             SourcePos {
                 line: line as u32,

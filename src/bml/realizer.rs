@@ -102,7 +102,11 @@ impl LiveBlock {
                 Feedback::sync_point(&b.id, &beh.id, name, time, b.start)
             }
         };
-        fb.for_character(b.character.as_deref())
+        // The block's id cloned, not made again from its text.
+        Feedback {
+            character: b.character.clone(),
+            ..fb
+        }
     }
 
     fn finished(&self) -> bool {

@@ -215,7 +215,9 @@ pub fn reach_track(
     let params: Vec<(f32, ArmLaneParams)> = (path.ik_keys().iter())
         .map(|(t, ik)| (*t, ArmLaneParams::new(chain, ik)))
         .collect();
-    let at = |t| path.at(t);
+    // Sampled in time order: each sample's key segment is found from the one before.
+    let mut segment = 0;
+    let at = |t| path.at_in_order(t, &mut segment);
     ReachTrack::sample(path.side(), path.span(), hz, at, &params, path.ik_fades())
 }
 

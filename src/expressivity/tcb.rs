@@ -140,6 +140,37 @@ impl<T: Knot> TcbSpline<T> {
             return (n - 2, 1.0);
         }
         let i = self.times.partition_point(|&k| k <= t) - 1;
+        self.within(i, t)
+    }
+
+    /// [`TcbSpline::locate`] starting from segment `from` (the one found for an earlier
+    /// time): the segment is found by stepping forward from there, which for times
+    /// sampled in order is a comparison or two, not a search. The same segment and
+    /// parameter as `locate`, to the bit, whatever `from` is.
+    #[inline]
+    pub(crate) fn locate_after(&self, from: usize, t: f32) -> (usize, f32) {
+        let n = self.times.len();
+        if n == 1 || t <= self.times[0] {
+            return (0, 0.0);
+        }
+        if t >= self.times[n - 1] {
+            return (n - 2, 1.0);
+        }
+        let mut i = from.min(n - 2);
+        if self.times[i] > t {
+            // Asked out of order: search.
+            return self.locate(t);
+        }
+        // The last key at or before `t` (`t` is before the last key: the step stops).
+        while self.times[i + 1] <= t {
+            i += 1;
+        }
+        self.within(i, t)
+    }
+
+    /// Segment `i` and the parameter of `t` in it.
+    #[inline]
+    fn within(&self, i: usize, t: f32) -> (usize, f32) {
         let (t0, t1) = (self.times[i], self.times[i + 1]);
         (i, (t - t0) / (t1 - t0))
     }
@@ -180,6 +211,32 @@ impl<T: Knot> TcbSpline<T> {
 mod tests {
     use super::*;
     use glam::Vec3;
+
+    /// Stepping forward from any segment finds what the search finds, to the bit: for
+    /// times in order, out of order, before, on and after the keys.
+    #[test]
+    fn locate_after_is_locate_from_any_segment() {
+        let times = [0.1f32, 0.3, 0.35, 1.0, 2.2, 2.25];
+        let keys: Vec<(f32, Vec3, Tcb)> = times
+            .iter()
+            .map(|&t| (t, Vec3::splat(t), Tcb::default()))
+            .collect();
+        let spline = TcbSpline::new(&keys, Vec3::ZERO).unwrap();
+        let bits = |(i, s): (usize, f32)| (i, s.to_bits());
+        let mut hint = 0;
+        for k in 0..=500 {
+            let t = -0.1 + k as f32 * 0.005;
+            let want = bits(spline.locate(t));
+            for from in 0..times.len() + 2 {
+                assert_eq!(bits(spline.locate_after(from, t)), want, "{t} from {from}");
+            }
+            let found = spline.locate_after(hint, t);
+            assert_eq!(bits(found), want, "{t} in order");
+            hint = found.0;
+        }
+        let one = TcbSpline::new(&keys[..1], Vec3::ZERO).unwrap();
+        assert_eq!(bits(one.locate_after(3, 0.5)), bits(one.locate(0.5)));
+    }
 
     #[test]
     fn basis_has_the_closed_form_end_values_and_slopes() {

@@ -11,7 +11,8 @@ use glam::{EulerRot, Quat, Vec3};
 
 use super::held::Held;
 use super::legs::Legs;
-use super::slots::{every_frame, rotation_of, value_of};
+use super::shapes::{lerp_shape, Shapes};
+use super::slots::{arm_slot, every_frame, hand_of, rotation_of, value_of};
 use super::torso::Lean;
 use super::world_frames::WorldFrames;
 use crate::bml::Expressivity;
@@ -20,10 +21,8 @@ use crate::body::{JointId, Pose, Side, Skeleton};
 use crate::expressivity::ik_params;
 use crate::gather::{Fill, Gathered, KeyFrame, Slot};
 use crate::ik::{ArmChain, ChainBase};
-use crate::lexicon::{HandRig, HandShape, KeptShape, Lexicon};
-use crate::targeting::{
-    ArmTarget, BodyPart, PartValue, RestPosture, SectorBox, WristTrajectory, PARTS,
-};
+use crate::lexicon::{HandRig, KeptShape, Lexicon};
+use crate::targeting::{BodyPart, PartValue, RestPosture, SectorBox, WristTrajectory, PARTS};
 
 /// Parts in solving order: the torso first (it carries the arms' base), the arms last.
 const SOLVE_ORDER: [BodyPart; PARTS] = [
@@ -38,9 +37,6 @@ const SOLVE_ORDER: [BodyPart; PARTS] = [
 
 /// Parts posed at every keyframe (see the module doc).
 const EVERY_FRAME: [BodyPart; 2] = [BodyPart::Head, BodyPart::Gaze];
-
-/// Hand shape an arm at rest takes (falls back to a flat hand).
-const REST_SHAPE: &str = "relaxed";
 
 /// Per-skeleton lookups, made once so that solving never searches joints by name.
 #[derive(Debug, Clone)]
@@ -154,14 +150,14 @@ impl PostureSolver {
 
     /// The rest posture as a full-body pose: what the body holds while nothing moves it.
     pub fn rest_pose(&self, skel: &Skeleton, lexicon: &Lexicon, rest: &RestPosture) -> Pose {
-        self.rest_pose_in(skel, lexicon, rest, &mut Scratch::new(skel))
+        self.rest_pose_in(skel, Shapes::new(lexicon), rest, &mut Scratch::new(skel))
     }
 
     /// [`PostureSolver::rest_pose`] with `scratch`.
     fn rest_pose_in(
         &self,
         skel: &Skeleton,
-        lexicon: &Lexicon,
+        shapes: Shapes,
         rest: &RestPosture,
         scratch: &mut Scratch,
     ) -> Pose {
@@ -169,7 +165,7 @@ impl PostureSolver {
         for side in Side::BOTH {
             self.rest_arm(
                 side,
-                lexicon,
+                shapes,
                 &mut pose,
                 &mut scratch.hands[side as usize][0],
             );
@@ -193,7 +189,7 @@ impl PostureSolver {
         let mut out = KeyPostures::default();
         self.frame(
             skel,
-            lexicon,
+            shapes,
             &frame,
             [&heads[0], &gazes[0]],
             &[None, None],
@@ -221,13 +217,14 @@ impl PostureSolver {
             ..KeyPostures::default()
         };
         let mut scratch = Scratch::new(skel);
-        let mut pose = self.rest_pose_in(skel, lexicon, rest, &mut scratch);
+        let shapes = Shapes::new(lexicon);
+        let mut pose = self.rest_pose_in(skel, shapes, rest, &mut scratch);
         let [heads, gazes] = EVERY_FRAME.map(|part| every_frame(gathered, part));
         for (k, frame) in gathered.frames.iter().enumerate() {
             let every = [&heads[k], &gazes[k]];
             self.frame(
                 skel,
-                lexicon,
+                shapes,
                 frame,
                 every,
                 paths,
@@ -247,7 +244,7 @@ impl PostureSolver {
     fn frame(
         &self,
         skel: &Skeleton,
-        lexicon: &Lexicon,
+        shapes: Shapes,
         frame: &KeyFrame,
         every: [&Option<Slot>; 2],
         paths: &[Option<WristTrajectory>; 2],
@@ -334,9 +331,7 @@ impl PostureSolver {
             };
             let reach = reaches[side as usize];
             let kept = &mut scratch.hands[side as usize];
-            self.arm(
-                skel, lexicon, side, slot, reach, torso, &mut work, kept, out,
-            );
+            self.arm(skel, shapes, side, slot, reach, torso, &mut work, kept, out);
             if let Some((chain, _)) = &self.arms[side as usize] {
                 for j in self.part_joints[BodyPart::arm(side).index()]
                     .iter()
@@ -435,14 +430,14 @@ impl PostureSolver {
         );
     }
 
-    fn rest_arm(&self, side: Side, lexicon: &Lexicon, pose: &mut Pose, kept: &mut KeptShape) {
+    fn rest_arm(&self, side: Side, shapes: Shapes, pose: &mut Pose, kept: &mut KeptShape) {
         let Some((chain, hand)) = &self.arms[side as usize] else {
             return;
         };
         for j in chain.joints() {
             pose.local[j] = Quat::IDENTITY;
         }
-        if let Some(shape) = lexicon.shapes.get(REST_SHAPE) {
+        if let Some(shape) = shapes.rest {
             hand.apply_shape_kept(shape, pose, kept);
         }
     }
@@ -488,7 +483,7 @@ impl PostureSolver {
     fn arm(
         &self,
         skel: &Skeleton,
-        lexicon: &Lexicon,
+        shapes: Shapes,
         side: Side,
         slot: &Slot,
         reach: Option<(Vec3, ChainBase)>,
@@ -505,7 +500,7 @@ impl PostureSolver {
         };
         let targets = (hand_of(a), hand_of(b));
         let Some((target, base)) = reach else {
-            self.rest_arm(side, lexicon, pose, &mut kept[0]);
+            self.rest_arm(side, shapes, pose, &mut kept[0]);
             return;
         };
         let result = chain.solve_on(&base, pose, target, &ik_params(&slot.expressivity));
@@ -513,15 +508,11 @@ impl PostureSolver {
         if !result.reached {
             out.unreached += 1;
         }
-        let shape_of = |t: Option<&crate::targeting::HandTarget>| {
-            t.and_then(|h| lexicon.shapes.get(&h.shape))
-                .or_else(|| lexicon.shapes.get(REST_SHAPE))
-        };
-        let sa = shape_of(targets.0);
+        let sa = shapes.of(targets.0);
         // A keyed slot's two targets are one: its shape is looked up once.
         let sb = match targets {
             (Some(a), Some(b)) if std::ptr::eq(a, b) => sa,
-            _ => shape_of(targets.1),
+            _ => shapes.of(targets.1),
         };
         if let (Some(sa), Some(sb)) = (sa, sb) {
             hand.apply_shape_kept(&lerp_shape(sa, sb, s), pose, &mut kept[1]);
@@ -586,38 +577,6 @@ impl PostureSolver {
 
 fn is_arm(part: BodyPart) -> bool {
     matches!(part, BodyPart::LeftArm | BodyPart::RightArm)
-}
-
-/// The two arm targets of a slot and the fraction between them.
-fn arm_slot(slot: &Slot) -> Option<(&ArmTarget, &ArmTarget, f32)> {
-    match &slot.fill {
-        Fill::Key(PartValue::Arm(t)) => Some((t, t, 0.0)),
-        Fill::Between {
-            a: PartValue::Arm(a),
-            b: PartValue::Arm(b),
-            s,
-        } => Some((a, b, *s)),
-        _ => None,
-    }
-}
-
-fn hand_of(t: &ArmTarget) -> Option<&crate::targeting::HandTarget> {
-    match t {
-        ArmTarget::Rest => None,
-        ArmTarget::Hand(h) => Some(h),
-    }
-}
-
-fn lerp_shape(a: &HandShape, b: &HandShape, s: f32) -> HandShape {
-    let l3 = |x: [f32; 3], y: [f32; 3]| [0, 1, 2].map(|i| x[i] + (y[i] - x[i]) * s);
-    let thumb = [0, 1, 2, 3].map(|i| a.thumb[i] + (b.thumb[i] - a.thumb[i]) * s);
-    HandShape {
-        index: l3(a.index, b.index),
-        middle: l3(a.middle, b.middle),
-        ring: l3(a.ring, b.ring),
-        pinky: l3(a.pinky, b.pinky),
-        thumb,
-    }
 }
 
 #[cfg(test)]

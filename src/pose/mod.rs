@@ -10,6 +10,7 @@ mod ik_report;
 pub(crate) mod keypose;
 pub(crate) mod legs;
 mod look_at;
+mod shapes;
 mod slots;
 pub(crate) mod torso;
 mod world_frames;

@@ -1,11 +1,11 @@
-//! What a keyframe's slots hold for the analytic parts: a part's rotation, and the head
-//! and gaze at every keyframe (the posture stage poses both everywhere: see
-//! [`super::keypose`]).
+//! What a keyframe's slots hold: an analytic part's rotation, the head and gaze at every
+//! keyframe (the posture stage poses both everywhere: see [`super::keypose`]), and an
+//! arm's two targets.
 
 use glam::Vec3;
 
 use crate::gather::{Fill, Gathered, Slot};
-use crate::targeting::{BodyPart, PartValue};
+use crate::targeting::{ArmTarget, BodyPart, HandTarget, PartValue};
 
 /// The rotation a head, torso, gaze or shoulder slot holds (interpolated when filled).
 pub(super) fn rotation_of(fill: &Fill) -> Option<Vec3> {
@@ -80,4 +80,25 @@ fn gaze_lerp(a: Vec3, b: Vec3, s: f32) -> Vec3 {
         v.z = a.z.max(b.z);
     }
     v
+}
+
+/// The two arm targets of a slot and the fraction between them.
+pub(super) fn arm_slot(slot: &Slot) -> Option<(&ArmTarget, &ArmTarget, f32)> {
+    match &slot.fill {
+        Fill::Key(PartValue::Arm(t)) => Some((t, t, 0.0)),
+        Fill::Between {
+            a: PartValue::Arm(a),
+            b: PartValue::Arm(b),
+            s,
+        } => Some((a, b, *s)),
+        _ => None,
+    }
+}
+
+/// The hand an arm target holds (`None`: at rest).
+pub(super) fn hand_of(t: &ArmTarget) -> Option<&HandTarget> {
+    match t {
+        ArmTarget::Rest => None,
+        ArmTarget::Hand(h) => Some(h),
+    }
 }

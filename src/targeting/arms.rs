@@ -162,7 +162,7 @@ pub(super) fn hand_target(
 ) -> HandTarget {
     HandTarget {
         wrist: space.world(side, key_position(key, e.spc, Some(&space.extent))),
-        shape: key.shape.clone(),
+        shape: key.shape.as_str().into(),
         palm: key.palm,
         fingers: key.fingers,
         aim: None,

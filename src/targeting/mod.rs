@@ -106,8 +106,9 @@ pub enum ArmTarget {
 pub struct HandTarget {
     /// The wrist position, metres, world.
     pub wrist: Vec3,
-    /// Name of a lexicon hand shape.
-    pub shape: String,
+    /// Name of a lexicon hand shape (held inline: the keys that copy a target copy it
+    /// without allocating).
+    pub shape: compact_str::CompactString,
     /// Which way the palm faces.
     pub palm: Palm,
     /// Which way the fingers point.

@@ -133,7 +133,20 @@ impl WristTrajectory {
     /// held within the gesture space's extent where the spline's overshoot or a stroke's
     /// path form would leave it (over the head, into the chest).
     pub fn at(&self, t: f32) -> Vec3 {
-        let (i, s) = self.spline.locate(t);
+        self.at_located(self.spline.locate(t))
+    }
+
+    /// [`WristTrajectory::at`] for times asked in order: `segment` holds the key segment
+    /// of the time asked before (0 at first) and is moved on to `t`'s. The same
+    /// positions as `at`, to the bit, with no search.
+    pub fn at_in_order(&self, t: f32, segment: &mut usize) -> Vec3 {
+        let located = self.spline.locate_after(*segment, t);
+        *segment = located.0;
+        self.at_located(located)
+    }
+
+    /// The wrist position at parameter `s` of key segment `i`.
+    fn at_located(&self, (i, s): (usize, f32)) -> Vec3 {
         if self.strokes.len() < 2 {
             return self.spline.values()[0];
         }
@@ -311,6 +324,26 @@ mod tests {
             key(1.0, Some(b), fld, false),
             key(1.6, None, fld, false),
         ]
+    }
+
+    /// Asked in time order (as the reach pass samples a path), with the segment handed
+    /// from one time to the next, the trajectory is where `at` puts it, to the bit.
+    #[test]
+    fn in_order_is_at_to_the_bit() {
+        let rest = Vec3::new(0.2, 0.8, 0.0);
+        for (fld, side) in [(0.0, Side::Left), (0.8, Side::Right), (-0.6, Side::Left)] {
+            let t = WristTrajectory::from_track(&track(fld), rest, side, &space()).unwrap();
+            let bits = |v: Vec3| v.to_array().map(f32::to_bits);
+            let mut segment = 0;
+            for i in 0..=400 {
+                let time = -0.2 + i as f32 * 0.005;
+                let want = bits(t.at(time));
+                assert_eq!(bits(t.at_in_order(time, &mut segment)), want, "{time}");
+                // Handed a later segment than the time's, it still finds the time's.
+                let mut ahead = 3;
+                assert_eq!(bits(t.at_in_order(time, &mut ahead)), want, "{time}");
+            }
+        }
     }
 
     #[test]
