@@ -40,7 +40,10 @@ pub struct Sinus {
 impl Sinus {
     #[inline]
     fn at(&self, s: f32) -> f32 {
-        self.r * (self.t * PI * s + self.shift).sin()
+        let x = self.t * PI * s + self.shift;
+        // sin(±0) is ±0: an axis without frequency or phase (most forms leave two of
+        // the three so) needs no sine.
+        self.r * if x == 0.0 { x } else { x.sin() }
     }
 }
 
@@ -385,6 +388,26 @@ impl StrokePaths {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A sinus is `R·sin(T·π·s + Shift)` to the bit, with or without frequency and phase.
+    #[test]
+    fn sinus_is_its_formula_to_the_bit() {
+        for r in [0.0, -0.0, 0.3, -0.25] {
+            for (t, shift) in [
+                (0.0, 0.0),
+                (0.0, -0.0),
+                (1.0, 0.0),
+                (2.0, -FRAC_PI_2),
+                (0.0, 0.7),
+            ] {
+                let sinus = Sinus { r, t, shift };
+                for s in [0.0, -0.0, 0.125, 0.5, 1.0, f32::NAN] {
+                    let want = r * (t * PI * s + shift).sin();
+                    assert_eq!(sinus.at(s).to_bits(), want.to_bits(), "{r} {t} {shift} {s}");
+                }
+            }
+        }
+    }
 
     const FORMS: [PathForm; 5] = [
         PathForm::Line,

@@ -107,6 +107,9 @@ pub(crate) struct HandRig {
     /// `fingers[f][k]` is joint k+1 of finger f.
     fingers: [[Option<JointId>; 3]; 4],
     thumb: [Option<JointId>; 3],
+    /// The rest hand frame (fingers down, palm toward the midline), transposed: what
+    /// turning the hand maps from.
+    rest_inverse: Mat3,
 }
 
 impl HandRig {
@@ -119,6 +122,9 @@ impl HandRig {
             elbow: skel.joint_on(side, "elbow")?,
             fingers,
             thumb: [1, 2, 3].map(|k| skel.joint_on(side, &format!("thumb{k}"))),
+            rest_inverse: frame(Vec3::NEG_Y, Vec3::new(-side.sign(), 0.0, 0.0))
+                .expect("orthogonal axes")
+                .transpose(),
         })
     }
 
@@ -233,10 +239,7 @@ impl HandRig {
         let Some(target) = frame(finger_dir, palm_normal) else {
             return;
         };
-        // Rest hand frame: fingers down, palm toward the midline.
-        let s = self.side.sign();
-        let rest = frame(Vec3::NEG_Y, Vec3::new(-s, 0.0, 0.0)).expect("orthogonal axes");
-        let world = Quat::from_mat3(&(target * rest.transpose()));
+        let world = Quat::from_mat3(&(target * self.rest_inverse));
         let local = elbow_rot.inverse() * world;
         pose.local[self.wrist] = skel.limits()[self.wrist].clamp(local.normalize());
     }
