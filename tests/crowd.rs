@@ -104,14 +104,14 @@ fn a_tight_budget_degrades_but_never_breaks_or_freezes_poses() {
 
 #[test]
 fn a_tight_budget_still_plans_a_block_every_frame() {
-    // Planning gets a quarter of 0.01 ms: every frame's deadline has passed before its
-    // second block, yet the first always plans, most significant agents first.
+    // Planning runs after the packs: every frame's deadline within 0.01 ms has passed
+    // before its second block, yet the first always plans, most significant agents first.
     let mut c = crowd(400, Some(0.01));
     let mut pressed = 0;
     for f in 0..60 {
         let r = c.frame(1.0 / 60.0).unwrap();
         if r.arrivals + r.deferred > 0 {
-            assert!(r.arrivals >= 1, "frame {f}: nothing planned");
+            assert_eq!(r.arrivals, 1, "frame {f}: one block, and only one, plans");
         }
         pressed += usize::from(r.deferred > 0);
     }

@@ -18,8 +18,11 @@
 //! cost(level)`, where a level's cost is its work and reach pass per frame averaged over
 //! its interval, divided by the worker threads. It must fit the budget less the planning
 //! share and a margin for the spread of frames around their predictions (their mean
-//! overrun, planning past its share included, plus `overrun_margin` standard
-//! deviations), so that slow frames fit too. Level changes are throttled per pack
+//! overrun plus `overrun_margin` standard deviations), so that slow frames fit too.
+//! Planning runs after the packs and starts blocks up to a deadline
+//! ([`Budget::planning_deadline_s`]), so a frame whose packs ran to their prediction
+//! plans in the margin as well, and one whose packs ran slow plans less instead of
+//! overrunning. Level changes are throttled per pack
 //! (`min_frames_per_level`) so quality does not flicker.
 
 use super::config::{ik_caps, CrowdConfig, MAX_LEVELS};
@@ -126,9 +129,9 @@ impl Budget {
         // the rest of the time the threads took for both.
         let (planning_s, step_s) = (r.pass_s[0] + r.pass_s[1], r.pass_s[2]);
         if let Some(p) = self.predicted {
-            // What the prediction covers: all but planning, which had its own share; a
-            // block that ran past that share counts as an error too.
-            let error = rest_s + step_s + (planning_s - self.planning).max(0.0) - p;
+            // What the prediction covers: all but planning, which fills what the packs
+            // leave up to its deadline.
+            let error = rest_s + step_s - p;
             self.error.add(error, w);
             self.error_sq.add(error * error, w);
         }
@@ -162,18 +165,24 @@ impl Budget {
         self.rest_cost.add(rest_s, w);
     }
 
-    /// How many block arrivals fit into the planning share this frame (all without a
-    /// budget or a measurement: the planning deadline bounds those; at least one so
-    /// planning never starves).
-    pub(crate) fn arrival_allowance(&self) -> usize {
-        match (self.budget_s(), self.arrival_cost.0) {
-            (Some(_), Some(c)) if c > 0.0 => ((self.planning / c) as usize).max(1),
-            _ => usize::MAX,
-        }
+    /// Seconds into the frame's pass by which planning starts its last block (`None`
+    /// without a budget): the budget less the rest of the frame and one block's thread
+    /// time, so that the block started last still ends within the budget. Planning runs
+    /// after the packs, so it takes whatever they leave: its share, and the margin too
+    /// in every frame that runs to its prediction.
+    pub(crate) fn planning_deadline_s(&self) -> Option<f64> {
+        let budget = self.budget_s()?;
+        Some(budget - self.rest_cost.get() - self.block_s())
     }
 
-    /// Seconds of this frame for planning arrivals (none without a budget): what
-    /// the last level adjustment set aside for them.
+    /// The thread seconds a block's task takes, on average (0 before one was measured).
+    pub(crate) fn block_s(&self) -> f64 {
+        self.arrival_cost.get() * self.threads
+    }
+
+    /// Seconds of this frame the packs were priced to leave to planning (none without
+    /// a budget): what the last level adjustment set aside for the arrivals. Planning
+    /// itself runs to [`Budget::planning_deadline_s`].
     pub fn planning_s(&self) -> Option<f64> {
         self.budget_s().map(|_| self.planning)
     }

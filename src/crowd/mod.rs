@@ -8,12 +8,15 @@
 //!    ([`BlockPlanner`]), or the clip planned before for the same block ([`PlanCache`]);
 //! 3. **sample_fk**: the engine's sample + FK pass over all packs, each pack then writing
 //!    its agents' world joint positions into one buffer for a renderer
-//!    ([`Engine::step_into_after`]).
+//!    ([`Engine::step_into_after`], [`Engine::step_into_then`]).
 //!
-//! Every thread first claims arriving blocks, most significant first, and parses and
-//! plans them; then it claims chunks of packs, which fill in around the blocks still
-//! being planned: a few costly block tasks and many small chunks, so the threads finish
-//! together. A clip planned in a frame starts playing at the next one.
+//! Without a budget, every thread first claims arriving blocks, most significant first,
+//! and parses and plans them; then it claims chunks of packs, which fill in around the
+//! blocks still being planned: a few costly block tasks and many small chunks, so the
+//! threads finish together. Under a budget the threads step the packs first and then
+//! plan, starting blocks while the frame has room for one more: planning takes what the
+//! packs leave, so the frame ends near its budget whether the packs ran fast or slow. A
+//! clip planned in a frame starts playing at the next one.
 //!
 //! Blocks are planned ahead: an agent's next block (after its first, which the crowd's
 //! start staggers evenly) is planned within a lookahead (1 s) of its due time, each
@@ -22,9 +25,9 @@
 //! not in their bursts, and agents do not wait for it; an agent due with nothing
 //! planned (planning fell behind) is planned first, most significant first. The sample + FK
 //! pass allocates nothing; planning builds clips, so it allocates. Under a budget
-//! ([`Budget`]), arrivals beyond the planning share wait (most significant agents go
-//! first) and the least significant packs sample at lower rates, blending between
-//! samples, then holding.
+//! ([`Budget`]), arrivals whose block did not start by the deadline wait (most
+//! significant agents go first) and the least significant packs sample at lower rates,
+//! blending between samples, then holding.
 
 mod budget;
 mod config;
@@ -34,9 +37,9 @@ mod plan_cache;
 mod plan_key;
 mod variety;
 
-use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, OnceLock};
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 use glam::Vec3;
 use rayon::prelude::*;
@@ -338,20 +341,14 @@ impl Crowd {
         let mut report = FrameReport::default();
 
         let urgent = self.choose_arrivals(dt);
-        let take = self.arrivals.len().min(self.budget.arrival_allowance());
-        report.deferred = urgent.saturating_sub(take);
-
         let threads = rayon::current_num_threads();
         let t0 = Instant::now();
-        report.engine = self.plan_and_step(dt, take, threads)?;
+        report.engine = self.plan_and_step(dt)?;
         let t1 = Instant::now();
         let mut planned = std::mem::take(&mut self.planned);
         let is_late = |a: &Arrival| matches!(a.outcome, Outcome::Late);
         report.arrivals = planned.iter().filter(|a| !is_late(a)).count();
-        report.ahead = planned[urgent.min(take)..]
-            .iter()
-            .filter(|a| !is_late(a))
-            .count();
+        report.ahead = planned[urgent..].iter().filter(|a| !is_late(a)).count();
         report.cached = planned
             .iter()
             .filter(|a| matches!(a.outcome, Outcome::Planned(_, _, _, true)))
@@ -367,11 +364,9 @@ impl Crowd {
             plan_s,
             ((t1 - t0).as_secs_f64() - ingest_s - plan_s).max(0.0),
         ];
-        // Due agents still without a block: not taken, or their task came too late.
+        // Due agents still without a block: their task came too late.
         self.waiting.clear();
-        self.waiting
-            .extend_from_slice(&self.arrivals[take.min(urgent)..urgent]);
-        report.deferred += self.install(&mut planned, urgent);
+        report.deferred = self.install(&mut planned, urgent);
         self.planned = planned;
         let rest = (t0 - start).as_secs_f64() + t1.elapsed().as_secs_f64();
         self.budget.observe(&report, threads, rest);
@@ -404,44 +399,46 @@ impl Crowd {
         Ok(report)
     }
 
-    /// Plans the first `take` arrivals and steps the engine, on all `threads` at once
-    /// (see the module docs), into `self.planned`; arrivals whose block did not start
-    /// come back late.
-    fn plan_and_step(
-        &mut self,
-        dt: f32,
-        take: usize,
-        threads: usize,
-    ) -> Result<FrameStats, StepError> {
-        // The allowance is a guess from the mean block; this limit keeps a run of costly
-        // blocks inside the planning share too: a block starts only while planning's
-        // thread time is under that share of every thread's frame (the first always
-        // starts, so that planning never starves).
-        let limit_ns = self
+    /// Plans the arrivals and steps the engine on all `threads` at once (see the module
+    /// docs), into `self.planned`; arrivals whose block did not start come back late.
+    fn plan_and_step(&mut self, dt: f32) -> Result<FrameStats, StepError> {
+        // Under a budget, blocks start while the frame has room for one more: the
+        // deadline is set from the budget's measurements, and the first block always
+        // starts, so that planning never starves.
+        let deadline = self
             .budget
-            .planning_s()
-            .map(|s| (s * threads as f64 * 1e9) as u64);
+            .planning_deadline_s()
+            .map(|s| Instant::now() + Duration::from_secs_f64(s.max(0.0)));
+        let block = Duration::from_secs_f64(self.budget.block_s());
         self.planned.clear();
-        let (next, spent_ns) = (AtomicUsize::new(0), AtomicU64::new(0));
+        let next = AtomicUsize::new(0);
+        let take = self.arrivals.len();
         let slots = &self.slots[..take];
         let (planner, feed, blocks) = (&self.planner, &self.feed, &self.blocks);
         let (rests, neutral) = (&self.rests, &self.neutral);
-        let arrivals = &self.arrivals[..take];
+        let arrivals = &self.arrivals[..];
         let plan_blocks = || loop {
             let i = next.fetch_add(1, Ordering::Relaxed);
             let Some(&agent) = arrivals.get(i) else { break };
-            if i > 0 && limit_ns.is_some_and(|l| spent_ns.load(Ordering::Relaxed) >= l) {
+            if i > 0 && deadline.is_some_and(|d| Instant::now() + block > d) {
                 break;
             }
             let rest = rests[agent].as_deref().unwrap_or(neutral);
-            let a = Arrival::plan(planner, feed, agent, blocks[agent], rest);
-            spent_ns.fetch_add(((a.parse_s + a.plan_s) * 1e9) as u64, Ordering::Relaxed);
-            let _ = slots[i].set(a);
+            let _ = slots[i].set(Arrival::plan(planner, feed, agent, blocks[agent], rest));
         };
         let engine = {
             zone!("plan and sample_fk");
-            self.engine
-                .step_into_after(dt, &mut self.output, plan_blocks)
+            // Without a budget every block is planned: first, so that the packs' many
+            // small chunks fill in around the few costly block tasks and the threads
+            // finish together. Under one, after the packs, up to the deadline.
+            match deadline {
+                None => self
+                    .engine
+                    .step_into_after(dt, &mut self.output, plan_blocks),
+                Some(_) => self
+                    .engine
+                    .step_into_then(dt, &mut self.output, plan_blocks),
+            }
         };
         // The slots are emptied whether or not the step failed, for the next frame.
         self.planned.extend(

@@ -305,7 +305,7 @@ impl Engine {
     /// A `dt` that is NaN, infinite or negative is refused ([`StepError::Time`]): time
     /// only moves forward, and no agent moves.
     pub fn step(&mut self, dt: f32) -> Result<FrameStats, StepError> {
-        self.run(dt, None, &|| {})
+        self.run(dt, None, &|| {}, &|| {})
     }
 
     /// [`Engine::step`], then each pack writes the world joint positions of its agents
@@ -333,6 +333,26 @@ impl Engine {
         world: &mut [Vec3],
         before: impl Fn() + Sync,
     ) -> Result<FrameStats, StepError> {
+        self.check_output(world)?;
+        self.run(dt, Some(world), &before, &|| {})
+    }
+
+    /// [`Engine::step_into`] with work of the caller's on the same threads after the
+    /// packs: each thread runs `after` once no chunk of packs is left to claim, so the
+    /// caller's work fills what the frame has left (a crowd under a budget plans its
+    /// blocks up to a deadline).
+    pub fn step_into_then(
+        &mut self,
+        dt: f32,
+        world: &mut [Vec3],
+        after: impl Fn() + Sync,
+    ) -> Result<FrameStats, StepError> {
+        self.check_output(world)?;
+        self.run(dt, Some(world), &|| {}, &after)
+    }
+
+    /// Refuses an output buffer that does not hold every agent's joints.
+    fn check_output(&self, world: &[Vec3]) -> Result<(), StepError> {
         let expected = self.agents.len() * self.skel.len();
         if world.len() != expected {
             return Err(StepError::Output {
@@ -340,7 +360,7 @@ impl Engine {
                 got: world.len(),
             });
         }
-        self.run(dt, Some(world), &before)
+        Ok(())
     }
 
     fn run(
@@ -348,6 +368,7 @@ impl Engine {
         dt: f32,
         world: Option<&mut [Vec3]>,
         before: &(impl Fn() + Sync),
+        after: &(impl Fn() + Sync),
     ) -> Result<FrameStats, StepError> {
         let dt = checked_time(dt)?;
         self.size_contexts();
@@ -371,7 +392,7 @@ impl Engine {
             frame,
             dt,
         };
-        Ok(SharedStep::new(input, rayon::current_num_threads()).run_all(before))
+        Ok(SharedStep::new(input, rayon::current_num_threads()).run_all(before, after))
     }
 
     /// Packs of [`LANES`] agents (agent `a` is in pack `a / LANES`).

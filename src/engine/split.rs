@@ -110,24 +110,35 @@ impl<'e> SharedStep<'e> {
     }
 
     /// Runs the whole pass on the current pool: one task per slot, the first on this
-    /// thread, the others for idle workers to take; each runs `before` first.
-    pub(super) fn run_all(&self, before: &(impl Fn() + Sync)) -> FrameStats {
-        self.fan_out(0..self.slots, before)
+    /// thread, the others for idle workers to take; each runs `before` first and
+    /// `after` once no chunk is left to claim.
+    pub(super) fn run_all(
+        &self,
+        before: &(impl Fn() + Sync),
+        after: &(impl Fn() + Sync),
+    ) -> FrameStats {
+        self.fan_out(0..self.slots, before, after)
     }
 
-    fn fan_out(&self, slots: Range<usize>, before: &(impl Fn() + Sync)) -> FrameStats {
+    fn fan_out(
+        &self,
+        slots: Range<usize>,
+        before: &(impl Fn() + Sync),
+        after: &(impl Fn() + Sync),
+    ) -> FrameStats {
         if slots.len() <= 1 {
             self.started.fetch_add(1, Ordering::AcqRel);
             before();
             let stats = self.run(slots.start);
+            after();
             self.finished.fetch_add(1, Ordering::AcqRel);
             self.linger();
             return stats;
         }
         let mid = slots.start + slots.len() / 2;
         let (a, b) = rayon::join(
-            || self.fan_out(slots.start..mid, before),
-            || self.fan_out(mid..slots.end, before),
+            || self.fan_out(slots.start..mid, before, after),
+            || self.fan_out(mid..slots.end, before, after),
         );
         a.merge(b)
     }

@@ -196,8 +196,10 @@ fn planning_beside_the_step_is_charged_its_share_only() {
     b.observe(&r, 2, 1e-3);
     // Packs 5 ms, overhead 0.3 ms, rest 1 ms: planning is not charged to the packs.
     assert!((b.predicted_s() - 6.3e-3).abs() < 1e-9);
-    // Each block's share is 0.5 ms: a quarter of 8 ms holds four.
-    assert_eq!(b.arrival_allowance(), 4);
+    // A block took 1 ms of a thread: the last block starts 1 ms before the frame's
+    // 8 ms less its 1 ms rest.
+    assert!((b.block_s() - 1e-3).abs() < 1e-12);
+    assert!((b.planning_deadline_s().unwrap() - 6e-3).abs() < 1e-12);
 }
 
 #[test]
@@ -262,7 +264,7 @@ fn without_a_budget_nothing_degrades() {
     observe(&mut b, [4, 0, 0, 0], [40.0, 0.0, 0.0, 0.0]);
     assert_eq!(b.adjust(1000, &mut e, 0), 0);
     assert_eq!(b.degraded_packs(), 0);
-    assert_eq!(b.arrival_allowance(), usize::MAX);
+    assert_eq!(b.planning_deadline_s(), None);
 }
 
 #[test]
@@ -285,12 +287,10 @@ fn planning_takes_what_the_arrivals_need_as_far_as_the_packs_can_degrade() {
     // 6.3 ms fit in the other 6 ms once the least significant one holds.
     b.adjust(100, &mut e, 2);
     assert!(close(b.planning_s().unwrap(), 2e-3));
-    assert_eq!(b.arrival_allowance(), 4);
     assert_eq!(b.degraded_packs(), 1);
     // Eight wanted: planning takes their 4 ms, the packs degrade to fit the other 4.
     b.adjust(110 - 5, &mut e, 8);
     assert!(close(b.planning_s().unwrap(), 4e-3));
-    assert_eq!(b.arrival_allowance(), 8);
     assert!(b.predicted_s() <= 4e-3 + 1e-9, "{}", b.predicted_s());
     assert!(b.degraded_packs() > 1);
     // A hundred wanted: planning takes all but what the packs need at the bottom of the
@@ -302,7 +302,6 @@ fn planning_takes_what_the_arrivals_need_as_far_as_the_packs_can_degrade() {
         "{:?}",
         b.planning_s()
     );
-    assert_eq!(b.arrival_allowance(), 12);
     assert_eq!(b.degraded_packs(), 10);
     assert!(b.predicted_s() <= 8e-3 - 6.075e-3 + 1e-9);
 }
