@@ -4,8 +4,9 @@
 //! Rest pose = every local rotation identity; `offsets[j]` is joint `j`'s position in its
 //! parent's frame at rest. Parents precede children, so forward kinematics is one loop.
 
-use glam::{EulerRot, Quat, Vec3};
+use glam::{Quat, Vec3};
 
+use super::euler::{from_xyz, to_xyz};
 use crate::diag::RonConfig;
 
 /// Index of a joint in a [`Skeleton`] (and in every per-joint buffer).
@@ -73,15 +74,12 @@ impl JointLimits {
 
     /// Clamps a local rotation into the range (on its XYZ Euler angles).
     pub fn clamp(&self, q: Quat) -> Quat {
-        let (x, y, z) = q.to_euler(EulerRot::XYZ);
-        let e = Vec3::new(x, y, z).clamp(self.min, self.max);
-        Quat::from_euler(EulerRot::XYZ, e.x, e.y, e.z)
+        from_xyz(to_xyz(q).clamp(self.min, self.max))
     }
 
     /// Whether a local rotation lies within the range, with `tol` radians of slack.
     pub fn contains(&self, q: Quat, tol: f32) -> bool {
-        let (x, y, z) = q.to_euler(EulerRot::XYZ);
-        let e = Vec3::new(x, y, z);
+        let e = to_xyz(q);
         e.cmpge(self.min - tol).all() && e.cmple(self.max + tol).all()
     }
 }
@@ -449,6 +447,7 @@ impl std::error::Error for SkeletonError {}
 #[cfg(test)]
 mod tests {
     use super::*;
+    use glam::EulerRot;
 
     #[test]
     fn default_body_is_parents_first_hanim() {

@@ -11,7 +11,7 @@
 //!   or taken from the wrist target, clamped.
 //! - Wrist: its orientation target's twist goes to the elbow first, the rest is clamped.
 
-use glam::{EulerRot, Quat, Vec3};
+use glam::{Quat, Vec3};
 
 use super::chain::{ArmChain, TwoBone, AC, ELBOW, SC, SHOULDER, WRIST};
 use super::swivel::{close, elbow_direction, Closure};
@@ -155,8 +155,7 @@ pub(super) fn elbow_twist(chain: &ArmChain, q: Quat) -> (Quat, bool) {
 
 /// How far `q` lies outside `limits`: the summed excess of its XYZ Euler angles (radians).
 fn violation(limits: &JointLimits, q: Quat) -> f32 {
-    let (x, y, z) = q.to_euler(EulerRot::XYZ);
-    let e = Vec3::new(x, y, z);
+    let e = crate::body::to_xyz(q);
     ((limits.min - e).max(Vec3::ZERO) + (e - limits.max).max(Vec3::ZERO)).element_sum()
 }
 
@@ -240,6 +239,7 @@ pub(super) fn wrist_split(chain: &ArmChain, wanted: Quat) -> (Quat, Quat, bool) 
 #[cfg(test)]
 pub(crate) mod tests {
     use super::*;
+    use glam::EulerRot;
     use std::f32::consts::PI;
 
     /// Angle ranges to test on: narrow, wide, whole-circle, past ±π, empty, touching ±π.

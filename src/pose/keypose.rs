@@ -17,7 +17,7 @@ use super::torso::Lean;
 use super::world_frames::WorldFrames;
 use crate::bml::Expressivity;
 use crate::body::fk::{joint_world, joint_world_from};
-use crate::body::{JointId, Pose, Side, Skeleton};
+use crate::body::{from_xyz, JointId, Pose, Side, Skeleton};
 use crate::expressivity::ik_params;
 use crate::gather::{Fill, Gathered, KeyFrame, Slot};
 use crate::ik::{ArmChain, ChainBase};
@@ -150,14 +150,14 @@ impl PostureSolver {
 
     /// The rest posture as a full-body pose: what the body holds while nothing moves it.
     pub fn rest_pose(&self, skel: &Skeleton, lexicon: &Lexicon, rest: &RestPosture) -> Pose {
-        self.rest_pose_in(skel, Shapes::new(lexicon), rest, &mut Scratch::new(skel))
+        self.rest_pose_in(skel, &Shapes::new(lexicon), rest, &mut Scratch::new(skel))
     }
 
     /// [`PostureSolver::rest_pose`] with `scratch`.
     fn rest_pose_in(
         &self,
         skel: &Skeleton,
-        shapes: Shapes,
+        shapes: &Shapes,
         rest: &RestPosture,
         scratch: &mut Scratch,
     ) -> Pose {
@@ -218,13 +218,13 @@ impl PostureSolver {
         };
         let mut scratch = Scratch::new(skel);
         let shapes = Shapes::new(lexicon);
-        let mut pose = self.rest_pose_in(skel, shapes, rest, &mut scratch);
+        let mut pose = self.rest_pose_in(skel, &shapes, rest, &mut scratch);
         let [heads, gazes] = EVERY_FRAME.map(|part| every_frame(gathered, part));
         for (k, frame) in gathered.frames.iter().enumerate() {
             let every = [&heads[k], &gazes[k]];
             self.frame(
                 skel,
-                shapes,
+                &shapes,
                 frame,
                 every,
                 paths,
@@ -244,7 +244,7 @@ impl PostureSolver {
     fn frame(
         &self,
         skel: &Skeleton,
-        shapes: Shapes,
+        shapes: &Shapes,
         frame: &KeyFrame,
         every: [&Option<Slot>; 2],
         paths: &[Option<WristTrajectory>; 2],
@@ -256,7 +256,7 @@ impl PostureSolver {
         let head_rot = head
             .as_ref()
             .and_then(|h| rotation_of(&h.fill))
-            .map(|r| Quat::from_euler(EulerRot::XYZ, r.x, r.y, r.z));
+            .map(from_xyz);
         for part in SOLVE_ORDER.into_iter().filter(|p| !is_arm(*p)) {
             let slot = match part {
                 BodyPart::Head => head,
@@ -358,7 +358,7 @@ impl PostureSolver {
         let Some(rot) = rotation_of(&slot.fill) else {
             return;
         };
-        let q = || Quat::from_euler(EulerRot::XYZ, rot.x, rot.y, rot.z);
+        let q = || from_xyz(rot);
         match part {
             BodyPart::Head => {
                 if !self.neutral[0].restore(rot, &self.neck, &mut pose.local)
@@ -430,7 +430,7 @@ impl PostureSolver {
         );
     }
 
-    fn rest_arm(&self, side: Side, shapes: Shapes, pose: &mut Pose, kept: &mut KeptShape) {
+    fn rest_arm(&self, side: Side, shapes: &Shapes, pose: &mut Pose, kept: &mut KeptShape) {
         let Some((chain, hand)) = &self.arms[side as usize] else {
             return;
         };
@@ -483,7 +483,7 @@ impl PostureSolver {
     fn arm(
         &self,
         skel: &Skeleton,
-        shapes: Shapes,
+        shapes: &Shapes,
         side: Side,
         slot: &Slot,
         reach: Option<(Vec3, ChainBase)>,

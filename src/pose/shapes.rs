@@ -1,6 +1,8 @@
 //! The hand shapes key postures take: looked up in the lexicon by name, the rest shape
 //! once per solve, and blended between two keys.
 
+use std::cell::Cell;
+
 use crate::lexicon::{HandShape, Lexicon};
 use crate::targeting::HandTarget;
 
@@ -8,11 +10,15 @@ use crate::targeting::HandTarget;
 const REST_SHAPE: &str = "relaxed";
 
 /// A lexicon's hand shapes, with the one an arm at rest takes looked up once (arms rest
-/// at many keys).
-#[derive(Debug, Clone, Copy)]
+/// at many keys), and the two shapes named last kept by their lexicon names: an arm's
+/// keys name one or two shapes over and over, and comparing a short name costs a
+/// fraction of hashing it.
+#[derive(Debug)]
 pub(super) struct Shapes<'l> {
     lexicon: &'l Lexicon,
     pub(super) rest: Option<&'l HandShape>,
+    /// Newest first.
+    last: Cell<[Option<(&'l str, &'l HandShape)>; 2]>,
 }
 
 impl<'l> Shapes<'l> {
@@ -20,14 +26,28 @@ impl<'l> Shapes<'l> {
         Shapes {
             lexicon,
             rest: lexicon.shapes.get(REST_SHAPE),
+            last: Cell::new([None; 2]),
         }
     }
 
     /// The shape a hand target names (`None`: an arm at rest), else the rest shape.
     pub(super) fn of(&self, target: Option<&HandTarget>) -> Option<&'l HandShape> {
-        target
-            .and_then(|h| self.lexicon.shapes.get(h.shape.as_str()))
-            .or(self.rest)
+        let Some(h) = target else {
+            return self.rest;
+        };
+        let name = h.shape.as_str();
+        let [newest, older] = self.last.get();
+        let kept = |last: Option<(&'l str, &'l HandShape)>| last.filter(|(n, _)| *n == name);
+        if let Some((_, shape)) = kept(newest).or_else(|| kept(older)) {
+            return Some(shape);
+        }
+        match self.lexicon.shapes.get_key_value(name) {
+            Some((n, shape)) => {
+                self.last.set([Some((n.as_str(), shape)), newest]);
+                Some(shape)
+            }
+            None => self.rest,
+        }
     }
 }
 
