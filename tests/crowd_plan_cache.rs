@@ -50,7 +50,6 @@ fn assert_same_clip(a: &Clip, b: &Clip) {
         let bits = |c: &Clip| -> Vec<u32> {
             let mut v: Vec<u32> = c
                 .posture(k)
-                .iter()
                 .flat_map(|q| q.to_array())
                 .map(f32::to_bits)
                 .collect();

@@ -218,8 +218,8 @@ fn agents_hold_the_last_key_after_their_clip_ends() {
     engine.add_agent(Arc::clone(&clip));
     engine.seek(0, clip.duration() + 5.0).unwrap();
     let last = clip.posture(clip.keys() - 1);
-    for (j, q) in last.iter().enumerate() {
-        assert!(engine.local_rotation(0, j).dot(*q).abs() > 1.0 - 1e-5);
+    for (j, q) in last.enumerate() {
+        assert!(engine.local_rotation(0, j).dot(q).abs() > 1.0 - 1e-5);
     }
 }
 
@@ -435,8 +435,8 @@ fn seeking_one_agent_of_a_blending_pack_leaves_the_others_blending() {
         if (13..16).contains(&frame) {
             // The restarted agent holds its new start pose until the pack samples.
             assert_eq!(s.packs[Work::Blend as usize], 1);
-            for (j, q) in clips[0].posture(0).iter().enumerate() {
-                assert!(angle(b.local_rotation(3, j), *q) < 1e-3);
+            for (j, q) in clips[0].posture(0).enumerate() {
+                assert!(angle(b.local_rotation(3, j), q) < 1e-3);
             }
         }
     }

@@ -9,14 +9,14 @@ use crate::lanes::{self, quantize};
 
 /// A sequence of full-body key postures with their times (seconds from the clip start).
 ///
-/// Rotations are stored key-major (`rotations[k * joints + j]`) so that passing a key
-/// copies one contiguous posture into the hot segment buffers, and a second time in the
-/// engine's 16-bit fixed point, so that the copy converts nothing.
+/// Rotations are stored key-major (`fixed[k * joints + j]`) so that passing a key copies
+/// one contiguous posture into the hot segment buffers, and only in the engine's 16-bit
+/// fixed point (about 3e-5 a component), so that the copy converts nothing and a crowd's
+/// clips take a third of the memory that `f32` rotations beside them would.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Clip {
     joints: usize,
     times: Vec<f32>,
-    rotations: Vec<Quat>,
     fixed: Vec<[i16; 4]>,
     roots: Vec<Vec3>,
     /// Ease of the segment that ends at key k (index 0 unused).
@@ -60,7 +60,6 @@ impl Clip {
         let mut clip = Clip {
             joints,
             times: Vec::with_capacity(keys.len()),
-            rotations: Vec::with_capacity(keys.len() * joints),
             fixed: Vec::with_capacity(keys.len() * joints),
             roots: Vec::with_capacity(keys.len()),
             ease: Vec::with_capacity(keys.len()),
@@ -69,8 +68,7 @@ impl Clip {
         // The posture being made, normalised and quantized. Most joints hold from one key
         // posture to the next (fingers, legs, the spine while the arms move): only a
         // rotation whose bits differ from the key before's is made anew.
-        let mut made: Vec<Quat> = Vec::with_capacity(joints);
-        let mut made_fixed: Vec<[i16; 4]> = Vec::with_capacity(joints);
+        let mut made: Vec<[i16; 4]> = Vec::with_capacity(joints);
         let mut last = f32::NEG_INFINITY;
         for (k, (t, pose, ease)) in keys.iter().enumerate() {
             if pose.local.len() != joints {
@@ -87,28 +85,25 @@ impl Clip {
                     let mut finite = true;
                     made.extend(pose.local.iter().map(|q| {
                         finite &= q.is_finite();
-                        q.normalize()
+                        quantize(q.normalize())
                     }));
                     if !finite {
                         return Err(ClipError::NotFinite(k));
                     }
-                    made_fixed.extend(made.iter().map(|&q| quantize(q)));
                 }
                 Some(p) => {
                     let before = pose.local.iter().zip(&keys[p].1.local);
-                    for ((q, was), (m, f)) in before.zip(made.iter_mut().zip(&mut made_fixed)) {
+                    for ((q, was), m) in before.zip(made.iter_mut()) {
                         if !same_bits(*q, *was) {
                             if !q.is_finite() {
                                 return Err(ClipError::NotFinite(k));
                             }
-                            *m = q.normalize();
-                            *f = quantize(*m);
+                            *m = quantize(q.normalize());
                         }
                     }
                 }
             }
-            clip.rotations.extend_from_slice(&made);
-            clip.fixed.extend_from_slice(&made_fixed);
+            clip.fixed.extend_from_slice(&made);
             last = *t;
             clip.times.push(*t);
             clip.roots.push(pose.root);
@@ -141,7 +136,6 @@ impl Clip {
     pub fn heap_bytes(&self) -> usize {
         use std::mem::size_of_val;
         size_of_val(&self.times[..])
-            + size_of_val(&self.rotations[..])
             + size_of_val(&self.fixed[..])
             + size_of_val(&self.roots[..])
             + size_of_val(&self.ease[..])
@@ -158,9 +152,12 @@ impl Clip {
         self.times[self.times.len() - 1]
     }
 
-    /// The rotations of key `k`.
-    pub fn posture(&self, k: usize) -> &[Quat] {
-        &self.rotations[k * self.joints..(k + 1) * self.joints]
+    /// The rotations of key `k` as stored, to within about 3e-5 a component
+    /// ([`Clip::posture_fixed`] widened and normalised, as the engine's sampling does).
+    pub fn posture(&self, k: usize) -> impl ExactSizeIterator<Item = Quat> + '_ {
+        self.posture_fixed(k)
+            .iter()
+            .map(|&c| lanes::dequantize(c).normalize())
     }
 
     /// The rotations of key `k` in the engine's fixed point ([`crate::lanes::QuatLanes16`]).
@@ -313,17 +310,15 @@ mod tests {
             .map(|(k, p)| (k as f32, p, Ease::Linear))
             .collect();
         let clip = Clip::new(9, &keys).unwrap();
-        let bits = |q: &[Quat]| {
-            q.iter()
-                .map(|q| q.to_array().map(f32::to_bits))
-                .collect::<Vec<_>>()
-        };
         for (k, p) in poses.iter().enumerate() {
             let alone = Clip::new(9, &[(0.0, p, Ease::Linear)]).unwrap();
-            assert_eq!(bits(clip.posture(k)), bits(alone.posture(0)), "key {k}");
             assert_eq!(clip.posture_fixed(k), alone.posture_fixed(0), "key {k}");
-            let normalised: Vec<Quat> = p.local.iter().map(|q| q.normalize()).collect();
-            assert_eq!(bits(clip.posture(k)), bits(&normalised), "key {k}");
+            let stored = clip.posture(k).zip(clip.posture_fixed(k));
+            for ((q, fixed), made) in stored.zip(&p.local) {
+                let exact = made.normalize();
+                assert_eq!(*fixed, crate::lanes::quantize(exact), "key {k}");
+                assert!((q - exact).length() < 1e-4, "key {k}: {q} for {exact}");
+            }
         }
     }
 }

@@ -59,7 +59,7 @@ impl ScalarAgent {
         let (k0, k1) = (self.cursor, self.clip.next(self.cursor));
         let (a, b) = (self.clip.posture(k0), self.clip.posture(k1));
         for ((out, qa), qb) in self.local.iter_mut().zip(a).zip(b) {
-            *out = qa.slerp(*qb, alpha);
+            *out = qa.slerp(qb, alpha);
         }
         self.root = self.clip.root(k0).lerp(self.clip.root(k1), alpha);
         fk::local_to_world(

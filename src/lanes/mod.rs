@@ -91,6 +91,11 @@ fn widen(c: i16) -> f32 {
     f32::from(c) * (1.0 / Q16)
 }
 
+/// The quaternion that [`quantize`] stored as `c` (within about 3e-5 a component).
+pub(crate) fn dequantize(c: [i16; 4]) -> Quat {
+    Quat::from_xyzw(widen(c[0]), widen(c[1]), widen(c[2]), widen(c[3]))
+}
+
 /// A unit quaternion's components `[x, y, z, w]` in [`QuatLanes16`]'s fixed point.
 pub(crate) fn quantize(q: Quat) -> [i16; 4] {
     // Round half away from zero by hand: `f32::round` is a libm call on the baseline
