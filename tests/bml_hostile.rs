@@ -281,7 +281,11 @@ proptest! {
                     TimeRef::Sync(r) if r.offset >= 0.0 => s.behaviour("bml1", &r.behaviour).and_then(|o| o.sync(&r.sync)).map(|t| t + r.offset),
                     _ => None,
                 };
-                if let Some(want) = want {
+                // A behaviour clamped to block start (warned) no longer meets what
+                // referred to it.
+                let warned = |id: &str| s.feedback.iter().any(|f| f.id == format!("bml1:{id}"));
+                let clamped = warned(&b.id) || spec.time.behaviour().is_some_and(warned);
+                if let Some(want) = want.filter(|_| !clamped) {
                     let got = sb.sync(&spec.sync).unwrap();
                     prop_assert!((got - want).abs() < 1e-6 || doc.blocks[0].constraints.iter().any(|c| c.kind != gestus::bml::ConstraintKind::Synchronize),
                         "{}:{} = {got}, wanted {want}\n{text}", b.id, spec.sync);

@@ -263,6 +263,20 @@ impl Solver<'_> {
         }
     }
 
+    /// Says that `b`'s times before block start are clamped to it: the constraints that
+    /// put them there no longer hold, so the user hears of it.
+    fn warn_clamped(&mut self, b: usize) {
+        let beh = &self.p.block.behaviours[b];
+        self.warnings.push(Feedback::warning(
+            WarningType::ImpossibleToSchedule,
+            format!("{}:{}", self.p.block.id, beh.id),
+            "its timing puts its start before its block; its times before block start \
+             are clamped to it"
+                .to_string(),
+            beh.pos,
+        ));
+    }
+
     /// Leaves out a timed speech's own `end` (else `start`), which contradicts its markers.
     fn ignore_speech_sync(&mut self, b: usize) {
         let Some(point) = ignorable_speech_sync(self.p, &self.ignored, b) else {
@@ -363,7 +377,10 @@ impl Solver<'_> {
                 Err(Conflict::PinFails(b)) if !self.p.rigid[b] => {
                     self.pins.retain(|e| e.owner != Owner::Pin(b));
                     self.is_pinned[b] = false;
-                    self.may_clamp[b] = true;
+                    if !self.may_clamp[b] {
+                        self.may_clamp[b] = true;
+                        self.warn_clamped(b);
+                    }
                 }
                 Err(e) => {
                     let keep = pinned.min(self.pins.len());
