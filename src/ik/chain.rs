@@ -171,6 +171,22 @@ impl ArmChain {
         (rot, pos)
     }
 
+    /// The positions of the first `N` joints of [`ArmChain::forward`], to the bit, composing
+    /// no rotation past them: the solve's warm start needs the girdle's two, its outcome
+    /// only the wrist's.
+    pub(super) fn positions<const N: usize>(&self, rotations: &[Quat; 5]) -> [Vec3; N] {
+        let mut pos = [Vec3::ZERO; N];
+        let (mut r, mut p) = (Quat::IDENTITY, Vec3::ZERO);
+        for k in 0..N {
+            p += r * self.offsets[k];
+            pos[k] = p;
+            if k + 1 < N {
+                r *= rotations[k];
+            }
+        }
+        pos
+    }
+
     /// The shoulder/elbow pair with the elbow twisted by `twist` (about its local Y).
     pub(super) fn arm(&self, twist: Quat) -> TwoBone {
         TwoBone {

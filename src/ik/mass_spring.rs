@@ -176,7 +176,7 @@ impl ArmChain {
             return ArmSolve::INVALID;
         };
         let warm = sanitize(rotations);
-        let (_, pos) = self.forward(&warm);
+        let pos = self.positions::<{ SHOULDER + 1 }>(&warm);
         let mut particles = [pos[AC], pos[SHOULDER]];
         let springs = Springs::new(self, t, &params);
         let (iterations, within) = relax(
@@ -301,7 +301,7 @@ impl ArmChain {
         iterations: u32,
         limited: bool,
     ) -> ArmSolve {
-        let (_, pos) = self.forward(rotations);
+        let pos = self.positions::<{ WRIST + 1 }>(rotations);
         let error = pos[WRIST].distance(t);
         ArmSolve {
             reached: error <= REACHED_TOLERANCE,

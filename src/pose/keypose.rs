@@ -184,14 +184,13 @@ impl PostureSolver {
             }),
             path_only: false,
         };
-        let heads = [frame.parts[BodyPart::Head.index()].clone()];
-        let gazes = [frame.parts[BodyPart::Gaze.index()].clone()];
+        let every = [BodyPart::Head, BodyPart::Gaze].map(|p| frame.parts[p.index()].as_ref());
         let mut out = KeyPostures::default();
         self.frame(
             skel,
             shapes,
             &frame,
-            [&heads[0], &gazes[0]],
+            every,
             &[None, None],
             &mut pose,
             scratch,
@@ -221,7 +220,7 @@ impl PostureSolver {
         let mut pose = self.rest_pose_in(skel, &shapes, rest, &mut scratch);
         let [heads, gazes] = EVERY_FRAME.map(|part| every_frame(gathered, part));
         for (k, frame) in gathered.frames.iter().enumerate() {
-            let every = [&heads[k], &gazes[k]];
+            let every = [heads[k].as_deref(), gazes[k].as_deref()];
             self.frame(
                 skel,
                 &shapes,
@@ -246,22 +245,19 @@ impl PostureSolver {
         skel: &Skeleton,
         shapes: &Shapes,
         frame: &KeyFrame,
-        every: [&Option<Slot>; 2],
+        every: [Option<&Slot>; 2],
         paths: &[Option<WristTrajectory>; 2],
         pose: &mut Pose,
         scratch: &mut Scratch,
         out: &mut KeyPostures,
     ) {
         let [head, gaze] = every;
-        let head_rot = head
-            .as_ref()
-            .and_then(|h| rotation_of(&h.fill))
-            .map(from_xyz);
+        let head_rot = head.and_then(|h| rotation_of(&h.fill)).map(from_xyz);
         for part in SOLVE_ORDER.into_iter().filter(|p| !is_arm(*p)) {
             let slot = match part {
                 BodyPart::Head => head,
                 BodyPart::Gaze => gaze,
-                _ => &frame.parts[part.index()],
+                _ => frame.parts[part.index()].as_ref(),
             };
             if let Some(slot) = slot {
                 match part {

@@ -2,6 +2,8 @@
 //! keyframe (the posture stage poses both everywhere: see [`super::keypose`]), and an
 //! arm's two targets.
 
+use std::borrow::Cow;
+
 use glam::Vec3;
 
 use crate::gather::{Fill, Gathered, Slot};
@@ -25,16 +27,17 @@ pub(super) fn rotation_of(fill: &Fill) -> Option<Vec3> {
 
 /// A part's slot at every keyframe: its own, or interpolated between the nearest frames
 /// that have one (held before the first and after the last); all `None` if it has none.
-pub(super) fn every_frame(gathered: &Gathered, part: BodyPart) -> Vec<Option<Slot>> {
+/// Slots a frame holds are borrowed, not copied.
+pub(super) fn every_frame(gathered: &Gathered, part: BodyPart) -> Vec<Option<Cow<'_, Slot>>> {
     let frames = &gathered.frames;
     let own: Vec<usize> = (0..frames.len())
         .filter(|&k| frames[k].parts[part.index()].is_some())
         .collect();
-    let slot = |k: usize| frames[k].parts[part.index()].clone();
+    let slot = |k: usize| frames[k].parts[part.index()].as_ref();
     (0..frames.len())
         .map(|k| {
-            if frames[k].parts[part.index()].is_some() {
-                return slot(k);
+            if let Some(s) = slot(k) {
+                return Some(Cow::Borrowed(s));
             }
             let next = own.partition_point(|&o| o < k);
             match (next.checked_sub(1).map(|i| own[i]), own.get(next).copied()) {
@@ -42,16 +45,16 @@ pub(super) fn every_frame(gathered: &Gathered, part: BodyPart) -> Vec<Option<Slo
                     let (a, b) = (slot(p)?, slot(n)?);
                     let (tp, tn) = (frames[p].time, frames[n].time);
                     let s = ((frames[k].time - tp) / (tn - tp).max(f32::EPSILON)).clamp(0.0, 1.0);
-                    Some(Slot {
+                    Some(Cow::Owned(Slot {
                         fill: Fill::Between {
                             a: value_of(&a.fill)?,
                             b: value_of(&b.fill)?,
                             s,
                         },
                         expressivity: a.expressivity,
-                    })
+                    }))
                 }
-                (Some(o), None) | (None, Some(o)) => slot(o),
+                (Some(o), None) | (None, Some(o)) => slot(o).map(Cow::Borrowed),
                 (None, None) => None,
             }
         })
