@@ -89,7 +89,7 @@ fn setup() -> Setup {
                     rot[2] = Quat::from_euler(EulerRot::XYZ, angles[0].x, angles[0].y, angles[0].z);
                     // The elbow is a hinge (the k peer has no forearm twist).
                     rot[3] = Quat::from_rotation_x(angles[1].x);
-                    chain.forward(&rot).1[4]
+                    chain.forward(&rot)[4]
                 })
                 .collect()
         })
@@ -133,7 +133,7 @@ fn two_bone(upper: Vec3, fore: Vec3, t: Vec3, pole: Vec3) -> (Quat, Quat) {
 /// The 4-joint k arm of `chain` (rest offsets, the skeleton's shoulder and elbow limits).
 fn k_arm(skel: &Skeleton, chain: &ArmChain) -> k::SerialChain<f32> {
     let ids = chain.joints();
-    let p = chain.forward(&[Quat::IDENTITY; 5]).1;
+    let p = chain.forward(&[Quat::IDENTITY; 5]);
     let (ls, le) = (skel.limits()[ids[2]], skel.limits()[ids[3]]);
     let v = |v: Vec3| na::Translation3::new(v.x, v.y, v.z);
     let joint = |name: &str, at: Vec3, axis: na::Unit<na::Vector3<f32>>, lo: f32, hi: f32| {
@@ -286,7 +286,7 @@ fn bench(c: &mut Criterion) {
         .chains
         .iter()
         .map(|c| {
-            let p = c.forward(&[Quat::IDENTITY; 5]).1;
+            let p = c.forward(&[Quat::IDENTITY; 5]);
             (p[2], p[3] - p[2], p[4] - p[3])
         })
         .collect();

@@ -18,7 +18,7 @@ fn arm_solves_do_not_allocate() {
     let chains = [Side::Left, Side::Right].map(|s| batch.chain(s).clone());
     let shoulder = chains
         .each_ref()
-        .map(|c| c.forward(&[Quat::IDENTITY; 5]).1[2]);
+        .map(|c| c.forward(&[Quat::IDENTITY; 5])[2]);
     let base = ChainBase {
         rot: Quat::from_rotation_y(0.2),
         pos: Vec3::new(0.0, 1.3, 0.0),

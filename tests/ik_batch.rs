@@ -42,7 +42,7 @@ fn random_case(r: &mut TestRng, chain: &[ArmChain; 2]) -> Case {
         rot: Quat::from_axis_angle(tilt, 0.4 * axis()),
         pos: Vec3::new(axis(), 1.3 + 0.1 * axis(), axis()),
     };
-    let shoulder = chain.forward(&[Quat::IDENTITY; 5]).1[2];
+    let shoulder = chain.forward(&[Quat::IDENTITY; 5])[2];
     let dir = Vec3::new(axis(), axis(), axis()).normalize_or(Vec3::Z);
     let dist = 1.3 * chain.reach() * r.random_range(0.0f32..1.0).cbrt();
     let target = base.to_world(shoulder + dir * dist);
@@ -74,7 +74,7 @@ fn within(lim: &JointLimits, q: Quat) -> bool {
 
 /// Joint positions (base frame) of chain rotations.
 fn joints(chain: &ArmChain, rotations: &[Quat; 5]) -> [Vec3; 5] {
-    chain.forward(rotations).1
+    chain.forward(rotations)
 }
 
 #[test]
@@ -183,7 +183,7 @@ fn non_finite_input_is_rejected_per_lane() {
     let skel = Skeleton::default_body();
     let mut batch = ArmBatch::new(&skel).unwrap();
     let chain = batch.chain(Side::Left).clone();
-    let shoulder = chain.forward(&[Quat::IDENTITY; 5]).1[2];
+    let shoulder = chain.forward(&[Quat::IDENTITY; 5])[2];
     let base = ChainBase {
         rot: Quat::IDENTITY,
         pos: Vec3::ZERO,
@@ -250,7 +250,7 @@ fn same_input_same_bits_on_one_or_two_threads_and_either_kernel() {
                 let mut b = ArmBatch::new(&skel).unwrap();
                 b.set_kernel(kernel);
                 let chain = b.chain(Side::Right).clone();
-                let s = chain.forward(&[Quat::IDENTITY; 5]).1[2];
+                let s = chain.forward(&[Quat::IDENTITY; 5])[2];
                 let base = ChainBase {
                     rot: Quat::from_rotation_y(0.1 * p as f32),
                     pos: Vec3::new(0.0, 1.2, 0.0),

@@ -157,23 +157,13 @@ impl ArmChain {
         self.ids.map(|j| pose.local[j])
     }
 
-    /// Base-frame rotation and position of each chain joint from its local rotations.
-    pub fn forward(&self, rotations: &[Quat; 5]) -> ([Quat; 5], [Vec3; 5]) {
-        let mut rot = [Quat::IDENTITY; 5];
-        let mut pos = [Vec3::ZERO; 5];
-        let (mut r, mut p) = (Quat::IDENTITY, Vec3::ZERO);
-        for k in 0..5 {
-            p += r * self.offsets[k];
-            r *= rotations[k];
-            rot[k] = r;
-            pos[k] = p;
-        }
-        (rot, pos)
+    /// Base-frame position of each chain joint from its local rotations.
+    pub fn forward(&self, rotations: &[Quat; 5]) -> [Vec3; 5] {
+        self.positions(rotations)
     }
 
-    /// The positions of the first `N` joints of [`ArmChain::forward`], to the bit, composing
-    /// no rotation past them: the solve's warm start needs the girdle's two, its outcome
-    /// only the wrist's.
+    /// The positions of the first `N` chain joints, composing no rotation past them: the
+    /// solve's warm start needs the girdle's two, its outcome only the wrist's.
     pub(super) fn positions<const N: usize>(&self, rotations: &[Quat; 5]) -> [Vec3; N] {
         let mut pos = [Vec3::ZERO; N];
         let (mut r, mut p) = (Quat::IDENTITY, Vec3::ZERO);
@@ -279,7 +269,7 @@ mod tests {
         }
         // The chain FK agrees with the skeleton's rest positions relative to the base.
         let rest = skel.rest_positions();
-        let (_, pos) = chain.forward(&[Quat::IDENTITY; 5]);
+        let pos = chain.forward(&[Quat::IDENTITY; 5]);
         for (k, &j) in chain.joints().iter().enumerate() {
             let want = rest[j] - rest[chain.base_joint];
             assert!(pos[k].distance(want) < 1e-5);
