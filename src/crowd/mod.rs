@@ -399,8 +399,9 @@ impl Crowd {
         Ok(report)
     }
 
-    /// Plans the arrivals and steps the engine on all `threads` at once (see the module
-    /// docs), into `self.planned`; arrivals whose block did not start come back late.
+    /// Plans the arrivals and steps the engine on all the pool's threads at once (see the
+    /// module docs), into `self.planned`; arrivals whose block did not start come back
+    /// late.
     fn plan_and_step(&mut self, dt: f32) -> Result<FrameStats, StepError> {
         // Under a budget, blocks start while the frame has room for one more: the
         // deadline is set from the budget's measurements, and the first block always
@@ -412,11 +413,10 @@ impl Crowd {
         let block = Duration::from_secs_f64(self.budget.block_s());
         self.planned.clear();
         let next = AtomicUsize::new(0);
-        let take = self.arrivals.len();
-        let slots = &self.slots[..take];
+        let arrivals = &self.arrivals[..];
+        let slots = &self.slots[..arrivals.len()];
         let (planner, feed, blocks) = (&self.planner, &self.feed, &self.blocks);
         let (rests, neutral) = (&self.rests, &self.neutral);
-        let arrivals = &self.arrivals[..];
         let plan_blocks = || loop {
             let i = next.fetch_add(1, Ordering::Relaxed);
             let Some(&agent) = arrivals.get(i) else { break };
@@ -442,9 +442,9 @@ impl Crowd {
         };
         // The slots are emptied whether or not the step failed, for the next frame.
         self.planned.extend(
-            self.slots[..take]
+            self.slots
                 .iter_mut()
-                .zip(&self.arrivals[..take])
+                .zip(&self.arrivals)
                 .map(|(slot, &agent)| slot.take().unwrap_or_else(|| Arrival::late(agent))),
         );
         engine

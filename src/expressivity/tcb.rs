@@ -132,15 +132,10 @@ impl<T: Knot> TcbSpline<T> {
     /// The segment holding `t` and the parameter in it; clamps outside the keys.
     #[inline]
     pub(crate) fn locate(&self, t: f32) -> (usize, f32) {
-        let n = self.times.len();
-        if n == 1 || t <= self.times[0] {
-            return (0, 0.0);
+        if let Some(clamped) = self.outside(t) {
+            return clamped;
         }
-        if t >= self.times[n - 1] {
-            return (n - 2, 1.0);
-        }
-        let i = self.times.partition_point(|&k| k <= t) - 1;
-        self.within(i, t)
+        self.within(self.search(t), t)
     }
 
     /// [`TcbSpline::locate`] starting from segment `from` (the one found for an earlier
@@ -149,23 +144,40 @@ impl<T: Knot> TcbSpline<T> {
     /// parameter as `locate`, to the bit, whatever `from` is.
     #[inline]
     pub(crate) fn locate_after(&self, from: usize, t: f32) -> (usize, f32) {
-        let n = self.times.len();
-        if n == 1 || t <= self.times[0] {
-            return (0, 0.0);
+        if let Some(clamped) = self.outside(t) {
+            return clamped;
         }
-        if t >= self.times[n - 1] {
-            return (n - 2, 1.0);
-        }
-        let mut i = from.min(n - 2);
+        let mut i = from.min(self.times.len() - 2);
         if self.times[i] > t {
             // Asked out of order: search.
-            return self.locate(t);
+            i = self.search(t);
         }
         // The last key at or before `t` (`t` is before the last key: the step stops).
         while self.times[i + 1] <= t {
             i += 1;
         }
         self.within(i, t)
+    }
+
+    /// The clamped segment and parameter for a `t` at or outside the first and last
+    /// keys (or a spline of one key); `None` for a `t` between them.
+    #[inline]
+    fn outside(&self, t: f32) -> Option<(usize, f32)> {
+        let n = self.times.len();
+        if n == 1 || t <= self.times[0] {
+            Some((0, 0.0))
+        } else if t >= self.times[n - 1] {
+            Some((n - 2, 1.0))
+        } else {
+            None
+        }
+    }
+
+    /// The segment holding a `t` between the first and last keys: the last key at or
+    /// before it.
+    #[inline]
+    fn search(&self, t: f32) -> usize {
+        self.times.partition_point(|&k| k <= t) - 1
     }
 
     /// Segment `i` and the parameter of `t` in it.

@@ -187,7 +187,7 @@ impl ArmChain {
             params.tolerance,
         );
         let girdle = within.map_or_else(|| clavicle(self, &particles), |q| (q, false));
-        let (best, solve) = self.concluded(base, &warm, t, girdle, iterations, &params);
+        let (best, solve) = self.conclude_girdle(base, &warm, t, girdle, iterations, &params);
         *rotations = best;
         solve
     }
@@ -205,11 +205,11 @@ impl ArmChain {
         params: &IkParams,
     ) -> ([Quat; 5], ArmSolve) {
         let girdle = clavicle(self, particles);
-        self.concluded(base, warm, t, girdle, iterations, params)
+        self.conclude_girdle(base, warm, t, girdle, iterations, params)
     }
 
     /// [`ArmChain::conclude`] from the relaxed particles' [`clavicle`] rotations.
-    fn concluded(
+    fn conclude_girdle(
         &self,
         base: &ChainBase,
         warm: &[Quat; 5],
