@@ -41,7 +41,8 @@ fn engine_steps_do_not_allocate() {
         engine.set_rate(1, Rate::Interpolate(4));
         engine.set_rate(2, Rate::Hold(4));
         engine.set_rate(3, Rate::Interpolate(2));
-        // Warm up: the rayon pool starts.
+        // Warm up: the rayon pool starts, every worker of it (see the fresh pool below).
+        rayon::broadcast(|_| ());
         engine.play(10, 1.0 / 60.0, |_| {}).unwrap();
         let mut counts = Vec::with_capacity(200);
         // Frames over two seconds (the small crowd: every agent passes every key).
@@ -70,6 +71,9 @@ fn engine_steps_do_not_allocate() {
         .num_threads(2)
         .build()
         .unwrap();
+    // Every worker running first: a worker allocates as it starts, and one starting
+    // late on a loaded machine would do so between the counts.
+    pool.broadcast(|_| ());
     pool.install(|| {
         let built = || {
             let mut e = Engine::new(Arc::clone(&skel));
