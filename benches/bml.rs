@@ -2,6 +2,12 @@
 //! dialect (element names compared without case), and of a ~20 KB stress block.
 
 use criterion::{criterion_group, criterion_main, Criterion};
+
+#[path = "support/bench.rs"]
+mod bench;
+#[path = "support/tail.rs"]
+mod tail;
+use bench::timed;
 use gestus::bml::{parse, schedule, DefaultTiming, ScheduleConfig};
 use std::hint::black_box;
 
@@ -71,6 +77,7 @@ fn stress_block() -> String {
 
 fn bench(c: &mut Criterion) {
     let cfg = ScheduleConfig::default();
+    let mut group = c.benchmark_group("bml_parse_schedule");
     for (name, text, behaviours) in [
         ("small_block", small_block(), 10),
         ("greta_block", greta_block(), 10),
@@ -79,13 +86,12 @@ fn bench(c: &mut Criterion) {
         let doc = parse(&text, name).unwrap();
         let s = schedule(&doc, &DefaultTiming, &cfg);
         assert_eq!(s.behaviours.len(), behaviours, "{name}: {:?}", s.feedback);
-        c.bench_function(&format!("bml_parse_schedule/{name}"), |b| {
-            b.iter(|| {
-                let doc = parse(black_box(&text), name).unwrap();
-                black_box(schedule(&doc, &DefaultTiming, &cfg))
-            })
+        timed(&mut group, "bml_parse_schedule", name, || {
+            let doc = parse(black_box(&text), name).unwrap();
+            schedule(&doc, &DefaultTiming, &cfg)
         });
     }
+    group.finish();
 }
 
 /// The binary's allocator, so that what allocates is timed as `gestus` runs it.

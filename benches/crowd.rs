@@ -5,6 +5,10 @@ use std::sync::Arc;
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 
+#[path = "support/tail.rs"]
+mod tail;
+use tail::Tail;
+
 use gestus::crowd::{Crowd, CrowdConfig};
 use gestus::realize::Assets;
 
@@ -28,11 +32,14 @@ fn crowd_frame(c: &mut Criterion) {
                     crowd.frame(1.0 / 60.0).unwrap();
                 }
             });
-            group.bench_with_input(
-                BenchmarkId::new(format!("{threads}_threads"), agents),
-                &agents,
-                |b, _| pool.install(|| b.iter(|| crowd.frame(1.0 / 60.0).unwrap())),
-            );
+            let id = BenchmarkId::new(format!("{threads}_threads"), agents);
+            let mut tail = Tail::new(format!("crowd_frame/{threads}_threads/{agents}"));
+            group.bench_with_input(id, &agents, |b, _| {
+                pool.install(|| {
+                    b.iter_custom(|iters| tail.time(iters, || crowd.frame(1.0 / 60.0).unwrap()))
+                })
+            });
+            tail.report();
         }
     }
     group.finish();

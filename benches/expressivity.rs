@@ -2,7 +2,13 @@
 //! with key postures slerped (the paper) and with IK at every frame on the wrist paths,
 //! at 25 and 60 fps; and one evaluation of a TCB wrist trajectory.
 
-use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
+use criterion::{criterion_group, criterion_main, Criterion};
+
+#[path = "support/bench.rs"]
+mod bench;
+#[path = "support/tail.rs"]
+mod tail;
+use bench::timed;
 
 use gestus::expressivity::RealizationMode;
 use gestus::realize::{realize, Assets};
@@ -18,8 +24,8 @@ fn modes(c: &mut Criterion) {
         let mut assets = Assets::builtin();
         assets.expressivity.mode = mode;
         for fps in [25.0f32, 60.0] {
-            group.bench_with_input(BenchmarkId::new(name, fps), &fps, |b, &fps| {
-                b.iter(|| realize(&doc, &assets, fps).unwrap())
+            timed(&mut group, "realize_demo", &format!("{name}/{fps}"), || {
+                realize(&doc, &assets, fps).unwrap()
             });
         }
     }
@@ -28,6 +34,8 @@ fn modes(c: &mut Criterion) {
     let r = realize(&doc, &Assets::builtin(), 25.0).unwrap();
     let path = r.paths.iter().flatten().next().unwrap().clone();
     let (t0, t1) = path.span();
+    // Tens of nanoseconds: too short to time alone (a clock read would be half of it), so
+    // criterion's centre only.
     c.bench_function("wrist_trajectory_at", |b| {
         let mut t = t0;
         b.iter(|| {

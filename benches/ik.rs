@@ -11,6 +11,12 @@
 //! timing, each method's share of targets within 1 mm is printed (k: converged solves).
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
+
+#[path = "support/bench.rs"]
+mod bench;
+#[path = "support/tail.rs"]
+mod tail;
+use bench::timed;
 use gestus::body::{Side, Skeleton};
 use gestus::engine::LANES;
 use gestus::ik::{ArmBatch, ArmChain, ChainBase, IkParams, REACHED_TOLERANCE};
@@ -251,36 +257,30 @@ fn bench(c: &mut Criterion) {
         frame = (frame + 1) % FRAMES;
         frame
     };
-    g.bench_function("scalar_cold", |b| {
-        b.iter(|| {
-            let f = next();
-            for (a, path) in s.paths.iter().enumerate() {
-                let mut r = [Quat::IDENTITY; 5];
-                black_box(s.chains[a % 2].solve_in(&BASE, &mut r, path[f], &s.params));
-            }
-        })
+    timed(&mut g, "ik_arm", "scalar_cold", || {
+        let f = next();
+        for (a, path) in s.paths.iter().enumerate() {
+            let mut r = [Quat::IDENTITY; 5];
+            black_box(s.chains[a % 2].solve_in(&BASE, &mut r, path[f], &s.params));
+        }
     });
     let mut warm = vec![[Quat::IDENTITY; 5]; ARMS];
-    g.bench_function("scalar_warm", |b| {
-        b.iter(|| {
-            let f = next();
-            for (a, path) in s.paths.iter().enumerate() {
-                let chain = &s.chains[a % 2];
-                black_box(chain.solve_in(&BASE, &mut warm[a], path[f], &s.params));
-            }
-        })
+    timed(&mut g, "ik_arm", "scalar_warm", || {
+        let f = next();
+        for (a, path) in s.paths.iter().enumerate() {
+            let chain = &s.chains[a % 2];
+            black_box(chain.solve_in(&BASE, &mut warm[a], path[f], &s.params));
+        }
     });
     let mut packs = packs(&s);
-    g.bench_function("batch_warm", |b| {
-        b.iter(|| {
-            let f = next();
-            for (p, pack) in packs.iter_mut().enumerate() {
-                for lane in 0..LANES {
-                    pack.set_target(lane, &BASE, s.paths[p * LANES + lane][f]);
-                }
-                black_box(pack.solve(BUDGET));
+    timed(&mut g, "ik_arm", "batch_warm", || {
+        let f = next();
+        for (p, pack) in packs.iter_mut().enumerate() {
+            for lane in 0..LANES {
+                pack.set_target(lane, &BASE, s.paths[p * LANES + lane][f]);
             }
-        })
+            black_box(pack.solve(BUDGET));
+        }
     });
     let arms: Vec<(Vec3, Vec3, Vec3)> = s
         .chains
@@ -290,27 +290,23 @@ fn bench(c: &mut Criterion) {
             (p[2], p[3] - p[2], p[4] - p[3])
         })
         .collect();
-    g.bench_function("two_bone", |b| {
-        b.iter(|| {
-            let f = next();
-            for (a, path) in s.paths.iter().enumerate() {
-                let (sh, upper, fore) = arms[a % 2];
-                black_box(two_bone(upper, fore, path[f] - sh, Vec3::NEG_Y));
-            }
-        })
+    timed(&mut g, "ik_arm", "two_bone", || {
+        let f = next();
+        for (a, path) in s.paths.iter().enumerate() {
+            let (sh, upper, fore) = arms[a % 2];
+            black_box(two_bone(upper, fore, path[f] - sh, Vec3::NEG_Y));
+        }
     });
     let (solver, constraints) = k_solver();
     let k_arms: Vec<_> = (0..ARMS)
         .map(|a| k_arm(&s.skel, &s.chains[a % 2]))
         .collect();
-    g.bench_function("k_jacobian_warm", |b| {
-        b.iter(|| {
-            let f = next();
-            for (a, path) in s.paths.iter().enumerate() {
-                let t = k_target(path[f]);
-                let _ = black_box(solver.solve_with_constraints(&k_arms[a], &t, &constraints));
-            }
-        })
+    timed(&mut g, "ik_arm", "k_jacobian_warm", || {
+        let f = next();
+        for (a, path) in s.paths.iter().enumerate() {
+            let t = k_target(path[f]);
+            let _ = black_box(solver.solve_with_constraints(&k_arms[a], &t, &constraints));
+        }
     });
     g.finish();
 }

@@ -5,6 +5,12 @@
 use criterion::{criterion_group, criterion_main, Criterion};
 use glam::Vec3;
 
+#[path = "support/bench.rs"]
+mod bench;
+#[path = "support/tail.rs"]
+mod tail;
+use bench::timed;
+
 use gestus::bml;
 use gestus::body::Pose;
 use gestus::pose::LookAt;
@@ -31,29 +37,25 @@ fn follow(c: &mut Criterion) {
     let mut look = LookAt::new(skel).unwrap();
     let mut pose = held.clone();
     let mut i = 0u32;
-    group.bench_function("look_at_pass", |b| {
-        b.iter(|| {
-            i = i.wrapping_add(1);
-            let now = Vec3::new(0.8 - 0.001 * (i % 1000) as f32, 1.6, 1.5);
-            pose.local.copy_from_slice(&held.local);
-            look.apply(skel, &mut pose.local, pose.root, &track, now, 1.0);
-        })
+    timed(&mut group, "follow_target", "look_at_pass", || {
+        i = i.wrapping_add(1);
+        let now = Vec3::new(0.8 - 0.001 * (i % 1000) as f32, 1.6, 1.5);
+        pose.local.copy_from_slice(&held.local);
+        look.apply(skel, &mut pose.local, pose.root, &track, now, 1.0);
     });
     let rest = planned.motion.rest.clone();
     let from: Pose = held.clone();
     group.sample_size(20);
-    group.bench_function("replan_clip", |b| {
-        b.iter(|| {
-            let agent = Agent {
-                character: None,
-                scene: &assets.scene,
-                rest: &rest,
-                pose: Some(&from),
-            };
-            planner
-                .motion(&planned.schedule.behaviours, &assets, &agent)
-                .unwrap()
-        })
+    timed(&mut group, "follow_target", "replan_clip", || {
+        let agent = Agent {
+            character: None,
+            scene: &assets.scene,
+            rest: &rest,
+            pose: Some(&from),
+        };
+        planner
+            .motion(&planned.schedule.behaviours, &assets, &agent)
+            .unwrap()
     });
     group.finish();
 }

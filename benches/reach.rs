@@ -8,9 +8,13 @@
 //! measured frame has the crowd's mix of gesturing and resting arms.
 
 use std::sync::Arc;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
+
+#[path = "support/tail.rs"]
+mod tail;
+use tail::Tail;
 
 use gestus::bml;
 use gestus::body::Side;
@@ -89,6 +93,7 @@ fn bench(c: &mut Criterion) {
     ] {
         let mut e = engine(&assets, clips, iterations);
         let mut frame = 0usize;
+        let mut tail = Tail::new(format!("reach_pass/{name}"));
         g.bench_function(name, |b| {
             b.iter_custom(|iters| {
                 pool.install(|| {
@@ -98,14 +103,13 @@ fn bench(c: &mut Criterion) {
                             restart(&mut e);
                         }
                         frame += 1;
-                        let t = Instant::now();
-                        std::hint::black_box(e.step(DT).unwrap());
-                        spent += t.elapsed();
+                        spent += tail.time(1, || e.step(DT).unwrap());
                     }
                     spent
                 })
             })
         });
+        tail.report();
     }
     g.finish();
 }

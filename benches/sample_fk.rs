@@ -5,7 +5,14 @@
 
 use std::sync::Arc;
 
-use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
+use criterion::measurement::WallTime;
+use criterion::{
+    criterion_group, criterion_main, BenchmarkGroup, BenchmarkId, Criterion, Throughput,
+};
+
+#[path = "support/tail.rs"]
+mod tail;
+use tail::Tail;
 
 use gestus::engine::reference::ScalarAgent;
 use gestus::engine::Kernel;
@@ -25,12 +32,35 @@ fn demo_clip(assets: &Assets) -> Arc<Clip> {
         .clip
 }
 
+/// The engine's step of its looping agents as `name/n` of `group`, on a worker of `pool`
+/// (as the engine's frame loop runs: stepping from outside a pool injects every step into
+/// it), each step timed alone for the tail.
+fn bench_soa(
+    group: &mut BenchmarkGroup<'_, WallTime>,
+    name: &str,
+    n: usize,
+    pool: &rayon::ThreadPool,
+    engine: &mut Engine,
+) {
+    let mut tail = Tail::new(format!("sample_fk/{name}/{n}"));
+    group.bench_with_input(BenchmarkId::new(name, n), &n, |b, _| {
+        pool.install(|| {
+            b.iter_custom(|iters| {
+                tail.time(iters, || {
+                    engine.loop_clips();
+                    engine.step(DT).unwrap()
+                })
+            })
+        })
+    });
+    tail.report();
+}
+
 fn sample_fk(c: &mut Criterion) {
     let assets = Assets::builtin();
     let skel = Arc::clone(&assets.skeleton);
     let clip = demo_clip(&assets);
-    // Both variants run their loop on a worker of their own pool, as the engine's frame
-    // loop does (`Engine::play`): stepping from outside a pool injects every step into it.
+    // Both variants run their loop on a worker of their own pool (see `bench_soa`).
     let pool = |threads| {
         rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
@@ -52,42 +82,31 @@ fn sample_fk(c: &mut Criterion) {
             s.step(&skel, offset);
             scalar.push(s);
         }
-        group.bench_with_input(BenchmarkId::new("soa", n), &n, |b, _| {
-            two_threads.install(|| {
-                b.iter(|| {
-                    engine.loop_clips();
-                    engine.step(DT).unwrap()
-                })
-            })
-        });
-        group.bench_with_input(BenchmarkId::new("soa_1thread", n), &n, |b, _| {
-            one_thread.install(|| {
-                b.iter(|| {
-                    engine.loop_clips();
-                    engine.step(DT).unwrap()
-                })
-            })
-        });
+        bench_soa(&mut group, "soa", n, &two_threads, &mut engine);
+        bench_soa(&mut group, "soa_1thread", n, &one_thread, &mut engine);
         if engine.kernel() != Kernel::Baseline {
             engine.set_kernel(Kernel::Baseline);
-            group.bench_with_input(BenchmarkId::new("soa_1thread_baseline", n), &n, |b, _| {
-                one_thread.install(|| {
-                    b.iter(|| {
-                        engine.loop_clips();
-                        engine.step(DT).unwrap()
-                    })
-                })
-            });
+            bench_soa(
+                &mut group,
+                "soa_1thread_baseline",
+                n,
+                &one_thread,
+                &mut engine,
+            );
             engine.set_kernel(Kernel::detect());
         }
+        let mut tail = Tail::new(format!("sample_fk/scalar/{n}"));
         group.bench_with_input(BenchmarkId::new("scalar", n), &n, |b, _| {
-            b.iter(|| {
-                scalar.iter_mut().for_each(|a| {
-                    a.loop_clip();
-                    a.step(&skel, DT)
+            b.iter_custom(|iters| {
+                tail.time(iters, || {
+                    scalar.iter_mut().for_each(|a| {
+                        a.loop_clip();
+                        a.step(&skel, DT)
+                    })
                 })
             })
         });
+        tail.report();
     }
     group.finish();
 }

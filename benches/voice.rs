@@ -2,6 +2,12 @@
 //! `voice-espeak` feature), for a sentence with BML markers between its words.
 
 use criterion::{criterion_group, criterion_main, Criterion};
+
+#[path = "support/bench.rs"]
+mod bench;
+#[path = "support/tail.rs"]
+mod tail;
+use bench::timed;
 use gestus::diag::RonConfig;
 use gestus::voice::{RateModel, Utterance, VoiceConfig};
 use std::hint::black_box;
@@ -28,13 +34,15 @@ fn bench(c: &mut Criterion) {
     let cfg = VoiceConfig::builtin();
     let mut group = c.benchmark_group("voice_one_speech");
     let rate = RateModel::new(cfg.words_per_minute);
-    group.bench_function("rate_model", |b| b.iter(|| rate.time(black_box(&u))));
+    timed(&mut group, "voice_one_speech", "rate_model", || {
+        rate.time(black_box(&u))
+    });
     #[cfg(feature = "voice-espeak")]
     {
         let espeak = gestus::voice::espeak::Espeak::new(&cfg).expect("espeak-ng starts");
         // Uncached: each iteration synthesizes the audio and its events anew.
-        group.bench_function("espeak", |b| {
-            b.iter(|| espeak.synthesize(black_box(&u)).expect("speaks"))
+        timed(&mut group, "voice_one_speech", "espeak", || {
+            espeak.synthesize(black_box(&u)).expect("speaks")
         });
     }
     group.finish();

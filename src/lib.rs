@@ -37,9 +37,10 @@
 //! ```
 //!
 //! Modules are layered, each importing only the ones below it (`docs/architecture.md`,
-//! "Layers"; checked by `tests/layers.rs`): errors (`diag`) and profiling (`profile`) →
-//! the body → the arm solvers (`ik`) and the scene's named targets (`scene`) → the
-//! stages in the paper's order → the engine → the drivers → exporters and the server.
+//! "Layers"; checked by `tests/layers.rs`): errors (`diag`), profiling (`profile`) and
+//! the machine's description (`host`) → the body → the arm solvers (`ik`) and the
+//! scene's named targets (`scene`) → the stages in the paper's order → the engine → the
+//! drivers → exporters and the server.
 
 #![warn(missing_docs, unreachable_pub)]
 
@@ -51,6 +52,7 @@ pub mod engine;
 pub mod export;
 pub mod expressivity;
 pub mod gather;
+pub mod host;
 pub mod ik;
 mod lanes;
 pub mod lexicon;

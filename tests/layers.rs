@@ -15,7 +15,7 @@ use std::path::{Path, PathBuf};
 /// binary's command line (`src/main.rs`, `src/cli/`) is the top. The same table is in
 /// docs/architecture.md ([`architecture_lists_the_same_layers`] keeps them equal).
 const LAYERS: &[&[&str]] = &[
-    &["diag", "lanes", "profile"],
+    &["diag", "host", "lanes", "profile"],
     &["body", "voice"],
     &["ik", "scene"],
     &["bml"],

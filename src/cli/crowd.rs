@@ -11,7 +11,8 @@ use serde_json::json;
 
 use gestus::crowd::{Crowd, CrowdConfig, FrameReport, Spread, Variety, PARAMETERS, PASSES};
 use gestus::diag::RonConfig;
-use gestus::engine::Work;
+use gestus::engine::{Kernel, Work};
+use gestus::host::{Host, Usage, UsageDelta};
 use gestus::server::CrowdStream;
 
 use super::viewer::ViewerArgs;
@@ -193,6 +194,7 @@ pub fn run(args: &CrowdArgs) -> Result<()> {
         None => None,
     };
     let wall = std::time::Instant::now();
+    let usage_before = Usage::now();
     pool.install(|| -> Result<()> {
         crowd.calibrate();
         for f in 0..frames {
@@ -234,6 +236,7 @@ pub fn run(args: &CrowdArgs) -> Result<()> {
             .with_context(|| format!("writing {}", path.display()))?;
     }
     let wall_s = wall.elapsed().as_secs_f64();
+    let usage = usage_before.zip(Usage::now()).map(|(a, b)| b.since(&a));
     let agent_frames = (args.agents * frames) as f64;
     let busy: f64 = frame_s.iter().sum();
     let cache = crowd.plan_cache();
@@ -277,6 +280,7 @@ pub fn run(args: &CrowdArgs) -> Result<()> {
         "max_held_frames": max_held,
         "pack_affinity": if updated == 0 { 1.0 } else { 1.0 - migrated as f64 / updated as f64 },
         "wall_s": wall_s,
+        "host": host_json(&Host::detect(), usage.as_ref()),
     });
     if args.json {
         println!("{summary}");
@@ -316,8 +320,40 @@ pub fn run(args: &CrowdArgs) -> Result<()> {
             v.expressivity[0].sd(),
             v.expressivity[1].sd(),
         );
+        println!("  host: {}", host_line(&Host::detect(), usage.as_ref()));
     }
     Ok(())
+}
+
+/// The machine and what it took from the run (`null` figures where they cannot be read).
+fn host_json(host: &Host, usage: Option<&UsageDelta>) -> serde_json::Value {
+    let kernel = match Kernel::detect() {
+        Kernel::Avx2 => "avx2",
+        Kernel::Baseline => "baseline",
+    };
+    json!({
+        "cpu": host.cpu,
+        "logical_cpus": host.logical_cpus,
+        "kernel": kernel,
+        "steal_fraction": usage.map(|u| u.steal_fraction),
+        "minor_faults": usage.map(|u| u.minor_faults),
+        "major_faults": usage.map(|u| u.major_faults),
+        "voluntary_switches": usage.map(|u| u.voluntary_switches),
+        "involuntary_switches": usage.map(|u| u.involuntary_switches),
+    })
+}
+
+/// [`host_json`] as one line of the human-readable report.
+fn host_line(host: &Host, usage: Option<&UsageDelta>) -> String {
+    match usage {
+        Some(u) => format!(
+            "{host}; {:.1}% of the CPUs' time stolen by the hypervisor, {} page faults, {} preemptions",
+            100.0 * u.steal_fraction,
+            u.minor_faults + u.major_faults,
+            u.involuntary_switches
+        ),
+        None => host.to_string(),
+    }
 }
 
 /// Runs the crowd in real time and streams it to the viewer on `http`, for `--seconds` or
