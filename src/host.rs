@@ -96,6 +96,12 @@ impl Usage {
         })
     }
 
+    /// The process's counters now, without the machine's (no file is read: cheap enough
+    /// for every frame); [`Usage::since`] of two such readings gives no steal.
+    pub fn process_now() -> Option<Usage> {
+        rusage()
+    }
+
     /// What the machine took between `start` and this reading.
     pub fn since(&self, start: &Usage) -> UsageDelta {
         let d = |now: u64, then: u64| now.saturating_sub(then);

@@ -309,4 +309,22 @@ fn crowd_frames_csv_has_a_row_per_frame_that_agrees_with_the_json() {
     let slowest = rows.iter().map(|r| r[col("frame_ms")]).fold(0.0, f64::max);
     let max = summary["frame_ms"]["max"].as_f64().unwrap();
     assert!((slowest - max).abs() < 1e-3, "{slowest} vs {max}");
+    // The frames' page faults and preemptions are part of the run's (which also count
+    // what the loop does between frames).
+    let host = &summary["host"];
+    let run = |keys: &[&str]| keys.iter().map(|k| host[*k].as_u64().unwrap()).sum::<u64>();
+    for (column, whole) in [
+        ("page_faults", run(&["minor_faults", "major_faults"])),
+        ("preemptions", run(&["involuntary_switches"])),
+    ] {
+        let frames: f64 = rows.iter().map(|r| r[col(column)]).sum();
+        assert!(
+            frames as u64 <= whole,
+            "{column}: {frames} in frames, {whole} in the run"
+        );
+    }
+    assert!(
+        host["cpu"].as_str().is_some_and(|c| !c.is_empty()),
+        "{host}"
+    );
 }

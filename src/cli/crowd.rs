@@ -97,13 +97,26 @@ fn variety(v: &Variety) -> serde_json::Value {
 
 /// The columns of `--frames-csv`: times in milliseconds.
 const FRAMES_CSV_HEADER: &str =
-    "frame,frame_ms,ingest_ms,plan_ms,sample_fk_ms,blocks_planned,blocks_ahead,waiting,degraded_agents,ik_arms,ik_solves";
+    "frame,frame_ms,ingest_ms,plan_ms,sample_fk_ms,blocks_planned,blocks_ahead,waiting,degraded_agents,ik_arms,ik_solves,page_faults,preemptions";
 
-fn write_frame_row(w: &mut impl Write, frame: usize, r: &FrameReport) -> std::io::Result<()> {
+/// One frame's CSV row; `usage`: the process's page faults and preemptions during it
+/// (empty where the OS does not count them).
+fn write_frame_row(
+    w: &mut impl Write,
+    frame: usize,
+    r: &FrameReport,
+    usage: Option<UsageDelta>,
+) -> std::io::Result<()> {
     let ms = |s: f64| s * 1e3;
+    let (faults, preemptions) = usage.map_or((String::new(), String::new()), |u| {
+        (
+            (u.minor_faults + u.major_faults).to_string(),
+            u.involuntary_switches.to_string(),
+        )
+    });
     writeln!(
         w,
-        "{frame},{:.4},{:.4},{:.4},{:.4},{},{},{},{},{},{}",
+        "{frame},{:.4},{:.4},{:.4},{:.4},{},{},{},{},{},{},{faults},{preemptions}",
         ms(r.frame_s),
         ms(r.pass_s[0]),
         ms(r.pass_s[1]),
@@ -198,9 +211,12 @@ pub fn run(args: &CrowdArgs) -> Result<()> {
     pool.install(|| -> Result<()> {
         crowd.calibrate();
         for f in 0..frames {
+            let before = csv.as_ref().and_then(|_| Usage::process_now());
             let r = crowd.frame(dt)?;
             if let Some((w, path)) = &mut csv {
-                write_frame_row(w, f, &r).with_context(|| format!("writing {}", path.display()))?;
+                let during = before.zip(Usage::process_now()).map(|(a, b)| b.since(&a));
+                write_frame_row(w, f, &r, during)
+                    .with_context(|| format!("writing {}", path.display()))?;
             }
             frame_s.push(r.frame_s);
             for (p, s) in pass_s.iter_mut().zip(r.pass_s) {
