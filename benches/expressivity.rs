@@ -1,8 +1,9 @@
 //! What each realisation mode costs: the whole pipeline on the demo scene (BML to frames)
 //! with key postures slerped (the paper) and with IK at every frame on the wrist paths,
-//! at 25 and 60 fps; and one evaluation of a TCB wrist trajectory.
+//! at 25 and 60 fps; and evaluations of a TCB wrist trajectory, a thousand per iteration
+//! (one takes tens of nanoseconds: timed alone, a clock read would be half of it).
 
-use criterion::{criterion_group, criterion_main, Criterion};
+use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 
 #[path = "support/bench.rs"]
 mod bench;
@@ -34,16 +35,20 @@ fn modes(c: &mut Criterion) {
     let r = realize(&doc, &Assets::builtin(), 25.0).unwrap();
     let path = r.paths.iter().flatten().next().unwrap().clone();
     let (t0, t1) = path.span();
-    // Tens of nanoseconds: too short to time alone (a clock read would be half of it), so
-    // criterion's centre only.
-    c.bench_function("wrist_trajectory_at", |b| {
-        let mut t = t0;
-        b.iter(|| {
+    let mut group = c.benchmark_group("wrist_trajectory");
+    group.throughput(Throughput::Elements(EVALUATIONS));
+    let mut t = t0;
+    timed(&mut group, "wrist_trajectory", "at", || {
+        for _ in 0..EVALUATIONS {
             t = if t > t1 { t0 } else { t + 0.013 };
-            path.at(std::hint::black_box(t))
-        })
+            std::hint::black_box(path.at(std::hint::black_box(t)));
+        }
     });
+    group.finish();
 }
+
+/// Wrist trajectory evaluations per timed iteration.
+const EVALUATIONS: u64 = 1000;
 
 /// The binary's allocator, so that what allocates is timed as `gestus` runs it.
 #[global_allocator]
