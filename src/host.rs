@@ -235,12 +235,26 @@ mod tests {
         let host = Host::detect();
         assert!(!host.cpu.is_empty() && host.logical_cpus >= 1, "{host}");
         let start = Usage::now().expect("/proc/stat and getrusage read on Linux");
-        // Touch fresh memory: at least one minor fault.
-        let pages = vec![1u8; 1 << 22];
-        assert_eq!(
-            pages.iter().map(|&b| usize::from(b)).sum::<usize>(),
-            1 << 22
-        );
+        // Touch a fresh anonymous mapping (not the heap, which may hand back pages it
+        // already faulted in): every page faults once.
+        let len = 16 << 12;
+        // SAFETY: a private anonymous mapping of `len` bytes, written within its bounds
+        // and unmapped before the end of the block.
+        unsafe {
+            let p = libc::mmap(
+                std::ptr::null_mut(),
+                len,
+                libc::PROT_READ | libc::PROT_WRITE,
+                libc::MAP_PRIVATE | libc::MAP_ANONYMOUS,
+                -1,
+                0,
+            );
+            assert_ne!(p, libc::MAP_FAILED);
+            for page in (0..len).step_by(4096) {
+                std::ptr::write_volatile(p.cast::<u8>().add(page), 1);
+            }
+            assert_eq!(libc::munmap(p, len), 0);
+        }
         let d = Usage::now().unwrap().since(&start);
         assert!((0.0..=1.0).contains(&d.steal_fraction), "{d:?}");
         assert!(d.minor_faults > 0, "{d:?}");
