@@ -83,13 +83,6 @@ fn measured(work: &mut dyn FnMut()) {
     work();
 }
 
-fn kernel_name(k: Kernel) -> &'static str {
-    match k {
-        Kernel::Avx2 => "avx2",
-        Kernel::Baseline => "sse2",
-    }
-}
-
 fn kernel_of(w: &Workload) -> Kernel {
     if w.baseline_kernel {
         Kernel::Baseline
@@ -260,7 +253,7 @@ fn check(update: bool) -> Result<bool, String> {
         "workload", "kernel", "instructions", "baseline", "change", "per unit"
     );
     for (w, n) in WORKLOADS.iter().zip(count_all()?) {
-        let kernel = kernel_name(kernel_of(w));
+        let kernel = kernel_of(w).name();
         let base = baselines
             .iter()
             .find(|(name, k, _)| name == w.name && k == kernel)

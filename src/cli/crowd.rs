@@ -253,6 +253,7 @@ pub fn run(args: &CrowdArgs) -> Result<()> {
     }
     let wall_s = wall.elapsed().as_secs_f64();
     let usage = usage_before.zip(Usage::now()).map(|(a, b)| b.since(&a));
+    let host = Host::detect();
     let agent_frames = (args.agents * frames) as f64;
     let busy: f64 = frame_s.iter().sum();
     let cache = crowd.plan_cache();
@@ -296,7 +297,7 @@ pub fn run(args: &CrowdArgs) -> Result<()> {
         "max_held_frames": max_held,
         "pack_affinity": if updated == 0 { 1.0 } else { 1.0 - migrated as f64 / updated as f64 },
         "wall_s": wall_s,
-        "host": host_json(&Host::detect(), usage.as_ref()),
+        "host": host_json(&host, usage.as_ref()),
     });
     if args.json {
         println!("{summary}");
@@ -336,21 +337,17 @@ pub fn run(args: &CrowdArgs) -> Result<()> {
             v.expressivity[0].sd(),
             v.expressivity[1].sd(),
         );
-        println!("  host: {}", host_line(&Host::detect(), usage.as_ref()));
+        println!("  host: {}", host_line(&host, usage.as_ref()));
     }
     Ok(())
 }
 
 /// The machine and what it took from the run (`null` figures where they cannot be read).
 fn host_json(host: &Host, usage: Option<&UsageDelta>) -> serde_json::Value {
-    let kernel = match Kernel::detect() {
-        Kernel::Avx2 => "avx2",
-        Kernel::Baseline => "baseline",
-    };
     json!({
         "cpu": host.cpu,
         "logical_cpus": host.logical_cpus,
-        "kernel": kernel,
+        "kernel": Kernel::detect().name(),
         "steal_fraction": usage.map(|u| u.steal_fraction),
         "minor_faults": usage.map(|u| u.minor_faults),
         "major_faults": usage.map(|u| u.major_faults),

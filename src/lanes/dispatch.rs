@@ -20,6 +20,16 @@ impl Kernel {
         Kernel::Baseline
     }
 
+    /// The kernel's name in reports and instruction baselines: `avx2`, and the baseline
+    /// by its instruction set (`sse2` on x86-64).
+    pub fn name(self) -> &'static str {
+        match self {
+            Kernel::Avx2 => "avx2",
+            Kernel::Baseline if cfg!(target_arch = "x86_64") => "sse2",
+            Kernel::Baseline => "baseline",
+        }
+    }
+
     /// `self` if this CPU runs it, else [`Kernel::Baseline`].
     pub fn or_baseline(self) -> Kernel {
         if self == Kernel::detect() {
