@@ -12,7 +12,11 @@ use tail::Tail;
 use gestus::crowd::{Crowd, CrowdConfig};
 use gestus::realize::Assets;
 
-/// One crowd frame after a simulated second of warm-up (blocks arriving, clips playing).
+/// Seconds of warm-up: every agent has started its first block (the starts spread over
+/// one block cycle, about 4 s) and the planning lookahead is in its steady state.
+const WARM_UP_S: usize = 5;
+
+/// One crowd frame in the steady state (blocks arriving, clips playing).
 fn crowd_frame(c: &mut Criterion) {
     let assets = Arc::new(Assets::builtin());
     let mut group = c.benchmark_group("crowd_frame");
@@ -28,7 +32,7 @@ fn crowd_frame(c: &mut Criterion) {
             let mut crowd =
                 Crowd::new(Arc::clone(&assets), significance, CrowdConfig::default()).unwrap();
             pool.install(|| {
-                for _ in 0..60 {
+                for _ in 0..WARM_UP_S * 60 {
                     crowd.frame(1.0 / 60.0).unwrap();
                 }
             });

@@ -30,6 +30,10 @@ const THRESHOLD: f64 = 0.03;
 /// The baselines, relative to the crate root.
 const BASELINES: &str = "benches/instructions.txt";
 const DT: f32 = 1.0 / 60.0;
+/// Seconds a crowd runs before its frames are measured: every agent has started its
+/// first block (the starts spread over one block cycle, about 4 s with the built-in
+/// lexicon) and the planning lookahead is in its steady state.
+const WARM_UP_S: f32 = 5.0;
 
 /// A workload: its name, what one unit of it is, how many units it runs, and whether
 /// it pins the SSE2 kernel (otherwise the CPU's widest runs).
@@ -68,7 +72,8 @@ const WORKLOADS: [Workload; 5] = [
         units: 16,
         baseline_kernel: false,
     },
-    // Whole crowd frames of 256 agents, blocks arriving, full quality, after 1 s of warm-up.
+    // Whole crowd frames of 256 agents, blocks arriving, full quality, in the steady state
+    // (after `WARM_UP_S`).
     Workload {
         name: "crowd_frame",
         unit: "frame",
@@ -163,7 +168,7 @@ fn run(w: &Workload) {
         "crowd_frame" => {
             let significance = (0..256).map(|a| 1.0 / (1.0 + a as f32)).collect();
             let mut crowd = Crowd::new(assets, significance, cfg).unwrap();
-            for _ in 0..60 {
+            for _ in 0..(WARM_UP_S / DT) as usize {
                 crowd.frame(DT).unwrap();
             }
             measured(&mut || {

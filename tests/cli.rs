@@ -326,5 +326,8 @@ fn crowd_frames_csv_has_a_row_per_frame_that_agrees_with_the_json() {
     assert!(
         host["cpu"].as_str().is_some_and(|c| !c.is_empty()),
         "{host}"
-    );
+    ); // The first blocks are due over the feed's mean block cycle: about 4 s for the
+       // built-in lexicon (blocks of 1.8 to 6.2 s, pauses of 0.1 to 0.8 s).
+    let spread = summary["start_spread_s"].as_f64().unwrap();
+    assert!((2.0..6.0).contains(&spread), "start spread {spread} s");
 }

@@ -232,17 +232,18 @@ fn pass_times_are_never_negative_zero() {
 
 #[test]
 fn blocks_are_planned_ahead_at_a_steady_rate_and_start_when_due() {
-    // After the first blocks (the crowd's start staggers them over 3 s), agents' next
-    // blocks are planned before they are due, a share of the upcoming ones per frame:
-    // the blocks planned per frame vary less than the arrivals themselves (which bunch
-    // up: a Poisson-like count's variance is its mean), and no agent waits for its block.
+    // Agents' blocks, their first ones included, are planned before they are due, a
+    // share of the upcoming ones per frame: the blocks planned per frame vary less than
+    // the arrivals themselves (which bunch up: a Poisson-like count's variance is its
+    // mean), and no agent waits for its block.
     let mut c = crowd(160, None);
     let mut planned = Vec::new();
     let (mut ahead, mut waited) = (0, 0);
     for f in 0..480 {
         let r = c.frame(1.0 / 60.0).unwrap();
         waited += r.deferred;
-        if f >= 200 {
+        // After the first second, in which the lookahead window fills.
+        if f >= 60 {
             planned.push(r.arrivals as f64);
             ahead += r.ahead;
         }
@@ -260,5 +261,33 @@ fn blocks_are_planned_ahead_at_a_steady_rate_and_start_when_due() {
     assert!(
         variance < 0.5 * mean,
         "blocks per frame: mean {mean:.2}, variance {variance:.2}"
+    );
+}
+
+#[test]
+fn arrivals_are_even_from_the_first_block_cycle_on() {
+    // The agents' starts spread over one mean block cycle, so the blocks planned per half
+    // second, once the lookahead window has filled, vary about as little as in a crowd
+    // that has run for long. Starts spread over a shorter time bunch the arrivals with
+    // the cycle's period: with 3 s (the cycle is about 4 s) the half-second counts of
+    // this run range from 30 to 90 (sd 0.31 of the mean, against 0.14).
+    let mut c = crowd(480, None);
+    let frames_per_window = 30;
+    let mut windows = Vec::new();
+    let mut count = 0;
+    for f in 0..8 * 60 {
+        count += c.frame(1.0 / 60.0).unwrap().arrivals;
+        if (f + 1) % frames_per_window == 0 {
+            windows.push(count as f64);
+            count = 0;
+        }
+    }
+    let loaded = &windows[2..];
+    let mean = loaded.iter().sum::<f64>() / loaded.len() as f64;
+    let sd = (loaded.iter().map(|w| (w - mean).powi(2)).sum::<f64>() / loaded.len() as f64).sqrt();
+    assert!(mean > 40.0, "{mean:.1} blocks per half second");
+    assert!(
+        sd < 0.25 * mean,
+        "half-second counts {loaded:?}: mean {mean:.1}, sd {sd:.1}"
     );
 }

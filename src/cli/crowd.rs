@@ -290,6 +290,7 @@ pub fn run(args: &CrowdArgs) -> Result<()> {
         "blocks_per_frame": counts_summary(blocks_per_frame),
         "plan_cache": plan_cache,
         "feed": variety(crowd.variety()),
+        "start_spread_s": crowd.start_spread_s(),
         "ik_arms_per_frame": ik_arms as f64 / frames.max(1) as f64,
         "ik_solves_per_frame": ik_solves as f64 / frames.max(1) as f64,
         "invalid_poses": invalid,

@@ -18,11 +18,13 @@
 //! packs leave, so the frame ends near its budget whether the packs ran fast or slow. A
 //! clip planned in a frame starts playing at the next one.
 //!
-//! Blocks are planned ahead: an agent's next block (after its first, which the crowd's
-//! start staggers evenly) is planned within a lookahead (1 s) of its due time, each
-//! frame taking its share of the agents in that window
-//! (soonest first), and starts when due. So planning runs at the arrivals' mean rate,
-//! not in their bursts, and agents do not wait for it; an agent due with nothing
+//! Blocks are planned ahead: an agent's next block, its first included, is planned
+//! within a lookahead (1 s) of its due time, each frame taking its share of the agents
+//! in that window (soonest first), and starts when due. So planning runs at the
+//! arrivals' mean rate, not in their bursts, and agents do not wait for it. The first
+//! blocks start spread over one mean block cycle (measured on a sample of the feed
+//! before the first frame), so arrivals are as even from the first cycle on as in a
+//! crowd that has run for long, instead of bunching with the period of the cycle; an agent due with nothing
 //! planned (planning fell behind) is planned first, most significant first. The sample + FK
 //! pass allocates nothing; planning builds clips, so it allocates. Under a budget
 //! ([`Budget`]), arrivals whose block did not start by the deadline wait (most
@@ -69,9 +71,14 @@ const LOOKAHEAD: f32 = 1.0;
 const SPREAD: f32 = 0.5;
 /// Pause between an agent's blocks, seconds (varied per agent).
 const PAUSE: (f32, f32) = (0.1, 0.8);
-/// Agents start their first block within this many seconds, so arrivals spread out.
+/// Agents start their first block within this many seconds where the feed's block cycle
+/// cannot be measured (no block of the sample planned).
 const STAGGER: f32 = 3.0;
-/// Agent `a` starts `(a · START_SPREAD) mod 1000` thousandths into [`STAGGER`]: 7919
+/// The blocks planned before the first frame to measure the mean block cycle, the time
+/// the agents' starts spread over: the first `.1` blocks of the first `.0` agents (a
+/// posture shift comes every fourth block). The mean of 64 is within about 0.1 s.
+const CYCLE_SAMPLE: (usize, u32) = (16, 4);
+/// Agent `a` starts `(a · START_SPREAD) mod 1000` thousandths into the stagger: 7919
 /// (the 1000th prime) is coprime with 1000, so each run of 1000 agents takes every start
 /// once, and neighbours start far apart.
 const START_SPREAD: usize = 7919;
@@ -145,6 +152,34 @@ pub struct Crowd {
     output: Vec<Vec3>,
     frame: u32,
     variety: Variety,
+    /// Seconds the agents' first blocks are due over (see [`mean_cycle`]).
+    start_spread: f32,
+}
+
+/// The pause `hundredths` of the way through [`PAUSE`].
+fn pause(hundredths: f32) -> f32 {
+    PAUSE.0 + (PAUSE.1 - PAUSE.0) * hundredths / 100.0
+}
+
+/// The mean time from the start of an agent's block to the start of its next: the mean
+/// length of the [`CYCLE_SAMPLE`] blocks, planned afresh from rest (the plan cache does
+/// not see them), plus the mean pause. `None` when none of them plans.
+fn mean_cycle(planner: &BlockPlanner, feed: &feed::Feed) -> Option<f32> {
+    let rest = RestPosture::default();
+    let mut text = String::new();
+    let (agents, blocks) = CYCLE_SAMPLE;
+    let ends: Vec<f32> = (0..agents)
+        .flat_map(|agent| (0..blocks).map(move |block| (agent, block)))
+        .filter_map(|(agent, block)| {
+            feed.block(agent, block, &planner.assets().scene, &mut text);
+            let doc = planner.parse(&text, "crowd feed")?;
+            planner.plan_afresh(&doc, &rest).map(|p| p.end)
+        })
+        .filter(|end| end.is_finite() && *end > 0.0)
+        .collect();
+    // The hundredths of [`PAUSE_SPREAD`] are uniform over 0..100.
+    let mean_pause = pause(49.5);
+    (!ends.is_empty()).then(|| ends.iter().sum::<f32>() / ends.len() as f32 + mean_pause)
 }
 
 /// Each pack's significance: that of its most significant agent.
@@ -247,11 +282,13 @@ impl Crowd {
             engine.add_agent(Arc::clone(&rest));
         }
         let pack_significance = pack_significance(&significance);
+        let feed = feed::Feed::for_lexicon(&planner.assets().lexicon);
+        let stagger = mean_cycle(&planner, &feed).unwrap_or(STAGGER);
         let due = (0..agents)
-            .map(|a| STAGGER * ((a * START_SPREAD) % 1000) as f32 / 1000.0)
+            .map(|a| stagger * ((a * START_SPREAD) % 1000) as f32 / 1000.0)
             .collect();
         Ok(Crowd {
-            feed: feed::Feed::for_lexicon(&planner.assets().lexicon),
+            feed,
             planner,
             budget: Budget::new(cfg, &pack_significance),
             output: vec![Vec3::ZERO; agents * skel.len()],
@@ -270,6 +307,7 @@ impl Crowd {
             engine,
             frame: 0,
             variety: Variety::default(),
+            start_spread: stagger,
         })
     }
 
@@ -294,6 +332,12 @@ impl Crowd {
     /// What the plan cache did so far (`None` without one).
     pub fn plan_cache(&self) -> Option<CacheStats> {
         self.planner.cache().map(|c| c.stats())
+    }
+
+    /// Seconds the agents' first blocks are due over: the feed's mean block cycle (the
+    /// mean first block and pause), or 3 s where none of its sample planned.
+    pub fn start_spread_s(&self) -> f32 {
+        self.start_spread
     }
 
     /// How varied the blocks planned so far were.
@@ -465,10 +509,7 @@ impl Crowd {
             match (left <= 0.0, self.ahead[a].is_some()) {
                 (true, true) => self.ready.push(a),
                 (true, false) => self.arrivals.push(a),
-                // First blocks are due at the crowd's stagger, spread evenly already.
-                (false, false) if left <= LOOKAHEAD && self.blocks[a] > 0 => {
-                    self.upcoming.push((left, a))
-                }
+                (false, false) if left <= LOOKAHEAD => self.upcoming.push((left, a)),
                 (false, _) => {}
             }
         }
@@ -520,10 +561,9 @@ impl Crowd {
     /// Starts `a`'s clip at the next step (or skips its block if it failed) and
     /// schedules the agent's next block.
     fn start(&mut self, a: Arrival) {
-        let pause = |blocks: u32| {
+        let pause_after = |blocks: u32| {
             let (per_agent, per_block) = PAUSE_SPREAD;
-            let hundredths = (a.agent * per_agent + blocks as usize * per_block) % 100;
-            PAUSE.0 + (PAUSE.1 - PAUSE.0) * hundredths as f32 / 100.0
+            pause(((a.agent * per_agent + blocks as usize * per_block) % 100) as f32)
         };
         self.blocks[a.agent] += 1;
         match &a.outcome {
@@ -535,12 +575,12 @@ impl Crowd {
                     self.rests[a.agent] = (!rest.is_neutral()).then(|| Arc::clone(rest));
                 }
                 self.engine.start_clip(a.agent, Arc::clone(clip));
-                self.due[a.agent] = end + pause(self.blocks[a.agent]);
+                self.due[a.agent] = end + pause_after(self.blocks[a.agent]);
                 profile::message("block start");
             }
             // (A late arrival never starts: `install` keeps it waiting.)
             Outcome::Failed | Outcome::Late => {
-                self.due[a.agent] = self.engine.time(a.agent) + pause(self.blocks[a.agent]);
+                self.due[a.agent] = self.engine.time(a.agent) + pause_after(self.blocks[a.agent]);
             }
         }
     }
