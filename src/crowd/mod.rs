@@ -20,7 +20,8 @@
 //!
 //! Blocks are planned ahead: an agent's next block, its first included, is planned
 //! within a lookahead (1 s) of its due time, each frame taking its share of the agents
-//! in that window (soonest first), and starts when due. So planning runs at the
+//! in that window (soonest first, at most 1.5 times the arrivals' mean rate), and starts
+//! when due. So planning runs at the
 //! arrivals' mean rate, not in their bursts, and agents do not wait for it. The first
 //! blocks start spread over one mean block cycle (measured on a sample of the feed
 //! before the first frame), so arrivals are as even from the first cycle on as in a
@@ -69,6 +70,11 @@ const LOOKAHEAD: f32 = 1.0;
 /// many seconds instead of landing on one frame, and the plans held ahead stay few
 /// (those of about `LOOKAHEAD − SPREAD` seconds of arrivals).
 const SPREAD: f32 = 0.5;
+/// A frame plans at most this multiple of the arrivals' mean rate (the agents over their
+/// mean block cycle), what is due now included: the lookahead window, full at the start,
+/// fills over a second or so instead of in the first frames, and a burst of arrivals
+/// spreads further. Blocks that come due unplanned are planned in any case.
+const BURST: f32 = 1.5;
 /// Pause between an agent's blocks, seconds (varied per agent).
 const PAUSE: (f32, f32) = (0.1, 0.8);
 /// Agents start their first block within this many seconds where the feed's block cycle
@@ -518,7 +524,10 @@ impl Crowd {
             .sort_unstable_by(|&a, &b| sig[b].total_cmp(&sig[a]));
         let urgent = self.arrivals.len();
         let quota = (self.upcoming.len() as f32 * dt / SPREAD).ceil() as usize;
-        let quota = quota.min(self.upcoming.len());
+        let most = (BURST * self.due.len() as f32 * dt / self.start_spread).ceil() as usize;
+        let quota = quota
+            .min(most.saturating_sub(urgent))
+            .min(self.upcoming.len());
         if quota > 0 && quota < self.upcoming.len() {
             self.upcoming
                 .select_nth_unstable_by(quota - 1, |x, y| x.0.total_cmp(&y.0));
