@@ -21,13 +21,13 @@
 //! Blocks are planned ahead: an agent's next block, its first included, is planned
 //! within a lookahead (1 s) of its due time, each frame taking its share of the agents
 //! in that window (soonest first, at most 1.5 times the arrivals' mean rate), and starts
-//! when due. So planning runs at the
-//! arrivals' mean rate, not in their bursts, and agents do not wait for it. The first
-//! blocks start spread over one mean block cycle (measured on a sample of the feed
-//! before the first frame), so arrivals are as even from the first cycle on as in a
-//! crowd that has run for long, instead of bunching with the period of the cycle; an agent due with nothing
-//! planned (planning fell behind) is planned first, most significant first. The sample + FK
-//! pass allocates nothing; planning builds clips, so it allocates. Under a budget
+//! when due. So planning runs at the arrivals' mean rate, not in their bursts, and
+//! agents do not wait for it. The first blocks are due over one mean block cycle
+//! (measured on a sample of the feed before the first frame), so arrivals are as even
+//! from the first cycle on as in a crowd that has run for long, instead of bunching with
+//! the cycle's period. An agent due with nothing planned (planning fell behind) is
+//! planned first, most significant first. The sample + FK pass allocates nothing;
+//! planning builds clips, so it allocates. Under a budget
 //! ([`Budget`]), arrivals whose block did not start by the deadline wait (most
 //! significant agents go first) and the least significant packs sample at lower rates,
 //! blending between samples, then holding.
@@ -84,7 +84,7 @@ const STAGGER: f32 = 3.0;
 /// the agents' starts spread over: the first `.1` blocks of the first `.0` agents (a
 /// posture shift comes every fourth block). The mean of 64 is within about 0.1 s.
 const CYCLE_SAMPLE: (usize, u32) = (16, 4);
-/// Agent `a` starts `(a · START_SPREAD) mod 1000` thousandths into the stagger: 7919
+/// Agent `a` starts `(a · START_SPREAD) mod 1000` thousandths into the start spread: 7919
 /// (the 1000th prime) is coprime with 1000, so each run of 1000 agents takes every start
 /// once, and neighbours start far apart.
 const START_SPREAD: usize = 7919;
@@ -289,9 +289,9 @@ impl Crowd {
         }
         let pack_significance = pack_significance(&significance);
         let feed = feed::Feed::for_lexicon(&planner.assets().lexicon);
-        let stagger = mean_cycle(&planner, &feed).unwrap_or(STAGGER);
+        let start_spread = mean_cycle(&planner, &feed).unwrap_or(STAGGER);
         let due = (0..agents)
-            .map(|a| stagger * ((a * START_SPREAD) % 1000) as f32 / 1000.0)
+            .map(|a| start_spread * ((a * START_SPREAD) % 1000) as f32 / 1000.0)
             .collect();
         Ok(Crowd {
             feed,
@@ -313,7 +313,7 @@ impl Crowd {
             engine,
             frame: 0,
             variety: Variety::default(),
-            start_spread: stagger,
+            start_spread,
         })
     }
 
@@ -341,7 +341,7 @@ impl Crowd {
     }
 
     /// Seconds the agents' first blocks are due over: the feed's mean block cycle (the
-    /// mean first block and pause), or 3 s where none of its sample planned.
+    /// mean block and pause), or 3 s where none of its sample planned.
     pub fn start_spread_s(&self) -> f32 {
         self.start_spread
     }
