@@ -2,7 +2,7 @@
 
 use std::sync::Arc;
 
-use gestus::crowd::{Crowd, CrowdConfig};
+use gestus::crowd::{Crowd, CrowdConfig, Spread};
 use gestus::realize::Assets;
 
 fn crowd(agents: usize, budget_ms: Option<f32>) -> Crowd {
@@ -283,8 +283,9 @@ fn arrivals_are_even_from_the_first_block_cycle_on() {
         }
     }
     let loaded = &windows[2..];
-    let mean = loaded.iter().sum::<f64>() / loaded.len() as f64;
-    let sd = (loaded.iter().map(|w| (w - mean).powi(2)).sum::<f64>() / loaded.len() as f64).sqrt();
+    let mut spread = Spread::default();
+    loaded.iter().for_each(|&w| spread.add(w));
+    let (mean, sd) = (spread.mean, spread.sd());
     assert!(mean > 40.0, "{mean:.1} blocks per half second");
     assert!(
         sd < 0.25 * mean,

@@ -174,18 +174,22 @@ fn mean_cycle(planner: &BlockPlanner, feed: &feed::Feed) -> Option<f32> {
     let rest = RestPosture::default();
     let mut text = String::new();
     let (agents, blocks) = CYCLE_SAMPLE;
-    let ends: Vec<f32> = (0..agents)
-        .flat_map(|agent| (0..blocks).map(move |block| (agent, block)))
-        .filter_map(|(agent, block)| {
+    let mut lengths = Spread::default();
+    for agent in 0..agents {
+        for block in 0..blocks {
             feed.block(agent, block, &planner.assets().scene, &mut text);
-            let doc = planner.parse(&text, "crowd feed")?;
-            planner.plan_afresh(&doc, &rest).map(|p| p.end)
-        })
-        .filter(|end| end.is_finite() && *end > 0.0)
-        .collect();
+            let end = planner
+                .parse(&text, "crowd feed")
+                .and_then(|doc| planner.plan_afresh(&doc, &rest))
+                .map(|p| p.end);
+            if let Some(end) = end.filter(|e| e.is_finite() && *e > 0.0) {
+                lengths.add(f64::from(end));
+            }
+        }
+    }
     // The hundredths of [`PAUSE_SPREAD`] are uniform over 0..100.
     let mean_pause = pause(49.5);
-    (!ends.is_empty()).then(|| ends.iter().sum::<f32>() / ends.len() as f32 + mean_pause)
+    (lengths.n > 0).then_some(lengths.mean as f32 + mean_pause)
 }
 
 /// Each pack's significance: that of its most significant agent.
