@@ -9,6 +9,7 @@
 
 use glam::{EulerRot, Quat, Vec3};
 
+use super::deferred::fill_deferred;
 use super::held::Held;
 use super::legs::Legs;
 use super::shapes::{lerp_shape, Shapes};
@@ -36,7 +37,7 @@ const SOLVE_ORDER: [BodyPart; PARTS] = [
 ];
 
 /// Parts posed at every keyframe (see the module doc).
-const EVERY_FRAME: [BodyPart; 2] = [BodyPart::Head, BodyPart::Gaze];
+pub(super) const EVERY_FRAME: [BodyPart; 2] = [BodyPart::Head, BodyPart::Gaze];
 
 /// Per-skeleton lookups, made once so that solving never searches joints by name.
 #[derive(Debug, Clone)]
@@ -232,7 +233,7 @@ impl PostureSolver {
                 &mut out,
             );
         }
-        self.fill_deferred(gathered, &mut out);
+        fill_deferred(&self.part_joints, gathered, &mut out);
         out
     }
 
@@ -525,47 +526,6 @@ impl PostureSolver {
             match h.aim {
                 Some(aim) => hand.orient_along(skel, elbow, torso * aim, h.palm, pose),
                 None => hand.orient(skel, elbow, h.palm, h.fingers, pose),
-            }
-        }
-    }
-
-    /// Slerps each deferred part's joints between the keyframes where it was solved.
-    fn fill_deferred(&self, gathered: &Gathered, out: &mut KeyPostures) {
-        for part in BodyPart::ALL
-            .into_iter()
-            .filter(|p| !EVERY_FRAME.contains(p))
-        {
-            let solved: Vec<usize> = (0..gathered.frames.len())
-                .filter(|&k| gathered.frames[k].parts[part.index()].is_some())
-                .collect();
-            if solved.is_empty() {
-                continue;
-            }
-            for k in 0..gathered.frames.len() {
-                if gathered.frames[k].parts[part.index()].is_some() {
-                    continue;
-                }
-                let next = solved.partition_point(|&s| s < k);
-                let (p, n) = match (
-                    next.checked_sub(1).map(|i| solved[i]),
-                    solved.get(next).copied(),
-                ) {
-                    (Some(p), Some(n)) => (p, n),
-                    (Some(p), None) => (p, p),
-                    (None, Some(n)) => (n, n),
-                    (None, None) => continue,
-                };
-                let (tp, tn, tk) = (out.keys[p].0, out.keys[n].0, out.keys[k].0);
-                let s = if n == p {
-                    0.0
-                } else {
-                    ((tk - tp) / (tn - tp)).clamp(0.0, 1.0)
-                };
-                for &j in &self.part_joints[part.index()] {
-                    let q = out.keys[p].1.local[j].slerp(out.keys[n].1.local[j], s);
-                    out.keys[k].1.local[j] = q;
-                }
-                out.slerp_filled += 1;
             }
         }
     }

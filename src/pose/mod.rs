@@ -3,6 +3,7 @@
 //! where targets require it (torso lean, head, gaze, arms); and the per-frame look-at
 //! pass that keeps a gaze on a target that moves ([`LookAt`]).
 
+mod deferred;
 pub(crate) mod gaze;
 pub(crate) mod head;
 mod held;
