@@ -1,5 +1,6 @@
 //! Crowd throughput: one full crowd frame (ingest, plan, sample + FK, output) at 256 to
-//! 16384 agents on 1 and 2 threads. `cargo bench --bench crowd -- --quick` is the short run.
+//! 16384 agents on 1 and 2 threads, each pair printed with the host's own thread scaling
+//! ([`gestus::host::compute_scaling`]). `cargo bench --bench crowd -- --quick` is the short run.
 
 use std::sync::Arc;
 
@@ -10,6 +11,7 @@ mod tail;
 use tail::Tail;
 
 use gestus::crowd::{Crowd, CrowdConfig};
+use gestus::host::{compute_scaling, Host};
 use gestus::realize::Assets;
 
 /// Seconds of warm-up: every agent has started its first block (the starts spread over
@@ -45,6 +47,12 @@ fn crowd_frame(c: &mut Criterion) {
             });
             tail.report();
         }
+        // Beside the 1- and 2-thread figures, what the host's CPUs give together now.
+        let cpus = Host::detect().logical_cpus;
+        println!(
+            "crowd_frame/{agents}: host {cpus} CPUs together do {:.2}x one CPU's work",
+            compute_scaling(cpus)
+        );
     }
     group.finish();
 }

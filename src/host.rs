@@ -5,6 +5,8 @@
 //! faults and the context switches of the same run.
 
 use std::fmt;
+use std::sync::Barrier;
+use std::time::Instant;
 
 /// The CPU a process runs on, as the OS names it.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -49,6 +51,83 @@ fn cpu_of(cpuinfo: &str) -> Option<String> {
     Some(match (field("cpu family"), field("model")) {
         (Some(family), Some(model)) => format!("{name} (family {family}, model {model})"),
         _ => name,
+    })
+}
+
+/// Seconds one thread takes over the work of one [`compute_scaling`] probe.
+const PROBE_S: f64 = 0.03;
+/// Rounds of the probe, alone then together; the median ratio is the figure.
+const PROBE_ROUNDS: usize = 5;
+/// Values one probe thread sweeps: 256 KB, which stays in its core's L2.
+const PROBE_BLOCK: usize = 64 << 10;
+
+/// How many times one thread's work `threads` threads get done together on this
+/// machine now: each sweeps its own block in its core's cache with multiply-adds, all
+/// at once, against one thread alone (the median of five rounds, about 0.3 s in all).
+/// Separate cores give `threads`. A VM's vCPUs share their physical cores with other
+/// guests' (SMT siblings), so one thread alone runs at a speed that moves with what
+/// the siblings do, and a crowd's own thread scaling reads beside this figure taken in
+/// the same minute.
+pub fn compute_scaling(threads: usize) -> f64 {
+    let threads = threads.max(1);
+    let passes = probe_passes();
+    let mut ratios: Vec<f64> = (0..PROBE_ROUNDS)
+        .map(|_| {
+            let alone = probe(1, passes);
+            let together = probe(threads, passes);
+            threads as f64 * alone / together.max(1e-9)
+        })
+        .collect();
+    ratios.sort_by(f64::total_cmp);
+    ratios[ratios.len() / 2]
+}
+
+/// The probe's work: `passes` sweeps of `v ← 0.999·v + 0.001` over a block of
+/// [`PROBE_BLOCK`] values from zero; returns one of them, `1 − 0.999ⁿ`, which the
+/// optimiser must compute.
+fn probe_work(passes: u32) -> f32 {
+    let mut block = vec![0.0f32; PROBE_BLOCK];
+    for _ in 0..passes {
+        for v in &mut block {
+            *v = v.mul_add(0.999, 0.001);
+        }
+        std::hint::black_box(&mut block);
+    }
+    block[PROBE_BLOCK / 2]
+}
+
+/// Passes of [`probe_work`] that take one thread about [`PROBE_S`] (measured over a
+/// quarter of it).
+fn probe_passes() -> u32 {
+    const CHUNK: u32 = 16;
+    let start = Instant::now();
+    let mut passes = 0u32;
+    while start.elapsed().as_secs_f64() < PROBE_S / 4.0 {
+        std::hint::black_box(probe_work(CHUNK));
+        passes += CHUNK;
+    }
+    passes.saturating_mul(4)
+}
+
+/// Wall seconds `threads` threads take to run `passes` of [`probe_work`] each, released
+/// together once all have started.
+fn probe(threads: usize, passes: u32) -> f64 {
+    let barrier = Barrier::new(threads + 1);
+    std::thread::scope(|s| {
+        let workers: Vec<_> = (0..threads)
+            .map(|_| {
+                s.spawn(|| {
+                    barrier.wait();
+                    std::hint::black_box(probe_work(passes))
+                })
+            })
+            .collect();
+        barrier.wait();
+        let start = Instant::now();
+        for w in workers {
+            let _ = w.join();
+        }
+        start.elapsed().as_secs_f64()
     })
 }
 
@@ -171,6 +250,23 @@ mod tests {
         model\t\t: 1\nmodel name\t: AMD EPYC\nflags\t\t: fpu avx2\n\n\
         processor\t: 1\nvendor_id\t: AuthenticAMD\ncpu family\t: 23\nmodel\t\t: 49\n\
         model name\t: Other\n";
+
+    /// The probe does the arithmetic it times: `n` sweeps from zero leave `1 − 0.999ⁿ`.
+    #[test]
+    fn the_probe_sweeps_its_block_as_many_times_as_asked() {
+        for n in [0, 1, 100, 1000] {
+            let expected = 1.0 - 0.999f64.powi(n as i32);
+            let got = f64::from(probe_work(n));
+            assert!((got - expected).abs() < 1e-4, "{n}: {got} vs {expected}");
+        }
+    }
+
+    #[test]
+    fn compute_scaling_is_a_positive_ratio() {
+        let s = compute_scaling(2);
+        assert!(s.is_finite() && s > 0.0, "{s}");
+        assert!(probe_passes() >= 16);
+    }
 
     #[test]
     fn the_first_processor_is_named_with_its_family_and_model() {

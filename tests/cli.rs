@@ -326,8 +326,16 @@ fn crowd_frames_csv_has_a_row_per_frame_that_agrees_with_the_json() {
     assert!(
         host["cpu"].as_str().is_some_and(|c| !c.is_empty()),
         "{host}"
-    ); // The first blocks are due over the feed's mean block cycle: about 4 s for the
-       // built-in lexicon (blocks of 1.8 to 6.2 s, pauses of 0.1 to 0.8 s).
+    );
+    // The host's own thread scaling, probed before and after the run on all its CPUs.
+    let scaling = &host["compute_scaling"];
+    assert_eq!(scaling["threads"], host["logical_cpus"], "{host}");
+    for when in ["before", "after"] {
+        let s = scaling[when].as_f64().unwrap();
+        assert!(s.is_finite() && s > 0.0, "{when}: {s}");
+    }
+    // The first blocks are due over the feed's mean block cycle: about 4 s for the
+    // built-in lexicon (blocks of 1.8 to 6.2 s, pauses of 0.1 to 0.8 s).
     let spread = summary["start_spread_s"].as_f64().unwrap();
     assert!((2.0..6.0).contains(&spread), "start spread {spread} s");
 }

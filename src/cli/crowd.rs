@@ -12,7 +12,7 @@ use serde_json::json;
 use gestus::crowd::{Crowd, CrowdConfig, FrameReport, Spread, Variety, PARAMETERS, PASSES};
 use gestus::diag::RonConfig;
 use gestus::engine::{Kernel, Work};
-use gestus::host::{Host, Usage, UsageDelta};
+use gestus::host::{compute_scaling, Host, Usage, UsageDelta};
 use gestus::server::CrowdStream;
 
 use super::viewer::ViewerArgs;
@@ -206,6 +206,8 @@ pub fn run(args: &CrowdArgs) -> Result<()> {
         }
         None => None,
     };
+    let cpus = Host::detect().logical_cpus;
+    let scaling_before = compute_scaling(cpus);
     let wall = std::time::Instant::now();
     let usage_before = Usage::now();
     pool.install(|| -> Result<()> {
@@ -254,6 +256,11 @@ pub fn run(args: &CrowdArgs) -> Result<()> {
     let wall_s = wall.elapsed().as_secs_f64();
     let usage = usage_before.zip(Usage::now()).map(|(a, b)| b.since(&a));
     let host = Host::detect();
+    let scaling = Scaling {
+        threads: cpus,
+        before: scaling_before,
+        after: compute_scaling(cpus),
+    };
     let agent_frames = (args.agents * frames) as f64;
     let busy: f64 = frame_s.iter().sum();
     let cache = crowd.plan_cache();
@@ -298,7 +305,7 @@ pub fn run(args: &CrowdArgs) -> Result<()> {
         "max_held_frames": max_held,
         "pack_affinity": if updated == 0 { 1.0 } else { 1.0 - migrated as f64 / updated as f64 },
         "wall_s": wall_s,
-        "host": host_json(&host, usage.as_ref()),
+        "host": host_json(&host, usage.as_ref(), &scaling),
     });
     if args.json {
         println!("{summary}");
@@ -338,13 +345,20 @@ pub fn run(args: &CrowdArgs) -> Result<()> {
             v.expressivity[0].sd(),
             v.expressivity[1].sd(),
         );
-        println!("  host: {}", host_line(&host, usage.as_ref()));
+        println!("  host: {}", host_line(&host, usage.as_ref(), &scaling));
     }
     Ok(())
 }
 
+/// [`compute_scaling`] of the machine's logical CPUs before and after a run.
+struct Scaling {
+    threads: usize,
+    before: f64,
+    after: f64,
+}
+
 /// The machine and what it took from the run (`null` figures where they cannot be read).
-fn host_json(host: &Host, usage: Option<&UsageDelta>) -> serde_json::Value {
+fn host_json(host: &Host, usage: Option<&UsageDelta>, scaling: &Scaling) -> serde_json::Value {
     json!({
         "cpu": host.cpu,
         "logical_cpus": host.logical_cpus,
@@ -354,12 +368,21 @@ fn host_json(host: &Host, usage: Option<&UsageDelta>) -> serde_json::Value {
         "major_faults": usage.map(|u| u.major_faults),
         "voluntary_switches": usage.map(|u| u.voluntary_switches),
         "involuntary_switches": usage.map(|u| u.involuntary_switches),
+        "compute_scaling": {
+            "threads": scaling.threads,
+            "before": scaling.before,
+            "after": scaling.after,
+        },
     })
 }
 
 /// [`host_json`] as one line of the human-readable report.
-fn host_line(host: &Host, usage: Option<&UsageDelta>) -> String {
-    match usage {
+fn host_line(host: &Host, usage: Option<&UsageDelta>, scaling: &Scaling) -> String {
+    let together = format!(
+        "{} CPUs together do {:.2}x one CPU's work ({:.2}x after the run)",
+        scaling.threads, scaling.before, scaling.after
+    );
+    let line = match usage {
         Some(u) => format!(
             "{host}; {:.1}% of the CPUs' time stolen by the hypervisor, {} page faults, {} preemptions",
             100.0 * u.steal_fraction,
@@ -367,7 +390,8 @@ fn host_line(host: &Host, usage: Option<&UsageDelta>) -> String {
             u.involuntary_switches
         ),
         None => host.to_string(),
-    }
+    };
+    format!("{line}; {together}")
 }
 
 /// Runs the crowd in real time and streams it to the viewer on `http`, for `--seconds` or
