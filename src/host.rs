@@ -64,10 +64,10 @@ const PROBE_BLOCK: usize = 64 << 10;
 /// How many times one thread's work `threads` threads get done together on this
 /// machine now: each sweeps its own block in its core's cache with multiply-adds, all
 /// at once, against one thread alone (the median of five rounds, about 0.3 s in all).
-/// Separate cores give `threads`. A VM's vCPUs share their physical cores with other
-/// guests' (SMT siblings), so one thread alone runs at a speed that moves with what
-/// the siblings do, and a crowd's own thread scaling reads beside this figure taken in
-/// the same minute.
+/// Separate idle cores give `threads`. A VM's vCPUs may share physical cores, caches and
+/// memory with other guests, so what one thread alone and all together get moves from
+/// minute to minute: a crowd's own thread scaling reads beside this figure taken in the
+/// same minute.
 pub fn compute_scaling(threads: usize) -> f64 {
     let threads = threads.max(1);
     let passes = probe_passes();
