@@ -2,7 +2,7 @@
 //! limits, the elbow twist, and the closure on the swivel circle with the outward swivel
 //! search, each the lane form of its scalar reference in `joint_limits.rs`, `swivel.rs` and
 //! `chain.rs` (same formulas, same order of candidates; the limit test decides on the
-//! directions whose angles the Euler angles are, see `ArcLanes`).
+//! directions whose angles the Euler angles are, see `limit_lanes.rs`).
 //!
 //! Early exits become masks: every lane runs the same instructions, a lane whose answer is
 //! known keeps it through `select`, and a loop stops early only once every lane is done (so
@@ -11,114 +11,11 @@
 use glam::{Quat, Vec3};
 
 use super::chain::{ArmChain, AC, ELBOW, SC, SHOULDER, WRIST};
-use super::joint_limits::{
-    Arc, Limits, SWIVEL_BISECTIONS, SWIVEL_REFINEMENTS, SWIVEL_STEP, SWIVEL_STEPS,
-};
+use super::joint_limits::{SWIVEL_BISECTIONS, SWIVEL_REFINEMENTS, SWIVEL_STEP, SWIVEL_STEPS};
+use super::limit_lanes::LimitLanes;
 use super::swivel::home;
 use crate::lanes::LANES;
 use crate::lanes::{FLanes, MaskLanes, Q4, V3};
-
-/// One Euler angle's range per lane: the lane form of `joint_limits::Arc`.
-#[derive(Debug, Clone, Copy)]
-struct ArcLanes {
-    from: (FLanes, FLanes),
-    to: (FLanes, FLanes),
-    wide: MaskLanes,
-    full: MaskLanes,
-    empty: MaskLanes,
-}
-
-impl ArcLanes {
-    /// `arcs[lane]` in each lane.
-    fn gather(arcs: [&Arc; LANES]) -> ArcLanes {
-        let f = |get: &dyn Fn(&Arc) -> f32| FLanes(arcs.map(get));
-        let mut lanes = ArcLanes {
-            from: (f(&|a| a.from.0), f(&|a| a.from.1)),
-            to: (f(&|a| a.to.0), f(&|a| a.to.1)),
-            wide: MaskLanes::NONE,
-            full: MaskLanes::NONE,
-            empty: MaskLanes::NONE,
-        };
-        for (lane, arc) in arcs.iter().enumerate() {
-            lanes.wide.set(lane, arc.wide);
-            lanes.full.set(lane, arc.full);
-            lanes.empty.set(lane, arc.empty);
-        }
-        lanes
-    }
-
-    /// Whether the angle of the direction `(c, s)` lies on the arc.
-    #[inline(always)]
-    fn contains(&self, (c, s): (FLanes, FLanes)) -> MaskLanes {
-        // Counter-clockwise from `from`, and `to` counter-clockwise from it.
-        let after_from = (self.from.0 * s - self.from.1 * c).ge(0.0);
-        let before_to = (c * self.to.1 - s * self.to.0).ge(0.0);
-        let on = (after_from & before_to) | (self.wide & (after_from | before_to));
-        (on | self.full) & !self.empty
-    }
-}
-
-/// One joint's XYZ Euler range per lane.
-#[derive(Debug, Clone, Copy)]
-pub(super) struct LimitLanes {
-    min: V3,
-    max: V3,
-    arcs: [ArcLanes; 3],
-}
-
-impl LimitLanes {
-    /// `limits[lane]` in each lane.
-    fn gather(limits: [&Limits; LANES]) -> LimitLanes {
-        let f = |get: &dyn Fn(&Limits) -> f32| FLanes(limits.map(get));
-        let v = |get: &dyn Fn(&Limits) -> Vec3| V3 {
-            x: f(&|l| get(l).x),
-            y: f(&|l| get(l).y),
-            z: f(&|l| get(l).z),
-        };
-        LimitLanes {
-            min: v(&|l| l.range.min),
-            max: v(&|l| l.range.max),
-            arcs: std::array::from_fn(|k| ArcLanes::gather(limits.map(|l| &l.arcs[k]))),
-        }
-    }
-
-    /// Whether the Euler angles of `q` lie within the range (with [`LIMIT_SLACK`]).
-    #[inline(always)]
-    fn contains(&self, q: Q4) -> MaskLanes {
-        let [x, y, z] = q.euler_xyz_directions();
-        self.arcs[0].contains(x) & self.arcs[1].contains(y) & self.arcs[2].contains(z)
-    }
-
-    /// `joint_limits::clamp`: `q` where it is in range, else its clamped Euler angles; the mask
-    /// says which lanes were clamped.
-    #[inline(always)]
-    pub(super) fn clamp(&self, q: Q4) -> (Q4, MaskLanes) {
-        let inside = self.contains(q);
-        if inside.all() {
-            return (q, MaskLanes::NONE);
-        }
-        let e = q.to_euler_xyz();
-        let c = V3 {
-            x: e.x.clamp(self.min.x, self.max.x),
-            y: e.y.clamp(self.min.y, self.max.y),
-            z: e.z.clamp(self.min.z, self.max.z),
-        };
-        (
-            inside.select4(q, Q4::from_euler_xyz(c).normalize()),
-            !inside,
-        )
-    }
-
-    /// `joint_limits::violation`: the summed excess of the Euler angles of `q` (radians).
-    #[inline(always)]
-    fn violation(&self, q: Q4) -> FLanes {
-        let e = q.to_euler_xyz();
-        let ex = |v: FLanes, lo: FLanes, hi: FLanes| (lo - v).max(0.0) + (v - hi).max(0.0);
-        ex(e.x, self.min.x, self.max.x)
-            + ex(e.y, self.min.y, self.max.y)
-            + ex(e.z, self.min.z, self.max.z)
-    }
-}
 
 /// The [`ArmChain`] constants of each lane's arm (lanes may mix sides).
 #[derive(Debug, Clone, Copy)]
@@ -423,37 +320,5 @@ impl Closer {
             n.scale(l0.z) + h.scale(l1.z) + b.scale(l2.z),
         );
         self.parent_inv.mul_quat(rot.normalize()).normalize()
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::ik::joint_limits::tests::{random_limits, ranges};
-
-    /// The lane form decides as the scalar arc test, lane by lane, on every rotation
-    /// (`joint_limits::tests` checks the scalar test against the Euler angles).
-    #[test]
-    fn lane_arc_test_decides_as_the_scalar_one() {
-        let mut next = crate::lanes::signed_noise(0x1234_5678_u32);
-        let mut inside = 0;
-        for _ in 0..4000 {
-            let lim: [Limits; LANES] =
-                std::array::from_fn(|_| Limits::new(random_limits(&mut next, &ranges())));
-            let mut q = Q4::IDENTITY;
-            for lane in 0..LANES {
-                q.set(
-                    lane,
-                    Quat::from_xyzw(next(), next(), next(), next()).normalize(),
-                );
-            }
-            let got = LimitLanes::gather(std::array::from_fn(|i| &lim[i])).contains(q);
-            for (lane, l) in lim.iter().enumerate() {
-                let want = l.contains(q.get(lane));
-                assert_eq!(got.get(lane), want, "{l:?} {}", q.get(lane));
-                inside += usize::from(want);
-            }
-        }
-        assert!(inside > 2000, "{inside}");
     }
 }

@@ -26,6 +26,7 @@ mod batch;
 mod chain;
 mod joint_limits;
 mod lanes_chain;
+mod limit_lanes;
 mod mass_spring;
 mod swivel;
 

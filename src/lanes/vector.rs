@@ -350,9 +350,16 @@ impl Q4 {
     /// glam's `Quat::from_euler(EulerRot::XYZ, e.x, e.y, e.z)`.
     #[inline(always)]
     pub fn from_euler_xyz(e: V3) -> Q4 {
-        let (si, ci) = sin_cos(e.x * 0.5);
-        let (sj, cj) = sin_cos(e.y * -0.5);
-        let (sh, ch) = sin_cos(e.z * 0.5);
+        let half = |a: FLanes| {
+            let (s, c) = sin_cos(a * 0.5);
+            (c, s)
+        };
+        Q4::from_euler_xyz_halves([half(e.x), half(e.y), half(e.z)])
+    }
+    /// [`Q4::from_euler_xyz`] from the `(cos, sin)` of each Euler angle's half.
+    #[inline(always)]
+    pub fn from_euler_xyz_halves([(ci, si), (cj, sj), (ch, sh)]: [(FLanes, FLanes); 3]) -> Q4 {
+        let sj = -sj;
         let (cc, cs, sc, ss) = (ci * ch, ci * sh, si * ch, si * sh);
         Q4 {
             x: cj * sc - sj * cs,
