@@ -193,6 +193,19 @@ mod tests {
     use super::*;
     use crate::ik::joint_limits::tests::{random_limits, ranges};
 
+    /// Random limits and a random rotation for each lane.
+    fn random_lanes(next: &mut impl FnMut() -> f32) -> ([Limits; LANES], Q4) {
+        let lim = std::array::from_fn(|_| Limits::new(random_limits(&mut *next, &ranges())));
+        let mut q = Q4::IDENTITY;
+        for lane in 0..LANES {
+            q.set(
+                lane,
+                Quat::from_xyzw(next(), next(), next(), next()).normalize(),
+            );
+        }
+        (lim, q)
+    }
+
     /// The lane form decides as the scalar arc test, lane by lane, on every rotation
     /// (`joint_limits::tests` checks the scalar test against the Euler angles).
     #[test]
@@ -200,15 +213,7 @@ mod tests {
         let mut next = crate::lanes::signed_noise(0x1234_5678_u32);
         let mut inside = 0;
         for _ in 0..4000 {
-            let lim: [Limits; LANES] =
-                std::array::from_fn(|_| Limits::new(random_limits(&mut next, &ranges())));
-            let mut q = Q4::IDENTITY;
-            for lane in 0..LANES {
-                q.set(
-                    lane,
-                    Quat::from_xyzw(next(), next(), next(), next()).normalize(),
-                );
-            }
+            let (lim, q) = random_lanes(&mut next);
             let got = LimitLanes::gather(std::array::from_fn(|i| &lim[i])).contains(q);
             for (lane, l) in lim.iter().enumerate() {
                 let want = l.contains(q.get(lane));
@@ -227,15 +232,7 @@ mod tests {
         let mut next = crate::lanes::signed_noise(0x0bad_cafe_u32);
         let (mut clamped, mut worst) = (0, 0.0f32);
         for _ in 0..4000 {
-            let lim: [Limits; LANES] =
-                std::array::from_fn(|_| Limits::new(random_limits(&mut next, &ranges())));
-            let mut q = Q4::IDENTITY;
-            for lane in 0..LANES {
-                q.set(
-                    lane,
-                    Quat::from_xyzw(next(), next(), next(), next()).normalize(),
-                );
-            }
+            let (lim, q) = random_lanes(&mut next);
             let (got, mask) = LimitLanes::gather(std::array::from_fn(|i| &lim[i])).clamp(q);
             for (lane, l) in lim.iter().enumerate() {
                 let (want, limited) = crate::ik::joint_limits::clamp(l, q.get(lane));
