@@ -347,16 +347,8 @@ impl Q4 {
             ),
         ]
     }
-    /// glam's `Quat::from_euler(EulerRot::XYZ, e.x, e.y, e.z)`.
-    #[inline(always)]
-    pub fn from_euler_xyz(e: V3) -> Q4 {
-        let half = |a: FLanes| {
-            let (s, c) = sin_cos(a * 0.5);
-            (c, s)
-        };
-        Q4::from_euler_xyz_halves([half(e.x), half(e.y), half(e.z)])
-    }
-    /// [`Q4::from_euler_xyz`] from the `(cos, sin)` of each Euler angle's half.
+    /// glam's `Quat::from_euler(EulerRot::XYZ, x, y, z)` from the `(cos, sin)` of each
+    /// angle's half.
     #[inline(always)]
     pub fn from_euler_xyz_halves([(ci, si), (cj, sj), (ch, sh)]: [(FLanes, FLanes); 3]) -> Q4 {
         let sj = -sj;
@@ -414,7 +406,11 @@ mod tests {
                 b.set(i, Vec3::new(next(), next(), next()).normalize());
             }
             let e = q.to_euler_xyz();
-            let back = Q4::from_euler_xyz(e);
+            let half = |a: FLanes| {
+                let (s, c) = sin_cos(a * 0.5);
+                (c, s)
+            };
+            let back = Q4::from_euler_xyz_halves([half(e.x), half(e.y), half(e.z)]);
             let m = glam::Mat3::from_quat;
             let cols = |i: usize| {
                 let m = m(q.get(i));
