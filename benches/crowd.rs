@@ -21,6 +21,7 @@ const WARM_UP_S: usize = 5;
 /// One crowd frame in the steady state (blocks arriving, clips playing).
 fn crowd_frame(c: &mut Criterion) {
     let assets = Arc::new(Assets::builtin());
+    let cpus = Host::detect().logical_cpus;
     let mut group = c.benchmark_group("crowd_frame");
     group.sample_size(20);
     for agents in [256usize, 1024, 4096, 16384] {
@@ -48,7 +49,6 @@ fn crowd_frame(c: &mut Criterion) {
             tail.report();
         }
         // Beside the 1- and 2-thread figures, what the host's CPUs give together now.
-        let cpus = Host::detect().logical_cpus;
         println!(
             "crowd_frame/{agents}: host {cpus} CPUs together do {:.2}x one CPU's work",
             compute_scaling(cpus)

@@ -206,7 +206,8 @@ pub fn run(args: &CrowdArgs) -> Result<()> {
         }
         None => None,
     };
-    let cpus = Host::detect().logical_cpus;
+    let host = Host::detect();
+    let cpus = host.logical_cpus;
     let scaling_before = compute_scaling(cpus);
     let wall = std::time::Instant::now();
     let usage_before = Usage::now();
@@ -255,7 +256,6 @@ pub fn run(args: &CrowdArgs) -> Result<()> {
     }
     let wall_s = wall.elapsed().as_secs_f64();
     let usage = usage_before.zip(Usage::now()).map(|(a, b)| b.since(&a));
-    let host = Host::detect();
     let scaling = Scaling {
         threads: cpus,
         before: scaling_before,

@@ -140,8 +140,13 @@ impl LimitLanes {
     /// Whether the Euler angles of `q` lie within the range (with [`LIMIT_SLACK`]).
     #[inline(always)]
     pub(super) fn contains(&self, q: Q4) -> MaskLanes {
-        let [x, y, z] = q.euler_xyz_directions();
-        self.arcs[0].contains(x) & self.arcs[1].contains(y) & self.arcs[2].contains(z)
+        self.contains_directions(&q.euler_xyz_directions())
+    }
+
+    /// [`LimitLanes::contains`] on the Euler angles' directions.
+    #[inline(always)]
+    fn contains_directions(&self, [x, y, z]: &[(FLanes, FLanes); 3]) -> MaskLanes {
+        self.arcs[0].contains(*x) & self.arcs[1].contains(*y) & self.arcs[2].contains(*z)
     }
 
     /// `joint_limits::clamp`: `q` where it is in range, else its clamped Euler angles; the mask
@@ -151,9 +156,7 @@ impl LimitLanes {
     #[inline(always)]
     pub(super) fn clamp(&self, q: Q4) -> (Q4, MaskLanes) {
         let dirs = q.euler_xyz_directions();
-        let inside = self.arcs[0].contains(dirs[0])
-            & self.arcs[1].contains(dirs[1])
-            & self.arcs[2].contains(dirs[2]);
+        let inside = self.contains_directions(&dirs);
         if inside.all() {
             return (q, MaskLanes::NONE);
         }
