@@ -297,13 +297,13 @@ fn arrivals_are_even_from_the_first_block_cycle_on() {
 fn the_first_frames_plan_at_about_the_arrivals_rate_not_the_whole_lookahead() {
     // At the start the lookahead window holds a second of first blocks: planned a share
     // of the window per frame, the first frames would take twice the arrivals' rate and
-    // more (24 blocks in the first frame here); capped at 1.5 times the mean rate, the
+    // more (24 blocks in the first frame here); capped at 1.25 times the mean rate, the
     // window fills over the first second. The first frames' own due blocks take part of
     // the cap, so a few come due unplanned, then none.
     let agents = 2000;
     let dt = 1.0 / 60.0;
     let mut c = crowd(agents, None);
-    let most = (1.5 * agents as f32 * dt / c.start_spread_s()).ceil() as usize;
+    let most = (1.25 * agents as f32 * dt / c.start_spread_s()).ceil() as usize;
     let mut planned = 0;
     let mut late_frames = Vec::new();
     for f in 0..60 {

@@ -21,7 +21,7 @@ pub(super) const SPREAD: f32 = 0.5;
 /// mean block cycle), what is due now included: the lookahead window, full at the start,
 /// fills over a second or so instead of in the first frames, and a burst of arrivals
 /// spreads further. Blocks that come due unplanned are planned in any case.
-pub(super) const BURST: f32 = 1.5;
+pub(super) const BURST: f32 = 1.25;
 /// Pause between an agent's blocks, seconds (varied per agent).
 pub(super) const PAUSE: (f32, f32) = (0.1, 0.8);
 /// Agents start their first block within this many seconds where the feed's block cycle

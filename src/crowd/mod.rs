@@ -20,7 +20,7 @@
 //!
 //! Blocks are planned ahead: an agent's next block, its first included, is planned
 //! within a lookahead (1 s) of its due time, each frame taking its share of the agents
-//! in that window (soonest first, at most 1.5 times the arrivals' mean rate), and starts
+//! in that window (soonest first, at most 1.25 times the arrivals' mean rate), and starts
 //! when due. So planning runs at the arrivals' mean rate, not in their bursts, and
 //! agents do not wait for it. The first blocks are due over one mean block cycle
 //! (measured on a sample of the feed before the first frame), so arrivals are as even

@@ -160,18 +160,21 @@ impl LimitLanes {
         if inside.all() {
             return (q, MaskLanes::NONE);
         }
-        let halves = std::array::from_fn(|k| {
+        // A loop: a closure (`array::from_fn`'s) can land out of line, compiled without
+        // the caller's AVX2.
+        let mut halves = [(FLanes::splat(0.0), FLanes::splat(0.0)); 3];
+        for (k, half) in halves.iter_mut().enumerate() {
             let (lo, hi) = (&self.lo[k], &self.hi[k]);
             // As `min(max(e, lo), hi)`, which gives `hi` for a range with `lo > hi`.
             let p = pseudo_angle(dirs[k]);
             let below = p.lt(lo.pseudo);
             let above = below.select(lo.pseudo, p).gt(hi.pseudo);
             let (c, s) = half_angle(dirs[k]);
-            (
+            *half = (
                 above.select(hi.half.0, below.select(lo.half.0, c)),
                 above.select(hi.half.1, below.select(lo.half.1, s)),
-            )
-        });
+            );
+        }
         (
             inside.select4(q, Q4::from_euler_xyz_halves(halves).normalize()),
             !inside,
