@@ -194,12 +194,24 @@ impl Clip {
         }
     }
 
-    /// The reach lookups' IK parameters at `time`: the last link of the chain, read from
-    /// the samples that [`Clip::prefetch`] fetched.
+    /// The last links of the chain, found from what [`Clip::prefetch`] fetched: the
+    /// reach lookups' IK parameters at `time` and, where the step to `time` passes the
+    /// key after `cursor`, the two key postures and roots of the segment it enters.
     #[inline]
-    pub(crate) fn prefetch_params(&self, time: f32) {
+    pub(crate) fn prefetch_params(&self, cursor: usize, time: f32) {
         for track in self.reach.iter().flatten() {
             track.prefetch_params(time);
+        }
+        let k = self.next(cursor);
+        if k > cursor && self.times[k] <= time {
+            for key in [k, self.next(k)] {
+                let posture = self.posture_fixed(key);
+                let bytes: *const u8 = posture.as_ptr().cast();
+                for offset in (0..std::mem::size_of_val(posture)).step_by(64) {
+                    lanes::prefetch(bytes.wrapping_add(offset));
+                }
+                lanes::prefetch(&self.roots[key]);
+            }
         }
     }
 

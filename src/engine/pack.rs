@@ -43,10 +43,11 @@ impl Agent {
         self.clip.prefetch(self.cursor, self.time + dt);
     }
 
-    /// Prefetches the IK parameters the next step reads (behind the playback data).
+    /// Prefetches the IK parameters and the new key postures the next step reads
+    /// (behind the playback data).
     #[inline]
     pub(super) fn prefetch_params(&self, dt: f32) {
-        self.clip.prefetch_params(self.time + dt);
+        self.clip.prefetch_params(self.cursor, self.time + dt);
     }
 }
 
