@@ -62,8 +62,10 @@ const PROBE_ROUNDS: usize = 5;
 const PROBE_BLOCK: usize = 64 << 10;
 
 /// How many times one thread's work `threads` threads get done together on this
-/// machine now: each sweeps its own block in its core's cache with multiply-adds, all
-/// at once, against one thread alone (the median of five rounds, about 0.3 s in all).
+/// machine now: each sweeps its own block in its core's cache with vectorised multiplies
+/// and adds, all at once, against one thread alone (the median of five rounds, about
+/// 0.3 s in all). The work is of the crowd's kind, SIMD arithmetic on cached data, so it
+/// contends for what two vCPUs on one physical core, or a busy neighbour, would share.
 /// Separate idle cores give `threads`. A VM's vCPUs may share physical cores, caches and
 /// memory with other guests, so what one thread alone and all together get moves from
 /// minute to minute: a crowd's own thread scaling reads beside this figure taken in the
@@ -84,12 +86,13 @@ pub fn compute_scaling(threads: usize) -> f64 {
 
 /// The probe's work: `passes` sweeps of `v ← 0.999·v + 0.001` over a block of
 /// [`PROBE_BLOCK`] values from zero; returns one of them, `1 − 0.999ⁿ`, which the
-/// optimiser must compute.
+/// optimiser must compute. A multiply then an add, not `mul_add`: without FMA in the
+/// build, `mul_add` is a libm call per value, which leaves the SIMD units idle.
 fn probe_work(passes: u32) -> f32 {
     let mut block = vec![0.0f32; PROBE_BLOCK];
     for _ in 0..passes {
         for v in &mut block {
-            *v = v.mul_add(0.999, 0.001);
+            *v = *v * 0.999 + 0.001;
         }
         std::hint::black_box(&mut block);
     }
