@@ -298,7 +298,7 @@ fn the_first_frames_plan_at_about_the_arrivals_rate_not_the_whole_lookahead() {
     // At the start the lookahead window holds a second of first blocks: planned a share
     // of the window per frame, the first frames would take twice the arrivals' rate and
     // more (24 blocks in the first frame here); capped at 1.25 times the mean rate, the
-    // window fills over the first second. The first frames' own due blocks take part of
+    // window fills over the first seconds. The first frames' own due blocks take part of
     // the cap, so a few come due unplanned, then none.
     let agents = 2000;
     let dt = 1.0 / 60.0;

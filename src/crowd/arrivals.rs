@@ -19,7 +19,7 @@ pub(super) const LOOKAHEAD: f32 = 1.0;
 pub(super) const SPREAD: f32 = 0.5;
 /// A frame plans at most this multiple of the arrivals' mean rate (the agents over their
 /// mean block cycle), what is due now included: the lookahead window, full at the start,
-/// fills over a second or so instead of in the first frames, and a burst of arrivals
+/// fills over a few seconds instead of in the first frames, and a burst of arrivals
 /// spreads further. Blocks that come due unplanned are planned in any case.
 pub(super) const BURST: f32 = 1.25;
 /// Pause between an agent's blocks, seconds (varied per agent).

@@ -205,11 +205,7 @@ impl Clip {
         let k = self.next(cursor);
         if k > cursor && self.times[k] <= time {
             for key in [k, self.next(k)] {
-                let posture = self.posture_fixed(key);
-                let bytes: *const u8 = posture.as_ptr().cast();
-                for offset in (0..std::mem::size_of_val(posture)).step_by(64) {
-                    lanes::prefetch(bytes.wrapping_add(offset));
-                }
+                lanes::prefetch_slice(self.posture_fixed(key));
                 lanes::prefetch(&self.roots[key]);
             }
         }

@@ -29,11 +29,7 @@ impl Agent {
     /// Prefetches the clip's header (see `SharedStep::run_chunk`).
     #[inline]
     pub(super) fn prefetch_clip(&self) {
-        let header = Arc::as_ptr(&self.clip).cast::<u8>();
-        let size = std::mem::size_of::<Clip>();
-        for offset in (0..size).step_by(64).chain([size - 1]) {
-            lanes::prefetch(header.wrapping_add(offset));
-        }
+        lanes::prefetch_slice(std::slice::from_ref(&*self.clip));
     }
 
     /// Prefetches what the next step, `dt` seconds on, reads of the clip (behind the

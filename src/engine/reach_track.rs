@@ -151,12 +151,7 @@ impl ReachTrack {
     #[inline]
     pub(crate) fn prefetch_params(&self, t: f32) {
         let k = self.samples[self.sample_at(t)].params as usize;
-        let size = std::mem::size_of::<(f32, ArmLaneParams)>();
-        for key in &self.params[k..(k + 2).min(self.params.len())] {
-            let start: *const u8 = (key as *const (f32, ArmLaneParams)).cast();
-            lanes::prefetch(start);
-            lanes::prefetch(start.wrapping_add(size - 1));
-        }
+        lanes::prefetch_slice(&self.params[k..(k + 2).min(self.params.len())]);
     }
 
     /// The planned wrist at `t` (uniform Catmull-Rom through the samples, exact on

@@ -244,9 +244,10 @@ impl<'e> SharedStep<'e> {
     /// the clips lie behind chains of pointers, away from the packs, so each pack ahead
     /// fetches one more link, which the pack before fetched the pointer to (three ahead
     /// the headers, two ahead the playback data, one ahead the IK parameters the reach
-    /// samples index and the key postures of a segment the step enters). Packs that hold or blend this frame read no clip and are skipped:
-    /// under a budget most packs hold, and the playback and parameter prefetches load
-    /// through the clip header, one cache miss per agent for nothing.
+    /// samples index and the key postures of a segment the step enters). Packs that
+    /// hold or blend this frame read no clip and are skipped: under a budget most packs
+    /// hold, and the playback and parameter prefetches load through the clip header, one
+    /// cache miss per agent for nothing.
     fn prefetch(
         &self,
         packs: &[Pack],

@@ -350,6 +350,18 @@ pub(crate) fn prefetch<T>(value: *const T) {
     let _ = value;
 }
 
+/// [`prefetch`] of every cache line that `items` lie on.
+#[inline(always)]
+pub(crate) fn prefetch_slice<T>(items: &[T]) {
+    const LINE: usize = 64;
+    let bytes: *const u8 = items.as_ptr().cast();
+    let lead = bytes as usize % LINE;
+    let first = bytes.wrapping_sub(lead);
+    for offset in (0..lead + std::mem::size_of_val(items)).step_by(LINE) {
+        prefetch(first.wrapping_add(offset));
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
