@@ -311,3 +311,152 @@ fn files_of_the_field_keep_their_dialect() {
         assert!(checked >= 18, "{sub}: {checked} blocks");
     }
 }
+
+/// A SmartBody block of `body` in its `<act>` wrapper.
+fn smartbody(body: &str) -> String {
+    format!(r#"<act><bml>{body}</bml></act>"#)
+}
+
+/// A BML 1.0 block of `body` with AsapRealizer's namespaces declared.
+fn bml1(body: &str) -> String {
+    format!(
+        r#"<bml xmlns="http://www.bml-initiative.org/bml/bml-1.0" xmlns:bmlt="http://hmi.ewi.utwente.nl/bmlt" id="bml1">{body}</bml>"#
+    )
+}
+
+/// The warnings about behaviour `id` of block `bml1`.
+fn warnings_on(r: &Realization, id: &str) -> Vec<Feedback> {
+    let id = format!("bml1:{id}");
+    r.feedback().into_iter().filter(|w| w.id == id).collect()
+}
+
+#[test]
+fn smartbody_ssml_speech_keeps_the_words_and_marks_inside_its_containers() {
+    let r = run(&smartbody(
+        r#"<speech id="sp1" type="application/ssml+xml"><speak>I <emphasis><mark name="T1"/>really</emphasis> <say-as interpret-as="characters">do</say-as> like <sub alias="it">IT</sub> <p><s>a lot</s></p></speak></speech><gesture id="g1" lexeme="BEAT" stroke="sp1:T1"/>"#,
+    ));
+    assert_all_elements_known(&r);
+    let BehaviourKind::Speech(speech) = &behaviour(&r, "sp1").kind else {
+        panic!("sp1 is a speech");
+    };
+    assert_eq!(speech.text, "I really do like it a lot");
+    let t1 = sync(&r, "sp1", "T1");
+    assert!(t1 > sync(&r, "sp1", "start"), "{t1}");
+    assert_eq!(sync(&r, "g1", "stroke"), t1);
+}
+
+#[test]
+fn smartbody_facs_faces_and_body_constraints_are_read_as_smartbody_means_them() {
+    let r = run(&smartbody(
+        r#"<face id="f1" type="facs" au="26" amount="1"/><head id="h1" lexeme="NOD" start="f1:end"/>"#,
+    ));
+    assert!(
+        matches!(
+            behaviour(&r, "f1").kind,
+            BehaviourKind::FaceFacs { au: 26, .. }
+        ),
+        "{:?}",
+        behaviour(&r, "f1").kind
+    );
+    assert_eq!(sync(&r, "h1", "start"), sync(&r, "f1", "end"));
+    assert!(warnings(&r, WarningType::CannotCreateBehavior).is_empty());
+
+    // SmartBody's `<constraint>` behaviour holds an effector at a target.
+    let r = run(&smartbody(
+        r#"<constraint id="c1" target="table" effector="r_wrist" start="0"/><gesture id="g1" lexeme="BEAT" start="c1:end"/>"#,
+    ));
+    let c1 = warnings_on(&r, "c1");
+    assert!(
+        c1.iter().any(
+            |w| w.warning == Some(WarningType::CustomBehaviourNotSupported)
+                && says(w, "<constraint>")
+        ),
+        "{c1:#?}"
+    );
+    let g1 = warnings_on(&r, "g1");
+    assert!(
+        g1.iter()
+            .any(|w| says(w, "c1") && says(w, "could not be created")),
+        "{g1:#?}"
+    );
+    assert!(warnings(&r, WarningType::NoSuchTarget).is_empty());
+}
+
+#[test]
+fn what_a_behaviour_holds_that_gestus_does_not_read_is_warned() {
+    let r = run(&bml1(
+        r#"<gesture id="g1" lexeme="BEAT"><bmlt:parameter name="x" value="1"/><head id="hidden" lexeme="NOD"/></gesture> stray <constraint id="c" mode="strict"><synchronize><sync ref="g1:start"/></synchronize></constraint>"#,
+    ));
+    let g1 = warnings_on(&r, "g1");
+    for child in ["bmlt:parameter", "<head>"] {
+        assert!(g1.iter().any(|w| says(w, child)), "{child}: {g1:#?}");
+    }
+    let block: Vec<_> = r
+        .feedback()
+        .into_iter()
+        .filter(|w| w.id == "bml1")
+        .collect();
+    for what in ["text outside any behaviour", "'mode'"] {
+        assert!(block.iter().any(|w| says(w, what)), "{what}: {block:#?}");
+    }
+    // Greta: an expressivity parameter it does not know, and an id-less gesture's
+    // warnings name the id it is given.
+    let r = run(
+        r#"<bml id="bml1"><gesture lexeme="BEAT" repetition="2.5"><description priority="1" type="gretabml"><SPD.value>0.9</SPD.value><FLD.value>2</FLD.value></description></gesture></bml>"#,
+    );
+    let g = warnings_on(&r, "gesture1");
+    for what in ["SPD.value", "FLD.value", "not a whole number"] {
+        assert!(g.iter().any(|w| says(w, what)), "{what}: {g:#?}");
+    }
+    assert!(warnings_on(&r, "gesture").is_empty());
+}
+
+#[test]
+fn a_gaze_needs_a_target_or_an_offset() {
+    let aimless = r#"<gaze id="gz1" start="0" end="1"/>"#;
+    let r = run(&bml1(aimless));
+    assert!(
+        warnings_on(&r, "gz1")
+            .iter()
+            .any(|w| w.warning == Some(WarningType::CannotCreateBehavior) && says(w, "target")),
+        "{:#?}",
+        r.feedback()
+    );
+    assert!(r.schedule.behaviours.is_empty());
+    // OpenBMLParser's and Greta's gaze aversions: an offset from straight ahead.
+    let r = run(&bml1(
+        r#"<gaze id="gz1" influence="HEAD" offsetAngle="20" offsetDirection="UP" start="0" end="1"/>"#,
+    ));
+    assert!(warnings_on(&r, "gz1").is_empty(), "{:#?}", r.feedback());
+    // A dialect's aimless gaze looks ahead, warned.
+    let r = run(&format!(r#"<bml id="bml1">{aimless}</bml>"#));
+    behaviour(&r, "gz1");
+    assert!(
+        warnings_on(&r, "gz1")
+            .iter()
+            .any(|w| says(w, "straight ahead")),
+        "{:#?}",
+        r.feedback()
+    );
+}
+
+#[test]
+fn a_gesture_cut_short_by_another_on_its_hand_is_warned_a_retraction_is_not() {
+    let cut = |second_start: &str| {
+        run(&bml1(&format!(
+            r#"<gesture id="g1" lexeme="WAVE" mode="RIGHT_HAND" start="0"/><gesture id="g2" lexeme="STOP" mode="RIGHT_HAND" start="{second_start}"/><head id="h1" lexeme="NOD" start="0"/><head id="h2" lexeme="SHAKE" start="0.1"/>"#
+        )))
+    };
+    let r = cut("0");
+    let g1 = warnings_on(&r, "g1");
+    assert!(
+        g1.iter().any(|w| says(w, "cut short") && says(w, "g2")),
+        "{g1:#?}"
+    );
+    assert!(warnings_on(&r, "h1").iter().any(|w| says(w, "cut short")));
+    assert!(warnings_on(&r, "g2").is_empty(), "{:#?}", r.feedback());
+    // After g1's relax, g2 only takes over its retraction.
+    let relax = sync(&r, "g1", "relax");
+    let r = cut(&format!("{:.3}", relax + 0.01));
+    assert!(warnings_on(&r, "g1").is_empty(), "{:#?}", r.feedback());
+}

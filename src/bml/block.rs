@@ -1,7 +1,7 @@
 //! One `<bml>` block: its attributes, `<required>` and `<constraint>` children, and the
 //! warnings of everything in it; behaviour elements are read by `elements`.
 
-use super::ast::{Block, Constraint, ConstraintKind, Dialect};
+use super::ast::{Behaviour, Block, Constraint, ConstraintKind, Dialect, Dropped};
 use super::dialect;
 use super::elements;
 use super::feedback::{Feedback, WarningType};
@@ -171,16 +171,34 @@ impl<'p> BlockCtx<'p> {
 
     /// Reads behaviours, `<required>` and `<constraint>` children of `node`.
     fn read_children(&mut self, node: Node, required: bool, block: &mut Block) {
+        for text in node.children().filter(|c| c.is_text()) {
+            if text.text().is_some_and(|t| !t.trim().is_empty()) {
+                self.warn(
+                    WarningType::ParsingFailure,
+                    None,
+                    "text outside any behaviour ignored",
+                    text.range().start,
+                );
+            }
+        }
         for child in node.children().filter(Node::is_element) {
             let name = self.tag(child);
             let inequalities = self.inequalities.len();
+            let body_constraint = name == "constraint" && is_body_constraint(child);
             if self.is_own(child) && name == "required" {
+                self.warn_attributes(child, &["id"]);
                 self.read_children(child, true, block);
-            } else if self.is_own(child) && name == "constraint" {
+            } else if self.is_own(child) && name == "constraint" && !body_constraint {
+                self.warn_attributes(child, &["id"]);
                 self.read_constraint(child, required, block);
             } else {
                 let mark = self.warnings.len();
-                let Some(result) = elements::read_behaviour(self, child, required) else {
+                let read = if body_constraint {
+                    self.body_constraint(child, required)
+                } else {
+                    elements::read_behaviour(self, child, required)
+                };
+                let Some(result) = read else {
                     continue;
                 };
                 if block.behaviours.len() + block.dropped.len() >= MAX_BEHAVIOURS_PER_BLOCK {
@@ -244,8 +262,59 @@ impl<'p> BlockCtx<'p> {
         }
     }
 
+    /// Warns about the attributes of `node` other than `known`.
+    fn warn_attributes(&mut self, node: Node, known: &[&str]) {
+        for a in node.attributes() {
+            if a.namespace().is_none() && known.contains(&a.name()) {
+                continue;
+            }
+            let on = format!(" on <{}>", node.tag_name().name());
+            let text = attribute_warning(node, a.namespace(), a.name(), &on);
+            self.warn(
+                WarningType::CustomAttributeNotSupported,
+                None,
+                text,
+                a.range().start,
+            );
+        }
+    }
+
+    /// SmartBody's body `<constraint>` behaviour (an effector held at a target), which
+    /// gestus does not animate: warned, and dropped so that behaviours timed by it are
+    /// told so.
+    fn body_constraint(
+        &mut self,
+        node: Node,
+        required: bool,
+    ) -> Option<Result<Behaviour, Dropped>> {
+        let id = node
+            .attribute("id")
+            .map(str::trim)
+            .filter(|s| !s.is_empty());
+        self.warn(
+            WarningType::CustomBehaviourNotSupported,
+            id,
+            "SmartBody body <constraint> (an effector held at a target) not supported: ignored",
+            node.range().start,
+        );
+        id.map(|id| {
+            Err(Dropped {
+                id: id.into(),
+                required,
+            })
+        })
+    }
+
     fn read_constraint(&mut self, node: Node, required: bool, block: &mut Block) {
         let base = node.attribute("id").map(str::to_string);
+        if !node.children().any(|c| c.is_element()) {
+            self.warn(
+                WarningType::ParsingFailure,
+                base.as_deref(),
+                "<constraint> without <synchronize>, <before> or <after>: ignored",
+                node.range().start,
+            );
+        }
         for (i, child) in node.children().filter(Node::is_element).enumerate() {
             let kind = match self.tag(child) {
                 "synchronize" => ConstraintKind::Synchronize,
@@ -326,6 +395,12 @@ impl<'p> BlockCtx<'p> {
             });
         }
     }
+}
+
+/// Whether a `<constraint>` is SmartBody's body constraint rather than BML's timing
+/// constraint: it names an effector or a target.
+fn is_body_constraint(node: Node) -> bool {
+    node.attribute("effector").is_some() || node.attribute("target").is_some()
 }
 
 /// `prefix:name` as the sender wrote it (the prefix looked up from `node`).

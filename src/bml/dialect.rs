@@ -215,8 +215,8 @@ pub(super) fn extension_of(namespace: Option<&str>) -> Option<&'static str> {
 }
 
 /// Whether `name` (in the block's own namespace) is one of `dialect`'s own custom
-/// behaviours, which BML 1.0 lacks: SmartBody's `<animation>`, `<event>`, … (its
-/// `<constraint>` behaviour shares BML's name and is read as BML's).
+/// behaviours, which BML 1.0 lacks: SmartBody's `<animation>`, `<event>`, … (its body
+/// `<constraint>` shares BML's name and is told apart by `block`).
 pub(super) fn is_dialect_behaviour(dialect: Dialect, name: &str) -> bool {
     dialect == Dialect::SmartBody && SMARTBODY_BEHAVIOURS.contains(&name)
 }
@@ -260,7 +260,6 @@ pub(super) fn known_behaviour_attribute(dialect: Dialect, name: &str) -> bool {
                 | "priority"
                 | "importance"
                 | "level"
-                | "sbm:handle"
                 | "participant"
         ),
     }

@@ -61,29 +61,39 @@ pub(super) fn read_behaviour(
         list: node.attributes().map(|a| (a, false)).collect(),
     };
     attrs.take("id");
+    // BML 1.0 requires an id; Greta's planner leaves it out of some gazes. The name is
+    // made before the element is read so that its warnings name it too.
+    let generated = (id.is_none() && cx.dialect != Dialect::Bml1)
+        .then(|| format!("{name}{}", cx.behaviour_count() + 1));
     let mut r = Reader {
         cx,
-        id: id.unwrap_or(name),
+        id: id.or(generated.as_deref()).unwrap_or(name),
         ok: true,
     };
     let Some(kind) = r.kind(name, node, &mut attrs) else {
         r.cx.unknown_element(node, None);
         return None;
     };
-    let id = match id {
-        Some(id) => Id::from(id),
-        // BML 1.0 requires an id; Greta's planner leaves it out of some gazes.
-        None if r.cx.dialect != Dialect::Bml1 => {
-            let id = format!("{name}{}", r.cx.behaviour_count() + 1);
-            r.cx.warn(
+    let id = match (id, &generated) {
+        (Some(id), _) => {
+            if id.contains(':') {
+                r.warn(
+                    WarningType::ParsingFailure,
+                    format!("id '{id}' holds ':', so no sync reference can name it"),
+                    at,
+                );
+            }
+            Id::from(id)
+        }
+        (None, Some(id)) => {
+            r.warn(
                 WarningType::ParsingFailure,
-                Some(&id),
                 format!("<{name}> without id, named '{id}'"),
                 at,
             );
             id.into()
         }
-        None => {
+        (None, None) => {
             r.cx.warn(
                 WarningType::ParsingFailure,
                 None,
@@ -108,8 +118,10 @@ pub(super) fn read_behaviour(
         r.read_embr_attributes(&mut behaviour, &mut attrs);
     }
     for child in node.children().filter(Node::is_element) {
-        if r.cx.tag(child) == "description" {
-            r.read_description(&mut behaviour, child);
+        match r.cx.tag(child) {
+            "description" => r.read_description(&mut behaviour, child),
+            tag if reads_child(&behaviour.kind, name, tag) => {}
+            _ => r.cx.unknown_element(child, Some(&behaviour.id)),
         }
     }
     r.read_expressivity_attributes(&mut behaviour, &mut attrs);
@@ -135,6 +147,18 @@ pub(super) fn read_behaviour(
             required,
         })
     })
+}
+
+/// Whether the `element` of `kind` reads its child `tag` itself (besides the
+/// `<description>` of every behaviour): a speech its text and markers and a posture its
+/// stance and poses, each warning about the rest, and Greta's `<face>` its `<lexeme>`.
+fn reads_child(kind: &BehaviourKind, element: &str, tag: &str) -> bool {
+    match kind {
+        BehaviourKind::Speech(_) | BehaviourKind::Posture(_) | BehaviourKind::PostureShift(_) => {
+            true
+        }
+        _ => element == "face" && tag == "lexeme",
+    }
 }
 
 /// Reads the parts of one behaviour, remembering whether it can be created.
@@ -222,13 +246,20 @@ impl Reader<'_, '_> {
         }
     }
 
+    /// A gesture's whole repetitions (a stroke is not cut): a fraction is rounded, warned.
     fn repetition(&mut self, attrs: &mut Attrs, names: &[&str]) -> u32 {
-        match names.iter().find_map(|n| attrs.take(n)) {
-            Some((v, at)) => self
-                .checked_number(v, "repetition", 1.0, 1.0, MAX_REPETITION as f32, at)
-                .round() as u32,
-            None => 1,
+        let Some((v, at)) = names.iter().find_map(|n| attrs.take(n)) else {
+            return 1;
+        };
+        let n = self.checked_number(v, "repetition", 1.0, 1.0, MAX_REPETITION as f32, at);
+        if n.fract() != 0.0 {
+            self.warn(
+                WarningType::ParsingFailure,
+                format!("repetition={v} is not a whole number, {} used", n.round()),
+                at,
+            );
         }
+        n.round() as u32
     }
 
     /// A head's cycles, fractions kept (SmartBody `repeats="0.5"`): at least
@@ -247,13 +278,31 @@ impl Reader<'_, '_> {
         }
     }
 
-    fn gaze(&mut self, attrs: &mut Attrs) -> GazeSpec {
-        GazeSpec {
+    /// A gaze needs a target or an offset from straight ahead (the form OpenBMLParser's
+    /// and Greta's gaze aversions take); with neither, BML 1.0's can not be created and a
+    /// dialect's looks straight ahead, warned.
+    fn gaze(&mut self, attrs: &mut Attrs, node: Node) -> GazeSpec {
+        let spec = GazeSpec {
             target: attrs.take("target").map(|(v, _)| v.into()),
             influence: self.enumerated(attrs, "influence", GazeInfluence::from_bml),
             offset_angle: self.number(attrs, "offsetAngle", 0.0, -360.0, 360.0),
             offset_direction: self.enumerated(attrs, "offsetDirection", OffsetDirection::from_bml),
+        };
+        let aimless =
+            spec.target.is_none() && spec.offset_angle == 0.0 && spec.offset_direction.is_none();
+        if aimless && self.cx.dialect == Dialect::Bml1 {
+            self.required(attrs, &["target"], node);
+        } else if aimless {
+            self.warn(
+                WarningType::ParsingFailure,
+                format!(
+                    "<{}> without target or offset: looks straight ahead",
+                    node.tag_name().name()
+                ),
+                node.range().start,
+            );
         }
+        spec
     }
 
     fn kind(&mut self, name: &str, node: Node, attrs: &mut Attrs) -> Option<BehaviourKind> {
@@ -286,8 +335,8 @@ impl Reader<'_, '_> {
             "headDirectionShift" => BehaviourKind::HeadDirectionShift {
                 target: attrs.take("target").map(|(v, _)| v.into()),
             },
-            "gaze" => BehaviourKind::Gaze(self.gaze(attrs)),
-            "gazeShift" => BehaviourKind::GazeShift(self.gaze(attrs)),
+            "gaze" => BehaviourKind::Gaze(self.gaze(attrs, node)),
+            "gazeShift" => BehaviourKind::GazeShift(self.gaze(attrs, node)),
             "posture" => BehaviourKind::Posture(self.posture(node)),
             "postureShift" => BehaviourKind::PostureShift(self.posture(node)),
             "locomotion" => BehaviourKind::Locomotion {
@@ -305,13 +354,17 @@ impl Reader<'_, '_> {
                     BehaviourKind::FaceShift(spec)
                 }
             }
-            "faceFacs" => BehaviourKind::FaceFacs {
-                au: self.number(attrs, "au", 0.0, 0.0, 100.0) as u32,
-                amount: self.number(attrs, "amount", 0.5, -1.0, 1.0),
-                side: self
-                    .enumerated(attrs, "side", FaceSide::from_bml)
-                    .unwrap_or(FaceSide::Both),
-            },
+            "faceFacs" => self.facs(attrs),
+            // SmartBody: <face type="facs" au="26" amount="1"/>.
+            "face"
+                if self.cx.dialect == Dialect::SmartBody
+                    && node
+                        .attribute("type")
+                        .is_some_and(|t| t.eq_ignore_ascii_case("facs")) =>
+            {
+                attrs.take("type");
+                self.facs(attrs)
+            }
             // EMBR: <face type="happy" intensity="0.8"/> (an EmotionML category).
             "face" if self.cx.dialect == Dialect::Embr => BehaviourKind::FaceLexeme(FaceSpec {
                 lexeme: self.required(attrs, &["type"], node),
@@ -341,6 +394,17 @@ impl Reader<'_, '_> {
             }),
             _ => return None,
         })
+    }
+
+    /// A FACS action unit's `au`, `amount` and `side`.
+    fn facs(&mut self, attrs: &mut Attrs) -> BehaviourKind {
+        BehaviourKind::FaceFacs {
+            au: self.number(attrs, "au", 0.0, 0.0, 100.0) as u32,
+            amount: self.number(attrs, "amount", 0.5, -1.0, 1.0),
+            side: self
+                .enumerated(attrs, "side", FaceSide::from_bml)
+                .unwrap_or(FaceSide::Both),
+        }
     }
 
     fn posture(&mut self, node: Node) -> PostureSpec {
@@ -470,6 +534,8 @@ impl Reader<'_, '_> {
                 .find(|(n, _)| *n == name)
             {
                 *field(&mut b.expressivity) = self.checked_number(text, name, 0.0, -1.0, 1.0, at);
+            } else {
+                self.cx.unknown_element(c, Some(self.id));
             }
         }
     }

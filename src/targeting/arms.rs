@@ -7,8 +7,7 @@ use glam::{Quat, Vec3};
 
 use super::pointing::{deictic_wrist, POINTING_PALM, PREPARE};
 use super::{
-    rest_key, splice, ArmTarget, BodyPart, HandTarget, MotionPlan, PartKey, PartValue, Refusal,
-    Targeting,
+    rest_key, ArmTarget, BodyPart, HandTarget, MotionPlan, PartKey, PartValue, Refusal, Targeting,
 };
 use crate::bml::{Expressivity, GestureSpec, HandMode, ScheduledBehaviour, WarningType};
 use crate::body::Side;
@@ -147,7 +146,7 @@ pub(super) fn gesture(
         keys.push(key(relax, z));
         keys.push(rest_key(b, end, &rest));
         keys.retain(|k| k.time >= start);
-        splice(&mut plan.tracks[part.index()], start, keys, &rest);
+        plan.splice(b, part, start, keys, &rest);
     }
     Ok(())
 }

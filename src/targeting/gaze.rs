@@ -7,8 +7,8 @@
 use glam::Vec3;
 
 use super::{
-    rest_key, splice, BodyPart, MotionPlan, PartKey, PartValue, Refusal, RestKey, Targeting,
-    Tracked, GAZE_DISTANCE,
+    rest_key, BodyPart, MotionPlan, PartKey, PartValue, Refusal, RestKey, Targeting, Tracked,
+    GAZE_DISTANCE,
 };
 use crate::bml::{GazeInfluence, GazeSpec, OffsetDirection, ScheduledBehaviour};
 
@@ -101,7 +101,7 @@ pub(super) fn gaze(
         ],
         _ => vec![aimed(b.end())],
     };
-    splice(&mut plan.tracks[BodyPart::Gaze.index()], start, keys, &rest);
+    plan.splice(b, BodyPart::Gaze, start, keys, &rest);
     if shift {
         plan.rest.set(
             BodyPart::Gaze,

@@ -5,8 +5,7 @@ use glam::{EulerRot, Quat, Vec3};
 
 use super::gaze::pitch_yaw;
 use super::{
-    rest_key, splice, BodyPart, MotionPlan, PartKey, PartValue, Refusal, RestKey, Targeting,
-    Tracked,
+    rest_key, BodyPart, MotionPlan, PartKey, PartValue, Refusal, RestKey, Targeting, Tracked,
 };
 use crate::bml::{HeadSpec, ScheduledBehaviour};
 use crate::lexicon::Lexicon;
@@ -77,8 +76,7 @@ pub(super) fn head(
     keys.push(key(relax, held));
     keys.push(rest_key(b, end, &rest));
     keys.retain(|k| k.time >= start);
-    let track = &mut plan.tracks[BodyPart::Head.index()];
-    splice(track, start, keys, &rest);
+    plan.splice(b, BodyPart::Head, start, keys, &rest);
     Ok(())
 }
 
@@ -115,12 +113,7 @@ pub(super) fn direction_shift(
         ..super::key(b, b.end() as f32, value.clone())
     };
     let rest = plan.rest.get(BodyPart::Head).clone();
-    splice(
-        &mut plan.tracks[BodyPart::Head.index()],
-        b.start() as f32,
-        vec![end],
-        &rest,
-    );
+    plan.splice(b, BodyPart::Head, b.start() as f32, vec![end], &rest);
     plan.rest.set(
         BodyPart::Head,
         RestKey {

@@ -228,7 +228,24 @@ pub struct MotionPlan {
     pub warnings: Vec<PlanWarning>,
     /// The rest posture once every planned behaviour has ended (shifts applied).
     pub rest: RestPosture,
+    /// Per part, the behaviour whose keys were spliced in last and until when its
+    /// movement is its own: a later one starting before then cuts it short, warned.
+    holders: [Option<Holder>; PARTS],
 }
+
+/// See [`MotionPlan::holders`].
+#[derive(Debug, Clone, PartialEq)]
+struct Holder {
+    id: String,
+    element: &'static str,
+    pos: SourcePos,
+    /// Its `relax` (its `end` for a kind without one), or its block's interruption.
+    until: f32,
+}
+
+/// How much earlier than a behaviour's relax another may take its part unwarned
+/// (seconds): rounding of the solved times.
+const TAKE_OVER_SLACK: f32 = 1e-3;
 
 impl MotionPlan {
     /// The keys of `part`.
@@ -243,6 +260,42 @@ impl MotionPlan {
             .filter_map(|t| t.last())
             .map(|k| k.time)
             .fold(0.0, f32::max)
+    }
+
+    /// Splices the keys of behaviour `b` into the track of `part` from `start` on (see
+    /// [`splice`]), warning about the behaviour it cuts short, if any: one whose relax
+    /// is still to come (retractions blend into the next gesture unwarned).
+    fn splice(
+        &mut self,
+        b: &ScheduledBehaviour,
+        part: BodyPart,
+        start: f32,
+        keys: Vec<PartKey>,
+        rest: &RestKey,
+    ) {
+        let id = format!("{}:{}", b.block, b.id);
+        if let Some(h) = &self.holders[part.index()] {
+            if h.id != id && start < h.until - TAKE_OVER_SLACK {
+                self.warnings.push(PlanWarning {
+                    id: h.id.clone(),
+                    ty: WarningType::ImpossibleToSchedule,
+                    text: format!(
+                        "<{}> cut short at {start:.2} s, before its relax at {:.2} s: {:?} takes the {part:?} from then on",
+                        h.element, h.until, b.id
+                    ),
+                    pos: h.pos,
+                });
+            }
+        }
+        let relax = b.sync("relax").unwrap_or_else(|| b.end());
+        let until = b.interrupted_at.map_or(relax, |t| t.min(relax)) as f32;
+        self.holders[part.index()] = Some(Holder {
+            id,
+            element: b.kind.element_name(),
+            pos: b.pos,
+            until,
+        });
+        splice(&mut self.tracks[part.index()], start, keys, rest);
     }
 
     /// A warning about behaviour `b` that is realised in part (it still moves the body).

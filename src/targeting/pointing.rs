@@ -10,8 +10,8 @@ use glam::Vec3;
 
 use super::arms::sides;
 use super::{
-    rest_key, splice, ArmTarget, BodyPart, HandTarget, Landmarks, MotionPlan, PartKey, PartValue,
-    Refusal, Targeting,
+    rest_key, ArmTarget, BodyPart, HandTarget, Landmarks, MotionPlan, PartKey, PartValue, Refusal,
+    Targeting,
 };
 use crate::bml::{PointingSpec, ScheduledBehaviour};
 use crate::body::Side;
@@ -93,7 +93,7 @@ pub(super) fn pointing(
             rest_key(b, end, &rest),
         ];
         keys.retain(|k| k.time >= start);
-        splice(&mut plan.tracks[part.index()], start, keys, &rest);
+        plan.splice(b, part, start, keys, &rest);
     }
     Ok(())
 }

@@ -9,8 +9,7 @@ use glam::Vec3;
 
 use super::arms::hand_target;
 use super::{
-    key, rest_key, splice, ArmTarget, BodyPart, MotionPlan, PartKey, PartValue, Refusal, RestKey,
-    Targeting,
+    key, rest_key, ArmTarget, BodyPart, MotionPlan, PartKey, PartValue, Refusal, RestKey, Targeting,
 };
 use crate::bml::{Expressivity, PostureSpec, ScheduledBehaviour, Stance, WarningType};
 use crate::body::Side;
@@ -137,7 +136,7 @@ pub(super) fn posture(
             }
             _ => vec![at(b.end())],
         };
-        splice(&mut plan.tracks[pose.part.index()], start, keys, &rest);
+        plan.splice(b, pose.part, start, keys, &rest);
         if shift {
             plan.rest.set(
                 pose.part,

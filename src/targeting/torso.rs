@@ -4,7 +4,7 @@
 use glam::Vec3;
 
 use super::head::{on_top, rest_rotation};
-use super::{key, rest_key, splice, BodyPart, MotionPlan, PartKey, PartValue, Refusal};
+use super::{key, rest_key, BodyPart, MotionPlan, PartKey, PartValue, Refusal};
 use crate::bml::ScheduledBehaviour;
 use crate::lexicon::TorsoLexicon;
 
@@ -36,12 +36,7 @@ fn pattern_keys(
     keys.push(at(relax, pattern[pattern.len() - 1]));
     keys.push(rest_key(b, end, &rest));
     keys.retain(|k| k.time >= start);
-    splice(
-        &mut plan.tracks[part.index()],
-        b.start() as f32,
-        keys,
-        &rest,
-    );
+    plan.splice(b, part, b.start() as f32, keys, &rest);
     Ok(())
 }
 

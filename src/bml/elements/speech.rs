@@ -31,12 +31,7 @@ impl Reader<'_, '_> {
     ) {
         for c in node.children() {
             if c.is_text() {
-                for word in c.text().unwrap_or("").split_whitespace() {
-                    if !spec.text.is_empty() {
-                        spec.text.push(' ');
-                    }
-                    spec.text.push_str(word);
-                }
+                push_words(spec, c.text().unwrap_or(""));
                 continue;
             }
             if !c.is_element() {
@@ -48,6 +43,14 @@ impl Reader<'_, '_> {
                 "sync" | "tm" | "mark" => self.marker(c, spec, ids),
                 "break" => self.speech_break(c, spec),
                 "prosody" => self.prosody(c, spec, ids),
+                // SSML's containers that leave the words and their timing as written.
+                "emphasis" | "say-as" | "p" | "s" | "voice" | "lang" | "w" | "token"
+                | "phoneme" => self.speech_content(c, spec, ids),
+                // SSML's substitution: the alias is what is spoken.
+                "sub" => match c.attribute("alias") {
+                    Some(alias) => push_words(spec, alias),
+                    None => self.speech_content(c, spec, ids),
+                },
                 n if dialect::is_speech_annotation(n) => {}
                 _ => self.cx.unknown_element(c, Some(self.id)),
             }
@@ -172,6 +175,16 @@ impl Reader<'_, '_> {
             offset: spec.text.len(),
             time,
         });
+    }
+}
+
+/// Appends the words of `text`, whitespace collapsed.
+fn push_words(spec: &mut SpeechSpec, text: &str) {
+    for word in text.split_whitespace() {
+        if !spec.text.is_empty() {
+            spec.text.push(' ');
+        }
+        spec.text.push_str(word);
     }
 }
 
