@@ -285,3 +285,19 @@ fn warnings_name_generated_and_renamed_ids() {
         .collect();
     assert_eq!(no_target, ["b:p", "b:p#2"]);
 }
+
+#[test]
+fn a_block_failed_by_a_required_behaviour_that_could_not_be_created_says_so() {
+    let (doc, r) = realize_block(
+        BML1,
+        r#"<required><gesture id="g1" lexeme="BEAT"/><bmlt:procanimation xmlns:bmlt="http://hmi.ewi.utwente.nl/bmlt" id="p1" name="x.xml"/></required><head id="h1" lexeme="NOD"/>"#,
+        &assets(),
+    );
+    assert_eq!(doc.blocks[0].dropped.len(), 1);
+    assert!(r.schedule.behaviours.is_empty());
+    let feedback = r.feedback();
+    let fails = warnings_about(&feedback, "b:p1")
+        .into_iter()
+        .find(|w| w.text.as_deref().is_some_and(|t| t.contains("block fails")));
+    assert!(fails.is_some(), "{feedback:?}");
+}

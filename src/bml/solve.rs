@@ -20,6 +20,7 @@ use super::feedback::{Feedback, WarningType};
 use super::problem::{problem, Edge, OtherBlocks, Owner, Problem, Voiced};
 use super::propagate::{Propagation, Workspace};
 use super::timing_model::TimingModel;
+use super::SourcePos;
 
 /// Times closer than this are equal (seconds).
 pub(super) const EPS: f64 = 1e-6;
@@ -201,10 +202,27 @@ pub(super) fn solve_block(
         failed: None,
     };
     for d in block.dropped.iter().filter(|d| d.required) {
-        s.failed = Some(format!(
-            "required behaviour '{}' could not be created",
-            d.id
+        let id = format!("{}:{}", block.id, d.id);
+        // At the warning that says why it could not be created.
+        let pos = block
+            .warnings
+            .iter()
+            .find(|w| w.id == id)
+            .and_then(|w| {
+                Some(SourcePos {
+                    line: w.line?,
+                    column: w.column?,
+                })
+            })
+            .unwrap_or(block.pos);
+        let reason = format!("required behaviour '{}' could not be created", d.id);
+        s.warnings.push(Feedback::warning(
+            WarningType::ImpossibleToSchedule,
+            id,
+            format!("{reason}; required: block fails"),
+            pos,
         ));
+        s.failed.get_or_insert(reason);
     }
     for (b, invalid) in p.invalid.iter().enumerate() {
         if let Some((ty, reason)) = invalid {
