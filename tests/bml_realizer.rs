@@ -399,6 +399,35 @@ fn a_block_syncs_to_a_point_of_a_block_already_playing() {
 }
 
 #[test]
+fn a_marker_of_another_block_named_with_a_minus_is_that_marker() {
+    let mut r = realizer();
+    r.submit(
+        &block(
+            "a",
+            "",
+            r#"<speech id="s1"><text>one two <sync id="w"/> three four <sync id="w-1"/> five six seven.</text></speech>"#,
+        ),
+        0.0,
+    );
+    let sub = r.submit(
+        &block(
+            "b",
+            "",
+            r#"<gesture id="g" lexeme="BEAT" stroke="a:s1:w-1"/>"#,
+        ),
+        0.0,
+    );
+    let s = r.schedule();
+    let marker = s.behaviour("a", "s1").unwrap().sync("w-1").unwrap();
+    let stroke = s.behaviour("b", "g").unwrap().sync("stroke").unwrap();
+    assert!(
+        (stroke - marker).abs() < 1e-9,
+        "stroke {stroke} vs w-1 {marker}"
+    );
+    assert!(warning_about(&sub, "b:g").is_some(), "{:?}", sub.feedback);
+}
+
+#[test]
 fn cross_block_constraints_order_behaviours_after_another_block() {
     let (mut r, _) = speaking();
     let end = r.schedule().behaviour("a", "s1").unwrap().end();

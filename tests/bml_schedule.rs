@@ -154,6 +154,35 @@ fn references_resolve_in_any_order_with_offsets() {
 }
 
 #[test]
+fn a_sync_id_with_a_minus_is_not_read_as_another_with_an_offset() {
+    let speech =
+        r#"<speech id="s1"><text>one <sync id="w"/> two <sync id="w-1"/> three</text></speech>"#;
+    let s = run(&bml(&format!(
+        r#"{speech}<gesture id="g1" lexeme="BEAT" stroke="s1:w-1"/>
+<head id="h1" lexeme="NOD" start="g1:stroke+1e-1"/>
+<head id="h2" lexeme="NOD" start=" g1:stroke + 0.5 "/>"#
+    )));
+    // Both readings exist: the marker named in full wins, and the user hears of it.
+    assert!((t(&s, "g1", "stroke") - t(&s, "s1", "w-1")).abs() < 1e-9);
+    let read = warnings(&s, WarningType::ParsingFailure);
+    assert!(
+        read.len() == 1 && read[0].id == "bml1:g1" && read[0].line == Some(2),
+        "{read:?}"
+    );
+    // An offset is a trailing signed number, exponents and spaces around the sign too.
+    assert!((t(&s, "h1", "start") - (t(&s, "g1", "stroke") + 0.1)).abs() < 1e-9);
+    assert!((t(&s, "h2", "start") - (t(&s, "g1", "stroke") + 0.5)).abs() < 1e-9);
+    assert_eq!(s.behaviours.len(), 4, "{:?}", s.feedback);
+    // Without a marker `w-1`, `w-1` is `w` minus 1 s, as BML 1.0 reads it, silently.
+    let s = run(&bml(
+        r#"<speech id="s1"><text>one two three <sync id="w"/> four</text></speech>
+<gesture id="g1" lexeme="BEAT" stroke="s1:w-1"/>"#,
+    ));
+    assert!((t(&s, "g1", "stroke") - (t(&s, "s1", "w") - 1.0)).abs() < 1e-9);
+    assert!(warnings(&s, WarningType::ParsingFailure).is_empty());
+}
+
+#[test]
 fn stretching_between_two_fixed_points_keeps_phase_order_and_proportions() {
     let s = run(&bml(r#"<gesture id="g" lexeme="BEAT" start="1" end="5"/>"#));
     let b = &s.behaviours[0];
@@ -203,6 +232,30 @@ fn missing_targets_and_bad_numbers_warn_and_drop_only_that_behaviour() {
     // d refers to c, which could not be created.
     assert!(s.feedback.iter().any(|w| w.id == "bml1:d"));
     assert_eq!(warnings(&s, WarningType::ParsingFailure).len(), 2);
+}
+
+#[test]
+fn negative_times_are_clamped_with_a_warning_and_what_ends_before_its_block_is_dropped() {
+    let s = run(&bml(
+        r#"<gesture id="g1" lexeme="BEAT" start="-1" end="-0.5"/>
+<gesture id="g2" lexeme="BEAT" start="-1" end="0"/>
+<head id="h1" lexeme="NOD" start="-1" end="2"/>
+<head id="h2" lexeme="NOD"/>"#,
+    ));
+    // Nothing of g1 or g2 lies after block start: dropped, not played as nothing.
+    let ids: Vec<_> = s.behaviours.iter().map(|b| b.id.as_str()).collect();
+    assert_eq!(ids, ["h1", "h2"]);
+    let late = warnings(&s, WarningType::ImpossibleToSchedule);
+    let about = |id: &str| late.iter().find(|w| w.id == id).copied();
+    for id in ["bml1:g1", "bml1:g2"] {
+        let w = about(id).unwrap_or_else(|| panic!("{id}: {late:?}"));
+        assert!(w.text.as_deref().unwrap().contains("dropped"), "{w:?}");
+    }
+    // h1 keeps what lies in its block, and says where its start went.
+    assert_eq!((t(&s, "h1", "start"), t(&s, "h1", "end")), (0.0, 2.0));
+    let h1 = about("bml1:h1").unwrap_or_else(|| panic!("{late:?}"));
+    assert!(h1.text.as_deref().unwrap().contains("clamped"), "{h1:?}");
+    assert_eq!((h1.line, h1.column), (Some(4), Some(28)));
 }
 
 #[test]

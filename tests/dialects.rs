@@ -173,6 +173,22 @@ fn embr_files_are_read_as_embr() {
 }
 
 #[test]
+fn an_unclosed_embr_bound_is_a_parsing_failure_naming_it() {
+    let text = fixture("embr.xml").replace(
+        r#"stroke="after(g1:stroke_end)""#,
+        r#"stroke="after(g1:stroke_end""#,
+    );
+    let d = doc(&text);
+    let w: Vec<_> = d.all_warnings().filter(|w| w.id == "embr1:h1").collect();
+    assert!(
+        w.len() == 1
+            && w[0].warning == Some(WarningType::ParsingFailure)
+            && says(w[0], "'after(' is not closed"),
+        "{w:?}"
+    );
+}
+
+#[test]
 fn smartbody_custom_behaviours_are_warned_by_name_and_half_a_nod_stays_down() {
     let text = fixture("smartbody.xml");
     assert_eq!(doc(&text).blocks[0].dialect, Dialect::SmartBody);

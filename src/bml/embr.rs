@@ -29,6 +29,7 @@ pub(super) fn inequality(
         behaviour: b.id.clone(),
         sync: sync.into(),
         offset: 0.0,
+        written: None,
     });
     let pos = (cx.pos)(at);
     cx.inequalities.push(Constraint {

@@ -1,7 +1,7 @@
 //! One block's timing problem as the solver sees it: sync points numbered per behaviour,
 //! default phase durations, equalities (with who stated them) and inequalities.
 
-use super::ast::{Behaviour, BehaviourKind, Block, ConstraintKind};
+use super::ast::{Behaviour, BehaviourKind, Block, ConstraintKind, SyncSpec};
 use super::feedback::{Feedback, WarningType};
 use super::input_limits::MAX_TIME;
 use super::solve::{EPS, ZERO};
@@ -18,8 +18,13 @@ use std::sync::Arc;
 pub(super) type Voiced<'a> = &'a [Option<Arc<Speech>>];
 
 /// The block-relative time of a sync point of another, already scheduled block
-/// (`block:behaviour:sync`, offset not included), or why it cannot be used.
-pub(super) type OtherBlocks<'a> = &'a dyn Fn(&SyncRef) -> Result<f64, (WarningType, String)>;
+/// (`block:behaviour:sync±offset`, offset included) with what to warn about how the
+/// reference was read, or why it cannot be used.
+pub(super) type OtherBlocks<'a> =
+    &'a dyn Fn(&SyncRef) -> Result<(f64, Option<String>), (WarningType, String)>;
+
+/// Something to warn about a reference that still resolved.
+type Note = (WarningType, String);
 
 /// `t(a) = t(b) + delta`, stated by `owner`.
 #[derive(Clone, Copy, Debug)]
@@ -168,15 +173,30 @@ impl<'b> Points<'b> {
             .map(|k| markers + 1 + k)
     }
 
-    /// A reference resolved to a point, or why it cannot be.
-    fn resolve(&self, first: &[usize], t: &TimeRef) -> Result<(usize, f64), (WarningType, String)> {
+    /// A reference resolved to a point, or why it cannot be; `notes` gets what the user
+    /// should hear about one that resolved (a time before block start, clamped to it; a
+    /// name that two sync points could claim).
+    fn resolve(
+        &self,
+        first: &[usize],
+        t: &TimeRef,
+        notes: &mut Vec<Note>,
+    ) -> Result<(usize, f64), (WarningType, String)> {
         match t {
-            // Negative start times clamp to block start (pipeline.md §1), before solving, so
+            // Negative times clamp to block start (pipeline.md §1), before solving, so
             // that what refers to them stays consistent.
-            TimeRef::Absolute(v) => Ok((ZERO, v.max(0.0))),
+            TimeRef::Absolute(v) => {
+                if *v < 0.0 {
+                    notes.push((
+                        WarningType::ImpossibleToSchedule,
+                        format!("{v} s is before its block; clamped to block start"),
+                    ));
+                }
+                Ok((ZERO, v.max(0.0)))
+            }
             // Another block's point is a fixed time, which must not have passed.
             TimeRef::Sync(r @ SyncRef { block: Some(b), .. }) => {
-                let t = (self.other)(r)? + r.offset;
+                let (t, ambiguity) = (self.other)(r)?;
                 if t < -EPS {
                     return Err((
                         WarningType::ImpossibleToSchedule,
@@ -186,6 +206,7 @@ impl<'b> Points<'b> {
                         ),
                     ));
                 }
+                notes.extend(ambiguity.map(|a| (WarningType::ParsingFailure, a)));
                 Ok((ZERO, t))
             }
             TimeRef::Sync(r) => {
@@ -195,13 +216,14 @@ impl<'b> Points<'b> {
                 {
                     Ok(found) => {
                         let b = self.ids[found].1;
-                        match self.sync_index(b, &r.sync) {
-                            Some(k) => Ok((first[b] + k, r.offset)),
-                            None => Err((
+                        let Some(read) = r.reading(|name| self.sync_index(b, name)) else {
+                            return Err((
                                 WarningType::NoSuchTarget,
-                                format!("'{}' has no sync point '{}'", r.behaviour, r.sync),
-                            )),
-                        }
+                                format!("'{}' has no sync point {}", r.behaviour, r.tried()),
+                            ));
+                        };
+                        notes.extend(read.ambiguity(r).map(|a| (WarningType::ParsingFailure, a)));
+                        Ok((first[b] + read.found, read.offset))
                     }
                     Err(_) if self.block.dropped.iter().any(|d| d.id == r.behaviour) => Err((
                         WarningType::ImpossibleToSchedule,
@@ -254,11 +276,17 @@ pub(super) fn problem<'b>(
         p.rigid.push(rigid);
     }
     p.first.push(p.owner_of.len());
+    let mut notes = Vec::new();
     for (bi, b) in block.behaviours.iter().enumerate() {
+        let id = || format!("{}:{}", block.id, b.id);
+        if let Some(why) = before_block(b) {
+            p.invalid[bi] = Some((WarningType::ImpossibleToSchedule, why));
+            continue;
+        }
         for s in &b.syncs {
             // The parser only keeps sync attributes this kind has.
             let a = p.first[bi] + index.sync_index(bi, &s.sync).unwrap_or(0);
-            match index.resolve(&p.first, &s.time) {
+            match index.resolve(&p.first, &s.time, &mut notes) {
                 Ok((target, delta)) => p.edges.push(Edge {
                     a,
                     b: target,
@@ -267,31 +295,46 @@ pub(super) fn problem<'b>(
                 }),
                 Err(e) => p.invalid[bi] = Some(e),
             }
+            for (ty, text) in notes.drain(..) {
+                let text = format!("{}: {text}", s.sync);
+                warnings.push(Feedback::warning(ty, id(), text, s.pos));
+            }
         }
     }
     for (ci, c) in block.constraints.iter().enumerate() {
-        let mut warn = |pos: SourcePos, (ty, text): (WarningType, String)| {
-            warnings.push(Feedback::warning(
-                ty,
-                format!("{}:{}", block.id, c.id),
-                format!("{text}; sync ignored"),
-                pos,
-            ));
+        let id = format!("{}:{}", block.id, c.id);
+        let mut resolve = |t: &TimeRef, pos: SourcePos| {
+            let resolved = index.resolve(&p.first, t, &mut notes);
+            for (ty, text) in notes.drain(..).chain(resolved.as_ref().err().cloned()) {
+                let text = if resolved.is_ok() {
+                    text
+                } else {
+                    format!("{text}; sync ignored")
+                };
+                warnings.push(Feedback::warning(ty, id.clone(), text, pos));
+            }
+            resolved.ok()
         };
         let mut points = Vec::new();
         for (t, pos) in &c.syncs {
-            match index.resolve(&p.first, t) {
-                Ok(x) => points.push((x, t.behaviour().map(|_| p.owner_of[x.0]))),
-                Err(e) => warn(*pos, e),
+            if let Some(x) = resolve(t, *pos) {
+                points.push((x, t.behaviour().map(|_| p.owner_of[x.0])));
             }
         }
-        let reference = match c.reference.as_ref().map(|r| index.resolve(&p.first, r)) {
-            Some(Ok(r)) => Some(r),
-            Some(Err(e)) => {
-                warn(c.pos, e);
-                continue;
-            }
+        let reference = match &c.reference {
+            Some(r) => match resolve(r, c.pos) {
+                Some(r) => Some(r),
+                None => continue,
+            },
             None => None,
+        };
+        let mut warn = |pos: SourcePos, (ty, text): (WarningType, String)| {
+            warnings.push(Feedback::warning(
+                ty,
+                id.clone(),
+                format!("{text}; sync ignored"),
+                pos,
+            ));
         };
         match c.kind {
             ConstraintKind::Synchronize => {
@@ -365,6 +408,33 @@ pub(super) fn problem<'b>(
         }
     }
     p
+}
+
+/// Why nothing of `b` would play, if its times put all of it before its block: a time
+/// before block start and an `end` no later than it (clamped, it would last no time).
+fn before_block(b: &Behaviour) -> Option<String> {
+    fn absolute(s: &SyncSpec) -> Option<(&str, f64)> {
+        match s.time {
+            TimeRef::Absolute(v) => Some((&s.sync, v)),
+            _ => None,
+        }
+    }
+    let (_, end) = b
+        .syncs
+        .iter()
+        .filter_map(absolute)
+        .find(|(s, _)| *s == "end")?;
+    let (early, v) = b
+        .syncs
+        .iter()
+        .filter_map(absolute)
+        .find(|&(_, v)| v < 0.0)?;
+    let why = if end < 0.0 {
+        format!("end: {end} s is before its block")
+    } else {
+        format!("{early}: {v} s and end: {end} s leave it no time in its block")
+    };
+    (end <= 0.0).then(|| format!("{why}, so nothing of it would play"))
 }
 
 /// Phase durations of a behaviour with `count` sync points, and whether they are fixed

@@ -149,9 +149,9 @@ impl<T: TimingModel> Realizer<T> {
             .fold(f64::NEG_INFINITY, f64::max)
     }
 
-    /// The global time of sync point `block:behaviour:sync` (`r` without its offset) of a
-    /// block scheduled earlier, for any character.
-    fn sync_time(&self, r: &SyncRef) -> Result<f64, (WarningType, String)> {
+    /// The global time of sync point `block:behaviour:sync±offset` of a block scheduled
+    /// earlier, for any character, with what to warn about how `r` was read.
+    fn sync_time(&self, r: &SyncRef) -> Result<(f64, Option<String>), (WarningType, String)> {
         let id = r.block.as_deref().unwrap_or_default();
         let Some(live) = self.blocks.iter().rev().find(|b| b.scheduled.id == id) else {
             return Err((
@@ -165,18 +165,21 @@ impl<T: TimingModel> Realizer<T> {
                 format!("block '{id}' has no scheduled behaviour '{}'", r.behaviour),
             ));
         };
-        let Some(t) = b.sync(&r.sync) else {
+        let Some(read) = r.reading(|name| b.sync(name)) else {
             return Err((
                 WarningType::NoSuchTarget,
-                format!("'{id}:{}' has no sync point '{}'", r.behaviour, r.sync),
+                format!("'{id}:{}' has no sync point {}", r.behaviour, r.tried()),
             ));
         };
         match b.interrupted_at {
-            Some(at) if at < t => Err((
+            Some(at) if at < read.found => Err((
                 WarningType::ImpossibleToSchedule,
-                format!("'{id}:{}' was interrupted before '{}'", r.behaviour, r.sync),
+                format!(
+                    "'{id}:{}' was interrupted before '{}'",
+                    r.behaviour, read.sync
+                ),
             )),
-            _ => Ok(t),
+            _ => Ok((read.found + read.offset, read.ambiguity(r))),
         }
     }
 
@@ -222,7 +225,7 @@ impl<T: TimingModel> Realizer<T> {
             Composition::Merge | Composition::Replace => now,
             Composition::Append => self.character_end(character).max(now),
         };
-        let other = |r: &SyncRef| self.sync_time(r).map(|t| t - start);
+        let other = |r: &SyncRef| self.sync_time(r).map(|(t, note)| (t - start, note));
         let mut solution = match rejected {
             None => solve_block(block, &self.timing, &spoken, &other),
             Some(_) => Solution::failed(block, "rejected"),

@@ -21,10 +21,51 @@ pub struct SyncRef {
     pub block: Option<Id>,
     /// The behaviour's id.
     pub behaviour: Id,
-    /// The sync point's name.
+    /// The sync point's name, as BML 1.0 reads it: the offset is the longest trailing
+    /// signed number.
     pub sync: Id,
     /// Seconds after (or, negative, before) the sync point.
     pub offset: f64,
+    /// The text after `behaviour:` when all of it could be a sync id as well (`w-1`: the
+    /// marker `w-1`, or `w` minus 1 s). A sync id may hold `-`, so which reading is meant
+    /// depends on the behaviour's sync points (see [`SyncRef::reading`]).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub written: Option<Id>,
+}
+
+/// The reading of a [`SyncRef`] that names an existing sync point.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(super) struct Reading<'a, T> {
+    /// What the lookup found for the sync point.
+    pub found: T,
+    /// The sync point's name.
+    pub sync: &'a str,
+    /// Seconds after it.
+    pub offset: f64,
+    /// A shorter reading that names an existing sync point too, and lost.
+    pub shadowed: Option<(&'a str, f64)>,
+}
+
+impl<T> Reading<'_, T> {
+    /// What to tell the user when `r` could name two sync points.
+    pub(super) fn ambiguity(&self, r: &SyncRef) -> Option<String> {
+        let (other, offset) = self.shadowed?;
+        let written = r.written.as_deref().unwrap_or(&r.sync);
+        let own = if self.offset == 0.0 {
+            String::new()
+        } else {
+            format!(" {:+} s", self.offset)
+        };
+        let block = r
+            .block
+            .as_deref()
+            .map_or(String::new(), |b| format!("{b}:"));
+        Some(format!(
+            "'{block}{}:{written}' read as sync point '{}'{own}, not as '{other}' {offset:+} s \
+             (both exist)",
+            r.behaviour, self.sync
+        ))
+    }
 }
 
 /// Parses a number of seconds, rejecting NaN, infinities and magnitudes over [`MAX_TIME`].
@@ -58,10 +99,97 @@ fn is_xml_name(s: &str) -> bool {
         && chars.all(|c| c.is_alphanumeric() || matches!(c, '_' | '-' | '.'))
 }
 
+/// Whether `s` can be a sync name in a dialect that does not hold ids to XML's rules
+/// (Greta and SmartBody marker ids): no space, and no `+`, which only an offset has.
+fn is_loose_name(s: &str) -> bool {
+    !s.is_empty() && !s.contains(|c: char| c.is_whitespace() || c == '+')
+}
+
+/// `tail` (a sign, then maybe spaces, then digits: `+0.5`, `- 0.3`, `-1e-1`) as an offset;
+/// `None` if it is not a number, an error if it is one out of range.
+fn signed_offset(tail: &str) -> Option<Result<f64, String>> {
+    let sign = if tail.starts_with('-') { -1.0 } else { 1.0 };
+    let digits = tail.get(1..)?.trim();
+    if !digits.starts_with(|c: char| c.is_ascii_digit() || c == '.') {
+        return None;
+    }
+    let v: f64 = digits.parse().ok()?;
+    Some(if v.is_finite() && v <= MAX_TIME {
+        Ok(sign * v)
+    } else {
+        Err(format!(
+            "offset {tail:?} is out of range (|t| <= {MAX_TIME} s)"
+        ))
+    })
+}
+
+/// Every reading of `text` (what follows `behaviour:`) as `sync±offset` whose sync name
+/// passes `is_name`, longest name first: the whole text with no offset, then each split
+/// at a sign whose tail is a number. The last one is BML 1.0's.
+fn readings<'t>(
+    text: &'t str,
+    is_name: fn(&str) -> bool,
+) -> impl Iterator<Item = Result<(&'t str, f64), String>> + 't {
+    let whole = text.trim();
+    let splits = text.char_indices().rev().filter_map(move |(i, c)| {
+        let name = text[..i].trim();
+        if !matches!(c, '+' | '-') || !is_name(name) {
+            return None;
+        }
+        signed_offset(&text[i..]).map(|o| o.map(|o| (name, o)))
+    });
+    is_name(whole)
+        .then_some(Ok((whole, 0.0)))
+        .into_iter()
+        .chain(splits)
+}
+
+impl SyncRef {
+    /// The sync names a lookup tried, for a message: `'w'`, or `'w-1' or 'w'`.
+    pub(super) fn tried(&self) -> String {
+        match &self.written {
+            Some(w) => format!("'{w}' or '{}'", self.sync),
+            None => format!("'{}'", self.sync),
+        }
+    }
+
+    /// The reading that names an existing sync point, `find` looking each name up: a
+    /// longer name wins (`w-1` is the marker `w-1` where the behaviour has one, else `w`
+    /// minus 1 s). `None` if no reading names one.
+    pub(super) fn reading<T>(&self, find: impl Fn(&str) -> Option<T>) -> Option<Reading<'_, T>> {
+        let written = self.written.iter().flat_map(|w| {
+            readings(w.as_str(), is_loose_name)
+                .filter_map(Result::ok)
+                .map(|(s, o)| (canonical_sync_name(s), o))
+        });
+        let bml = self
+            .written
+            .is_none()
+            .then_some((self.sync.as_str(), self.offset));
+        let mut hits = written
+            .chain(bml)
+            .filter_map(|(s, o)| find(s).map(|f| (f, s, o)));
+        let (found, sync, offset) = hits.next()?;
+        Some(Reading {
+            found,
+            sync,
+            offset,
+            shadowed: hits.next().map(|(_, s, o)| (s, o)),
+        })
+    }
+}
+
 impl TimeRef {
-    /// Parses `1.5`, `beh:sync`, `beh:sync+0.5`, `beh:sync-1`, `bml2:beh:sync+0.5`.
+    /// Parses `1.5`, `beh:sync`, `beh:sync+0.5`, `beh:sync - 1`, `bml2:beh:sync+1e-1`.
     pub fn parse(text: &str) -> Result<TimeRef, String> {
         let t = text.trim();
+        if let Some(open) = ["before(", "after("].into_iter().find(|o| t.starts_with(o)) {
+            return Err(if t.ends_with(')') {
+                format!("{t:?}: {open}…) is EMBR's; BML 1.0 writes a <constraint>")
+            } else {
+                format!("{t:?}: '{open}' is not closed by ')'")
+            });
+        }
         let Some((first, rest)) = t.split_once(':') else {
             return parse_seconds(t).map(TimeRef::Absolute);
         };
@@ -74,31 +202,42 @@ impl TimeRef {
                 "{t:?}: a sync reference is [block:]behaviour:sync±offset"
             ));
         }
-        let (sync, offset) = match rest.rfind(['+', '-']) {
-            Some(i) => (&rest[..i], parse_seconds(&rest[i..])?),
-            None => (rest, 0.0),
-        };
-        let (behaviour, sync) = (behaviour.trim(), sync.trim());
-        if behaviour.is_empty() || sync.is_empty() || block.is_some_and(str::is_empty) {
+        let behaviour = behaviour.trim();
+        if behaviour.is_empty() || block.is_some_and(str::is_empty) {
             return Err(format!("{t:?}: expected [block:]behaviour:sync±offset"));
         }
         // Ids are XML names; checked in the three-part form, where a stray second colon
         // (`nod1:relax:2`) would otherwise read as a reference to another block.
-        if let Some(block) = block {
-            if let Some(bad) = [block, behaviour, sync]
-                .into_iter()
-                .find(|p| !is_xml_name(p))
-            {
-                return Err(format!(
-                    "{t:?}: '{bad}' is not an id ([block:]behaviour:sync±offset)"
-                ));
+        let is_name = match block {
+            Some(block) => {
+                if let Some(bad) = [block, behaviour].into_iter().find(|p| !is_xml_name(p)) {
+                    return Err(format!(
+                        "{t:?}: '{bad}' is not an id ([block:]behaviour:sync±offset)"
+                    ));
+                }
+                is_xml_name
             }
+            None => is_loose_name,
+        };
+        let (mut count, mut bml) = (0, None);
+        for reading in readings(rest, is_name) {
+            bml = Some(reading.map_err(|e| format!("{t:?}: {e}"))?);
+            count += 1;
         }
+        let Some((sync, offset)) = bml else {
+            return Err(match rest.find(['+', '-']) {
+                Some(i) if !rest[..i].trim().is_empty() => {
+                    format!("{t:?}: {:?} is not a number", rest[i..].trim())
+                }
+                _ => format!("{t:?}: expected [block:]behaviour:sync±offset"),
+            });
+        };
         Ok(TimeRef::Sync(SyncRef {
             block: block.map(Id::from),
             behaviour: behaviour.into(),
             sync: canonical_sync_name(sync).into(),
             offset,
+            written: (count > 1).then(|| rest.trim().into()),
         }))
     }
 
@@ -131,7 +270,16 @@ mod tests {
             behaviour: b.into(),
             sync: s.into(),
             offset,
+            written: None,
         })
+    }
+
+    /// The BML 1.0 reading of a reference and the text kept for the longer readings.
+    fn read(text: &str) -> (String, f64, Option<String>) {
+        let TimeRef::Sync(r) = TimeRef::parse(text).unwrap() else {
+            panic!("{text:?} read as absolute");
+        };
+        (r.sync.into(), r.offset, r.written.map(Into::into))
     }
 
     #[test]
@@ -142,7 +290,10 @@ mod tests {
             TimeRef::parse("nod1:stroke"),
             Ok(sync("nod1", "stroke", 0.0))
         );
-        assert_eq!(TimeRef::parse("g1:start-1"), Ok(sync("g1", "start", -1.0)));
+        assert_eq!(
+            read("g1:start-1"),
+            ("start".into(), -1.0, Some("start-1".into()))
+        );
         assert_eq!(TimeRef::parse("s1:tm5+0.5"), Ok(sync("s1", "tm5", 0.5)));
         assert_eq!(
             TimeRef::parse("g1:stroke_start"),
@@ -163,6 +314,44 @@ mod tests {
     }
 
     #[test]
+    fn offsets_are_trailing_signed_numbers() {
+        assert_eq!(read("g1:stroke+1e-1"), ("stroke".into(), 0.1, None));
+        assert_eq!(read(" g1:stroke + 0.5 "), ("stroke".into(), 0.5, None));
+        assert_eq!(read("g1 : stroke - 0.3"), ("stroke".into(), -0.3, None));
+        assert_eq!(read("s1:w-1-0.5").1, -0.5);
+        let (sync, offset, written) = read("bml2:s1:m3-2e-1");
+        assert_eq!((&*sync, offset), ("m3", -0.2));
+        assert_eq!(written.as_deref(), Some("m3-2e-1"));
+    }
+
+    #[test]
+    fn a_sync_id_with_a_sign_wins_over_the_offset_reading() {
+        let TimeRef::Sync(r) = TimeRef::parse("s1:w-1").unwrap() else {
+            panic!("absolute");
+        };
+        let markers =
+            |names: &'static [&'static str]| move |n: &str| names.iter().position(|m| *m == n);
+        let both = r.reading(markers(&["w", "w-1"])).unwrap();
+        assert_eq!((both.found, both.sync, both.offset), (1, "w-1", 0.0));
+        assert_eq!(both.shadowed, Some(("w", -1.0)));
+        assert!(both.ambiguity(&r).unwrap().contains("'w-1'"));
+        let offset = r.reading(markers(&["w"])).unwrap();
+        assert_eq!(
+            (offset.sync, offset.offset, offset.shadowed),
+            ("w", -1.0, None)
+        );
+        assert!(r.reading(markers(&["v"])).is_none());
+    }
+
+    #[test]
+    fn embr_bounds_outside_embr_say_what_is_wrong() {
+        let open = TimeRef::parse("after(g1:stroke").unwrap_err();
+        assert!(open.contains("'after(' is not closed"), "{open}");
+        let closed = TimeRef::parse("before(g1:stroke)").unwrap_err();
+        assert!(closed.contains("EMBR"), "{closed}");
+    }
+
+    #[test]
     fn rejects_malformed_and_non_finite_times() {
         for bad in [
             "",
@@ -180,6 +369,10 @@ mod tests {
             "a:",
             "x:y+z",
             "0x10",
+            "g1:stroke + 0.5 x",
+            "g1:stroke+inf",
+            "g1:stroke-1e400",
+            "bml2:s1:1-1",
         ] {
             assert!(TimeRef::parse(bad).is_err(), "{bad:?} accepted");
         }

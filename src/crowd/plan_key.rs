@@ -110,12 +110,14 @@ impl KeyText {
                 behaviour,
                 sync,
                 offset,
+                written,
             }) => {
                 self.push('s');
                 self.opt_name(block.as_deref());
                 self.name(behaviour);
                 self.name(sync);
                 self.num64(*offset);
+                self.opt_name(written.as_deref());
             }
         }
     }
