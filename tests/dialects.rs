@@ -444,6 +444,16 @@ fn a_gaze_needs_a_target_or_an_offset() {
         r#"<gaze id="gz1" influence="HEAD" offsetAngle="20" offsetDirection="UP" start="0" end="1"/>"#,
     ));
     assert!(warnings_on(&r, "gz1").is_empty(), "{:#?}", r.feedback());
+    // An angle is no time: out of range, it is clamped as an angle.
+    let r = run(&bml1(
+        r#"<gaze id="gz1" offsetAngle="1e308" offsetDirection="UP" start="0" end="1"/>"#,
+    ));
+    let gz1 = warnings_on(&r, "gz1");
+    assert!(
+        gz1.iter()
+            .any(|w| says(w, "offsetAngle") && says(w, "clamped to 360") && !says(w, "time")),
+        "{gz1:#?}"
+    );
     // A dialect's aimless gaze looks ahead, warned.
     let r = run(&format!(r#"<bml id="bml1">{aimless}</bml>"#));
     behaviour(&r, "gz1");

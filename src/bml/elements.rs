@@ -6,7 +6,7 @@ use super::block::{attribute_warning, BlockCtx};
 use super::dialect;
 use super::embr;
 use super::feedback::WarningType;
-use super::time_ref::{canonical_sync_name, parse_seconds, TimeRef};
+use super::time_ref::{canonical_sync_name, parse_number, TimeRef};
 use super::Id;
 
 mod speech;
@@ -224,7 +224,7 @@ impl Reader<'_, '_> {
         hi: f32,
         at: usize,
     ) -> f32 {
-        match parse_seconds(v) {
+        match parse_number(v) {
             Ok(x) if (f64::from(lo)..=f64::from(hi)).contains(&x) => x as f32,
             Ok(x) => {
                 let c = (x as f32).clamp(lo, hi);

@@ -71,13 +71,22 @@ impl<T> Reading<'_, T> {
 /// Parses a number of seconds, rejecting NaN, infinities and magnitudes over [`MAX_TIME`].
 pub(super) fn parse_seconds(text: &str) -> Result<f64, String> {
     let t = text.trim();
-    // `f64::from_str` accepts "inf" and "NaN"; BML numbers are digits only.
+    match parse_number(t)? {
+        v if v.abs() <= MAX_TIME => Ok(v),
+        _ => Err(format!("time {t:?} is out of range (|t| <= {MAX_TIME} s)")),
+    }
+}
+
+/// Parses a finite number written in digits (`f64::from_str` also takes "inf" and "NaN",
+/// which BML numbers are not).
+pub(super) fn parse_number(text: &str) -> Result<f64, String> {
+    let t = text.trim();
     let numeric = !t.is_empty()
         && t.chars()
             .all(|c| c.is_ascii_digit() || matches!(c, '.' | '-' | '+' | 'e' | 'E'));
     match t.parse::<f64>() {
-        Ok(v) if numeric && v.is_finite() && v.abs() <= MAX_TIME => Ok(v),
-        Ok(_) if numeric => Err(format!("time {t:?} is out of range (|t| <= {MAX_TIME} s)")),
+        Ok(v) if numeric && v.is_finite() => Ok(v),
+        Ok(_) if numeric => Err(format!("{t:?} is out of range")),
         _ => Err(format!("{t:?} is not a number")),
     }
 }
