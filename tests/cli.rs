@@ -339,3 +339,28 @@ fn crowd_frames_csv_has_a_row_per_frame_that_agrees_with_the_json() {
     let spread = summary["start_spread_s"].as_f64().unwrap();
     assert!((2.0..6.0).contains(&spread), "start spread {spread} s");
 }
+
+#[test]
+fn animations_too_long_to_record_are_refused_naming_the_last_behaviour() {
+    // 999 999 s is a legal BML time; at 25 fps it would be 25 M frames (35 GB).
+    let bml = "<bml xmlns=\"http://www.bml-initiative.org/bml/bml-1.0\" id=\"b\">\n  \
+               <head id=\"h0\" lexeme=\"NOD\" start=\"1\"/>\n  \
+               <head id=\"h1\" lexeme=\"NOD\" start=\"999999\"/>\n</bml>";
+    let dir = temp_dir("too-long");
+    let input = dir.join("far.xml");
+    std::fs::write(&input, bml).unwrap();
+    let json = dir.join("x.json");
+    let png = dir.join("p.png");
+    let input = input.to_str().unwrap();
+    for args in [
+        vec!["realize", input, "-o", json.to_str().unwrap()],
+        vec!["plot", input, "-o", png.to_str().unwrap()],
+    ] {
+        let out = gestus(&args);
+        let msg = stderr(&out);
+        assert_eq!(out.status.code(), Some(1), "{args:?}: {msg}");
+        assert!(msg.contains(&format!("{input}:3:3:")), "{msg}");
+        assert!(msg.contains("b:h1") && msg.contains("100000"), "{msg}");
+    }
+    assert!(!json.exists() && !png.exists());
+}

@@ -18,6 +18,7 @@ use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
 
 use gestus::diag::{read_text, RonConfig};
+use gestus::realize::{Assets, Realization};
 use gestus::{bml, body};
 
 #[derive(Parser, Debug)]
@@ -78,6 +79,20 @@ fn read_bml(input: &str) -> Result<(String, bml::Document)> {
     };
     let doc = bml::parse(&text, &origin)?;
     Ok((origin, doc))
+}
+
+/// Realizes `doc` read from `origin`; an error caused by one behaviour names its
+/// `origin:line:col` as BML errors do.
+fn realize_bml(
+    origin: &str,
+    doc: &bml::Document,
+    assets: &Assets,
+    fps: f32,
+) -> Result<Realization> {
+    gestus::realize::realize(doc, assets, fps).map_err(|e| match e.pos() {
+        Some(pos) => anyhow::anyhow!("{origin}:{pos}: {e}"),
+        None => anyhow::anyhow!("{origin}: {e}"),
+    })
 }
 
 /// The built-in body, or a skeleton file: gestus RON, or Greta XML by its `.xml` extension.

@@ -13,7 +13,7 @@ use glam::{Vec2, Vec3};
 use serde_json::json;
 
 use gestus::body::Side;
-use gestus::realize::{realize, Assets, Realization};
+use gestus::realize::{Assets, Realization};
 
 /// Panel size in pixels.
 const PANEL: usize = 400;
@@ -44,9 +44,9 @@ pub struct PlotArgs {
 }
 
 pub fn run(args: &PlotArgs) -> Result<()> {
-    let (_, doc) = super::read_bml(&args.input)?;
+    let (origin, doc) = super::read_bml(&args.input)?;
     let assets = args.assets.load()?;
-    let r = realize(&doc, &assets, args.fps)?;
+    let r = super::realize_bml(&origin, &doc, &assets, args.fps)?;
     let wrists = Side::BOTH.map(|s| wrist_track(&assets, &r, s));
     let image = draw(&r, &wrists);
     write_png(&args.output, &image)

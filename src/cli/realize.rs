@@ -38,9 +38,9 @@ pub struct RealizeArgs {
 }
 
 pub fn run(args: &RealizeArgs) -> Result<()> {
-    let (_, doc) = super::read_bml(&args.input)?;
+    let (origin, doc) = super::read_bml(&args.input)?;
     let assets = args.assets.load()?;
-    let r = realize(&doc, &assets, args.fps)?;
+    let r = super::realize_bml(&origin, &doc, &assets, args.fps)?;
     let name = Path::new(&args.input)
         .file_stem()
         .and_then(|s| s.to_str())

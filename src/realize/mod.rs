@@ -16,7 +16,7 @@ pub use speech::{AudioError, SILENT_SAMPLE_RATE};
 
 use crate::bml::{
     self, Behaviour, Block, Document, Feedback, PhaseDurations, Schedule, ScheduleConfig,
-    ScheduledBehaviour, TimingModel,
+    ScheduledBehaviour, SourcePos, TimingModel,
 };
 use crate::body::{Pose, Side, Skeleton};
 use crate::diag::RonConfig;
@@ -104,7 +104,40 @@ pub enum RealizeError {
     /// The engine refused to play the clip.
     #[error("playing the clip: {0}")]
     Step(#[from] StepError),
+    /// The animation would need more than [`MAX_FRAMES`] frames.
+    #[error(
+        "`{last}` ends at {end:.1} s: {frames:.0} frames at {fps} fps, more than the \
+         {MAX_FRAMES} a realisation records (4000 s at 25 fps)"
+    )]
+    TooLong {
+        /// The behaviour that ends last (`block:id`), or the last block.
+        last: String,
+        /// Where it was written, when known.
+        pos: Option<SourcePos>,
+        /// When it ends, in seconds.
+        end: f64,
+        /// The frames it would take.
+        frames: f64,
+        /// The frame rate asked for.
+        fps: f32,
+    },
 }
+
+impl RealizeError {
+    /// Where in the BML the cause was written, when the error has one.
+    pub fn pos(&self) -> Option<SourcePos> {
+        match self {
+            RealizeError::TooLong { pos, .. } => *pos,
+            _ => None,
+        }
+    }
+}
+
+/// Most frames one realisation records: 4000 s at 25 fps, an hour with room to spare.
+/// Every frame is held in memory (about 2.5 KB for the default body, twice over in the
+/// per-frame IK mode) and BML times reach [`bml::input_limits::MAX_TIME`], so the bound
+/// is checked before anything is allocated.
+pub const MAX_FRAMES: usize = 100_000;
 
 /// The result of realising a document.
 #[derive(Debug)]
@@ -429,7 +462,7 @@ pub fn realize(doc: &Document, assets: &Assets, fps: f32) -> Result<Realization,
     }
     let planned = Planner::new(assets)?.plan(doc, assets)?;
     let skel = &assets.skeleton;
-    let frames = (planned.end * fps).round() as usize + 1;
+    let frames = frame_count(&planned, fps)?;
     let mut engine = Engine::new(Arc::clone(skel));
     let agent = engine.add_agent(Arc::clone(&planned.motion.clip));
     let mut recording =
@@ -451,6 +484,33 @@ pub fn realize(doc: &Document, assets: &Assets, fps: f32) -> Result<Realization,
         follow,
         rest: planned.motion.rest,
         recording,
+    })
+}
+
+/// The frames `planned` takes at `fps`, refused past [`MAX_FRAMES`] naming what ends last.
+fn frame_count(planned: &Planned, fps: f32) -> Result<usize, RealizeError> {
+    let frames = (f64::from(planned.end) * f64::from(fps)).round() + 1.0;
+    if frames <= MAX_FRAMES as f64 {
+        return Ok(frames as usize);
+    }
+    let schedule = &planned.schedule;
+    let last = schedule
+        .behaviours
+        .iter()
+        .max_by(|a, b| a.end().total_cmp(&b.end()));
+    let (last, pos, end) = match last {
+        Some(b) => (format!("{}:{}", b.block, b.id), Some(b.pos), b.end()),
+        None => {
+            let block = schedule.blocks.last().map_or("", |b| b.id.as_str());
+            (block.to_owned(), None, f64::from(planned.end))
+        }
+    };
+    Err(RealizeError::TooLong {
+        last,
+        pos,
+        end,
+        frames,
+        fps,
     })
 }
 
