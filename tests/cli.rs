@@ -3,7 +3,7 @@
 use std::path::Path;
 #[path = "support/cli.rs"]
 mod cli;
-use cli::{gestus, gestus_stdin, stderr, temp_dir};
+use cli::{gestus, gestus_ok, gestus_stdin, stderr, temp_dir};
 
 #[test]
 fn demo_writes_every_format_with_consistent_frames() {
@@ -363,4 +363,50 @@ fn animations_too_long_to_record_are_refused_naming_the_last_behaviour() {
         assert!(msg.contains("b:h1") && msg.contains("100000"), "{msg}");
     }
     assert!(!json.exists() && !png.exists());
+}
+
+#[test]
+fn schedule_gives_the_times_realize_plays_and_reports() {
+    let bml = r#"<bml xmlns="http://www.bml-initiative.org/bml/bml-1.0" id="b">
+        <gesture id="g" lexeme="WAVE" start="0" repetition="3"/>
+        <head id="h" lexeme="NOD" start="g:end"/>
+        <speech id="s" start="h:stroke"><text>Hello <sync id="m1"/> there, friend.</text></speech>
+    </bml>"#;
+    let dir = temp_dir("schedule-agrees");
+    let input = dir.join("in.xml");
+    std::fs::write(&input, bml).unwrap();
+    let frames = dir.join("x.json");
+    let input = input.to_str().unwrap();
+    gestus_ok(&["realize", input, "-o", frames.to_str().unwrap()]);
+    let realized: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(&frames).unwrap()).unwrap();
+    // The same asset options as realize, here the built-in lexicon's file.
+    let out = gestus_ok(&[
+        "schedule",
+        input,
+        "--json",
+        "--lexicon",
+        "data/lexicon/default.ron",
+    ]);
+    let scheduled: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(scheduled["feedback"], realized["feedback"]);
+    let played = |id: &str| {
+        realized["feedback"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|f| f["id"] == id)
+            .unwrap_or_else(|| panic!("no feedback {id}"))["time"]
+            .as_f64()
+            .unwrap()
+    };
+    for b in scheduled["behaviours"].as_array().unwrap() {
+        for (sync, t) in b["syncs"].as_object().unwrap() {
+            let id = format!("b:{}:{sync}", b["id"].as_str().unwrap());
+            assert!((t.as_f64().unwrap() - played(&id)).abs() < 1e-9, "{id}");
+        }
+    }
+    // A waved stroke three times over: the lexicon's timing, not the default phases.
+    let g = &scheduled["behaviours"][0]["syncs"];
+    assert!(g["end"].as_f64().unwrap() > 3.0, "{g}");
 }

@@ -38,13 +38,14 @@ enum Command {
     },
     /// Realize a BML file (or `-` for stdin) into the outputs named with -o.
     Realize(realize::RealizeArgs),
-    /// Parse and schedule a BML file without animating.
+    /// Parse and schedule a BML file without animating (timed with the assets realize
+    /// takes).
     Schedule {
         input: String,
         #[arg(long)]
         json: bool,
         #[command(flatten)]
-        voice: assets::VoiceArgs,
+        assets: assets::AssetArgs,
     },
     /// Solve one arm (optionally with the torso) from rest to a world target.
     Ik(ik::IkArgs),
@@ -60,7 +61,11 @@ pub fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Demo { out } => realize::demo(&out),
         Command::Realize(args) => realize::run(&args),
-        Command::Schedule { input, json, voice } => schedule::run(&input, json, &voice),
+        Command::Schedule {
+            input,
+            json,
+            assets,
+        } => schedule::run(&input, json, &assets),
         Command::Ik(args) => ik::run(&args),
         Command::Plot(args) => plot::run(&args),
         Command::Crowd(args) => crowd::run(&args),

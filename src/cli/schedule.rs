@@ -2,15 +2,15 @@
 
 use anyhow::Result;
 
-use gestus::bml;
+use gestus::realize::Planner;
 
-use super::assets::VoiceArgs;
+use super::assets::AssetArgs;
 
-pub fn run(input: &str, json: bool, voice: &VoiceArgs) -> Result<()> {
+/// Schedules with the assets `realize` would play with, so the times are those it reports.
+pub fn run(input: &str, json: bool, assets: &AssetArgs) -> Result<()> {
     let (_, doc) = super::read_bml(input)?;
-    let mut cfg = bml::ScheduleConfig::default();
-    voice.apply(&mut cfg)?;
-    let schedule = bml::schedule(&doc, &bml::DefaultTiming, &cfg);
+    let assets = assets.load()?;
+    let schedule = Planner::new(&assets)?.schedule(&doc, &assets);
     if json {
         println!("{}", serde_json::to_string(&schedule)?);
         return Ok(());

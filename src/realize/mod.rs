@@ -319,12 +319,7 @@ impl Planner {
         assets: &Assets,
         rest: &RestPosture,
     ) -> Result<Planned, RealizeError> {
-        let mut doc = doc.clone();
-        for block in &mut doc.blocks {
-            assets.apply_baseline(block);
-        }
-        let timing = self.expressive_timing(assets);
-        let schedule = bml::schedule(&doc, &timing, &assets.schedule);
+        let schedule = self.schedule(doc, assets);
         let agent = Agent {
             character: doc.blocks.first().and_then(|b| b.character.as_deref()),
             scene: &assets.scene,
@@ -343,6 +338,16 @@ impl Planner {
             motion,
             end,
         })
+    }
+
+    /// Schedules `doc` as [`Planner::plan`] does: the baseline expressivity added and the
+    /// phases timed by the lexicon, so `gestus schedule` gives the times that play.
+    pub fn schedule(&self, doc: &Document, assets: &Assets) -> Schedule {
+        let mut doc = doc.clone();
+        for block in &mut doc.blocks {
+            assets.apply_baseline(block);
+        }
+        bml::schedule(&doc, &self.expressive_timing(assets), &assets.schedule)
     }
 
     /// The rest posture `agent` has once `behaviours` (shifts that have ended) have
