@@ -410,3 +410,66 @@ fn schedule_gives_the_times_realize_plays_and_reports() {
     let g = &scheduled["behaviours"][0]["syncs"];
     assert!(g["end"].as_f64().unwrap() > 3.0, "{g}");
 }
+
+#[test]
+fn bml_in_the_encoding_its_declaration_names_or_utf16_is_read() {
+    let body = "\n<bml xmlns=\"http://www.bml-initiative.org/bml/bml-1.0\" id=\"b\">\n  \
+                <speech id=\"s\"><text>très bien</text></speech>\n  \
+                <head id=\"h1\" lexeme=\"NOD\" start=\"s:end\"/>\n</bml>";
+    let latin1: Vec<u8> = format!("<?xml version=\"1.0\" encoding=\"ISO-8859-1\"?>{body}")
+        .chars()
+        .map(|c| u8::try_from(c).unwrap())
+        .collect();
+    let utf16: Vec<u8> = [0xff, 0xfe]
+        .into_iter()
+        .chain(
+            format!("<?xml version=\"1.0\" encoding=\"UTF-16\"?>{body}")
+                .encode_utf16()
+                .flat_map(u16::to_le_bytes),
+        )
+        .collect();
+    let dir = temp_dir("encodings");
+    let mut heads = Vec::new();
+    for (name, bytes) in [("latin1.xml", &latin1), ("utf16.xml", &utf16)] {
+        let path = dir.join(name);
+        std::fs::write(&path, bytes).unwrap();
+        for out in [
+            gestus(&["schedule", path.to_str().unwrap(), "--json"]),
+            gestus_stdin(&["schedule", "-", "--json"], bytes),
+        ] {
+            assert!(out.status.success(), "{name}: {}", stderr(&out));
+            let s: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+            heads.push(s["behaviours"][1]["syncs"]["start"].clone());
+        }
+    }
+    assert!(
+        heads.iter().all(|h| h.as_f64().is_some() && *h == heads[0]),
+        "{heads:?}"
+    );
+
+    // Bytes the declared encoding lacks: the first one's line and column, and the encoding.
+    let bad: Vec<u8> = format!("<?xml version=\"1.0\" encoding=\"windows-1252\"?>{body}")
+        .replace('è', "\u{81}")
+        .chars()
+        .map(|c| u8::try_from(c).unwrap())
+        .collect();
+    let path = dir.join("bad.xml");
+    std::fs::write(&path, &bad).unwrap();
+    let out = gestus(&["schedule", path.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(1), "{}", stderr(&out));
+    assert!(
+        stderr(&out).contains(&format!(
+            "{}:3:26: byte 0x81 is not valid windows-1252",
+            path.display()
+        )),
+        "{}",
+        stderr(&out)
+    );
+    let out = gestus_stdin(&["realize", "-"], b"<bml id=\"b\">\n  tr\xe8s</bml>");
+    assert_eq!(out.status.code(), Some(1), "{}", stderr(&out));
+    assert!(
+        stderr(&out).contains("<stdin>:2:5: byte 0xE8 is not valid UTF-8"),
+        "{}",
+        stderr(&out)
+    );
+}

@@ -17,7 +17,7 @@ use std::sync::Arc;
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
 
-use gestus::diag::{read_text, RonConfig};
+use gestus::diag::{decode_text, read_text, RonConfig};
 use gestus::realize::{Assets, Realization};
 use gestus::{bml, body};
 
@@ -76,9 +76,10 @@ pub fn run(cli: Cli) -> Result<()> {
 /// Reads BML from a file or stdin (`-`) and parses it; returns the origin name too.
 fn read_bml(input: &str) -> Result<(String, bml::Document)> {
     let (origin, text) = if input == "-" {
-        let mut text = String::new();
-        std::io::Read::read_to_string(&mut std::io::stdin(), &mut text).context("reading stdin")?;
-        ("<stdin>".to_owned(), text)
+        let mut bytes = Vec::new();
+        std::io::Read::read_to_end(&mut std::io::stdin(), &mut bytes).context("reading stdin")?;
+        let origin = "<stdin>".to_owned();
+        (origin.clone(), decode_text(&bytes, &origin)?)
     } else {
         read_text(Path::new(input))?
     };

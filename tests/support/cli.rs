@@ -20,8 +20,8 @@ pub fn gestus_ok(args: &[&str]) -> Output {
     out
 }
 
-/// Runs `gestus` with `input` on its stdin.
-pub fn gestus_stdin(args: &[&str], input: &str) -> Output {
+/// Runs `gestus` with `input` (text or bytes) on its stdin.
+pub fn gestus_stdin(args: &[&str], input: impl AsRef<[u8]>) -> Output {
     let mut child = Command::new(env!("CARGO_BIN_EXE_gestus"))
         .args(args)
         .stdin(Stdio::piped())
@@ -29,7 +29,7 @@ pub fn gestus_stdin(args: &[&str], input: &str) -> Output {
         .stderr(Stdio::piped())
         .spawn()
         .expect("runs");
-    std::io::Write::write_all(child.stdin.as_mut().unwrap(), input.as_bytes()).unwrap();
+    std::io::Write::write_all(child.stdin.as_mut().unwrap(), input.as_ref()).unwrap();
     child.wait_with_output().unwrap()
 }
 

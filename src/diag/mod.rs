@@ -4,6 +4,10 @@ use std::path::Path;
 
 use serde::de::DeserializeOwned;
 
+mod decode;
+
+pub use decode::decode_text;
+
 /// An error in a user-supplied file (RON config, skeleton, lexicon), located at a line and
 /// column so that an editor can jump to it.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
@@ -55,12 +59,16 @@ fn saturate(n: usize) -> u32 {
     u32::try_from(n).unwrap_or(u32::MAX)
 }
 
-/// Reads a text file; returns its name (for error origins) and contents. Every loader reads
-/// its files through this, so an unreadable file is reported as `file:1:1: cannot read: …`.
+/// Reads a text file; returns its name (for error origins) and contents, decoded by
+/// [`decode_text`]. Every loader reads its files through this, so an unreadable file is
+/// reported as `file:1:1: cannot read: …` and an undecodable one at its first bad byte.
 pub fn read_text(path: &Path) -> Result<(String, String), InputError> {
     let origin = path.display().to_string();
-    match std::fs::read_to_string(path) {
-        Ok(text) => Ok((origin, text)),
+    match std::fs::read(path) {
+        Ok(bytes) => {
+            let text = decode_text(&bytes, &origin)?;
+            Ok((origin, text))
+        }
         Err(e) => Err(InputError::at(&origin, 1, 1, format!("cannot read: {e}"))),
     }
 }
