@@ -36,6 +36,7 @@ pub fn parse(text: &str, origin: &str) -> Result<Document, BmlError> {
             ),
         ));
     }
+    let text = &normalize_line_ends(text);
     if let Some(at) = find_dtd(text) {
         return Err(error(
             pos_of_byte(text, at),
@@ -69,6 +70,21 @@ pub fn parse(text: &str, origin: &str) -> Result<Document, BmlError> {
             {
                 prefixes.push(prefix);
             }
+            Err(roxmltree::Error::UnknownNamespace(prefix, p)) if !prefixes.contains(&prefix) => {
+                let pos = unshift(
+                    SourcePos {
+                        line: p.row,
+                        column: p.col,
+                    },
+                    shift,
+                );
+                let message = format!(
+                    "undeclared namespace prefix '{prefix}': at most \
+                     {MAX_UNDECLARED_PREFIXES} undeclared prefixes in a document are read \
+                     (as custom namespaces, warned); declare it with xmlns:{prefix}=\"…\""
+                );
+                return Err(error(pos, message));
+            }
             Err(e) => {
                 let p = e.pos();
                 let pos = unshift(
@@ -82,9 +98,12 @@ pub fn parse(text: &str, origin: &str) -> Result<Document, BmlError> {
                     roxmltree::Error::UnknownToken(_) | roxmltree::Error::UnexpectedEndOfStream => {
                         "malformed XML".to_string()
                     }
-                    roxmltree::Error::NodesLimitReached => {
-                        format!("more than {MAX_XML_NODES} XML nodes")
-                    }
+                    // The XML parser does not say where it stopped counting.
+                    roxmltree::Error::NodesLimitReached => format!(
+                        "the document has more than {MAX_XML_NODES} XML nodes (elements, \
+                         texts, comments), the limit for one document; where it was passed \
+                         is not known"
+                    ),
                     // roxmltree appends its own position, which counts the wrapper.
                     other => {
                         let text = other.to_string();
@@ -119,14 +138,23 @@ fn find_dtd(text: &str) -> Option<usize> {
     })
 }
 
-/// Appends `text` with a leading `<?xml …?>` replaced by spaces (keeping positions), so
-/// that it can be wrapped.
+/// `text` with CRLF and lone CR line ends as LF, as XML reads them, so that every line
+/// counts: a CR dropped before an LF ends its line, and one turned into an LF keeps the
+/// offsets, so positions stay those of the sender's text.
+fn normalize_line_ends(text: &str) -> std::borrow::Cow<'_, str> {
+    if !text.contains('\r') {
+        return text.into();
+    }
+    text.replace("\r\n", "\n").replace('\r', "\n").into()
+}
+
+/// Appends `text` with a leading byte-order mark dropped and a `<?xml …?>` replaced by
+/// spaces (keeping positions, which editors count without the mark), so that it can be
+/// wrapped.
 fn push_blanking_xml_declaration(out: &mut String, text: &str) {
     let trimmed = text.trim_start_matches('\u{feff}');
-    let lead = text.len() - trimmed.len();
     if trimmed.starts_with("<?xml") {
         if let Some(end) = trimmed.find("?>") {
-            out.push_str(&" ".repeat(lead.min(1)));
             out.extend(
                 trimmed[..end + 2]
                     .chars()
@@ -312,6 +340,63 @@ mod tests {
                 column: 13
             }
         );
+    }
+
+    #[test]
+    fn lone_cr_and_crlf_end_lines() {
+        for nl in ["\r", "\r\n"] {
+            let text = format!("<bml id=\"a\">{nl}  <head id=\"h\" lexeme=\"NOD\"/>{nl}</bml>");
+            let doc = parse(&text, "f").unwrap();
+            let pos = doc.blocks[0].behaviours[0].pos;
+            assert_eq!((pos.line, pos.column), (2, 3), "{nl:?}");
+            let e = parse(&text.replace("/>", ">"), "f").unwrap_err();
+            assert_eq!(e.pos.line, 3, "{nl:?}: {e}");
+        }
+    }
+
+    #[test]
+    fn a_byte_order_mark_takes_no_column() {
+        for decl in ["", "<?xml version=\"1.0\"?>"] {
+            let text = format!("{decl}<bml id=\"a\"></x>");
+            let plain = parse(&text, "f").unwrap_err().pos;
+            let marked = parse(&format!("\u{feff}{text}"), "f").unwrap_err().pos;
+            assert_eq!(marked, plain, "{decl}");
+            assert_eq!(plain.column as usize, decl.len() + 13);
+        }
+    }
+
+    #[test]
+    fn limits_passed_are_named() {
+        let many = format!(
+            "<bml id=\"x\">{}</bml>",
+            "<a/>".repeat(MAX_XML_NODES as usize)
+        );
+        let e = parse(&many, "d").unwrap_err();
+        assert!(e.message.contains(&MAX_XML_NODES.to_string()), "{e}");
+        assert!(e.message.contains("limit"), "{e}");
+
+        let attrs: String = (0..=MAX_UNDECLARED_PREFIXES)
+            .map(|i| format!(" p{i}:x=\"1\""))
+            .collect();
+        let e = parse(
+            &format!("<bml id=\"a\">\n<head id=\"h\"{attrs}/></bml>"),
+            "d",
+        )
+        .unwrap_err();
+        let last = format!("p{MAX_UNDECLARED_PREFIXES}");
+        assert!(e.message.contains(&last), "{e}");
+        assert!(
+            e.message.contains(&MAX_UNDECLARED_PREFIXES.to_string()),
+            "{e}"
+        );
+        assert_eq!(e.pos.line, 2, "{e}");
+        let fewer = attrs.replace(&format!(" {last}:x=\"1\""), "");
+        let doc = parse(
+            &format!("<bml id=\"a\"><head id=\"h\" lexeme=\"NOD\"{fewer}/></bml>"),
+            "d",
+        )
+        .unwrap();
+        assert_eq!(doc.blocks[0].behaviours.len(), 1);
     }
 
     #[test]

@@ -47,11 +47,19 @@ impl InputError {
     }
 }
 
-/// 1-based line and column (in characters) of a byte offset.
+/// 1-based line and column (in characters) of a byte offset. Lines end at LF, CRLF or a
+/// lone CR, as XML reads them.
 pub(crate) fn line_col(text: &str, offset: usize) -> (u32, u32) {
     let before = &text[..offset.min(text.len())];
-    let line = before.matches('\n').count() + 1;
-    let column = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
+    let (mut line, mut column) = (1, 1);
+    let mut chars = before.chars().peekable();
+    while let Some(c) = chars.next() {
+        match c {
+            '\r' if chars.peek() == Some(&'\n') => {}
+            '\n' | '\r' => (line, column) = (line + 1, 1),
+            _ => column += 1,
+        }
+    }
     (saturate(line), saturate(column))
 }
 
@@ -177,6 +185,8 @@ mod tests {
         assert_eq!(line_col(text, 0), (1, 1));
         assert_eq!(line_col(text, 4), (2, 2));
         assert_eq!(line_col(text, 6), (3, 1));
+        assert_eq!(line_col("ab\rcd\r\nef", 4), (2, 2));
+        assert_eq!(line_col("ab\rcd\r\nef", 7), (3, 1));
     }
 
     #[test]
