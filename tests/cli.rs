@@ -3,7 +3,7 @@
 use std::path::Path;
 #[path = "support/cli.rs"]
 mod cli;
-use cli::{gestus, gestus_stdin, stderr, temp_dir};
+use cli::{gestus, gestus_ok, gestus_stdin, stderr, temp_dir};
 
 #[test]
 fn demo_writes_every_format_with_consistent_frames() {
@@ -338,4 +338,138 @@ fn crowd_frames_csv_has_a_row_per_frame_that_agrees_with_the_json() {
     // built-in lexicon (blocks of 1.8 to 6.2 s, pauses of 0.1 to 0.8 s).
     let spread = summary["start_spread_s"].as_f64().unwrap();
     assert!((2.0..6.0).contains(&spread), "start spread {spread} s");
+}
+
+#[test]
+fn animations_too_long_to_record_are_refused_naming_the_last_behaviour() {
+    // 999 999 s is a legal BML time; at 25 fps it would be 25 M frames (35 GB).
+    let bml = "<bml xmlns=\"http://www.bml-initiative.org/bml/bml-1.0\" id=\"b\">\n  \
+               <head id=\"h0\" lexeme=\"NOD\" start=\"1\"/>\n  \
+               <head id=\"h1\" lexeme=\"NOD\" start=\"999999\"/>\n</bml>";
+    let dir = temp_dir("too-long");
+    let input = dir.join("far.xml");
+    std::fs::write(&input, bml).unwrap();
+    let json = dir.join("x.json");
+    let png = dir.join("p.png");
+    let input = input.to_str().unwrap();
+    for args in [
+        vec!["realize", input, "-o", json.to_str().unwrap()],
+        vec!["plot", input, "-o", png.to_str().unwrap()],
+    ] {
+        let out = gestus(&args);
+        let msg = stderr(&out);
+        assert_eq!(out.status.code(), Some(1), "{args:?}: {msg}");
+        assert!(msg.contains(&format!("{input}:3:3:")), "{msg}");
+        assert!(msg.contains("b:h1") && msg.contains("100000"), "{msg}");
+    }
+    assert!(!json.exists() && !png.exists());
+}
+
+#[test]
+fn schedule_gives_the_times_realize_plays_and_reports() {
+    let bml = r#"<bml xmlns="http://www.bml-initiative.org/bml/bml-1.0" id="b">
+        <gesture id="g" lexeme="WAVE" start="0" repetition="3"/>
+        <head id="h" lexeme="NOD" start="g:end"/>
+        <speech id="s" start="h:stroke"><text>Hello <sync id="m1"/> there, friend.</text></speech>
+    </bml>"#;
+    let dir = temp_dir("schedule-agrees");
+    let input = dir.join("in.xml");
+    std::fs::write(&input, bml).unwrap();
+    let frames = dir.join("x.json");
+    let input = input.to_str().unwrap();
+    gestus_ok(&["realize", input, "-o", frames.to_str().unwrap()]);
+    let realized: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(&frames).unwrap()).unwrap();
+    // The same asset options as realize, here the built-in lexicon's file.
+    let out = gestus_ok(&[
+        "schedule",
+        input,
+        "--json",
+        "--lexicon",
+        "data/lexicon/default.ron",
+    ]);
+    let scheduled: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(scheduled["feedback"], realized["feedback"]);
+    let played = |id: &str| {
+        realized["feedback"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|f| f["id"] == id)
+            .unwrap_or_else(|| panic!("no feedback {id}"))["time"]
+            .as_f64()
+            .unwrap()
+    };
+    for b in scheduled["behaviours"].as_array().unwrap() {
+        for (sync, t) in b["syncs"].as_object().unwrap() {
+            let id = format!("b:{}:{sync}", b["id"].as_str().unwrap());
+            assert!((t.as_f64().unwrap() - played(&id)).abs() < 1e-9, "{id}");
+        }
+    }
+    // A waved stroke three times over: the lexicon's timing, not the default phases.
+    let g = &scheduled["behaviours"][0]["syncs"];
+    assert!(g["end"].as_f64().unwrap() > 3.0, "{g}");
+}
+
+#[test]
+fn bml_in_the_encoding_its_declaration_names_or_utf16_is_read() {
+    let body = "\n<bml xmlns=\"http://www.bml-initiative.org/bml/bml-1.0\" id=\"b\">\n  \
+                <speech id=\"s\"><text>très bien</text></speech>\n  \
+                <head id=\"h1\" lexeme=\"NOD\" start=\"s:end\"/>\n</bml>";
+    let latin1: Vec<u8> = format!("<?xml version=\"1.0\" encoding=\"ISO-8859-1\"?>{body}")
+        .chars()
+        .map(|c| u8::try_from(c).unwrap())
+        .collect();
+    let utf16: Vec<u8> = [0xff, 0xfe]
+        .into_iter()
+        .chain(
+            format!("<?xml version=\"1.0\" encoding=\"UTF-16\"?>{body}")
+                .encode_utf16()
+                .flat_map(u16::to_le_bytes),
+        )
+        .collect();
+    let dir = temp_dir("encodings");
+    let mut heads = Vec::new();
+    for (name, bytes) in [("latin1.xml", &latin1), ("utf16.xml", &utf16)] {
+        let path = dir.join(name);
+        std::fs::write(&path, bytes).unwrap();
+        for out in [
+            gestus(&["schedule", path.to_str().unwrap(), "--json"]),
+            gestus_stdin(&["schedule", "-", "--json"], bytes),
+        ] {
+            assert!(out.status.success(), "{name}: {}", stderr(&out));
+            let s: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+            heads.push(s["behaviours"][1]["syncs"]["start"].clone());
+        }
+    }
+    assert!(
+        heads.iter().all(|h| h.as_f64().is_some() && *h == heads[0]),
+        "{heads:?}"
+    );
+
+    // Bytes the declared encoding lacks: the first one's line and column, and the encoding.
+    let bad: Vec<u8> = format!("<?xml version=\"1.0\" encoding=\"windows-1252\"?>{body}")
+        .replace('è', "\u{81}")
+        .chars()
+        .map(|c| u8::try_from(c).unwrap())
+        .collect();
+    let path = dir.join("bad.xml");
+    std::fs::write(&path, &bad).unwrap();
+    let out = gestus(&["schedule", path.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(1), "{}", stderr(&out));
+    assert!(
+        stderr(&out).contains(&format!(
+            "{}:3:26: byte 0x81 is not valid windows-1252",
+            path.display()
+        )),
+        "{}",
+        stderr(&out)
+    );
+    let out = gestus_stdin(&["realize", "-"], b"<bml id=\"b\">\n  tr\xe8s</bml>");
+    assert_eq!(out.status.code(), Some(1), "{}", stderr(&out));
+    assert!(
+        stderr(&out).contains("<stdin>:2:5: byte 0xE8 is not valid UTF-8"),
+        "{}",
+        stderr(&out)
+    );
 }

@@ -17,7 +17,8 @@ use std::sync::Arc;
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
 
-use gestus::diag::{read_text, RonConfig};
+use gestus::diag::{decode_text, read_text, RonConfig};
+use gestus::realize::{Assets, Realization};
 use gestus::{bml, body};
 
 #[derive(Parser, Debug)]
@@ -37,13 +38,14 @@ enum Command {
     },
     /// Realize a BML file (or `-` for stdin) into the outputs named with -o.
     Realize(realize::RealizeArgs),
-    /// Parse and schedule a BML file without animating.
+    /// Parse and schedule a BML file without animating (timed with the assets realize
+    /// takes).
     Schedule {
         input: String,
         #[arg(long)]
         json: bool,
         #[command(flatten)]
-        voice: assets::VoiceArgs,
+        assets: assets::AssetArgs,
     },
     /// Solve one arm (optionally with the torso) from rest to a world target.
     Ik(ik::IkArgs),
@@ -59,7 +61,11 @@ pub fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Demo { out } => realize::demo(&out),
         Command::Realize(args) => realize::run(&args),
-        Command::Schedule { input, json, voice } => schedule::run(&input, json, &voice),
+        Command::Schedule {
+            input,
+            json,
+            assets,
+        } => schedule::run(&input, json, &assets),
         Command::Ik(args) => ik::run(&args),
         Command::Plot(args) => plot::run(&args),
         Command::Crowd(args) => crowd::run(&args),
@@ -70,14 +76,29 @@ pub fn run(cli: Cli) -> Result<()> {
 /// Reads BML from a file or stdin (`-`) and parses it; returns the origin name too.
 fn read_bml(input: &str) -> Result<(String, bml::Document)> {
     let (origin, text) = if input == "-" {
-        let mut text = String::new();
-        std::io::Read::read_to_string(&mut std::io::stdin(), &mut text).context("reading stdin")?;
-        ("<stdin>".to_owned(), text)
+        let mut bytes = Vec::new();
+        std::io::Read::read_to_end(&mut std::io::stdin(), &mut bytes).context("reading stdin")?;
+        let origin = "<stdin>".to_owned();
+        (origin.clone(), decode_text(&bytes, &origin)?)
     } else {
         read_text(Path::new(input))?
     };
     let doc = bml::parse(&text, &origin)?;
     Ok((origin, doc))
+}
+
+/// Realizes `doc` read from `origin`; an error caused by one behaviour names its
+/// `origin:line:col` as BML errors do.
+fn realize_bml(
+    origin: &str,
+    doc: &bml::Document,
+    assets: &Assets,
+    fps: f32,
+) -> Result<Realization> {
+    gestus::realize::realize(doc, assets, fps).map_err(|e| match e.pos() {
+        Some(pos) => anyhow::anyhow!("{origin}:{pos}: {e}"),
+        None => anyhow::anyhow!("{origin}: {e}"),
+    })
 }
 
 /// The built-in body, or a skeleton file: gestus RON, or Greta XML by its `.xml` extension.

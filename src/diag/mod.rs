@@ -4,6 +4,10 @@ use std::path::Path;
 
 use serde::de::DeserializeOwned;
 
+mod decode;
+
+pub use decode::decode_text;
+
 /// An error in a user-supplied file (RON config, skeleton, lexicon), located at a line and
 /// column so that an editor can jump to it.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
@@ -43,11 +47,19 @@ impl InputError {
     }
 }
 
-/// 1-based line and column (in characters) of a byte offset.
+/// 1-based line and column (in characters) of a byte offset. Lines end at LF, CRLF or a
+/// lone CR, as XML reads them.
 pub(crate) fn line_col(text: &str, offset: usize) -> (u32, u32) {
     let before = &text[..offset.min(text.len())];
-    let line = before.matches('\n').count() + 1;
-    let column = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
+    let (mut line, mut column) = (1, 1);
+    let mut chars = before.chars().peekable();
+    while let Some(c) = chars.next() {
+        match c {
+            '\r' if chars.peek() == Some(&'\n') => {}
+            '\n' | '\r' => (line, column) = (line + 1, 1),
+            _ => column += 1,
+        }
+    }
     (saturate(line), saturate(column))
 }
 
@@ -55,12 +67,16 @@ fn saturate(n: usize) -> u32 {
     u32::try_from(n).unwrap_or(u32::MAX)
 }
 
-/// Reads a text file; returns its name (for error origins) and contents. Every loader reads
-/// its files through this, so an unreadable file is reported as `file:1:1: cannot read: …`.
+/// Reads a text file; returns its name (for error origins) and contents, decoded by
+/// [`decode_text`]. Every loader reads its files through this, so an unreadable file is
+/// reported as `file:1:1: cannot read: …` and an undecodable one at its first bad byte.
 pub fn read_text(path: &Path) -> Result<(String, String), InputError> {
     let origin = path.display().to_string();
-    match std::fs::read_to_string(path) {
-        Ok(text) => Ok((origin, text)),
+    match std::fs::read(path) {
+        Ok(bytes) => {
+            let text = decode_text(&bytes, &origin)?;
+            Ok((origin, text))
+        }
         Err(e) => Err(InputError::at(&origin, 1, 1, format!("cannot read: {e}"))),
     }
 }
@@ -169,6 +185,8 @@ mod tests {
         assert_eq!(line_col(text, 0), (1, 1));
         assert_eq!(line_col(text, 4), (2, 2));
         assert_eq!(line_col(text, 6), (3, 1));
+        assert_eq!(line_col("ab\rcd\r\nef", 4), (2, 2));
+        assert_eq!(line_col("ab\rcd\r\nef", 7), (3, 1));
     }
 
     #[test]
