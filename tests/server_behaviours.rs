@@ -253,3 +253,37 @@ fn a_posture_shift_lasts_into_later_blocks() {
     }
     server.shutdown();
 }
+
+#[test]
+fn a_later_block_that_cuts_a_gesture_short_is_told() {
+    let server = server(Scene::default());
+    let mut c = Client::connect(&server);
+    c.send(json!({"op": "hello", "feedback": "json"}));
+    c.subscribe("anna");
+    let wave = format!(
+        r#"<bml xmlns="{NS}" id="a" characterId="anna"><gesture id="g" lexeme="WAVE" mode="RIGHT_HAND" repetition="3"/></bml>"#
+    );
+    c.send(json!({"op": "bml", "xml": wave}));
+    wait_for(&mut c, "a:g:ready");
+    // A merged block takes the right hand while the wave is still in its stroke.
+    let stop = format!(
+        r#"<bml xmlns="{NS}" id="b" characterId="anna" composition="MERGE"><gesture id="s" lexeme="STOP" mode="RIGHT_HAND"/></bml>"#
+    );
+    c.send(json!({"op": "bml", "xml": stop}));
+    let mut warnings = Vec::new();
+    c.until(|fb, _| {
+        let Some(v) = fb else { return false };
+        if v["kind"] == "warning" {
+            warnings.push(v.clone());
+        }
+        v["id"] == "b:end"
+    });
+    let cut: Vec<_> = warnings
+        .iter()
+        .filter(|w| w["text"].as_str().is_some_and(|t| t.contains("cut short")))
+        .collect();
+    assert_eq!(cut.len(), 1, "{warnings:?}");
+    assert_eq!(cut[0]["id"], "a:g", "{warnings:?}");
+    assert!(cut[0]["text"].as_str().unwrap().contains("b:s"), "{cut:?}");
+    server.shutdown();
+}

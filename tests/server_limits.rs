@@ -195,8 +195,11 @@ fn outcomes(c: &mut Client) -> Outcomes {
         let v: Value = serde_json::from_slice(payload).unwrap();
         let done = kind == protocol::TYPE_INFO && v["token"] == "outcomes";
         let id = v["id"].as_str().unwrap_or_default().to_owned();
+        let says = |part: &str| v["text"].as_str().is_some_and(|t| t.contains(part));
         match v["kind"].as_str() {
             Some("prediction") => o.predicted.push(id),
+            // Merged blocks' nods take the head from each other (told, not refused).
+            Some("warning") if says("cut short") => {}
             Some("warning") => o.refused.push(v),
             Some("blockProgress") if id.ends_with(":end") => {
                 o.ended.insert(id.trim_end_matches(":end").to_owned());

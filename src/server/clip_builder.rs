@@ -205,7 +205,7 @@ pub(crate) fn run(assets: Assets, jobs: Receiver<Job>, done: SyncSender<Event>) 
         let warnings: Vec<Feedback> = motion
             .iter()
             .flat_map(|m| &m.plan_warnings)
-            .filter(|w| fresh(&w.id))
+            .filter(|w| fresh(&w.id) || w.by.as_deref().is_some_and(fresh))
             .map(plan_feedback)
             .collect();
         let built = Built {

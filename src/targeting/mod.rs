@@ -178,6 +178,10 @@ pub struct PlanWarning {
     pub text: String,
     /// Where the behaviour was written.
     pub pos: SourcePos,
+    /// The other behaviour (`block:behaviour`) that brought the warning about, when one
+    /// did: the one that cut this one short. A realizer that tells each conflict once
+    /// tells it when either of the two is new.
+    pub by: Option<String>,
 }
 
 /// Why a behaviour is not realised (it moves nothing): the warning it gets.
@@ -280,10 +284,11 @@ impl MotionPlan {
                     id: h.id.clone(),
                     ty: WarningType::ImpossibleToSchedule,
                     text: format!(
-                        "<{}> cut short at {start:.2} s, before its relax at {:.2} s: {:?} takes the {part:?} from then on",
-                        h.element, h.until, b.id
+                        "<{}> cut short at {start:.2} s, before its relax at {:.2} s: {id} takes the {part:?} from then on",
+                        h.element, h.until
                     ),
                     pos: h.pos,
+                    by: Some(id.clone()),
                 });
             }
         }
@@ -305,6 +310,7 @@ impl MotionPlan {
             ty,
             text,
             pos: b.pos,
+            by: None,
         });
     }
 }
