@@ -448,8 +448,9 @@ fn bml_in_the_encoding_its_declaration_names_or_utf16_is_read() {
     );
 
     // Bytes the declared encoding lacks: the first one's line and column, and the encoding.
-    let bad: Vec<u8> = format!("<?xml version=\"1.0\" encoding=\"windows-1252\"?>{body}")
-        .replace('è', "\u{81}")
+    // Shift_JIS: a lead byte followed by a space, which is no trail byte.
+    let bad: Vec<u8> = format!("<?xml version=\"1.0\" encoding=\"Shift_JIS\"?>{body}")
+        .replace("ès", "\u{82}")
         .chars()
         .map(|c| u8::try_from(c).unwrap())
         .collect();
@@ -459,7 +460,7 @@ fn bml_in_the_encoding_its_declaration_names_or_utf16_is_read() {
     assert_eq!(out.status.code(), Some(1), "{}", stderr(&out));
     assert!(
         stderr(&out).contains(&format!(
-            "{}:3:26: byte 0x81 is not valid windows-1252",
+            "{}:3:26: byte 0x82 is not valid Shift_JIS",
             path.display()
         )),
         "{}",

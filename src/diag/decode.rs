@@ -1,128 +1,63 @@
 //! Bytes of a text file → text. XML files may be written in any encoding their declaration
 //! names (Greta's and older tools' files are often ISO-8859-1), or UTF-16 with a byte-order
-//! mark; everything read from users is decoded here, and what cannot be decoded is an
-//! error at the first bad byte's line and column.
+//! mark; everything read from users is decoded here (by `encoding_rs`, the WHATWG
+//! encodings and their labels), and what cannot be decoded is an error at the first bad
+//! byte's line and column.
+
+use encoding_rs::{DecoderResult, Encoding, REPLACEMENT, UTF_16BE, UTF_16LE, UTF_8};
 
 use super::{line_col, InputError};
 
-/// Encodings named in an XML declaration that [`decode_text`] reads, for its messages.
-const KNOWN: &str = "UTF-8, UTF-16 (with a byte-order mark), ISO-8859-1, US-ASCII, windows-1252";
-
-/// windows-1252's characters for bytes 0x80..=0x9F (the rest is ISO-8859-1); `'\0'` where
-/// it defines none.
-const CP1252_HIGH: [char; 32] = [
-    '€', '\0', '‚', 'ƒ', '„', '…', '†', '‡', 'ˆ', '‰', 'Š', '‹', 'Œ', '\0', 'Ž', '\0', '\0', '‘',
-    '’', '“', '”', '•', '–', '—', '˜', '™', 'š', '›', 'œ', '\0', 'ž', 'Ÿ',
-];
-
-/// A single-byte encoding: the character of each byte, `None` for a byte it lacks.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum SingleByte {
-    Ascii,
-    Latin1,
-    Windows1252,
-}
-
-impl SingleByte {
-    fn name(self) -> &'static str {
-        match self {
-            SingleByte::Ascii => "US-ASCII",
-            SingleByte::Latin1 => "ISO-8859-1",
-            SingleByte::Windows1252 => "windows-1252",
-        }
-    }
-
-    fn char(self, b: u8) -> Option<char> {
-        match (self, b) {
-            (_, 0..=0x7f) => Some(char::from(b)),
-            (SingleByte::Ascii, _) => None,
-            (SingleByte::Windows1252, 0x80..=0x9f) => {
-                Some(CP1252_HIGH[usize::from(b - 0x80)]).filter(|&c| c != '\0')
-            }
-            _ => Some(char::from(b)),
-        }
-    }
-}
-
-/// Decodes a text file's bytes: UTF-16 by its byte-order mark, UTF-8 (a byte-order mark
-/// dropped), or the single-byte encoding an XML declaration names. `origin` names the
-/// file (or `<stdin>`) in errors.
+/// Decodes a text file's bytes: by its byte-order mark (UTF-8, UTF-16), as UTF-16 by its
+/// first characters where an XML declaration starts it without a mark, else in the
+/// encoding its XML declaration names (UTF-8 without one). `origin` names the file (or
+/// `<stdin>`) in errors.
 pub fn decode_text(bytes: &[u8], origin: &str) -> Result<String, InputError> {
+    if let Some((encoding, bom)) = Encoding::for_bom(bytes) {
+        return decode(&bytes[bom..], encoding, origin);
+    }
+    // XML 1.0 appendix F: `<?` in UTF-16 without a byte-order mark.
     match bytes {
-        [0xff, 0xfe, rest @ ..] => return utf16(rest, u16::from_le_bytes, "UTF-16LE", origin),
-        [0xfe, 0xff, rest @ ..] => return utf16(rest, u16::from_be_bytes, "UTF-16BE", origin),
-        [0xef, 0xbb, 0xbf, rest @ ..] => return utf8(rest, origin),
+        [b'<', 0, b'?', 0, ..] => return decode(bytes, UTF_16LE, origin),
+        [0, b'<', 0, b'?', ..] => return decode(bytes, UTF_16BE, origin),
         _ => {}
     }
     let Some((name, (line, column))) = declared_encoding(bytes) else {
-        return utf8(bytes, origin);
+        return decode(bytes, UTF_8, origin);
     };
-    let single = match name.to_ascii_lowercase().as_str() {
-        "utf-8" | "utf8" => return utf8(bytes, origin),
-        "iso-8859-1" | "iso8859-1" | "iso_8859-1" | "latin-1" | "latin1" | "l1" => {
-            SingleByte::Latin1
-        }
-        "us-ascii" | "ascii" => SingleByte::Ascii,
-        "windows-1252" | "cp1252" => SingleByte::Windows1252,
-        _ => {
-            return Err(InputError::at(
-                origin,
-                line,
-                column,
-                format!("encoding \"{name}\" is not supported (only {KNOWN})"),
-            ));
-        }
-    };
-    let mut text = String::with_capacity(bytes.len());
-    for &b in bytes {
-        match single.char(b) {
-            Some(c) => text.push(c),
-            None => return Err(bad_byte(origin, &text, b, single.name())),
-        }
-    }
-    Ok(text)
-}
-
-fn utf8(bytes: &[u8], origin: &str) -> Result<String, InputError> {
-    match std::str::from_utf8(bytes) {
-        Ok(text) => Ok(text.to_owned()),
-        Err(e) => {
-            let good = &bytes[..e.valid_up_to()];
-            let good = std::str::from_utf8(good).unwrap_or_default();
-            Err(bad_byte(origin, good, bytes[e.valid_up_to()], "UTF-8"))
-        }
+    match Encoding::for_label(name.as_bytes()) {
+        // A declaration read as ASCII is not in UTF-16, whatever it says (tools that
+        // serialise to a string write "utf-16" into UTF-8 files).
+        Some(e) if e == UTF_16LE || e == UTF_16BE => decode(bytes, UTF_8, origin),
+        Some(e) if e != REPLACEMENT => decode(bytes, e, origin),
+        _ => Err(InputError::at(
+            origin,
+            line,
+            column,
+            format!("encoding \"{name}\" is not one gestus reads (the WHATWG encodings)"),
+        )),
     }
 }
 
-fn utf16(
-    bytes: &[u8],
-    unit: fn([u8; 2]) -> u16,
-    name: &str,
-    origin: &str,
-) -> Result<String, InputError> {
-    let units = bytes.chunks_exact(2).map(|p| unit([p[0], p[1]]));
-    let mut text = String::with_capacity(bytes.len() / 2);
-    for c in char::decode_utf16(units) {
-        match c {
-            Ok(c) => text.push(c),
-            Err(e) => {
-                let (line, column) = line_col(&text, text.len());
-                return Err(InputError::at(
-                    origin,
-                    line,
-                    column,
-                    format!(
-                        "unpaired surrogate 0x{:04X}: not valid {name}",
-                        e.unpaired_surrogate()
-                    ),
-                ));
-            }
+/// `bytes` in `encoding`, or the error at the first sequence that is not valid in it.
+fn decode(bytes: &[u8], encoding: &'static Encoding, origin: &str) -> Result<String, InputError> {
+    let mut decoder = encoding.new_decoder_without_bom_handling();
+    let capacity = decoder
+        .max_utf8_buffer_length_without_replacement(bytes.len())
+        .unwrap_or(usize::MAX);
+    let mut text = String::new();
+    if text.try_reserve_exact(capacity).is_err() {
+        return Err(InputError::at(origin, 1, 1, "too large to decode"));
+    }
+    let (result, read) = decoder.decode_to_string_without_replacement(bytes, &mut text, true);
+    match result {
+        DecoderResult::InputEmpty => Ok(text),
+        DecoderResult::Malformed(bad, after) => {
+            let at = read - usize::from(after) - usize::from(bad);
+            Err(bad_byte(origin, &text, bytes[at], encoding.name()))
         }
+        DecoderResult::OutputFull => Err(InputError::at(origin, 1, 1, "too large to decode")),
     }
-    if bytes.len() % 2 == 1 {
-        return Err(bad_byte(origin, &text, bytes[bytes.len() - 1], name));
-    }
-    Ok(text)
 }
 
 /// The error for byte `b`, met after decoding `before`.
@@ -185,27 +120,42 @@ mod tests {
     }
 
     #[test]
-    fn the_declared_single_byte_encodings() {
+    fn the_encoding_the_declaration_names() {
         let latin1 = b"<?xml version=\"1.0\" encoding=\"ISO-8859-1\"?>\n<a>tr\xe8s</a>";
-        assert!(decode_text(latin1, "f").unwrap().ends_with("<a>très</a>"));
+        assert!(decode_text(latin1, "f")
+            .unwrap()
+            .ends_with("<a>tr\u{e8}s</a>"));
         let cp1252 = b"<?xml version='1.0' encoding='windows-1252'?><a>\x93ok\x94 \x80</a>";
-        assert!(decode_text(cp1252, "f").unwrap().ends_with("<a>“ok” €</a>"));
+        assert!(decode_text(cp1252, "f")
+            .unwrap()
+            .ends_with("<a>\u{201c}ok\u{201d} \u{20ac}</a>"));
+        let cyrillic = b"<?xml version=\"1.0\" encoding=\"windows-1251\"?><a>\xe4\xe0</a>";
+        assert!(decode_text(cyrillic, "f")
+            .unwrap()
+            .ends_with("<a>\u{434}\u{430}</a>"));
+        // A UTF-8 file whose declaration says UTF-16 (a string's serialisation) is UTF-8.
+        let said = "<?xml version=\"1.0\" encoding=\"utf-16\"?><a>tr\u{e8}s</a>";
+        assert_eq!(decode_text(said.as_bytes(), "f").unwrap(), said);
+        // Shift_JIS: a lead byte without its trail byte, on line 3.
         let e = decode_text(
-            b"<?xml version=\"1.0\" encoding=\"cp1252\"?>\n\n  \x81",
+            b"<?xml version=\"1.0\" encoding=\"Shift_JIS\"?>\n\n  \x82",
             "f",
         )
         .unwrap_err();
         assert_eq!((e.line, e.column), (3, 3), "{e}");
         assert!(
-            e.message.contains("0x81") && e.message.contains("windows-1252"),
+            e.message.contains("0x82") && e.message.contains("Shift_JIS"),
             "{e}"
         );
-        let e = decode_text(
-            b"<?xml version=\"1.0\" encoding=\"US-ASCII\"?><a>\xe8</a>",
-            "f",
-        )
-        .unwrap_err();
-        assert!(e.message.contains("US-ASCII"), "{e}");
+    }
+
+    #[test]
+    fn utf16_without_a_byte_order_mark_by_its_declaration() {
+        let text = "<?xml version=\"1.0\" encoding=\"UTF-16\"?><a>tr\u{e8}s</a>";
+        let le: Vec<u8> = text.encode_utf16().flat_map(u16::to_le_bytes).collect();
+        let be: Vec<u8> = text.encode_utf16().flat_map(u16::to_be_bytes).collect();
+        assert_eq!(decode_text(&le, "f").unwrap(), text);
+        assert_eq!(decode_text(&be, "f").unwrap(), text);
     }
 
     #[test]
@@ -217,7 +167,7 @@ mod tests {
         .unwrap_err();
         assert_eq!((e.line, e.column), (1, 31), "{e}");
         assert!(
-            e.message.contains("EBCDIC-US") && e.message.contains("ISO-8859-1"),
+            e.message.contains("EBCDIC-US") && e.message.contains("WHATWG"),
             "{e}"
         );
         let e = decode_text(b"<a>\n  tr\xe8s</a>", "f.xml").unwrap_err();
