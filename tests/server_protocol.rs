@@ -211,6 +211,12 @@ fn hundred_clients_ten_blocks_each_lose_nothing() {
                     }
                     let v: Value = serde_json::from_slice(&payload).unwrap();
                     assert_eq!(v["characterId"], character.as_str(), "{v}");
+                    // Merged nods take the head from each other: told, and counted apart.
+                    if v["kind"] == "warning"
+                        && v["text"].as_str().is_some_and(|t| t.contains("cut short"))
+                    {
+                        continue;
+                    }
                     if v["kind"] == "blockProgress" && v["id"].as_str().unwrap().ends_with(":end") {
                         assert!(
                             ends.insert(v["id"].as_str().unwrap().to_owned()),
@@ -378,7 +384,11 @@ fn an_unknown_lexeme_is_warned_once_even_when_replanned() {
     c.send(json!({"op": "bml", "xml": xml, "character": "ann"}));
     // The warning comes from planning; a second block, while `u` plays, plans it again.
     let mut seen = c.feedback_until("u:g");
-    c.send(json!({"op": "bml", "xml": nod("v", "MERGE", 1.5), "character": "ann"}));
+    // A gaze: it takes no part from `u` (a nod would cut `u:h` short, warned).
+    let gaze = format!(
+        r#"<bml xmlns="{NS}" id="v" composition="MERGE"><gaze id="z" target="user" start="0" end="1.5"/></bml>"#
+    );
+    c.send(json!({"op": "bml", "xml": gaze, "character": "ann"}));
     seen.extend(c.feedback_until("v:end"));
     let warnings: Vec<_> = seen.iter().filter(|v| v["kind"] == "warning").collect();
     assert_eq!(warnings.len(), 1, "{warnings:?}");

@@ -8,9 +8,9 @@
   <speech id="s1">
     <text><sync id="hello"/>Hello there! <sync id="me"/>I am gestus, and I move <sync id="you"/>for you.</text>
   </speech>
-  <gesture id="wave" lexeme="WAVE" mode="RIGHT_HAND" start="s1:hello" repetition="2"/>
+  <gesture id="wave" lexeme="WAVE" mode="RIGHT_HAND" start="s1:hello"/>
   <head id="nod1" lexeme="NOD" start="s1:hello+0.3" amount="0.8"/>
-  <gesture id="self" lexeme="POINT_SELF" start="s1:me"/>
+  <gesture id="self" lexeme="POINT_SELF" start="s1:me+0.4"/>
   <gesture id="offer" lexeme="POINT_YOU" start="s1:you"/>
 </bml>
 <bml xmlns="http://www.bml-initiative.org/bml/bml-1.0" id="explain" characterId="agent" composition="APPEND">

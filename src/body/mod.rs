@@ -12,6 +12,6 @@ pub(crate) use euler::{from_xyz, to_xyz};
 pub use greta::from_greta_xml;
 pub use pose::Pose;
 pub use skeleton::{
-    JointId, JointLimits, JointRecord, Side, Skeleton, SkeletonError, Stature, MAX_JOINTS,
-    NO_PARENT,
+    JointId, JointLimits, JointRecord, Side, Skeleton, SkeletonError, Stature, BAP_COUNT, MAX_BONE,
+    MAX_JOINTS, MAX_ROOT_OFFSET, NO_PARENT,
 };

@@ -157,4 +157,40 @@ mod tests {
             .message
             .contains("duplicate"));
     }
+
+    /// Bones of another unit, and BAP ids out of MPEG-4's range or taken twice, are
+    /// refused at their joint.
+    #[test]
+    fn bones_and_baps_out_of_range_are_refused_at_their_joint() {
+        let long = TINY.replace("(0.0, 0.25, 0.0)", "(10000.0, 0.25, 0.0)");
+        let e = Skeleton::from_ron_str(&long, "t.ron").unwrap_err();
+        assert_eq!(e.line, 4, "{e}");
+        assert!(e.message.contains("longer than a bone"), "{e}");
+        // 2.4 m at stature 2 is a long bone, not another unit.
+        let tall = TINY.replace("(0.1, 0.5, 0.0)", "(0.0, 1.7, 0.0)");
+        assert!(Skeleton::from_ron_str(&tall, "t.ron").is_ok());
+        let far = TINY.replace("(0.0, 0.5, 0.0)),", "(0.0, 1000.0, 0.0)),");
+        let e = Skeleton::from_ron_str(&far, "t.ron").unwrap_err();
+        assert!(e.message.contains("root"), "{e}");
+
+        let baps = |a: &str, b: &str| {
+            TINY.replace(
+                "(name: \"a\", position: (0.0, 0.5, 0.0))",
+                &format!("(name: \"a\", position: (0.0, 0.5, 0.0), bap: {a})"),
+            )
+            .replace(
+                "limits: ((-90, 0, 0), (90, 0, 0))",
+                &format!("limits: ((-90, 0, 0), (90, 0, 0)), bap: {b}"),
+            )
+        };
+        assert!(Skeleton::from_ron_str(&baps("(1, 2, 3)", "(4, 0, 186)"), "t.ron").is_ok());
+        let e = Skeleton::from_ron_str(&baps("(1, 2, 3)", "(187, 0, 0)"), "t.ron").unwrap_err();
+        assert!(e.message.contains("BAP 187"), "{e}");
+        assert_eq!(e.line, 5, "{e}");
+        let e = Skeleton::from_ron_str(&baps("(1, 2, 3)", "(4, 2, 0)"), "t.ron").unwrap_err();
+        assert!(
+            e.message.contains("BAP 2") && e.message.contains("`a`"),
+            "{e}"
+        );
+    }
 }

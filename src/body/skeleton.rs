@@ -18,6 +18,17 @@ pub const NO_PARENT: u16 = u16::MAX;
 /// Upper bound on joints, so that every per-joint index fits in `u16`.
 pub const MAX_JOINTS: usize = 1024;
 
+/// BAPs of MPEG-4 Body Animation: a joint's ids are 1..=`BAP_COUNT`, or 0 for none.
+pub const BAP_COUNT: usize = 186;
+
+/// Longest rest offset of a joint from its parent (metres): a human's bones are under
+/// one; past this a file is in another unit (centimetres), and what is built along the
+/// bones (the exported mesh) grows with their length.
+pub const MAX_BONE: f32 = 5.0;
+
+/// Farthest the root's rest position lies from the origin (metres): the scene's bound.
+pub const MAX_ROOT_OFFSET: f32 = 1000.0;
+
 /// Body side of a bilateral chain (H-ANIM `l_`/`r_` prefixes).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
 pub enum Side {
@@ -272,9 +283,8 @@ impl Skeleton {
                 format!("{} offsets for {} joints", offsets.len(), self.len()),
             ));
         }
-        for (name, offset) in self.names.iter().zip(&offsets) {
-            crate::diag::check_finite(&offset.to_array(), &format!("offset of `{name}`"))
-                .map_err(|m| SkeletonError::new(name, m))?;
+        for ((name, offset), &parent) in self.names.iter().zip(&offsets).zip(&self.parents) {
+            check_offset(name, *offset, parent == NO_PARENT)?;
         }
         Ok(Skeleton {
             offsets,
@@ -299,6 +309,7 @@ impl Skeleton {
             ));
         }
         let mut index = std::collections::HashMap::new();
+        let mut bap_of = std::collections::HashMap::new();
         for (i, j) in joints.iter().enumerate() {
             if index.insert(j.name.as_str(), i).is_some() {
                 return Err(SkeletonError::new(
@@ -306,8 +317,21 @@ impl Skeleton {
                     format!("duplicate joint `{}`", j.name),
                 ));
             }
-            crate::diag::check_finite(&j.offset.to_array(), &format!("offset of `{}`", j.name))
-                .map_err(|m| SkeletonError::new(&j.name, m))?;
+            check_offset(&j.name, j.offset, j.parent.is_none())?;
+            for &id in j.bap.iter().filter(|&&id| id != 0) {
+                if usize::from(id) > BAP_COUNT {
+                    return Err(SkeletonError::new(
+                        &j.name,
+                        format!("BAP {id} of `{}` is not one of 1..={BAP_COUNT}", j.name),
+                    ));
+                }
+                if let Some(other) = bap_of.insert(id, j.name.as_str()) {
+                    return Err(SkeletonError::new(
+                        &j.name,
+                        format!("BAP {id} of `{}` is `{other}`'s too", j.name),
+                    ));
+                }
+            }
             let lim = [j.limits.min.to_array(), j.limits.max.to_array()].concat();
             crate::diag::check_finite(&lim, &format!("limits of `{}`", j.name))
                 .map_err(|m| SkeletonError::new(&j.name, m))?;
@@ -383,6 +407,28 @@ impl Skeleton {
             mass: order.iter().map(|&o| pick(o).mass).collect(),
         })
     }
+}
+
+/// `offset` of joint `name` (the root's when `root`): finite, and within [`MAX_BONE`]
+/// ([`MAX_ROOT_OFFSET`] for the root).
+fn check_offset(name: &str, offset: Vec3, root: bool) -> Result<(), SkeletonError> {
+    crate::diag::check_finite(&offset.to_array(), &format!("offset of `{name}`"))
+        .map_err(|m| SkeletonError::new(name, m))?;
+    let (most, what) = if root {
+        (MAX_ROOT_OFFSET, "the root's position")
+    } else {
+        (MAX_BONE, "a bone")
+    };
+    if offset.length() > most {
+        return Err(SkeletonError::new(
+            name,
+            format!(
+                "offset of `{name}` is {} m, longer than {what} may be ({most} m)",
+                offset.length()
+            ),
+        ));
+    }
+    Ok(())
 }
 
 /// One joint as a file or a caller describes it, before [`Skeleton::from_joints`] orders

@@ -34,17 +34,84 @@ impl InputError {
         }
     }
 
-    /// An error about `needle`, located at its first occurrence in `text` (1:1 if absent).
+    /// An error about `needle`, located where `text` has it (1:1 if absent): a field name
+    /// (`threshold`) where it is a key, a quoted name (`"l_elbow"`) where it names its
+    /// entry (`name: "l_elbow"`) or is a map's key, else where it first occurs; never in
+    /// a comment.
     ///
     /// Serde does not keep positions of values, so semantic checks made after parsing
     /// (an unknown parent, a duplicate name) find the offending token in the source.
     pub fn near(origin: &str, text: &str, needle: &str, message: impl Into<String>) -> Self {
-        let (line, column) = text
-            .find(needle)
+        let (line, column) = find_token(text, needle)
             .map(|offset| line_col(text, offset))
             .unwrap_or((1, 1));
         Self::at(origin, line, column, message)
     }
+}
+
+/// Where `needle` stands in RON `text` for [`InputError::near`].
+fn find_token(text: &str, needle: &str) -> Option<usize> {
+    let comments = ron_comments(text);
+    let found: Vec<usize> = text
+        .match_indices(needle)
+        .map(|(at, _)| at)
+        .filter(|&at| !comments.iter().any(|c| c.contains(&at)))
+        .collect();
+    let is_word = |c: char| c.is_alphanumeric() || c == '_';
+    let keyed = |at: usize| text[at + needle.len()..].trim_start().starts_with(':');
+    let preferred = |at: usize| {
+        if needle.chars().all(is_word) {
+            !text[..at].ends_with(is_word) && keyed(at)
+        } else {
+            let entry = text[..at].trim_end().strip_suffix(':');
+            keyed(at) || entry.is_some_and(|b| b.trim_end().ends_with("name"))
+        }
+    };
+    found
+        .iter()
+        .copied()
+        .find(|&at| preferred(at))
+        .or(found.first().copied())
+}
+
+/// The byte ranges of RON's comments in `text`: `//` to the end of the line, and `/* */`
+/// (nested), outside strings.
+fn ron_comments(text: &str) -> Vec<std::ops::Range<usize>> {
+    let (bytes, mut out, mut i) = (text.as_bytes(), Vec::new(), 0);
+    while i < bytes.len() {
+        match (bytes[i], bytes.get(i + 1)) {
+            (b'"', _) => {
+                i += 1;
+                while i < bytes.len() && bytes[i] != b'"' {
+                    i += if bytes[i] == b'\\' { 2 } else { 1 };
+                }
+                i += 1;
+            }
+            (b'/', Some(b'/')) => {
+                let end = text[i..].find('\n').map_or(text.len(), |n| i + n);
+                out.push(i..end);
+                i = end;
+            }
+            (b'/', Some(b'*')) => {
+                let (start, mut depth) = (i, 0);
+                while i < bytes.len() {
+                    if bytes[i..].starts_with(b"/*") {
+                        (depth, i) = (depth + 1, i + 2);
+                    } else if bytes[i..].starts_with(b"*/") {
+                        (depth, i) = (depth - 1, i + 2);
+                        if depth == 0 {
+                            break;
+                        }
+                    } else {
+                        i += 1;
+                    }
+                }
+                out.push(start..i);
+            }
+            _ => i += 1,
+        }
+    }
+    out
 }
 
 /// 1-based line and column (in characters) of a byte offset. Lines end at LF, CRLF or a
@@ -113,6 +180,67 @@ impl RonSource<'_> {
     }
 }
 
+/// A map that [`unique_keys`] fills: a key that is there already is given back.
+pub trait InsertNew<K, V> {
+    /// Inserts `key` with `value`, or leaves the map as it was and returns `key`.
+    fn insert_new(&mut self, key: K, value: V) -> Result<(), K>;
+}
+
+impl<K: Eq + std::hash::Hash, V, S: std::hash::BuildHasher> InsertNew<K, V>
+    for std::collections::HashMap<K, V, S>
+{
+    fn insert_new(&mut self, key: K, value: V) -> Result<(), K> {
+        if self.contains_key(&key) {
+            return Err(key);
+        }
+        self.insert(key, value);
+        Ok(())
+    }
+}
+
+impl<K: Ord, V> InsertNew<K, V> for std::collections::BTreeMap<K, V> {
+    fn insert_new(&mut self, key: K, value: V) -> Result<(), K> {
+        if self.contains_key(&key) {
+            return Err(key);
+        }
+        self.insert(key, value);
+        Ok(())
+    }
+}
+
+/// Deserializes a map refusing a key written twice (`#[serde(deserialize_with =
+/// "crate::diag::unique_keys")]`): serde's maps keep the last silently, and in a lexicon
+/// or a scene a second entry of one name is a mistake, an error at its position.
+pub fn unique_keys<'de, D, M, K, V>(d: D) -> Result<M, D::Error>
+where
+    D: serde::Deserializer<'de>,
+    M: Default + InsertNew<K, V>,
+    K: serde::Deserialize<'de> + std::fmt::Debug,
+    V: serde::Deserialize<'de>,
+{
+    struct Unique<M, K, V>(std::marker::PhantomData<(M, K, V)>);
+    impl<'de, M, K, V> serde::de::Visitor<'de> for Unique<M, K, V>
+    where
+        M: Default + InsertNew<K, V>,
+        K: serde::Deserialize<'de> + std::fmt::Debug,
+        V: serde::Deserialize<'de>,
+    {
+        type Value = M;
+        fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+            f.write_str("a map with each key once")
+        }
+        fn visit_map<A: serde::de::MapAccess<'de>>(self, mut entries: A) -> Result<M, A::Error> {
+            let mut map = M::default();
+            while let Some((key, value)) = entries.next_entry::<K, V>()? {
+                map.insert_new(key, value)
+                    .map_err(|key| serde::de::Error::custom(format!("{key:?} is written twice")))?;
+            }
+            Ok(map)
+        }
+    }
+    d.deserialize_map(Unique(std::marker::PhantomData))
+}
+
 /// A data file in RON (settings, lexicons, skeleton, scene): parsed into
 /// [`RonConfig::File`] with syntax errors located by ron, then checked and built by
 /// [`RonConfig::validate`], which locates what it rejects. The built-in copy is compiled
@@ -178,6 +306,23 @@ pub(crate) fn check_finite(values: &[f32], what: &str) -> Result<(), String> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Checks made after parsing find their token as a key or an entry's name, never in
+    /// a comment.
+    #[test]
+    fn errors_after_parsing_point_at_the_key_or_entry_not_a_comment() {
+        let text = "// threshold: the share kept; \"b\" is the joint named below\n\
+                    /* a /* nested */ threshold: */ (thresholds: 1, threshold: 2.0,\n\
+                    joints: [(name: \"a\", parent: \"b\"),\n (name: \"b\")])";
+        let at = |needle: &str| {
+            let e = InputError::near("f.ron", text, needle, "bad");
+            (e.line, e.column)
+        };
+        assert_eq!(at("threshold"), (2, 49));
+        assert_eq!(at("\"b\""), (4, 9));
+        assert_eq!(at("\"a\""), (3, 17));
+        assert_eq!(at("missing"), (1, 1));
+    }
 
     #[test]
     fn line_col_counts_from_one() {

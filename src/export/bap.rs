@@ -13,8 +13,7 @@ use glam::EulerRot;
 use crate::body::Skeleton;
 use crate::engine::Recording;
 
-/// BAPs of MPEG-4 Body Animation (ids 1..=186).
-pub const BAP_COUNT: usize = 186;
+pub use crate::body::BAP_COUNT;
 /// BAP units per radian.
 pub const UNITS_PER_RADIAN: f32 = 1e5;
 /// Root translation BAPs: vertical (Y), lateral (X), frontal (Z).

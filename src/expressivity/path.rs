@@ -334,6 +334,7 @@ pub struct StrokePaths {
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct StrokeFile {
+    #[serde(deserialize_with = "crate::diag::unique_keys")]
     strokes: HashMap<String, PathForm>,
 }
 

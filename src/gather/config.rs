@@ -30,6 +30,7 @@ pub struct GatherConfig {
     /// In lazy mode, missing parts with priority ≥ threshold are still filled.
     pub threshold: f32,
     /// Importance of each part in [0, 1]; parts not listed have priority 0.
+    #[serde(deserialize_with = "crate::diag::unique_keys")]
     pub priorities: BTreeMap<BodyPart, f32>,
 }
 

@@ -60,9 +60,13 @@ pub struct PostureLexicon {
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct PostureFile {
+    #[serde(deserialize_with = "crate::diag::unique_keys")]
     arms: HashMap<String, ArmPose>,
+    #[serde(deserialize_with = "crate::diag::unique_keys")]
     head: HashMap<String, (f32, f32, f32)>,
+    #[serde(deserialize_with = "crate::diag::unique_keys")]
     wholebody: HashMap<String, (f32, f32, f32)>,
+    #[serde(deserialize_with = "crate::diag::unique_keys")]
     legs: HashMap<String, f32>,
 }
 

@@ -17,6 +17,7 @@ const MAX_ARM_LENGTHS: f32 = 3.0;
 #[serde(deny_unknown_fields)]
 pub struct LexiconFile {
     name: String,
+    #[serde(deserialize_with = "crate::diag::unique_keys")]
     shapes: HashMap<String, HandShape>,
     gestures: Vec<Gesture>,
     heads: Vec<HeadGesture>,

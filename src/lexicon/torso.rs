@@ -26,7 +26,9 @@ pub struct TorsoLexicon {
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct TorsoFile {
+    #[serde(deserialize_with = "crate::diag::unique_keys")]
     torso: HashMap<String, Vec<(f32, f32, f32)>>,
+    #[serde(deserialize_with = "crate::diag::unique_keys")]
     shoulders: HashMap<String, (f32, f32)>,
 }
 

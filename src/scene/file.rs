@@ -18,9 +18,9 @@ const MAX_NAME: usize = 128;
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SceneFile {
-    #[serde(default)]
+    #[serde(default, deserialize_with = "crate::diag::unique_keys")]
     objects: BTreeMap<String, (f32, f32, f32)>,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "crate::diag::unique_keys")]
     characters: BTreeMap<String, PlacementFile>,
 }
 
@@ -128,5 +128,10 @@ mod tests {
         let turned = "(characters: {\"b\": (position: (0, 0, 0), facing: inf)})";
         assert!(Scene::from_ron_str(turned, "s.ron").is_err());
         assert!(Scene::from_ron_str("(objects: {\"\": (0, 0, 0)})", "s.ron").is_err());
+        // A second entry of one name would replace the first.
+        let twice = "(objects: {\"table\": (0, 0, 1),\n \"table\": (5, 0, 1)})";
+        let e = Scene::from_ron_str(twice, "s.ron").unwrap_err();
+        assert!(e.message.contains("\"table\" is written twice"), "{e}");
+        assert_eq!(e.line, 2, "{e}");
     }
 }

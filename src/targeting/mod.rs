@@ -234,6 +234,7 @@ pub struct MotionPlan {
     pub rest: RestPosture,
     /// Per part, the behaviour whose keys were spliced in last and until when its
     /// movement is its own: a later one starting before then cuts it short, warned.
+    /// After it, a new behaviour takes over the hold or the retraction (co-articulation).
     holders: [Option<Holder>; PARTS],
 }
 
@@ -242,8 +243,11 @@ pub struct MotionPlan {
 struct Holder {
     id: String,
     element: &'static str,
+    /// What `until` is, for the warning: "stroke ends" or "target".
+    phase: &'static str,
     pos: SourcePos,
-    /// Its `relax` (its `end` for a kind without one), or its block's interruption.
+    /// The end of its stroke, or for a kind without one when it reaches its target
+    /// (`ready`, else `end`); its block's interruption if sooner.
     until: f32,
 }
 
@@ -267,8 +271,8 @@ impl MotionPlan {
     }
 
     /// Splices the keys of behaviour `b` into the track of `part` from `start` on (see
-    /// [`splice`]), warning about the behaviour it cuts short, if any: one whose relax
-    /// is still to come (retractions blend into the next gesture unwarned).
+    /// [`splice`]), warning about the behaviour it cuts short, if any: one whose stroke
+    /// (or reaching its target) is still to come.
     fn splice(
         &mut self,
         b: &ScheduledBehaviour,
@@ -284,19 +288,25 @@ impl MotionPlan {
                     id: h.id.clone(),
                     ty: WarningType::ImpossibleToSchedule,
                     text: format!(
-                        "<{}> cut short at {start:.2} s, before its relax at {:.2} s: {id} takes the {part:?} from then on",
-                        h.element, h.until
+                        "<{}> cut short {:.2} s before its {}: {id} takes the {part:?} from then on",
+                        h.element,
+                        h.until - start,
+                        h.phase
                     ),
                     pos: h.pos,
                     by: Some(id.clone()),
                 });
             }
         }
-        let relax = b.sync("relax").unwrap_or_else(|| b.end());
-        let until = b.interrupted_at.map_or(relax, |t| t.min(relax)) as f32;
+        let (phase, own) = [("stroke ends", "strokeEnd"), ("target", "ready")]
+            .into_iter()
+            .find_map(|(phase, sync)| Some((phase, b.sync(sync)?)))
+            .unwrap_or(("target", b.end()));
+        let until = b.interrupted_at.map_or(own, |t| t.min(own)) as f32;
         self.holders[part.index()] = Some(Holder {
             id,
             element: b.kind.element_name(),
+            phase,
             pos: b.pos,
             until,
         });

@@ -413,7 +413,7 @@ impl Profile {
     pub(super) fn at(&self, x: f32) -> Vec3 {
         let k = &self.keys;
         let n = k.len();
-        if n == 1 || x <= k[0].0 {
+        if n == 1 || x <= k[0].0 || x.is_nan() {
             return k[0].1;
         }
         if x >= k[n - 1].0 {
