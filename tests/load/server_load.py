@@ -7,7 +7,7 @@ its own for --seconds seconds (a nod; every fifth block a gesture), then waits f
 block to end. With --documents N, N more clients each submit one document of 1 000
 APPENDed blocks at the start. Prints one JSON object: the clients, the blocks submitted
 and the rate achieved, the latency from a block's submission to its `:start` feedback
-(p50, p99, max), blocks that did not end or were refused, the server's frame thread over
+(p50, p99, max), blocks that did not end or were refused (behaviours cut short by a later block counted apart), the server's frame thread over
 the run (its `stats`: frame intervals, work and CPU time per frame), and the server's
 resident memory (VmRSS, idle and peak) where /proc tells.
 
@@ -59,6 +59,14 @@ class Stats:
         self.latency = []  # seconds, submission to :start
         self.ended = set()
         self.refused = []
+        # Behaviours cut short by a later block's on the same part: told, not refused.
+        self.cut_short = 0
+
+    def warned(self, fb):
+        if "cut short" in fb.get("text", ""):
+            self.cut_short += 1
+        else:
+            self.refused.append(fb.get("text"))
 
 
 async def connect(args, token):
@@ -105,8 +113,8 @@ async def document(i, args, stats, token):
             fb = json.loads(payload)
             predicted += fb.get("kind") == "prediction"
             if fb.get("kind") == "warning":
-                stats.refused.append(fb.get("text"))
-                predicted += 1
+                stats.warned(fb)
+                predicted += "cut short" not in fb.get("text", "")
     writer.close()
 
 
@@ -130,7 +138,7 @@ async def client(i, args, stats, token, deadline):
             fb = json.loads(payload)
             fid = fb.get("id", "")
             if fb.get("kind") == "warning":
-                stats.refused.append(fb.get("text"))
+                stats.warned(fb)
             elif fb.get("kind") == "blockProgress":
                 bid, _, sync = fid.rpartition(":")
                 if sync == "start" and bid in stats.submitted:
@@ -227,6 +235,7 @@ async def run(args, pid):
         "not_ended": submitted - len(stats.ended & set(stats.submitted)),
         "refused": len(stats.refused),
         "refusals": stats.refused[:5],
+        "cut_short": stats.cut_short,
         "documents": args.documents,
         "frames": {k: frames[k] for k in ("frames", "periodMs", "intervalMs", "workMs", "cpuMs")},
         "rss_mib": {"idle": idle and round(idle / 2**20, 1), "peak": peak[0] and round(peak[0] / 2**20, 1)},
