@@ -234,6 +234,44 @@ fn ik_reports_the_chain_by_forward_kinematics() {
 }
 
 #[test]
+fn greta_xml_is_known_by_its_extension_without_case() {
+    let dir = temp_dir("upper-ext");
+    let gestuary = dir.join("GESTUARY.XML");
+    std::fs::write(&gestuary, r#"<gestuary><gesture id="Wave"><phase><hand side="RIGHT"><uniformPosition x="0.3" y="0.2" z="0.4"/></hand></phase></gesture></gestuary>"#).unwrap();
+    let bml = dir.join("in.xml");
+    std::fs::write(&bml, r#"<bml id="b"><gesture id="g" lexeme="Wave"/></bml>"#).unwrap();
+    let out = gestus(&[
+        "realize",
+        bml.to_str().unwrap(),
+        "--json",
+        "--lexicon",
+        gestuary.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let s: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(s["warnings"].as_array().map(Vec::len), Some(0), "{s}");
+    // A Greta skeleton by the same rule: its own error, not RON's.
+    let skel = dir.join("SKEL.Xml");
+    std::fs::write(
+        &skel,
+        r#"<skeleton><bones><bone name="HumanoidRoot"/></bones></skeleton>"#,
+    )
+    .unwrap();
+    let out = gestus(&[
+        "realize",
+        bml.to_str().unwrap(),
+        "--skeleton",
+        skel.to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(
+        stderr(&out).contains("has no <position>"),
+        "{}",
+        stderr(&out)
+    );
+}
+
+#[test]
 fn greta_files_play_with_the_imported_greta_lexicon() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data");
     let (bml, gestuary) = (

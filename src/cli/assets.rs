@@ -144,7 +144,7 @@ impl AssetArgs {
             assets.skeleton = super::load_skeleton(self.skeleton.as_deref())?;
         }
         if let Some(path) = &self.lexicon {
-            if path.extension().and_then(|e| e.to_str()) == Some("xml") {
+            if super::is_xml(path) {
                 import_greta(&mut assets, &greta::GretaSources::from_dir_of(path)?)?;
             } else {
                 assets.lexicon = Lexicon::load(path)?;

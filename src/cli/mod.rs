@@ -101,12 +101,19 @@ fn realize_bml(
     })
 }
 
+/// Whether `path` is a Greta XML file rather than gestus RON: its extension is `xml`,
+/// without case (`GESTUARY.XML`).
+fn is_xml(path: &Path) -> bool {
+    path.extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("xml"))
+}
+
 /// The built-in body, or a skeleton file: gestus RON, or Greta XML by its `.xml` extension.
 fn load_skeleton(path: Option<&Path>) -> Result<Arc<body::Skeleton>> {
     let Some(path) = path else {
         return Ok(Arc::new(body::Skeleton::default_body()));
     };
-    let skel = if path.extension().and_then(|e| e.to_str()) == Some("xml") {
+    let skel = if is_xml(path) {
         let (origin, text) = read_text(path)?;
         body::from_greta_xml(&text, &origin)?
     } else {
