@@ -7,7 +7,8 @@ use std::path::{Path, PathBuf};
 
 use gestus::bml;
 use gestus::body::Skeleton;
-use gestus::lexicon::greta::{import, GretaSources};
+use gestus::lexicon::greta::{import, GretaImport, GretaSources, ImportNote, Source};
+use gestus::lexicon::Coord;
 use gestus::realize::{realize, Assets};
 
 #[path = "support/shared_data.rs"]
@@ -129,21 +130,54 @@ fn greta_files_play_with_the_camille_gestuary() {
     println!("lexemes no Greta lexicon file holds: {missing_all:?}");
 }
 
-#[test]
-fn malformed_greta_xml_is_located() {
-    let skel = Skeleton::default_body();
-    let src = |text: &str| GretaSources {
-        gestuary: gestus::lexicon::greta::Source {
-            origin: "g.xml".into(),
-            text: text.into(),
-        },
+/// A source named `origin` holding `text`.
+fn source(origin: &str, text: &str) -> Option<Source> {
+    Some(Source {
+        origin: origin.into(),
+        text: text.into(),
+    })
+}
+
+/// A gestuary `g.xml` holding `text`, without companion files.
+fn src(text: &str) -> GretaSources {
+    GretaSources {
+        gestuary: source("g.xml", text).unwrap(),
         hand_shapes: None,
         rest_poses: None,
         head_gestures: None,
         head_intervals: None,
         torso_gestures: None,
         torso_intervals: None,
-    };
+    }
+}
+
+/// Imports `sources` on the default body.
+fn imported(sources: &GretaSources) -> GretaImport {
+    import(sources, &Skeleton::default_body()).unwrap()
+}
+
+/// Whether a note of `file` at `line:col` says something containing each of `parts`.
+fn noted(notes: &[ImportNote], at: (&str, u32, u32), parts: &[&str]) -> bool {
+    notes.iter().any(|n| {
+        (n.origin.as_str(), n.line, n.column) == at && parts.iter().all(|p| n.text.contains(p))
+    })
+}
+
+/// The column (from 1) where `pattern` first starts in one-line `text`.
+fn column(text: &str, pattern: &str) -> u32 {
+    text.find(pattern).unwrap() as u32 + 1
+}
+
+/// A right-hand phase at sector `x` (`XC`, `XP`), shape `FORM_OPEN`.
+fn phase(x: &str) -> String {
+    format!(
+        r#"<phase><hand side="RIGHT"><symbolicPosition><horizontalLocation value="{x}"/><verticalLocation value="YCC"/><frontalLocation value="ZMiddle"/></symbolicPosition><handShape value="FORM_OPEN"/></hand></phase>"#
+    )
+}
+
+#[test]
+fn malformed_greta_xml_is_located() {
+    let skel = Skeleton::default_body();
     let e = import(&src("<gestuary>\n  <gesture id=\"a\">\n</gestuary>"), &skel).unwrap_err();
     assert_eq!((e.origin.as_str(), e.line), ("g.xml", 3), "{e}");
     let bad_number = "<gestuary>\n<gesture id=\"a\"><phase><hand side=\"RIGHT\"><uniformPosition>\n<horizontalLocation value=\"NaN\"/></uniformPosition></hand></phase></gesture></gestuary>";
@@ -168,4 +202,265 @@ fn malformed_greta_xml_is_located() {
         .lexicon
         .gesture("t")
         .is_some());
+}
+
+#[test]
+fn gestures_are_found_without_case_and_what_is_not_read_is_noted() {
+    let two = format!("{}{}", phase("XC"), phase("XP"));
+    // Greta's element names are read without case, as its BML.
+    let caps = format!(r#"<gestuary><Gesture category="beat" id="T1">{two}</Gesture></gestuary>"#);
+    assert!(imported(&src(&caps)).lexicon.gesture("beat=T1").is_some());
+    // Elements gestus does not read are noted where they are, and a gestuary that adds no
+    // gesture says so.
+    let wrapped =
+        format!("<gestuary>\n  <gestures><gesture id=\"T1\">{two}</gesture></gestures></gestuary>");
+    let notes = imported(&src(&wrapped)).notes;
+    assert!(
+        noted(&notes, ("g.xml", 2, 3), &["`<gestures>`", "not read"]),
+        "{notes:#?}"
+    );
+    assert!(
+        noted(&notes, ("g.xml", 1, 1), &["no gesture imported"]),
+        "{notes:#?}"
+    );
+    let empty = imported(&src("<gestuary></gestuary>")).notes;
+    assert!(
+        noted(&empty, ("g.xml", 1, 1), &["no gesture imported"]),
+        "{empty:#?}"
+    );
+    let stray = phase("XC")
+        .replace("</symbolicPosition>", "<depth/></symbolicPosition>")
+        .replace("</hand>", "<fingers/></hand>");
+    let stray = format!(r#"<gestuary><gesture id="T1">{stray}</gesture></gestuary>"#);
+    let notes = imported(&src(&stray)).notes;
+    for (tag, name) in [
+        ("<depth", "`<depth>` in `<symbolicPosition>`"),
+        ("<fingers", "`<fingers>` in `<hand>`"),
+    ] {
+        let at = ("g.xml", 1, column(&stray, tag));
+        assert!(noted(&notes, at, &[name]), "{notes:#?}");
+    }
+    // So are the hand-shape and rest-pose files.
+    let with = |shapes: &str, rest: &str| GretaSources {
+        hand_shapes: source("HandShape.xml", shapes),
+        rest_poses: source("RestPose.xml", rest),
+        ..src(&caps)
+    };
+    let rest = r#"<RestPoses><handRestPose id="R1" side="right"><r_shoulder x="10" y="40" z="0"/><r_elbow x="-90" y="0" z="0"/><r_wrist x="0" y="0" z="45"/></handRestPose></RestPoses>"#;
+    let shapes = r#"<HandShapes><handshape id="FORM_OPEN"><r_index1 x="0" y="0" z="5"/><r_index4 z="1"/></handshape></HandShapes>"#;
+    let i = imported(&with(shapes, rest));
+    assert!(
+        i.lexicon.shapes.contains_key("form_open"),
+        "{:?}",
+        i.lexicon.shapes.keys()
+    );
+    assert!(i.lexicon.gesture("rest=R1").is_some(), "{:#?}", i.notes);
+    assert!(
+        noted(
+            &i.notes,
+            ("HandShape.xml", 1, column(shapes, "<r_index4")),
+            &["`<r_index4>`"]
+        ),
+        "{:#?}",
+        i.notes
+    );
+    let none = imported(&with("<HandShapes/>", "<RestPoses><Pose/></RestPoses>")).notes;
+    assert!(
+        noted(&none, ("HandShape.xml", 1, 1), &["no hand shape read"]),
+        "{none:#?}"
+    );
+    assert!(
+        noted(&none, ("RestPose.xml", 1, 12), &["`<Pose>`", "not read"]),
+        "{none:#?}"
+    );
+    assert!(
+        noted(&none, ("RestPose.xml", 1, 1), &["no hand rest pose read"]),
+        "{none:#?}"
+    );
+}
+
+#[test]
+fn a_hand_shape_may_be_named_as_text() {
+    let shapes = r#"<HandShapes><HandShape id="form_fist"><r_index1 z="90"/></HandShape><HandShape id="relax"/></HandShapes>"#;
+    let gestuary = phase("XC").replace(
+        r#"<handShape value="FORM_OPEN"/>"#,
+        "<handShape>FORM_FIST</handShape>",
+    );
+    let i = imported(&GretaSources {
+        hand_shapes: source("HandShape.xml", shapes),
+        ..src(&format!(
+            r#"<gestuary><gesture id="T1">{gestuary}</gesture></gestuary>"#
+        ))
+    });
+    assert_eq!(
+        i.lexicon.gesture("T1").unwrap().stroke_start.shape,
+        "form_fist"
+    );
+}
+
+#[test]
+fn a_uniform_position_may_be_given_as_attributes() {
+    let g = r#"<gestuary><gesture id="T1"><phase><hand side="RIGHT"><uniformPosition x="0.5" y="0.3" z="0.4"/></hand></phase></gesture></gestuary>"#;
+    let i = imported(&src(g));
+    let at = i.lexicon.gesture("T1").unwrap().stroke_start.position;
+    assert_eq!(
+        at,
+        (Coord::Value(0.5), Coord::Value(0.3), Coord::Value(0.4)),
+        "{:#?}",
+        i.notes
+    );
+    assert!(
+        !i.notes.iter().any(|n| n.text.contains("0 used")),
+        "{:#?}",
+        i.notes
+    );
+}
+
+#[test]
+fn a_direction_an_intervals_file_leaves_out_keeps_its_own_default() {
+    let torso = r#"<TorsoGestures><torso id="Turn" amount="1"><KeyPoint><VerticalTorsion direction="Leftward" max="1"/></KeyPoint></torso></TorsoGestures>"#;
+    let axis = |name: &str, dir: &str, max: u32| {
+        format!("<{name}><a direction=\"{dir}\"><min>0</min><max>{max}</max></a></{name}>")
+    };
+    let intervals = format!(
+        "<TorsoIntervals>\n{}{}</TorsoIntervals>",
+        axis("SagittalTilt", "Forward", 30),
+        axis("LateralRoll", "Leftward", 30)
+    );
+    let i = imported(&GretaSources {
+        torso_gestures: source("TorsoGestures.xml", torso),
+        torso_intervals: source("TorsoIntervals.xml", &intervals),
+        ..src("<gestuary/>")
+    });
+    // Greta's torso torsion (45°), not the head's (90°).
+    let turn = i.torso.torso["TURN"][0].y.to_degrees();
+    assert!((turn - 45.0).abs() < 1e-3, "{turn}");
+    for (axis, dir) in [
+        ("VerticalTorsion", "leftward"),
+        ("SagittalTilt", "backward"),
+    ] {
+        assert!(
+            i.notes.iter().any(|n| n.item == axis
+                && n.line == 1
+                && n.text.contains(&format!("no {dir} max"))),
+            "{:#?}",
+            i.notes
+        );
+    }
+}
+
+#[test]
+fn rest_poses_take_sides_as_greta_writes_them_and_note_the_rest() {
+    let file = |side: &str, prefix: &str| {
+        format!(
+            r#"<RestPoses><HandRestPose id="R1" side="{side}"><{prefix}shoulder x="10" y="40" z="0"/><{prefix}elbow x="-90"/><{prefix}wrist/></HandRestPose></RestPoses>"#
+        )
+    };
+    let rest = |text: &str| {
+        imported(&GretaSources {
+            rest_poses: source("RestPose.xml", text),
+            ..src("<gestuary/>")
+        })
+    };
+    let left = rest(&file("LEFT", "l_"));
+    assert_eq!(
+        left.lexicon.gesture("rest=R1").map(|g| g.hands),
+        Some(gestus::lexicon::Hands::Left)
+    );
+    for side in ["both", "L"] {
+        let text = file(side, "l_");
+        let i = rest(&text);
+        assert!(i.lexicon.gesture("rest=R1").is_none());
+        assert!(
+            noted(
+                &i.notes,
+                ("RestPose.xml", 1, column(&text, "<HandRestPose")),
+                &[&format!("side `{side}`")]
+            ),
+            "{:#?}",
+            i.notes
+        );
+    }
+    let text = file("left", "r_");
+    let crossed = rest(&text).notes;
+    assert!(
+        noted(
+            &crossed,
+            ("RestPose.xml", 1, column(&text, "<r_shoulder")),
+            &["`<r_shoulder>`", "other side"]
+        ),
+        "{crossed:#?}"
+    );
+    assert!(
+        crossed.iter().any(|n| n.text.contains("no `<l_shoulder>`")),
+        "{crossed:#?}"
+    );
+}
+
+#[test]
+fn head_and_torso_entries_without_an_id_or_in_range_values_are_noted() {
+    let heads = r#"<HeadGestures><head lexeme="HX"><KeyPoint/></head><head id="HY"><KeyPoint type="strokeEnd"><SagittalTilt direction="Forward" min="0" max="1e30"/></KeyPoint></head></HeadGestures>"#;
+    let torso = r#"<TorsoGestures><torso lexeme="TX"/></TorsoGestures>"#;
+    let i = imported(&GretaSources {
+        head_gestures: source("HeadGestures.xml", heads),
+        torso_gestures: source("TorsoGestures.xml", torso),
+        ..src("<gestuary/>")
+    });
+    assert!(
+        noted(
+            &i.notes,
+            ("HeadGestures.xml", 1, column(heads, "<head lexeme")),
+            &["no id"]
+        ),
+        "{:#?}",
+        i.notes
+    );
+    assert!(
+        noted(
+            &i.notes,
+            ("TorsoGestures.xml", 1, column(torso, "<torso")),
+            &["no id"]
+        ),
+        "{:#?}",
+        i.notes
+    );
+    // A symbolic value past Greta's 0..=1 is clamped: the head nods its whole range
+    // halved (Greta's middle spc), 25° of 50°.
+    assert!(
+        noted(
+            &i.notes,
+            ("HeadGestures.xml", 1, column(heads, "<SagittalTilt")),
+            &["max=\"1e30\"", "1 used"]
+        ),
+        "{:#?}",
+        i.notes
+    );
+    let tilt = i.lexicon.head("HY").unwrap().rotation.0;
+    assert!((tilt - 25.0).abs() < 1e-3, "{tilt}");
+}
+
+#[test]
+fn a_second_hand_of_one_side_in_a_phase_is_noted() {
+    let hand = |x: &str| {
+        phase(x)
+            .trim_start_matches("<phase>")
+            .trim_end_matches("</phase>")
+            .to_string()
+    };
+    let g = format!(
+        r#"<gestuary><gesture id="T1"><phase>{}{}</phase></gesture></gestuary>"#,
+        hand("XC"),
+        hand("XP")
+    );
+    let i = imported(&src(&g));
+    let second = g.match_indices("<hand ").nth(1).unwrap().0 as u32 + 1;
+    assert!(
+        noted(&i.notes, ("g.xml", 1, second), &["second RIGHT hand"]),
+        "{:#?}",
+        i.notes
+    );
+    assert_eq!(
+        i.lexicon.gesture("T1").unwrap().stroke_start.position.0,
+        Coord::XC
+    );
 }

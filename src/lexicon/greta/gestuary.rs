@@ -1,4 +1,4 @@
-//! Greta gestures (`gestuary*.xml`) and hand rest poses (`RestPose.xml`).
+//! Greta gestures (`gestuary*.xml`).
 //!
 //! A Greta gesture is a list of phases, each with the hand configuration of one or both
 //! hands: a position (symbolic McNeill sectors, `uniformPosition` numbers in the same
@@ -13,13 +13,12 @@
 
 use std::collections::{BTreeMap, HashSet};
 
-use glam::{EulerRot, Quat, Vec3};
+use glam::{Quat, Vec3};
 use roxmltree::Node;
 
 use super::shapes::ShapeTable;
 use super::touch;
-use super::{children, number, FileNotes, ParsedDoc};
-use crate::body::Pose;
+use super::{children, number, value_or_text, FileNotes, ParsedDoc};
 use crate::body::{Side, Skeleton};
 use crate::diag::InputError;
 use crate::lexicon::{
@@ -30,13 +29,11 @@ use crate::lexicon::{
 const MAX_ARM_LENGTHS: f32 = 3.0;
 /// A left hand closer than this (arm lengths) to the mirrored right hand is its mirror.
 const MIRROR_TOLERANCE: f32 = 0.05;
-/// The category of rest poses.
-const REST: &str = "rest";
 
 /// One hand of one phase.
-struct PhaseHand {
-    side: Side,
-    key: HandKey,
+pub(super) struct PhaseHand {
+    pub side: Side,
+    pub key: HandKey,
 }
 
 /// A gesture with its category (`None`: no category, keyed by its id alone).
@@ -60,19 +57,33 @@ pub(super) fn gestures(
     let mut keys = HashSet::new();
     let mut classes: BTreeMap<String, usize> = BTreeMap::new();
     let (mut openness, mut oriented, mut trajectories) = (0, 0, 0);
-    for g in children(doc.doc.root_element(), "gesture") {
+    let root = doc.doc.root_element();
+    notes.unread(root, root.tag_name().name(), &["gesture"]);
+    for g in children(root, "gesture") {
         let Some(id) = g.attribute("id") else {
             notes.note(g, "gesture", "no id: skipped");
             continue;
         };
+        notes.unread(g, id, &["phase"]);
         let mut phases: Vec<Vec<PhaseHand>> = Vec::new();
         for phase in children(g, "phase") {
-            let mut hands = Vec::new();
+            notes.unread(phase, id, &["hand"]);
+            let mut hands: Vec<PhaseHand> = Vec::new();
             for hand in children(phase, "hand") {
                 openness += usize::from(hand.attribute("openness").is_some());
                 oriented += usize::from(children(hand, "wristOrientation").next().is_some());
                 trajectories += usize::from(children(hand, "trajectory").next().is_some());
-                if let Some(h) = phase_hand(doc, hand, id, body, shapes, notes)? {
+                let Some(h) = phase_hand(doc, hand, id, body, shapes, notes)? else {
+                    continue;
+                };
+                if hands.iter().any(|o| o.side == h.side) {
+                    let side = format!("{:?}", h.side).to_ascii_uppercase();
+                    notes.note(
+                        hand,
+                        id,
+                        format!("a second {side} hand in one phase: ignored, the first is kept"),
+                    );
+                } else {
                     hands.push(h);
                 }
             }
@@ -104,6 +115,9 @@ pub(super) fn gestures(
             continue;
         }
         out.push((category.map(str::to_string), gesture));
+    }
+    if out.is_empty() {
+        notes.file("no gesture imported: this gestuary adds none to the lexicon");
     }
     if trajectories > 0 {
         notes.file(format!(
@@ -178,34 +192,43 @@ fn phase_hand(
             return Ok(None);
         }
     };
-    let Some(pos) = hand
-        .children()
-        .find(|c| c.is_element() && c.tag_name().name().ends_with("Position"))
-    else {
+    let Some(pos) = hand.children().find(|c| {
+        c.is_element()
+            && c.tag_name()
+                .name()
+                .to_ascii_lowercase()
+                .ends_with("position")
+    }) else {
         notes.note(hand, id, "hand without a position: skipped");
         return Ok(None);
     };
-    let (coords, default_palm, touch) = match pos.tag_name().name() {
-        "touchPosition" => {
+    let pos_name = pos.tag_name().name();
+    notes.unread(
+        hand,
+        id,
+        &[pos_name, "handShape", "wristOrientation", "trajectory"],
+    );
+    let (coords, default_palm, touch) = match pos_name.to_ascii_lowercase().as_str() {
+        "touchposition" => {
             let Some((at, palm, name)) = touch_point(pos, id, side, body, notes) else {
                 return Ok(None);
             };
             let at = [at.x, at.y, at.z].map(Coord::Value);
             (at, palm, Some(name))
         }
-        name @ ("symbolicPosition" | "uniformPosition") => {
-            let symbolic = name == "symbolicPosition";
+        name @ ("symbolicposition" | "uniformposition") => {
+            let symbolic = name == "symbolicposition";
             (
                 coordinates(doc, pos, symbolic, id, notes)?,
                 Palm::Inward,
                 None,
             )
         }
-        other => {
+        _ => {
             notes.note(
                 pos,
                 id,
-                format!("`{other}` is not a position Greta defines: hand skipped"),
+                format!("`{pos_name}` is not a position Greta defines: hand skipped"),
             );
             return Ok(None);
         }
@@ -224,8 +247,17 @@ fn phase_hand(
     }))
 }
 
+/// The location elements of a position, with the `uniformPosition` attribute that
+/// gestuary.xsd gives each instead.
+const AXES: [(&str, &str); 3] = [
+    ("horizontalLocation", "x"),
+    ("verticalLocation", "y"),
+    ("frontalLocation", "z"),
+];
+
 /// The sector coordinates of a `symbolicPosition` (McNeill sectors) or
-/// `uniformPosition` (arm lengths).
+/// `uniformPosition` (arm lengths: a `value` per location element as Greta's files
+/// write it, or `x`, `y`, `z` attributes as its schema does).
 fn coordinates(
     doc: &ParsedDoc,
     pos: Node,
@@ -233,18 +265,23 @@ fn coordinates(
     id: &str,
     notes: &mut FileNotes,
 ) -> Result<[Coord; 3], InputError> {
+    notes.unread(pos, id, &AXES.map(|(axis, _)| axis));
     let mut coords = [Coord::Value(0.0); 3];
-    for (slot, axis) in
-        coords
-            .iter_mut()
-            .zip(["horizontalLocation", "verticalLocation", "frontalLocation"])
-    {
-        let Some(n) = children(pos, axis).next() else {
-            notes.note(pos, id, format!("no {axis}: 0 used"));
-            continue;
+    for (slot, (axis, attr)) in coords.iter_mut().zip(AXES) {
+        let element = children(pos, axis).next();
+        let (n, value) = match element {
+            Some(n) => (n, "value"),
+            None if !symbolic && pos.has_attribute(attr) => (pos, attr),
+            None => {
+                notes.note(pos, id, format!("no {axis}: 0 used"));
+                continue;
+            }
         };
-        let v = n.attribute("value").unwrap_or("").trim();
+        if element.is_some() && !symbolic && pos.has_attribute(attr) {
+            notes.note(pos, id, format!("`{attr}` ignored: <{axis}> gives it"));
+        }
         *slot = if symbolic {
+            let v = n.attribute("value").unwrap_or("").trim();
             match sector(v) {
                 Some(c) => c,
                 None => {
@@ -257,7 +294,7 @@ fn coordinates(
                 }
             }
         } else {
-            let x = number(doc, n, "value", 0.0)?;
+            let x = number(doc, n, value, 0.0)?;
             if x.abs() > MAX_ARM_LENGTHS {
                 notes.note(
                     n,
@@ -280,11 +317,7 @@ fn touch_point(
     body: Body,
     notes: &mut FileNotes,
 ) -> Option<(Vec3, Palm, String)> {
-    let name = pos
-        .attribute("value")
-        .or_else(|| pos.text())
-        .unwrap_or("")
-        .trim();
+    let name = value_or_text(pos).unwrap_or("");
     let Some(space) = body.space else {
         notes.note(pos, id, "the skeleton has no arms: touch position skipped");
         return None;
@@ -300,11 +333,11 @@ fn touch_point(
     Some((at, palm, name.to_string()))
 }
 
-/// The hand's shape (Greta's `relax` when it names none).
+/// The hand's shape, `value="…"` or text (Greta's `relax` when it names none).
 fn hand_shape(hand: Node, id: &str, shapes: &mut ShapeTable, notes: &mut FileNotes) -> String {
     let name = children(hand, "handShape")
         .next()
-        .and_then(|n| n.attribute("value"))
+        .and_then(value_or_text)
         .unwrap_or("relax");
     shapes.resolve(name, hand, id, notes)
 }
@@ -370,7 +403,7 @@ fn nearest_palm(q: Quat, side: Side) -> Palm {
 /// phase leaves out keeps the one before; before its first, its first), the own side's
 /// (the right when both move) as the gesture's keys, the left's own when both move and
 /// it is not the right's mirror.
-fn assemble(
+pub(super) fn assemble(
     g: Node,
     id: &str,
     phases: &[Vec<PhaseHand>],
@@ -434,91 +467,4 @@ fn mirrored(left: &HandKey, right: &HandKey) -> bool {
         < MIRROR_TOLERANCE
         && left.shape == right.shape
         && left.palm == right.palm
-}
-
-/// Greta's hand rest poses (shoulder, elbow and wrist Euler angles in degrees) as rest
-/// gestures keyed `rest=id`, their wrist positions found by forward kinematics on
-/// `skel`. A rest pose whose key a gestuary gesture already has is reported and left out.
-pub(super) fn rest_poses(
-    doc: &ParsedDoc,
-    skel: &Skeleton,
-    shapes: &mut ShapeTable,
-    gestures: &[Keyed],
-    notes: &mut FileNotes,
-) -> Result<Vec<Keyed>, InputError> {
-    let mut out = Vec::new();
-    let Some(space) = GestureSpace::of(skel) else {
-        notes.file("the skeleton has no arms: rest poses not imported");
-        return Ok(out);
-    };
-    let mut poses: BTreeMap<String, (Node, Vec<PhaseHand>)> = BTreeMap::new();
-    for node in children(doc.doc.root_element(), "HandRestPose") {
-        let (Some(id), Some(side)) = (node.attribute("id"), node.attribute("side")) else {
-            notes.note(node, "HandRestPose", "needs an id and a side: skipped");
-            continue;
-        };
-        let side = if side.eq_ignore_ascii_case("left") {
-            Side::Left
-        } else {
-            Side::Right
-        };
-        let mut pose = Pose::rest(skel);
-        for joint in ["shoulder", "elbow", "wrist"] {
-            let name = format!("{}{joint}", side.prefix());
-            let (Some(n), Some(j)) = (children(node, &name).next(), skel.joint(&name)) else {
-                continue;
-            };
-            let deg = |a| number(doc, n, a, 0.0).map(f32::to_radians);
-            pose.local[j] = skel.limits()[j].clamp(Quat::from_euler(
-                EulerRot::XYZ,
-                deg("x")?,
-                deg("y")?,
-                deg("z")?,
-            ));
-        }
-        let Some(wrist) = skel.joint_on(side, "wrist") else {
-            continue;
-        };
-        let w = pose.world_positions(skel)[wrist];
-        let rel = (w - space.origin) / space.unit;
-        let at = Vec3::new(rel.x * side.sign(), rel.y, rel.z);
-        let shape = shapes.resolve(
-            node.attribute("handShape").unwrap_or("relax"),
-            node,
-            id,
-            notes,
-        );
-        let key = HandKey {
-            position: (Coord::Value(at.x), Coord::Value(at.y), Coord::Value(at.z)),
-            shape,
-            palm: Palm::Inward,
-            fingers: Fingers::Along,
-            touch: None,
-        };
-        poses
-            .entry(id.to_string())
-            .or_insert((node, Vec::new()))
-            .1
-            .push(PhaseHand { side, key });
-    }
-    for (id, (node, hands)) in poses {
-        let taken = gestures.iter().any(|(c, g)| {
-            c.as_deref().is_some_and(|c| c.eq_ignore_ascii_case(REST))
-                && g.lexeme.eq_ignore_ascii_case(&id)
-        });
-        if taken {
-            notes.note(
-                node,
-                &id,
-                "the gestuary has a rest gesture of this id: the rest pose is not added",
-            );
-            continue;
-        }
-        if let Some(mut g) = assemble(node, &id, std::slice::from_ref(&hands), notes) {
-            g.class = GestureClass::Rest;
-            notes.note(node, &id, "rest pose wrist rotations become an inward palm");
-            out.push((Some(REST.to_string()), g));
-        }
-    }
-    Ok(out)
 }

@@ -10,6 +10,7 @@
 mod character;
 mod gestuary;
 mod moves;
+mod rest;
 mod shapes;
 mod touch;
 
@@ -145,18 +146,15 @@ pub fn import(src: &GretaSources, skel: &Skeleton) -> Result<GretaImport, InputE
         &mut notes.at(&src.gestuary),
     )?;
     if let Some(s) = &src.rest_poses {
-        let rest =
-            gestuary::rest_poses(&parse(s)?, skel, &mut shapes, &gestures, &mut notes.at(s))?;
+        let rest = rest::rest_poses(&parse(s)?, skel, &mut shapes, &gestures, &mut notes.at(s))?;
         gestures.extend(rest);
     }
-    let intervals = |s: &Option<Source>| -> Result<Option<moves::Intervals>, InputError> {
-        match s {
-            Some(s) => Ok(Some(moves::intervals(&parse(s)?)?)),
-            None => Ok(None),
-        }
+    let mut intervals = |s: &Option<Source>, defaults| match s {
+        Some(s) => moves::intervals(&parse(s)?, defaults, &mut notes.at(s)),
+        None => Ok(defaults),
     };
-    let head_iv = intervals(&src.head_intervals)?.unwrap_or(moves::Intervals::HEAD);
-    let torso_iv = intervals(&src.torso_intervals)?.unwrap_or(moves::Intervals::TORSO);
+    let head_iv = intervals(&src.head_intervals, moves::Intervals::HEAD)?;
+    let torso_iv = intervals(&src.torso_intervals, moves::Intervals::TORSO)?;
     let heads = match &src.head_gestures {
         Some(s) => moves::heads(&parse(s)?, head_iv, &mut notes.at(s))?,
         None => HashMap::new(),
@@ -242,6 +240,21 @@ impl FileNotes<'_> {
         });
     }
 
+    /// A note for each child element of `parent` not named (without case) in `read`.
+    fn unread(&mut self, parent: Node, item: &str, read: &[&str]) {
+        let name = parent.tag_name().name();
+        for c in parent.children().filter(Node::is_element) {
+            let child = c.tag_name().name();
+            if !read.iter().any(|r| r.eq_ignore_ascii_case(child)) {
+                self.note(
+                    c,
+                    item,
+                    format!("`<{child}>` in `<{name}>` is not read: ignored, with what it holds"),
+                );
+            }
+        }
+    }
+
     /// A note about the whole file.
     fn file(&mut self, text: impl Into<String>) {
         self.notes.list.push(ImportNote {
@@ -267,8 +280,18 @@ fn number(doc: &ParsedDoc, node: Node, attr: &str, default: f32) -> Result<f32, 
     }
 }
 
-/// Child elements named `name`.
+/// Child elements named `name`, without case: Greta's element names are read as its
+/// BML is (`<Gesture>`, `<handshape>`).
 fn children<'a, 'i>(node: Node<'a, 'i>, name: &'a str) -> impl Iterator<Item = Node<'a, 'i>> + 'a {
     node.children()
-        .filter(move |c| c.is_element() && c.tag_name().name() == name)
+        .filter(move |c| c.is_element() && c.tag_name().name().eq_ignore_ascii_case(name))
+}
+
+/// A name given as `value="…"` or as the element's text (Greta writes both), trimmed;
+/// `None` when empty.
+fn value_or_text<'a>(node: Node<'a, '_>) -> Option<&'a str> {
+    node.attribute("value")
+        .or_else(|| node.text())
+        .map(str::trim)
+        .filter(|v| !v.is_empty())
 }

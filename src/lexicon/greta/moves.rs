@@ -18,76 +18,96 @@ use crate::lexicon::TorsoLexicon;
 
 /// Off-pattern error worth a note, degrees.
 const NEGLIGIBLE_DEGREES: f32 = 0.5;
+/// Largest range an intervals file gives a direction, degrees.
+const MAX_DEGREES: f32 = 180.0;
+/// A keypoint's symbolic values (`min`, `max`, `amount`) are fractions of the range.
+const FRACTION: std::ops::RangeInclusive<f32> = 0.0..=1.0;
 
-/// Range in degrees of each direction: sagittal (backward, forward), vertical (leftward,
-/// rightward), lateral (leftward, rightward).
+/// Greta's axis directions, by element and direction (without case), with the gestus
+/// rotation a degree toward it makes: tilt + forward or chin down, torsion + left, roll +
+/// right.
+const DIRECTIONS: [(&str, &str, Vec3); 6] = [
+    ("SagittalTilt", "backward", Vec3::NEG_X),
+    ("SagittalTilt", "forward", Vec3::X),
+    ("VerticalTorsion", "leftward", Vec3::Y),
+    ("VerticalTorsion", "rightward", Vec3::NEG_Y),
+    ("LateralRoll", "leftward", Vec3::NEG_Z),
+    ("LateralRoll", "rightward", Vec3::Z),
+];
+
+/// Range in degrees of each of the [`DIRECTIONS`].
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub(super) struct Intervals {
-    sagittal: [f32; 2],
-    vertical: [f32; 2],
-    lateral: [f32; 2],
-}
+pub(super) struct Intervals([f32; 6]);
 
 impl Intervals {
-    /// Greta's head ranges, used when `HeadIntervals.xml` is absent.
-    pub(super) const HEAD: Intervals = Intervals {
-        sagittal: [50.0; 2],
-        vertical: [90.0; 2],
-        lateral: [60.0; 2],
-    };
-    /// Greta's torso ranges, used when `TorsoIntervals.xml` is absent.
-    pub(super) const TORSO: Intervals = Intervals {
-        sagittal: [45.0; 2],
-        vertical: [45.0; 2],
-        lateral: [45.0; 2],
-    };
+    /// Greta's head ranges (its `HeadIntervals.xml`), where that file leaves one out.
+    pub(super) const HEAD: Intervals = Intervals([50.0, 50.0, 90.0, 90.0, 60.0, 60.0]);
+    /// Greta's torso ranges (its `TorsoIntervals.xml`), where that file leaves one out.
+    pub(super) const TORSO: Intervals = Intervals([45.0; 6]);
 
-    /// Degrees of `axis` element `name` toward `direction`, in gestus signs (tilt + forward
-    /// or chin down, torsion + left, roll + right), per unit of symbolic value.
+    /// Degrees of `axis` element `name` toward `direction`, in gestus signs, per unit of
+    /// symbolic value.
     fn signed(&self, name: &str, direction: &str) -> Option<Vec3> {
-        let d = direction.to_ascii_lowercase();
-        Some(match (name, d.as_str()) {
-            ("SagittalTilt", "backward") => Vec3::new(-self.sagittal[0], 0.0, 0.0),
-            ("SagittalTilt", "forward") => Vec3::new(self.sagittal[1], 0.0, 0.0),
-            ("VerticalTorsion", "leftward") => Vec3::new(0.0, self.vertical[0], 0.0),
-            ("VerticalTorsion", "rightward") => Vec3::new(0.0, -self.vertical[1], 0.0),
-            ("LateralRoll", "leftward") => Vec3::new(0.0, 0.0, -self.lateral[0]),
-            ("LateralRoll", "rightward") => Vec3::new(0.0, 0.0, self.lateral[1]),
-            _ => return None,
-        })
+        direction_of(name, direction).map(|i| DIRECTIONS[i].2 * self.0[i])
     }
 }
 
-/// Reads an intervals file: `<SagittalTilt><sagittal_amount direction><max>…`.
-pub(super) fn intervals(doc: &ParsedDoc) -> Result<Intervals, InputError> {
-    let mut out = Intervals::HEAD;
-    for axis in doc.doc.root_element().children().filter(Node::is_element) {
+/// The index in [`DIRECTIONS`] of `axis` toward `direction`.
+fn direction_of(axis: &str, direction: &str) -> Option<usize> {
+    DIRECTIONS
+        .iter()
+        .position(|(a, d, _)| a.eq_ignore_ascii_case(axis) && d.eq_ignore_ascii_case(direction))
+}
+
+/// Reads an intervals file: `<SagittalTilt><sagittal_amount direction><max>…`; a
+/// direction it leaves out keeps its range in `defaults` (noted).
+pub(super) fn intervals(
+    doc: &ParsedDoc,
+    defaults: Intervals,
+    notes: &mut FileNotes,
+) -> Result<Intervals, InputError> {
+    let mut out = defaults;
+    let mut read = [false; 6];
+    let root = doc.doc.root_element();
+    for axis in root.children().filter(Node::is_element) {
+        let name = axis.tag_name().name();
         for amount in axis.children().filter(Node::is_element) {
             let dir = amount
                 .attribute("direction")
-                .unwrap_or("")
-                .to_ascii_lowercase();
+                .or(axis.attribute("direction"))
+                .unwrap_or("");
+            let Some(i) = direction_of(name, dir) else {
+                notes.note(
+                    amount,
+                    name,
+                    format!("`{name}` toward `{dir}` has no gestus rotation: ignored"),
+                );
+                continue;
+            };
             let Some(max) = children(amount, "max").next() else {
                 continue;
             };
             let text = max.text().unwrap_or("").trim();
-            let v: f32 = text
+            out.0[i] = text
                 .parse()
                 .ok()
-                .filter(|v: &f32| v.is_finite() && (0.0..=180.0).contains(v))
+                .filter(|v: &f32| v.is_finite() && (0.0..=MAX_DEGREES).contains(v))
                 .ok_or_else(|| {
-                    doc.error(max, format!("max `{text}` must be degrees in 0..=180"))
+                    doc.error(
+                        max,
+                        format!("max `{text}` must be degrees in 0..={MAX_DEGREES}"),
+                    )
                 })?;
-            let slot = match (axis.tag_name().name(), dir.as_str()) {
-                ("SagittalTilt", "backward") => &mut out.sagittal[0],
-                ("SagittalTilt", "forward") => &mut out.sagittal[1],
-                ("VerticalTorsion", "leftward") => &mut out.vertical[0],
-                ("VerticalTorsion", "rightward") => &mut out.vertical[1],
-                ("LateralRoll", "leftward") => &mut out.lateral[0],
-                ("LateralRoll", "rightward") => &mut out.lateral[1],
-                _ => continue,
-            };
-            *slot = v;
+            read[i] = true;
+        }
+    }
+    for (i, (axis, dir, _)) in DIRECTIONS.iter().enumerate() {
+        if !read[i] {
+            notes.note(
+                root,
+                axis,
+                format!("no {dir} max: Greta's {}° used", defaults.0[i]),
+            );
         }
     }
     Ok(out)
@@ -106,7 +126,7 @@ fn symbolic(
     let mut rot = Vec3::ZERO;
     for axis in kp.children().filter(Node::is_element) {
         let name = axis.tag_name().name();
-        if name == "Rotations" {
+        if name.eq_ignore_ascii_case("Rotations") {
             continue;
         }
         let dir = axis.attribute("direction").unwrap_or("");
@@ -119,16 +139,38 @@ fn symbolic(
             continue;
         };
         let (min, max) = (
-            number(doc, axis, "min", 0.0)?,
-            number(doc, axis, "max", 0.0)?,
+            fraction(doc, axis, "min", 0.0, item, notes)?,
+            fraction(doc, axis, "max", 0.0, item, notes)?,
         );
         let value = match amount {
-            Some(a) => number(doc, axis, "amount", a)? * max,
+            Some(a) => fraction(doc, axis, "amount", a, item, notes)? * max,
             None => 0.5 * (min + max),
         };
         rot += unit * value;
     }
     Ok(rot)
+}
+
+/// A symbolic value (absent: `default`), clamped to [`FRACTION`] with a note.
+fn fraction(
+    doc: &ParsedDoc,
+    node: Node,
+    attr: &str,
+    default: f32,
+    item: &str,
+    notes: &mut FileNotes,
+) -> Result<f32, InputError> {
+    let v = number(doc, node, attr, default)?;
+    let clamped = v.clamp(*FRACTION.start(), *FRACTION.end());
+    if clamped != v {
+        let written = node.attribute(attr).unwrap_or_default();
+        notes.note(
+            node,
+            item,
+            format!("{attr}=\"{written}\" is beyond Greta's symbolic range {FRACTION:?}: {clamped} used"),
+        );
+    }
+    Ok(clamped)
 }
 
 /// Reads every `<head>` movement, by upper-case id, with Greta lexeme names as aliases.
@@ -140,10 +182,17 @@ pub(super) fn heads(
     let mut out: HashMap<String, HeadGesture> = HashMap::new();
     let mut aliases = Vec::new();
     let root = doc.doc.root_element();
+    notes.unread(
+        root,
+        root.tag_name().name(),
+        &["head", "headDirectionShift"],
+    );
     for h in children(root, "head") {
         let Some(id) = h.attribute("id") else {
+            notes.note(h, "head", "no id: skipped");
             continue;
         };
+        notes.unread(h, id, &["KeyPoint"]);
         let mut points = Vec::new();
         for kp in children(h, "KeyPoint") {
             points.push((
@@ -216,11 +265,18 @@ pub(super) fn torso(
     let mut out = TorsoLexicon::default();
     let mut aliases = Vec::new();
     let root = doc.doc.root_element();
+    notes.unread(
+        root,
+        root.tag_name().name(),
+        &["torso", "torsoDirectionShift"],
+    );
     for t in children(root, "torso") {
         let Some(id) = t.attribute("id") else {
+            notes.note(t, "torso", "no id: skipped");
             continue;
         };
-        let amount = number(doc, t, "amount", 0.5)?;
+        notes.unread(t, id, &["KeyPoint"]);
+        let amount = fraction(doc, t, "amount", 0.5, id, notes)?;
         let mut pattern = Vec::new();
         for kp in children(t, "KeyPoint") {
             let deg = symbolic(doc, kp, &iv, Some(amount), id, notes)?;
@@ -272,8 +328,9 @@ fn vertebrae(
     item: &str,
     notes: &mut FileNotes,
 ) -> Result<Quat, InputError> {
+    const VERTEBRAE: [&str; 4] = ["vl5", "vt12", "vt5", "vt2"];
     let mut total = Quat::IDENTITY;
-    for name in ["vl5", "vt12", "vt5", "vt2"] {
+    for name in VERTEBRAE {
         if let Some(n) = children(rotations, name).next() {
             let q = Quat::from_xyzw(
                 number(doc, n, "x", 0.0)?,
@@ -286,10 +343,12 @@ fn vertebrae(
             }
         }
     }
-    for other in rotations
-        .children()
-        .filter(|c| c.is_element() && !["vl5", "vt12", "vt5", "vt2"].contains(&c.tag_name().name()))
-    {
+    for other in rotations.children().filter(|c| {
+        c.is_element()
+            && !VERTEBRAE
+                .iter()
+                .any(|v| v.eq_ignore_ascii_case(c.tag_name().name()))
+    }) {
         notes.note(
             other,
             item,

@@ -19,6 +19,8 @@ const MAX_DEGREES: f32 = 180.0;
 /// The Greta shape an arm at rest takes, and the gestus name it must also have.
 const GRETA_REST: &str = "relax";
 const GESTUS_REST: &str = "relaxed";
+/// The fingers after the thumb, as Greta's joint names spell them (`r_index1`).
+const FINGERS: [&str; 4] = ["index", "middle", "ring", "pinky"];
 
 /// Reads every `HandShape`, by lower-case id.
 pub(super) fn hand_shapes(
@@ -26,11 +28,20 @@ pub(super) fn hand_shapes(
     notes: &mut FileNotes,
 ) -> Result<HashMap<String, HandShape>, InputError> {
     let mut out = HashMap::new();
-    for node in children(doc.doc.root_element(), "HandShape") {
+    let root = doc.doc.root_element();
+    notes.unread(root, root.tag_name().name(), &["HandShape"]);
+    let joints: Vec<String> = FINGERS
+        .iter()
+        .flat_map(|f| (0..4).map(move |k| format!("r_{f}{k}")))
+        .chain((1..4).map(|k| format!("r_thumb{k}")))
+        .collect();
+    let joints: Vec<&str> = joints.iter().map(String::as_str).collect();
+    for node in children(root, "HandShape") {
         let Some(id) = node.attribute("id") else {
             notes.note(node, "HandShape", "no id: skipped");
             continue;
         };
+        notes.unread(node, id, &joints);
         let mut dropped: f32 = 0.0;
         let angle = |joint: &str, axis: &str| -> Result<f32, InputError> {
             let Some(j) = children(node, joint).next() else {
@@ -102,6 +113,9 @@ pub(super) fn hand_shapes(
         if out.insert(id.to_ascii_lowercase(), shape).is_some() {
             notes.note(node, id, "duplicate hand shape id: the last one is kept");
         }
+    }
+    if out.is_empty() {
+        notes.file("no hand shape read: every hand shape is a flat hand");
     }
     Ok(out)
 }
