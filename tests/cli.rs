@@ -138,6 +138,27 @@ fn bad_ron_fails_with_line_and_column() {
         "{}",
         stderr(&out)
     );
+
+    // A body without a left elbow: refused naming its file, not the BML's.
+    let default = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("data/skeletons/default.ron"),
+    )
+    .unwrap();
+    let armless = dir.join("armless.ron");
+    std::fs::write(&armless, default.replace("\"l_elbow\"", "\"l_elbo\"")).unwrap();
+    let out = gestus(&[
+        "realize",
+        bml.to_str().unwrap(),
+        "--skeleton",
+        armless.to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(1));
+    let err = stderr(&out);
+    assert!(
+        err.contains(&format!("{}: ", armless.display())) && err.contains("no H-ANIM arms"),
+        "{err}"
+    );
+    assert!(!err.contains("in.xml"), "{err}");
 }
 
 #[test]

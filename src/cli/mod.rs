@@ -119,5 +119,9 @@ fn load_skeleton(path: Option<&Path>) -> Result<Arc<body::Skeleton>> {
     } else {
         body::Skeleton::load(path)?
     };
+    // Every command animates it: a body without arms or head is refused here, naming
+    // its file, rather than at the first BML it plays.
+    gestus::realize::Planner::check_body(&skel)
+        .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
     Ok(Arc::new(skel))
 }

@@ -299,6 +299,15 @@ impl Planner {
         })
     }
 
+    /// Whether `skel` is a body a planner can animate (H-ANIM arms and head), without
+    /// building one.
+    pub fn check_body(skel: &Skeleton) -> Result<(), RealizeError> {
+        match (GestureSpace::of(skel), Landmarks::of(skel)) {
+            (Some(_), Some(_)) => Ok(()),
+            _ => Err(RealizeError::NoGestureSpace(skel.name().to_owned())),
+        }
+    }
+
     /// The rest positions targets are aimed from.
     pub fn landmarks(&self) -> &Landmarks {
         &self.landmarks
