@@ -159,11 +159,62 @@ fn replace_interrupts_running_and_pending_blocks() {
         !out.iter().any(|f| f.id == "a:g:end"),
         "interrupted gesture reported its end"
     );
-    assert!(
-        !out.iter().any(|f| f.id.starts_with("later:")),
-        "a block that never started reported progress"
+    // A block that never started reports only its end, when it was stopped.
+    let later: Vec<_> = out.iter().filter(|f| f.id.starts_with("later:")).collect();
+    assert_eq!(later.len(), 1, "{later:?}");
+    assert_eq!(
+        (later[0].id.as_str(), later[0].time),
+        ("later:end", Some(1.0))
     );
     assert!(out.iter().any(|f| f.id == "c:end"));
+}
+
+#[test]
+fn a_block_interrupted_before_it_starts_reports_its_end_then() {
+    let mut r = realizer();
+    let mut out = Vec::new();
+    r.submit(
+        &block(
+            "a",
+            "",
+            r#"<gesture id="g" lexeme="BEAT" start="0" end="4"/>"#,
+        ),
+        0.0,
+    );
+    r.submit(
+        &block(
+            "next",
+            "composition=\"APPEND\"",
+            r#"<head id="h" lexeme="NOD"/>"#,
+        ),
+        0.0,
+    );
+    play(&mut r, 0.0, 1.0, &mut out);
+    let i = r.interrupt("next", 1.5).unwrap();
+    assert_eq!(i.behaviours, ["h"]);
+    assert!(r.interrupt("next", 1.6).is_none(), "interrupted once");
+    play(&mut r, 1.0, 6.0, &mut out);
+    check_stream(&out);
+    let next: Vec<_> = out.iter().filter(|f| f.id.starts_with("next:")).collect();
+    assert_eq!(next.len(), 1, "no :start, no sync point: {next:?}");
+    assert_eq!(
+        (next[0].id.as_str(), next[0].time, next[0].block_time),
+        ("next:end", Some(1.5), Some(0.0))
+    );
+    let times: Vec<f64> = out.iter().filter_map(|f| f.time).collect();
+    assert!(times.is_sorted(), "in time order: {out:?}");
+    let s = r.schedule();
+    let next = s.block("next").unwrap();
+    assert_eq!(
+        (next.start, next.end, next.interrupted_at),
+        (1.5, 1.5, Some(1.5))
+    );
+    let again = r.submit(&block("next", "", r#"<head id="h" lexeme="NOD"/>"#), 2.0);
+    assert_eq!(
+        again.block.status,
+        gestus::bml::BlockStatus::Ok,
+        "its id is free"
+    );
 }
 
 #[test]

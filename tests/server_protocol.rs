@@ -344,6 +344,39 @@ fn interrupt_ends_a_block_early_and_unknown_blocks_are_warned() {
 }
 
 #[test]
+fn a_block_stopped_before_it_starts_still_ends() {
+    let server = server(64);
+    let mut c = Client::connect(server.local_addr());
+    c.send(json!({"op": "hello", "feedback": "json"}));
+    let beat = |id: &str, composition: &str| {
+        format!(
+            r#"<bml xmlns="{NS}" id="{id}" composition="{composition}"><gesture id="g" lexeme="BEAT" start="0" end="6"/></bml>"#
+        )
+    };
+    for (id, composition) in [("long", "MERGE"), ("next", "APPEND")] {
+        c.send(json!({"op": "bml", "xml": beat(id, composition), "character": "pend"}));
+    }
+    c.send(json!({"op": "interrupt", "block": "next", "character": "pend"}));
+    let mut seen = c.feedback_until("next:end");
+    // A REPLACE stops a pending block as well as the one playing.
+    c.send(json!({"op": "bml", "xml": beat("more", "APPEND"), "character": "pend"}));
+    c.send(json!({"op": "bml", "xml": beat("r", "REPLACE"), "character": "pend"}));
+    seen.extend(c.feedback_until("r:end"));
+    let ids = |block: &str| -> Vec<&str> {
+        let prefix = format!("{block}:");
+        let of = seen.iter().filter(|v| v["kind"] != "prediction");
+        of.filter_map(|v| v["id"].as_str().filter(|id| id.starts_with(&prefix)))
+            .collect()
+    };
+    assert_eq!(ids("next"), ["next:end"], "{seen:?}");
+    assert_eq!(ids("more"), ["more:end"], "{seen:?}");
+    assert_eq!(ids("long").last(), Some(&"long:end"));
+    let times: Vec<f64> = seen.iter().filter_map(|v| v["time"].as_f64()).collect();
+    assert!(times.is_sorted(), "in time order: {times:?}");
+    server.shutdown();
+}
+
+#[test]
 fn shutdown_closes_connections_and_returns() {
     let server = server(64);
     let mut clients: Vec<Client> = (0..5)

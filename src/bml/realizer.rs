@@ -366,14 +366,14 @@ impl<T: TimingModel> Realizer<T> {
         self.blocks.iter().flat_map(|b| &b.behaviours)
     }
 
-    /// Stops block `id` at `now`. A block not yet started never plays; a playing one ends
-    /// at `now` and its unfinished behaviours are returned for retraction. `None` if no
-    /// such block is scheduled past `now`.
+    /// Stops block `id` at `now`: its unfinished behaviours are returned for retraction
+    /// and it ends at `now`, reporting its `:end` then. A block not yet started never
+    /// plays: it reports no `:start`, only that `:end`, and its schedule shrinks to `now`.
+    /// `None` if no such block is scheduled past `now`.
     pub fn interrupt(&mut self, id: &str, now: f64) -> Option<Interruption> {
         let live = self.blocks.iter_mut().rev().find(|b| {
             b.scheduled.id == id && b.scheduled.status == BlockStatus::Ok && b.scheduled.end > now
         })?;
-        let started = live.scheduled.start <= now;
         let mut stopped = Vec::new();
         for b in &mut live.behaviours {
             if b.end() > now {
@@ -381,21 +381,19 @@ impl<T: TimingModel> Realizer<T> {
                 stopped.push(b.id.clone());
             }
         }
-        live.scheduled.interrupted_at = Some(now);
-        live.scheduled.end = now.max(live.scheduled.start);
-        // Keep what happened before `now` (reported or not); a started block ends now.
+        let block = &mut live.scheduled;
+        block.interrupted_at = Some(now);
+        block.start = block.start.min(now);
+        block.end = now;
+        // Keep what happened before `now` (reported or not); the block ends now.
         let keep = live
             .events
             .iter()
             .take_while(|(t, e)| *t <= now && *e != Event::End)
             .count();
         live.events.truncate(keep.max(live.cursor));
-        if started && !live.events.iter().any(|(_, e)| *e == Event::End) {
-            live.events.push((live.scheduled.end, Event::End));
-        }
-        if !started {
-            live.events.clear();
-            live.cursor = 0;
+        if !live.events.iter().any(|(_, e)| *e == Event::End) {
+            live.events.push((now, Event::End));
         }
         Some(Interruption {
             block: id.into(),

@@ -90,9 +90,7 @@ impl Control {
         let ch = self.characters[agent].as_mut().expect("a live character");
         let submitted = ch.realizer.submit_voiced(&block, now, voiced);
         ch.changed();
-        let mut unstarted = Vec::new();
         for stopped in &submitted.interrupted {
-            unstarted.extend(mark_unstarted(ch, &stopped.block, now));
             let cut = StageCommand::Cut {
                 agent,
                 block: stopped.block.clone(),
@@ -111,7 +109,6 @@ impl Control {
             ch.blocks.push(Queued {
                 id: block.id.clone(),
                 client,
-                start: submitted.block.start,
                 ended: false,
                 _charge: charge.merge(self.links.budget.charge_past_cap(path_bytes)),
             });
@@ -119,7 +116,6 @@ impl Control {
                 c.queued += 1;
             }
         }
-        self.ended(unstarted);
         for fb in &submitted.feedback {
             self.feedback_to_audience(agent, fb);
         }
@@ -293,17 +289,6 @@ impl Control {
             let _ = self.links.stage.send(StageCommand::Release { agent });
         }
     }
-}
-
-/// Marks `block` ended if it was stopped before it started (it never reaches `:end`);
-/// returns its client then.
-pub(super) fn mark_unstarted(ch: &mut Character, block: &str, now: f64) -> Option<ClientId> {
-    let q = ch
-        .blocks
-        .iter_mut()
-        .find(|q| !q.ended && q.id == block && q.start > now)?;
-    q.ended = true;
-    Some(q.client)
 }
 
 /// Drops the records (and charges) of blocks the realizer forgot.

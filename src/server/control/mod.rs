@@ -127,7 +127,6 @@ struct Client {
 struct Queued {
     id: Id,
     client: ClientId,
-    start: f64,
     ended: bool,
     _charge: Charge,
 }
@@ -489,7 +488,7 @@ impl Control {
         }
     }
 
-    /// Shutdown: documents not yet scheduled are refused, every running block ends now
+    /// Shutdown: documents not yet scheduled are refused, every scheduled block ends now
     /// (its `:end` is reported), blocks not started are warned about, and every client
     /// is closed once its queue is written.
     fn finish(&mut self) {

@@ -3,7 +3,6 @@
 
 use serde_json::json;
 
-use super::admit::mark_unstarted;
 use super::{Control, DEFAULT_CHARACTER};
 use crate::bml::{BlockStatus, WarningType};
 use crate::engine::AgentId;
@@ -104,8 +103,6 @@ impl Control {
             });
         };
         ch.changed();
-        let unstarted = mark_unstarted(ch, &stopped.block, now);
-        self.ended(unstarted);
         let cut = StageCommand::Cut {
             agent,
             block: stopped.block,
