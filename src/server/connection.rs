@@ -21,6 +21,8 @@ use std::sync::Arc;
 use std::thread::JoinHandle;
 use std::time::Duration;
 
+use tungstenite::protocol::frame::coding::CloseCode;
+
 use super::access::Token;
 use super::admission::{self, Accepted, Admission, Slot, Spare};
 use super::control::Event;
@@ -56,8 +58,11 @@ pub(crate) enum Outgoing {
     /// A pooled frame buffer, returned to the pool once written.
     Frame(Vec<u8>),
     Message(Vec<u8>),
-    /// Bytes already framed for the transport (a WebSocket reader's pong or close reply).
+    /// Bytes already framed for the transport (a WebSocket reader's pong).
     Control(Vec<u8>),
+    /// The code of the WebSocket close frame the writer ends with, after everything
+    /// queued (from the reader: how the client ended).
+    Close(CloseCode),
 }
 
 /// The control thread's side of one client: its message queue, and its socket (only to
@@ -336,7 +341,7 @@ pub(crate) fn refuse(socket: &TcpStream, websocket: bool, why: &str) {
     let mut bytes = Vec::new();
     if websocket {
         let _ = websocket::write_message(&mut bytes, &message);
-        let _ = websocket::write_close(&mut bytes);
+        let _ = websocket::write_close(&mut bytes, CloseCode::Again);
     } else {
         bytes = message;
     }

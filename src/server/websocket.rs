@@ -3,8 +3,11 @@
 //! then the payload), in both directions; a text message from a client is a JSON request,
 //! as a `J` message would carry it.
 //!
-//! Reading uses tungstenite. Its automatic replies (pong, the close handshake) are queued
-//! to the client's writer thread, so they never land inside a frame being written.
+//! Reading uses tungstenite. Its pongs are queued to the client's writer thread, so they
+//! never land inside a frame being written. The connection's one close frame is the
+//! writer's, after everything queued: the reader only tells it the code
+//! ([`Outgoing::Close`]), echoing a client's close, or naming what was wrong with its
+//! input (RFC 6455, 7.4.1); without one, the server is going away (1001).
 //! Writing frames the server's own length-prefixed messages where they lie (a header from
 //! tungstenite's [`FrameHeader`], then the message past its prefix), so streaming frames
 //! allocates nothing, as over TCP.
@@ -14,7 +17,7 @@ use std::net::TcpStream;
 use std::sync::mpsc::SyncSender;
 use std::sync::Arc;
 
-use tungstenite::error::{CapacityError, Error};
+use tungstenite::error::{CapacityError, Error, ProtocolError};
 use tungstenite::protocol::frame::coding::{CloseCode, Control, Data, OpCode};
 use tungstenite::protocol::frame::FrameHeader;
 use tungstenite::protocol::{Message, Role, WebSocket, WebSocketConfig};
@@ -136,43 +139,65 @@ pub(crate) fn read(
         }),
     };
     let mut ws = WebSocket::from_partially_read(duplex, leftover, Role::Server, Some(config));
-    loop {
-        let more = match ws.read() {
-            Ok(Message::Binary(bytes)) => match bytes.split_first() {
-                Some((&kind, payload)) => handle(Received::Message { kind, payload }),
-                None => handle(Received::Refused("empty message skipped".into())),
-            },
-            Ok(Message::Text(text)) => handle(Received::Message {
-                kind: protocol::TYPE_REQUEST,
-                payload: text.as_bytes(),
-            }),
-            Ok(_) => true, // ping, pong, close: tungstenite answers
-            Err(Error::Capacity(CapacityError::MessageTooLong { size, max_size })) => {
-                handle(Received::Refused(format!(
-                    "message of {size} bytes refused (1..={max_size} allowed); connection closed"
-                )));
-                false
+    let close = loop {
+        let end = match ws.read() {
+            Ok(Message::Binary(bytes)) => {
+                let go_on = match bytes.split_first() {
+                    Some((&kind, payload)) => handle(Received::Message { kind, payload }),
+                    None => handle(Received::Refused("empty message skipped".into())),
+                };
+                (!go_on).then_some(CloseCode::Away)
             }
-            Err(Error::Utf8(e)) => {
-                handle(Received::Refused(format!(
-                    "text message is not UTF-8 ({e}); connection closed"
-                )));
-                false
+            Ok(Message::Text(text)) => {
+                let request = Received::Message {
+                    kind: protocol::TYPE_REQUEST,
+                    payload: text.as_bytes(),
+                };
+                (!handle(request)).then_some(CloseCode::Away)
             }
-            Err(Error::Io(e)) if e.get_ref().is_some_and(|e| e.is::<BudgetFull>()) => {
-                handle(Received::Refused(format!(
-                    "{BudgetFull}: message refused; connection closed"
-                )));
-                false
+            // Not read on, so tungstenite's own reply is never sent: the writer's is.
+            Ok(Message::Close(frame)) => Some(frame.map_or(CloseCode::Normal, |f| f.code)),
+            Ok(_) => None, // ping (tungstenite answers), pong
+            Err(e) => {
+                let (code, why) = failure(&e);
+                if let Some(why) = why {
+                    handle(Received::Refused(format!("{why}; connection closed")));
+                }
+                Some(code)
             }
-            Err(_) => false,
         };
         if let Some(meter) = &mut ws.get_mut().meter {
             meter.reset();
         }
-        if !more {
-            return;
+        if let Some(code) = end {
+            break code;
         }
+    };
+    let _ = ws.get_mut().replies.send(Outgoing::Close(close));
+}
+
+/// The close code a read error ends the connection with, and what to tell the client
+/// first where its input was readable but refused.
+fn failure(e: &Error) -> (CloseCode, Option<String>) {
+    match e {
+        Error::Capacity(CapacityError::MessageTooLong { size, max_size }) => (
+            CloseCode::Size,
+            Some(format!(
+                "message of {size} bytes refused (1..={max_size} allowed)"
+            )),
+        ),
+        Error::Utf8(e) => (
+            CloseCode::Invalid,
+            Some(format!("text message is not UTF-8 ({e})")),
+        ),
+        Error::Io(e) if e.get_ref().is_some_and(|e| e.is::<BudgetFull>()) => (
+            CloseCode::Again,
+            Some(format!("{BudgetFull}: message refused")),
+        ),
+        // The input ended: the client left, or the server shut the reading side to close.
+        Error::Protocol(ProtocolError::ResetWithoutClosingHandshake) => (CloseCode::Away, None),
+        Error::Protocol(_) => (CloseCode::Protocol, None),
+        _ => (CloseCode::Away, None),
     }
 }
 
@@ -182,9 +207,9 @@ pub(crate) fn write_message(out: &mut impl Write, message: &[u8]) -> io::Result<
     write_frame(out, OpCode::Data(Data::Binary), payload)
 }
 
-/// Writes a close frame: the server is going away.
-pub(crate) fn write_close(out: &mut impl Write) -> io::Result<()> {
-    let code: u16 = CloseCode::Away.into();
+/// Writes a close frame with `code`.
+pub(crate) fn write_close(out: &mut impl Write, code: CloseCode) -> io::Result<()> {
+    let code: u16 = code.into();
     write_frame(out, OpCode::Control(Control::Close), &code.to_be_bytes())
 }
 
@@ -218,7 +243,7 @@ mod tests {
             protocol::finish(&mut message);
             let mut wire = Vec::new();
             write_message(&mut wire, &message).unwrap();
-            write_close(&mut wire).unwrap();
+            write_close(&mut wire, CloseCode::Away).unwrap();
             let mut frames = FrameSocket::new(Cursor::new(wire));
             let frame = frames.read(None).unwrap().unwrap();
             assert_eq!(frame.header().opcode, OpCode::Data(Data::Binary));

@@ -8,6 +8,8 @@ use std::sync::atomic::Ordering;
 use std::sync::mpsc::TryRecvError;
 use std::time::{Duration, Instant};
 
+use tungstenite::protocol::frame::coding::CloseCode;
+
 use super::connection::{Outgoing, Queue};
 use super::websocket;
 
@@ -51,6 +53,7 @@ pub(crate) fn write_by(socket: &TcpStream, bytes: &[u8], deadline: Instant) -> i
 /// client. Messages already queued are written together; the socket is flushed whenever
 /// the queue runs dry.
 pub(crate) fn write(socket: &TcpStream, queue: Queue, websocket: bool, timeout: Duration) {
+    let mut close = CloseCode::Away;
     let mut out = BufWriter::with_capacity(
         WRITE_BUFFER,
         Deadlined {
@@ -75,6 +78,10 @@ pub(crate) fn write(socket: &TcpStream, queue: Queue, websocket: bool, timeout: 
             Outgoing::Frame(bytes) | Outgoing::Message(bytes) | Outgoing::Control(bytes) => {
                 out.write_all(bytes)
             }
+            Outgoing::Close(code) => {
+                close = *code;
+                Ok(())
+            }
         };
         match next {
             Outgoing::Frame(bytes) => {
@@ -83,7 +90,7 @@ pub(crate) fn write(socket: &TcpStream, queue: Queue, websocket: bool, timeout: 
             Outgoing::Message(bytes) => {
                 queue.queued.fetch_sub(bytes.len(), Ordering::AcqRel);
             }
-            Outgoing::Control(_) => {}
+            Outgoing::Control(_) | Outgoing::Close(_) => {}
         }
         if written.is_err() {
             break;
@@ -91,7 +98,7 @@ pub(crate) fn write(socket: &TcpStream, queue: Queue, websocket: bool, timeout: 
     }
     out.get_mut().deadline = Instant::now() + timeout.min(Duration::from_secs(1));
     if websocket {
-        let _ = websocket::write_close(&mut out);
+        let _ = websocket::write_close(&mut out, close);
     }
     let _ = out.flush();
     close_gently(socket, Instant::now() + CLOSE_LINGER);
