@@ -1,11 +1,15 @@
 //! The standard-library Python client (`data/clients/gestus_client.py`) against
 //! `gestus serve` on 127.0.0.1 (port chosen by the OS): it submits the demo and sees
-//! both blocks start and end, with frames. Skipped when `python3` is absent.
+//! both blocks start and end, with frames; it reads what gestus reads (stdin, a declared
+//! encoding) and says in one line what is wrong. Skipped when `python3` is absent.
 
-use std::io::{BufRead, BufReader};
-use std::process::{Command, Stdio};
+use std::io::{BufRead, BufReader, Write};
+use std::process::{Command, Output, Stdio};
 
 use serde_json::Value;
+
+#[path = "support/cli.rs"]
+mod cli;
 
 #[test]
 fn python_client_submits_the_demo_and_receives_feedback_and_frames() {
@@ -175,4 +179,77 @@ fn the_load_script_runs_a_small_bounded_load() {
         summary["start_latency_ms"]["p99"].as_f64().is_some(),
         "{summary}"
     );
+}
+
+#[test]
+fn python_client_reads_what_gestus_reads_and_says_in_one_line_what_is_wrong() {
+    if Command::new("python3").arg("--version").output().is_err() {
+        println!("skipped: python3 not found");
+        return;
+    }
+    let dir = cli::temp_dir("python-client-input");
+    let latin1 = b"<?xml version=\"1.0\" encoding=\"ISO-8859-1\"?>\n<bml xmlns=\"http://www.bml-initiative.org/bml/bml-1.0\" id=\"b1\"><speech id=\"s\"><text>tr\xe8s bien</text></speech></bml>";
+    let files: [(&str, &[u8]); 3] = [
+        ("latin1.xml", latin1),
+        ("unclosed.xml", b"<bml id=\"x\""),
+        ("not-utf8.xml", b"<bml id=\"x\">\xe8</bml>"),
+    ];
+    for (name, bytes) in files {
+        std::fs::write(dir.join(name), bytes).unwrap();
+    }
+    let path = |name: &str| dir.join(name).to_string_lossy().into_owned();
+    cli::gestus_ok(&["schedule", &path("latin1.xml")]);
+    let (mut server, port) = serve(&[]);
+    let client = |file: &str, port: &str, stdin: &[u8]| -> Output {
+        let mut child = Command::new("python3")
+            .arg(concat!(
+                env!("CARGO_MANIFEST_DIR"),
+                "/data/clients/gestus_client.py"
+            ))
+            .args([file, "--port", port, "--feedback", "json"])
+            .stdin(Stdio::piped())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        child.stdin.take().unwrap().write_all(stdin).unwrap();
+        child.wait_with_output().unwrap()
+    };
+    let read = [
+        client(&path("latin1.xml"), &port, b""),
+        client("-", &port, latin1),
+    ];
+    let failures = [
+        (
+            client(&path("unclosed.xml"), &port, b""),
+            "unclosed.xml:1:12: malformed XML",
+        ),
+        (
+            client(&path("not-utf8.xml"), &port, b""),
+            "not-utf8.xml:1:13: byte 0xE8 is not valid utf-8",
+        ),
+        (
+            client(&path("missing.xml"), &port, b""),
+            "missing.xml: cannot read",
+        ),
+        (client("-", &port, b"<bml"), "<stdin>:1:5: malformed XML"),
+        (
+            client(&path("latin1.xml"), "1", b""),
+            "cannot connect to 127.0.0.1:1",
+        ),
+    ];
+    let _ = server.kill();
+    let _ = server.wait();
+    for out in &read {
+        assert!(out.status.success(), "{}", cli::stderr(out));
+        let summary: Value = serde_json::from_slice(&out.stdout).expect("one JSON line");
+        let b1 = &summary["blocks"]["b1"];
+        assert!(b1["start"].is_f64() && b1["end"].is_f64(), "{summary}");
+    }
+    for (out, expected) in &failures {
+        let err = cli::stderr(out);
+        assert_eq!(out.status.code(), Some(1), "{expected}: {err}");
+        assert_eq!(err.lines().count(), 1, "{err}");
+        assert!(err.contains(expected), "{expected}: {err}");
+    }
 }
