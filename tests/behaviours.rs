@@ -350,3 +350,32 @@ fn refused_stances_and_poses_warn_and_the_rest_still_plays() {
     let rest = (at(&r, "skullbase", 0.0), at(&r, "l_eyeball_joint", 0.0));
     assert!((eye - skull).y < (rest.1 - rest.0).y - 0.01);
 }
+
+/// A gesture with no time to prepare (`ready` at its `start`, as FML-generated BML writes
+/// `start` and `stroke` on one marker) still starts at rest and ends there: its first key
+/// comes a moment late, warned.
+#[test]
+fn a_gesture_without_time_to_prepare_leaves_from_rest_and_returns_to_it() {
+    for timing in [r#"start="1" ready="1""#, r#"start="1" stroke="1""#] {
+        let r = play(&format!(
+            r#"<gesture id="g" mode="RIGHT_HAND" lexeme="BEAT" {timing}/><gesture id="g2" mode="LEFT_HAND" lexeme="BEAT" start="4"/>"#
+        ));
+        let rest = at(&r, "r_wrist", 0.0);
+        let moved = |t: f64| at(&r, "r_wrist", t).distance(rest);
+        assert!(moved(0.96) < 1e-3, "{timing}: moved before its start");
+        let most = (25..50).map(|f| moved(f as f64 / 25.0)).fold(0.0, f32::max);
+        assert!(most > 0.2, "{timing}: the gesture moves the wrist ({most})");
+        let end = sync(&r, "g", "end");
+        assert!(
+            moved(end + 0.1) < 0.02,
+            "{timing}: back at rest after its end"
+        );
+        assert!(moved(4.5) < 0.02, "{timing}: and stays there");
+        let late: Vec<_> = r
+            .feedback()
+            .into_iter()
+            .filter(|w| w.id == "b:g" && w.text.as_deref().is_some_and(|t| t.contains("late")))
+            .collect();
+        assert_eq!(late.len(), 1, "{timing}: {:#?}", r.feedback());
+    }
+}

@@ -138,6 +138,24 @@ pub enum PartValue {
     Legs(Vec3),
 }
 
+impl PartValue {
+    /// Whether `self` and `other` pose the part alike: angles and metres within 1e-4 (a
+    /// rotation put on top of a rest one comes back through Euler angles), an arm's
+    /// target exactly.
+    fn alike(&self, other: &PartValue) -> bool {
+        use PartValue::{Gaze, Head, Legs, Shoulders, Torso};
+        const CLOSE: f32 = 1e-4;
+        match (self, other) {
+            (Head(a), Head(b))
+            | (Torso(a), Torso(b))
+            | (Shoulders(a), Shoulders(b))
+            | (Legs(a), Legs(b)) => a.abs_diff_eq(*b, CLOSE),
+            (Gaze(a, i), Gaze(b, j)) => i == j && a.abs_diff_eq(*b, CLOSE),
+            _ => self == other,
+        }
+    }
+}
+
 /// A named target a key looks at, and where it was when the key was planned (in the
 /// agent's frame): a driver whose targets move turns the body by the difference
 /// ([`Tracking`]).
@@ -251,9 +269,18 @@ struct Holder {
     until: f32,
 }
 
-/// How much earlier than a behaviour's relax another may take its part unwarned
+/// How much earlier than a behaviour's stroke end another may take its part unwarned
 /// (seconds): rounding of the solved times.
 const TAKE_OVER_SLACK: f32 = 1e-3;
+
+/// The least time from a behaviour's start to its first key (seconds), so that the start
+/// key, where the part was, keeps a keyframe of its own: gathering merges a part's keys
+/// closer than its window (0.04 s by default) keeping the later, and the part would hold
+/// its first key from the keyframe before (from the clip's start, for the first).
+const MIN_LEAD: f32 = 0.05;
+/// A first key delayed by more than this is warned (seconds): one frame at 25 fps, the
+/// least a viewer or the feedback's times show.
+const LATE_SHOWN: f32 = 0.04;
 
 impl MotionPlan {
     /// The keys of `part`.
@@ -278,10 +305,28 @@ impl MotionPlan {
         b: &ScheduledBehaviour,
         part: BodyPart,
         start: f32,
-        keys: Vec<PartKey>,
+        mut keys: Vec<PartKey>,
         rest: &RestKey,
     ) {
         let id = format!("{}:{}", b.block, b.id);
+        let (from, _) = held_at(&self.tracks[part.index()], start, rest);
+        // A behaviour of no length (a realizer's window ending at its start) is left as
+        // it is: there is no time to delay into.
+        let late = if b.end() - b.start() > f64::from(MIN_LEAD) {
+            delay_moves(&mut keys, &from, start + MIN_LEAD)
+        } else {
+            0.0
+        };
+        if late > LATE_SHOWN {
+            self.warn(
+                b,
+                WarningType::ImpossibleToSchedule,
+                format!(
+                    "<{}> leaves its {part:?} no time to move from where it was: its first key comes {late:.2} s late, {MIN_LEAD} s after its start",
+                    b.kind.element_name()
+                ),
+            );
+        }
         if let Some(h) = &self.holders[part.index()] {
             if h.id != id && start < h.until - TAKE_OVER_SLACK {
                 self.warnings.push(PlanWarning {
@@ -464,15 +509,34 @@ fn key(b: &ScheduledBehaviour, time: f32, value: PartValue) -> PartKey {
     }
 }
 
+/// Moves the keys (in time order) from the first whose value is not `from` on that lie
+/// before `earliest` to it; returns by how much that first one was moved (0 if none).
+fn delay_moves(keys: &mut [PartKey], from: &PartValue, earliest: f32) -> f32 {
+    let Some(first) = keys.iter().position(|k| !k.value.alike(from)) else {
+        return 0.0;
+    };
+    let late = (earliest - keys[first].time).max(0.0);
+    for k in keys[first..].iter_mut().take_while(|k| k.time < earliest) {
+        k.time = earliest;
+    }
+    late
+}
+
+/// The value (and tracked target) a part's `track` holds at `start`: its last key by
+/// then, else `rest`.
+fn held_at(track: &[PartKey], start: f32, rest: &RestKey) -> (PartValue, Option<Tracked>) {
+    match track.iter().rev().find(|k| k.time <= start) {
+        Some(k) => (k.value.clone(), k.target.clone()),
+        None => (rest.value.clone(), rest.target.clone()),
+    }
+}
+
 /// Appends `keys` to a part's track. A new behaviour cuts whatever the track still had
 /// planned from its start on (a retraction interrupted by the next gesture), and starts
 /// from the value the track holds there (`rest` if nothing is planned before), so
 /// co-articulated gestures flow into each other.
 fn splice(track: &mut Vec<PartKey>, start: f32, keys: Vec<PartKey>, rest: &RestKey) {
-    let (value, target) = match track.iter().rev().find(|k| k.time <= start) {
-        Some(k) => (k.value.clone(), k.target.clone()),
-        None => (rest.value.clone(), rest.target.clone()),
-    };
+    let (value, target) = held_at(track, start, rest);
     track.retain(|k| k.time < start);
     let expressivity = keys.first().map(|k| k.expressivity).unwrap_or_default();
     track.push(PartKey {
