@@ -350,3 +350,55 @@ fn refused_stances_and_poses_warn_and_the_rest_still_plays() {
     let rest = (at(&r, "skullbase", 0.0), at(&r, "l_eyeball_joint", 0.0));
     assert!((eye - skull).y < (rest.1 - rest.0).y - 0.01);
 }
+
+/// The angle (radians) a joint has turned at time `t` from where it was at the start.
+fn turn(r: &Realization, joint: &str, t: f64) -> f32 {
+    let skel = Skeleton::default_body();
+    let rot = |f: usize| {
+        let (rot, _) = gestus::body::fk::joint_world(
+            &skel,
+            r.recording.local_at(f),
+            r.recording.world_at(f)[0],
+            skel.joint(joint).unwrap(),
+        );
+        rot
+    };
+    let f = ((t * 25.0).round() as usize).min(r.recording.frames() - 1);
+    rot(f).angle_between(rot(0))
+}
+
+#[test]
+fn every_head_lexeme_turns_the_head_and_holds_it_at_half_and_one_and_a_half_cycles() {
+    let assets = Assets::builtin();
+    for head in assets.lexicon.heads() {
+        let (x, y, z) = head.rotation;
+        let full = glam::Quat::from_euler(
+            glam::EulerRot::XYZ,
+            x.to_radians(),
+            y.to_radians(),
+            z.to_radians(),
+        )
+        .angle_between(glam::Quat::IDENTITY);
+        for reps in [0.5, 1.5] {
+            let r = play(&format!(
+                r#"<head id="h" lexeme="{}" amount="1" repetition="{reps}" start="0"/>"#,
+                head.lexeme
+            ));
+            let (s0, relax) = (sync(&r, "h", "strokeStart"), sync(&r, "h", "relax"));
+            let frames = (s0 * 25.0).round() as usize..=(relax * 25.0).round() as usize;
+            let most = frames
+                .map(|f| turn(&r, "skullbase", f as f64 / 25.0))
+                .fold(0.0, f32::max);
+            let held = turn(&r, "skullbase", relax);
+            let name = &head.lexeme;
+            eprintln!(
+                "{name} × {reps}: {:.1}° at most, {:.1}° at relax, of {:.1}°",
+                most.to_degrees(),
+                held.to_degrees(),
+                full.to_degrees()
+            );
+            assert!(most > 0.8 * full, "{name} × {reps}: {most} of {full}");
+            assert!(held > 0.7 * full, "{name} × {reps}: {held} held of {full}");
+        }
+    }
+}

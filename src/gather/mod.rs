@@ -82,7 +82,7 @@ pub fn gather(plan: &MotionPlan, cfg: &GatherConfig) -> Gathered {
     let mut frames = 0;
     let mut i = 0;
     while i < events.len() {
-        i = merged(&events, i, cfg.merge_window);
+        i = merged(plan, &events, i, cfg.merge_window);
         frames += 1;
     }
     let mut out = Gathered {
@@ -94,9 +94,8 @@ pub fn gather(plan: &MotionPlan, cfg: &GatherConfig) -> Gathered {
         let time = events[i].0;
         let mut own: [Option<usize>; PARTS] = [None; PARTS];
         let mut path_only = true;
-        // Keys closer than the merge window fall into one keyframe; a part keyed twice
-        // inside it keeps its later key.
-        let end = merged(&events, i, cfg.merge_window);
+        // Keys closer than the merge window fall into one keyframe (see `merged`).
+        let end = merged(plan, &events, i, cfg.merge_window);
         for &(_, part, k) in &events[i..end] {
             own[part.index()] = Some(k);
             path_only &= plan.track(part)[k].path_key;
@@ -134,10 +133,18 @@ pub fn gather(plan: &MotionPlan, cfg: &GatherConfig) -> Gathered {
 }
 
 /// The end of the keyframe that starts at event `i`: keys closer than the merge `window`
-/// to its first fall into it.
-fn merged(events: &[(f32, BodyPart, usize)], i: usize, window: f32) -> usize {
+/// to its first fall into it, up to a later planned key of a part already in it (a short
+/// movement's keys, a quick head shake's, each keep a keyframe). A part keyed twice at
+/// the keyframe's own time, or by samples of its wrist path, keeps its later key.
+fn merged(plan: &MotionPlan, events: &[(f32, BodyPart, usize)], i: usize, window: f32) -> usize {
     let time = events[i].0;
-    let within = events[i + 1..].iter().take_while(|e| e.0 - time <= window);
+    let mut seen = [false; PARTS];
+    seen[events[i].1.index()] = true;
+    let within = events[i + 1..].iter().take_while(|&&(t, part, k)| {
+        let again = seen[part.index()] && t > time && !plan.track(part)[k].path_key;
+        seen[part.index()] = true;
+        t - time <= window && !again
+    });
     i + 1 + within.count()
 }
 
@@ -203,14 +210,21 @@ mod tests {
     }
 
     #[test]
-    fn complex_fills_every_moving_part_and_merges_close_keys() {
+    fn complex_fills_every_moving_part_and_merges_close_keys_of_different_parts() {
         let cfg = GatherConfig {
             mode: Mode::Complex,
             ..GatherConfig::default()
         };
-        let g = gather(&plan(), &cfg);
+        let mut p = plan();
+        p.tracks[BodyPart::Torso.index()] = vec![PartKey {
+            value: PartValue::Torso(Vec3::ZERO),
+            ..head_key(1.02, 0.0)
+        }];
+        let g = gather(&p, &cfg);
         let times: Vec<f32> = g.frames.iter().map(|f| f.time).collect();
-        assert_eq!(times, [0.0, 0.5, 1.0, 1.5, 2.0]);
+        // The torso's key at 1.02 joins the head's at 1.0; the arm's at 0.5 and 0.52, one
+        // part's, keep a keyframe each.
+        assert_eq!(times, [0.0, 0.5, 0.52, 1.0, 1.5, 2.0]);
         // The left arm never moves: never filled.
         assert!(g
             .frames
@@ -221,9 +235,9 @@ mod tests {
             Fill::Between { s, .. } => assert!((s - 0.5).abs() < 1e-6),
             other => panic!("{other:?}"),
         }
-        // 0.5 and 0.52 share a keyframe: five keys, five fills.
-        assert_eq!(g.keys, 5);
-        assert_eq!(g.filled, 5);
+        // Seven keys; the head and the arm filled three times each, the torso five.
+        assert_eq!(g.keys, 7);
+        assert_eq!(g.filled, 11);
     }
 
     #[test]
@@ -243,11 +257,11 @@ mod tests {
         assert!(lazy.deferred > 0);
         // The head is not filled where it has no key; the arm is.
         assert!(lazy.frames[1].parts[BodyPart::Head.index()].is_none());
-        assert!(lazy.frames[2].parts[BodyPart::RightArm.index()].is_some());
+        assert!(lazy.frames[3].parts[BodyPart::RightArm.index()].is_some());
         cfg.priorities.insert(BodyPart::Head, 0.9);
         cfg.priorities.insert(BodyPart::RightArm, 0.1);
         let swapped = gather(&plan(), &cfg);
         assert!(swapped.frames[1].parts[BodyPart::Head.index()].is_some());
-        assert!(swapped.frames[2].parts[BodyPart::RightArm.index()].is_none());
+        assert!(swapped.frames[3].parts[BodyPart::RightArm.index()].is_none());
     }
 }

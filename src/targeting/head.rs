@@ -127,8 +127,10 @@ pub(super) fn direction_shift(
 
 /// The pattern's values over `cycles` cycles, each at its place `u` along the pattern
 /// (0 at the first value, one per step between values): the first value, then the
-/// remaining ones once per cycle, a fraction of a cycle stopping between two values
-/// (half a nod ends down). Also the value the head holds after the last.
+/// remaining ones once per cycle. A fraction of a cycle stops between two values, its
+/// first half running to the pattern's middle value and its second half back, so that
+/// half a cycle stops at an extreme (half a nod ends down, half a shake turned to one
+/// side) rather than at a zero crossing. Also the value the head holds after the last.
 fn cycle_values(pattern: &[f32], cycles: f32) -> (Vec<(f32, f32)>, f32) {
     let steps = pattern.len().saturating_sub(1);
     if steps == 0 || cycles.is_nan() || cycles <= 0.0 {
@@ -141,7 +143,14 @@ fn cycle_values(pattern: &[f32], cycles: f32) -> (Vec<(f32, f32)>, f32) {
             pattern[1 + (k - 1) % steps]
         }
     };
-    let end = cycles * steps as f32;
+    let middle = (steps / 2).max(1) as f32;
+    let part = cycles.fract();
+    let into = if part <= 0.5 {
+        2.0 * part * middle
+    } else {
+        middle + (2.0 * part - 1.0) * (steps as f32 - middle)
+    };
+    let end = cycles.trunc() * steps as f32 + into;
     let whole = end.floor() as usize;
     let mut values: Vec<(f32, f32)> = (0..=whole).map(|k| (k as f32, at(k))).collect();
     let frac = end - whole as f32;
@@ -168,10 +177,15 @@ mod tests {
         assert_eq!((half, held), (vec![(0.0, 0.0), (1.0, 1.0)], 1.0));
         let (quarter, held) = cycle_values(&nod, 0.25);
         assert_eq!((quarter.last().copied(), held), (Some((0.5, 0.5)), 0.5));
-        // One and a half shakes stop mid-swing, between turned left and turned right.
-        let (shake, held) = cycle_values(&[0.0, 1.0, -1.0, 0.0], 1.5);
-        assert_eq!(shake.last().copied(), Some((4.5, 0.0)));
-        assert_eq!(shake[4], (4.0, 1.0));
-        assert_eq!(held, 0.0);
+        // Half a shake turns to one side and stays; three quarters reach the other side;
+        // one and a half shake once and turn to the first side again.
+        let shake = [0.0, 1.0, -1.0, 0.0];
+        let (half, held) = cycle_values(&shake, 0.5);
+        assert_eq!((half, held), (vec![(0.0, 0.0), (1.0, 1.0)], 1.0));
+        let (three, held) = cycle_values(&shake, 0.75);
+        assert_eq!((three.last().copied(), held), (Some((2.0, -1.0)), -1.0));
+        let (more, held) = cycle_values(&shake, 1.5);
+        let v: Vec<f32> = more.iter().map(|p| p.1).collect();
+        assert_eq!((v, held), (vec![0.0, 1.0, -1.0, 0.0, 1.0], 1.0));
     }
 }
