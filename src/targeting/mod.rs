@@ -273,10 +273,11 @@ struct Holder {
 /// (seconds): rounding of the solved times.
 const TAKE_OVER_SLACK: f32 = 1e-3;
 
-/// The least time from a behaviour's start to its first key (seconds), so that the start
-/// key, where the part was, keeps a keyframe of its own: gathering merges a part's keys
-/// closer than its window (0.04 s by default) keeping the later, and the part would hold
-/// its first key from the keyframe before (from the clip's start, for the first).
+/// The least time from a behaviour's start to its first key that moves its part
+/// (seconds): the start key, where the part was, must keep a keyframe of its own
+/// (gathering merges a part's keys at one time keeping the later, and the part would
+/// then hold the moving key from the keyframe before: from the clip's start, for the
+/// first), and a body part needs a moment to leave.
 const MIN_LEAD: f32 = 0.05;
 /// A first key delayed by more than this is warned (seconds): one frame at 25 fps, the
 /// least a viewer or the feedback's times show.
