@@ -533,3 +533,50 @@ fn bml_in_the_encoding_its_declaration_names_or_utf16_is_read() {
         stderr(&out)
     );
 }
+
+#[test]
+fn schedule_reports_the_warnings_realize_does() {
+    let dir = temp_dir("schedule-warnings");
+    let bml = dir.join("w.xml");
+    std::fs::write(
+        &bml,
+        r#"<bml xmlns="http://www.bml-initiative.org/bml/bml-1.0" id="b">
+        <gesture id="u" lexeme="NO_SUCH_LEXEME" start="0"/>
+        <faceLexeme id="f" lexeme="SMILE" start="0" end="1"/>
+        <locomotion id="l" target="camera" start="0"/>
+        <gesture id="g1" lexeme="BEAT" mode="RIGHT_HAND" start="0"/>
+        <gesture id="g2" lexeme="BEAT" mode="RIGHT_HAND" start="0.2"/>
+    </bml>"#,
+    )
+    .unwrap();
+    let bml = bml.to_str().unwrap();
+    let json = |args: &[&str]| -> serde_json::Value {
+        serde_json::from_slice(&gestus_ok(args).stdout).unwrap()
+    };
+    let warnings = |list: &serde_json::Value| {
+        let mut w: Vec<String> = list
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter(|f| f["kind"] == "warning")
+            .map(|f| format!("{} {} {}", f["type"], f["id"], f["text"]))
+            .collect();
+        w.sort();
+        w
+    };
+    let scheduled = warnings(&json(&["schedule", bml, "--json"])["feedback"]);
+    let realized = warnings(&json(&["realize", bml, "--json"])["warnings"]);
+    assert_eq!(scheduled, realized);
+    for (ty, id) in [
+        ("CANNOT_CREATE_BEHAVIOR", "b:u"),
+        ("BEHAVIOR_TYPE_NOT_SUPPORTED", "b:f"),
+        ("BEHAVIOR_TYPE_NOT_SUPPORTED", "b:l"),
+        ("IMPOSSIBLE_TO_SCHEDULE", "b:g1"),
+    ] {
+        let w = format!("\"{ty}\" \"{id}\"");
+        assert!(
+            scheduled.iter().any(|s| s.starts_with(&w)),
+            "{w}: {scheduled:?}"
+        );
+    }
+}

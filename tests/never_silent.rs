@@ -301,3 +301,62 @@ fn a_block_failed_by_a_required_behaviour_that_could_not_be_created_says_so() {
         .find(|w| w.text.as_deref().is_some_and(|t| t.contains("block fails")));
     assert!(fails.is_some(), "{feedback:?}");
 }
+
+/// A behaviour of each kind that the builtin assets cannot create, by element.
+const UNCREATABLE: [(&str, &str); 6] = [
+    (BML1, r#"<gesture id="x" lexeme="NO_SUCH_LEXEME"/>"#),
+    (BML1, r#"<head id="x" lexeme="NO_SUCH_LEXEME"/>"#),
+    (
+        BML1,
+        r#"<posture id="x"><pose part="ARMS" lexeme="NO_SUCH_LEXEME"/></posture>"#,
+    ),
+    (BML1, r#"<faceLexeme id="x" lexeme="SMILE"/>"#),
+    (BML1, r#"<locomotion id="x" target="camera"/>"#),
+    (GRETA, r#"<torso id="x" lexeme="NO_SUCH_LEXEME"/>"#),
+];
+
+/// Whether `f` is progress feedback of `id` (a block, or a behaviour `block:behaviour`).
+fn progress_of(f: &Feedback, id: &str) -> bool {
+    f.kind != FeedbackKind::Warning && f.id.starts_with(&format!("{id}:"))
+}
+
+#[test]
+fn a_required_behaviour_that_cannot_be_created_fails_its_block_with_one_warning() {
+    let assets = assets();
+    for (ns, x) in UNCREATABLE {
+        let body = format!(r#"<required>{x}</required><head id="h" lexeme="NOD"/>"#);
+        let (_, r) = realize_block(ns, &body, &assets);
+        let s = &r.schedule;
+        assert_eq!(
+            s.block("b").unwrap().status,
+            bml::BlockStatus::Failed,
+            "{x}"
+        );
+        assert!(s.behaviours.is_empty(), "{x}: {:?}", s.behaviours);
+        let feedback = r.feedback();
+        let fails = warnings_about(&feedback, "b:x");
+        assert_eq!(fails.len(), 1, "{x}: {feedback:?}");
+        assert!(fails[0]
+            .text
+            .as_deref()
+            .unwrap()
+            .ends_with("required: block fails"));
+        assert!(!feedback.iter().any(|f| progress_of(f, "b")), "{x}");
+    }
+}
+
+#[test]
+fn a_behaviour_that_cannot_be_created_is_warned_once_and_reports_no_progress() {
+    let assets = assets();
+    for (ns, x) in UNCREATABLE {
+        let (_, r) = realize_block(ns, &format!("{x}{BEAT}"), &assets);
+        let feedback = r.feedback();
+        assert_eq!(
+            warnings_about(&feedback, "b:x").len(),
+            1,
+            "{x}: {feedback:?}"
+        );
+        assert!(!feedback.iter().any(|f| progress_of(f, "b:x")), "{x}");
+        assert!(feedback.iter().any(|f| progress_of(f, "b:c")), "{x}");
+    }
+}

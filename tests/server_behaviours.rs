@@ -287,3 +287,48 @@ fn a_later_block_that_cuts_a_gesture_short_is_told() {
     assert!(cut[0]["text"].as_str().unwrap().contains("b:s"), "{cut:?}");
     server.shutdown();
 }
+
+#[test]
+fn a_block_whose_required_behaviour_cannot_be_created_fails_with_one_warning() {
+    let server = server(Scene::default());
+    let mut c = Client::connect(&server);
+    c.send(json!({"op": "hello", "feedback": "json"}));
+    c.subscribe("anna");
+    for (id, body) in [
+        (
+            "b1",
+            r#"<required><gesture id="g" lexeme="NO_SUCH_LEXEME"/></required><head id="h" lexeme="NOD"/>"#,
+        ),
+        (
+            "b2",
+            r#"<head id="u" lexeme="NO_SUCH_LEXEME"/><gesture id="g" lexeme="BEAT"/>"#,
+        ),
+    ] {
+        let bml = format!(r#"<bml xmlns="{NS}" id="{id}" characterId="anna">{body}</bml>"#);
+        c.send(json!({"op": "bml", "xml": bml}));
+    }
+    let mut feedback = Vec::new();
+    c.until(|fb, _| {
+        let Some(v) = fb else { return false };
+        feedback.push(v.clone());
+        v["id"] == "b2:end"
+    });
+    let about = |id: &str, warning: bool| {
+        let prefix = format!("{id}:");
+        feedback
+            .iter()
+            .filter(|v| {
+                let of = v["id"] == id || v["id"].as_str().unwrap().starts_with(&prefix);
+                of && (v["kind"] == "warning") == warning
+            })
+            .count()
+    };
+    // The failed block: one warning, naming the behaviour; nothing of it plays.
+    assert_eq!(about("b1:g", true), 1, "{feedback:?}");
+    assert_eq!(about("b1", true), 1, "{feedback:?}");
+    assert_eq!(about("b1", false), 0, "{feedback:?}");
+    // One that is not required: warned once, its sync points not reported.
+    assert_eq!(about("b2:u", true), 1, "{feedback:?}");
+    assert_eq!(about("b2:u", false), 0, "{feedback:?}");
+    assert_eq!(about("b2:g", false), 7, "{feedback:?}");
+}

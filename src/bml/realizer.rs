@@ -246,11 +246,14 @@ impl<T: TimingModel> Realizer<T> {
             feedback.push(Feedback::warning(ty, block.id.clone(), text, block.pos));
         }
         let mut behaviours = Vec::with_capacity(block.behaviours.len());
+        // Per scheduled behaviour, whether it plays (reports its sync points).
+        let mut played = Vec::with_capacity(block.behaviours.len());
         if !failed {
             for (i, b) in block.behaviours.iter().enumerate() {
                 let Some(times) = solution.times(i) else {
                     continue;
                 };
+                played.push(solution.created[i]);
                 behaviours.push(ScheduledBehaviour {
                     block: block.id.clone(),
                     id: b.id.clone(),
@@ -286,7 +289,8 @@ impl<T: TimingModel> Realizer<T> {
         if !failed {
             feedback.push(Feedback::prediction(&block.id, start, end).for_character(character));
             events.push((start, Event::Start));
-            for (bi, b) in behaviours.iter().enumerate() {
+            let playing = behaviours.iter().enumerate().filter(|&(bi, _)| played[bi]);
+            for (bi, b) in playing {
                 events.extend(b.times.iter().enumerate().map(|(si, &t)| {
                     (
                         t,

@@ -34,6 +34,9 @@ pub(super) struct Solution {
     first: Vec<usize>,
     /// Behaviours scheduled (the others were dropped), in `Block::behaviours` order.
     scheduled: Vec<bool>,
+    /// Behaviours the body can create; the others are timed (what is tied to them keeps
+    /// its times) but not played.
+    pub created: Vec<bool>,
     pub warnings: Vec<Feedback>,
     /// Why the whole block fails (a `<required>` part cannot be met, or it was refused).
     pub failed: Option<String>,
@@ -46,6 +49,7 @@ impl Solution {
             times: Vec::new(),
             first: Vec::new(),
             scheduled: vec![false; block.behaviours.len()],
+            created: vec![false; block.behaviours.len()],
             warnings: Vec::new(),
             failed: Some(why.to_string()),
         }
@@ -229,6 +233,17 @@ pub(super) fn solve_block(
             s.drop(b, *ty, reason);
         }
     }
+    let mut created = vec![true; block.behaviours.len()];
+    for (b, beh) in block.behaviours.iter().enumerate() {
+        let Some((ty, reason)) = timing.refusal(beh) else {
+            continue;
+        };
+        created[b] = false;
+        // Targeting warns about one that is not required when it plays the block.
+        if beh.required && s.active[b] {
+            s.drop(b, ty, &reason);
+        }
+    }
     let (times, scheduled) = match (s.solve_with_inequalities(), &s.failed) {
         (Some(t), None) => (t, s.active),
         _ => (Vec::new(), vec![false; block.behaviours.len()]),
@@ -238,6 +253,7 @@ pub(super) fn solve_block(
         times,
         first: p.first,
         scheduled,
+        created,
         warnings,
         failed,
     }

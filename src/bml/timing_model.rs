@@ -1,16 +1,25 @@
 //! Default durations of the phases that no constraint fixes.
 
 use super::ast::{Behaviour, BehaviourKind, Expressivity};
+use super::feedback::WarningType;
 
 /// Durations in seconds between consecutive sync points of a behaviour
 /// (`sync_points().count() - 1` entries; speech is timed by the speaking rate of [`ScheduleConfig`](crate::bml::ScheduleConfig)).
 pub type PhaseDurations = Vec<f64>;
 
-/// Gives the default phase durations of a behaviour. The engine's lexicon implements it
-/// with real distances; [`DefaultTiming`] needs no lexicon.
+/// Gives the default phase durations of a behaviour, and says which behaviours the body
+/// cannot create. The engine's lexicon implements it with real distances and its lexemes;
+/// [`DefaultTiming`] needs no lexicon and creates everything.
 pub trait TimingModel {
     /// The durations between consecutive sync points of `behaviour`.
     fn phase_durations(&self, behaviour: &Behaviour) -> PhaseDurations;
+
+    /// Why `behaviour` cannot be created (an unknown lexeme, a kind the body does not
+    /// animate), if it cannot: known when its block is scheduled, so that a `<required>`
+    /// one fails its block and another is timed but not played (no progress feedback).
+    fn refusal(&self, _behaviour: &Behaviour) -> Option<(WarningType, String)> {
+        None
+    }
 }
 
 /// Shared or boxed models work wherever a model is taken by value (e.g. [`crate::bml::Realizer`]).
@@ -19,6 +28,10 @@ macro_rules! forward_timing_model {
         impl<T: TimingModel + ?Sized> TimingModel for $ptr {
             fn phase_durations(&self, behaviour: &Behaviour) -> PhaseDurations {
                 (**self).phase_durations(behaviour)
+            }
+
+            fn refusal(&self, behaviour: &Behaviour) -> Option<(WarningType, String)> {
+                (**self).refusal(behaviour)
             }
         }
     )*};

@@ -6,11 +6,12 @@ use gestus::realize::Planner;
 
 use super::assets::AssetArgs;
 
-/// Schedules with the assets `realize` would play with, so the times are those it reports.
+/// Schedules with the assets `realize` would play with, so the times and warnings are
+/// those it reports.
 pub fn run(input: &str, json: bool, assets: &AssetArgs) -> Result<()> {
     let (_, doc) = super::read_bml(input)?;
     let assets = assets.load()?;
-    let schedule = Planner::new(&assets)?.schedule(&doc, &assets);
+    let schedule = Planner::new(&assets)?.schedule_checked(&doc, &assets);
     if json {
         println!("{}", serde_json::to_string(&schedule)?);
         return Ok(());

@@ -15,8 +15,8 @@ pub use follow::{follow_paths, FollowStats};
 pub use speech::{AudioError, SILENT_SAMPLE_RATE};
 
 use crate::bml::{
-    self, Behaviour, Block, Document, Feedback, PhaseDurations, Schedule, ScheduleConfig,
-    ScheduledBehaviour, SourcePos, TimingModel,
+    self, Behaviour, Block, Document, Feedback, FeedbackKind, PhaseDurations, Schedule,
+    ScheduleConfig, ScheduledBehaviour, SourcePos, TimingModel, WarningType,
 };
 use crate::body::{Pose, Side, Skeleton};
 use crate::diag::RonConfig;
@@ -29,7 +29,8 @@ use crate::lexicon::{Extent, GestureSpace, Lexicon, PostureLexicon, TorsoLexicon
 use crate::pose::keypose::{KeyPostures, PostureSolver};
 use crate::scene::Scene;
 use crate::targeting::{
-    self, BodyPart, Landmarks, PlanWarning, RestPosture, Targeting, Tracking, WristTrajectory,
+    self, BodyPart, Landmarks, Lexemes, PlanWarning, RestPosture, Targeting, Tracking,
+    WristTrajectory,
 };
 
 /// Everything a realisation reads besides the BML: body, lexicons, scene and settings.
@@ -61,6 +62,15 @@ impl Assets {
     pub fn apply_baseline(&self, block: &mut Block) {
         for b in &mut block.behaviours {
             b.expressivity = self.expressivity.effective(b.expressivity);
+        }
+    }
+
+    /// The lexicons behaviours are made from.
+    pub fn lexemes(&self) -> Lexemes<'_> {
+        Lexemes {
+            lexicon: &self.lexicon,
+            torso: &self.torso,
+            postures: &self.postures,
         }
     }
 
@@ -219,6 +229,18 @@ pub struct Agent<'a> {
     pub pose: Option<&'a Pose>,
 }
 
+impl<'a> Agent<'a> {
+    /// The character of `doc`'s first block in `assets`' scene, from `rest`.
+    fn of_document(doc: &'a Document, assets: &'a Assets, rest: &'a RestPosture) -> Agent<'a> {
+        Agent {
+            character: doc.blocks.first().and_then(|b| b.character.as_deref()),
+            scene: &assets.scene,
+            rest,
+            pose: None,
+        }
+    }
+}
+
 /// The lexicon-aware phase durations [`Planner::plan`] schedules with, owning their
 /// assets: for a streaming [`bml::Realizer`].
 #[derive(Debug, Clone)]
@@ -243,19 +265,50 @@ impl AssetTiming {
             extent: space.map(|s| s.extent),
         }
     }
+
+    /// The timing of the assets, borrowed.
+    fn timing(&self) -> PlanTiming<'_> {
+        let a = &self.assets;
+        PlanTiming {
+            phases: ExpressiveTiming {
+                lexicon: &a.lexicon,
+                config: &a.expressivity,
+                strokes: &a.strokes,
+                rest: self.rest,
+                extent: self.extent,
+            },
+            lexemes: a.lexemes(),
+        }
+    }
+}
+
+/// The timing blocks are scheduled with: the lexicon's phases, and what the lexicons
+/// cannot create (targeting's own check), so that scheduling knows it.
+struct PlanTiming<'a> {
+    phases: ExpressiveTiming<'a>,
+    lexemes: Lexemes<'a>,
+}
+
+impl TimingModel for PlanTiming<'_> {
+    fn phase_durations(&self, behaviour: &Behaviour) -> PhaseDurations {
+        self.phases.phase_durations(behaviour)
+    }
+
+    fn refusal(&self, behaviour: &Behaviour) -> Option<(WarningType, String)> {
+        let r = self
+            .lexemes
+            .refusal(&behaviour.kind, behaviour.reference.as_deref())?;
+        Some((r.ty, r.text))
+    }
 }
 
 impl TimingModel for AssetTiming {
     fn phase_durations(&self, behaviour: &Behaviour) -> PhaseDurations {
-        let a = &self.assets;
-        let timing = ExpressiveTiming {
-            lexicon: &a.lexicon,
-            config: &a.expressivity,
-            strokes: &a.strokes,
-            rest: self.rest,
-            extent: self.extent,
-        };
-        timing.phase_durations(behaviour)
+        self.timing().phase_durations(behaviour)
+    }
+
+    fn refusal(&self, behaviour: &Behaviour) -> Option<(WarningType, String)> {
+        self.timing().refusal(behaviour)
     }
 }
 
@@ -329,12 +382,7 @@ impl Planner {
         rest: &RestPosture,
     ) -> Result<Planned, RealizeError> {
         let schedule = self.schedule(doc, assets);
-        let agent = Agent {
-            character: doc.blocks.first().and_then(|b| b.character.as_deref()),
-            scene: &assets.scene,
-            rest,
-            pose: None,
-        };
+        let agent = Agent::of_document(doc, assets, rest);
         let motion = self.motion(&schedule.behaviours, assets, &agent)?;
         let end = schedule
             .blocks
@@ -359,6 +407,28 @@ impl Planner {
         bml::schedule(&doc, &self.expressive_timing(assets), &assets.schedule)
     }
 
+    /// [`Planner::schedule`] with the warnings targeting adds when [`Planner::plan`]
+    /// plays it (unknown lexemes, kinds the body does not animate, behaviours cut short),
+    /// before the progress feedback: what `realize` reports, without animating.
+    pub fn schedule_checked(&self, doc: &Document, assets: &Assets) -> Schedule {
+        let mut schedule = self.schedule(doc, assets);
+        let rest = RestPosture::default();
+        let agent = Agent::of_document(doc, assets, &rest);
+        let plan = self.target(&schedule.behaviours, assets, &agent);
+        let fb = &mut schedule.feedback;
+        let progress = fb
+            .iter()
+            .position(|f| {
+                matches!(
+                    f.kind,
+                    FeedbackKind::BlockProgress | FeedbackKind::SyncPointProgress
+                )
+            })
+            .unwrap_or(fb.len());
+        fb.splice(progress..progress, plan.warnings.iter().map(plan_feedback));
+        schedule
+    }
+
     /// The rest posture `agent` has once `behaviours` (shifts that have ended) have
     /// played: what a driver keeps when it drops them from its plans.
     pub fn settle(
@@ -379,9 +449,7 @@ impl Planner {
     ) -> targeting::MotionPlan {
         let targets = agent.scene.targets(agent.character, self.landmarks.eyes);
         let ctx = Targeting {
-            lexicon: &assets.lexicon,
-            torso: &assets.torso,
-            postures: &assets.postures,
+            lexemes: assets.lexemes(),
             strokes: &assets.strokes,
             space: &self.space,
             expressivity: &assets.expressivity,
@@ -392,13 +460,16 @@ impl Planner {
     }
 
     /// The lexicon-aware timing [`Planner::plan`] schedules with.
-    fn expressive_timing<'a>(&self, assets: &'a Assets) -> ExpressiveTiming<'a> {
-        ExpressiveTiming {
-            lexicon: &assets.lexicon,
-            config: &assets.expressivity,
-            strokes: &assets.strokes,
-            rest: (self.rest[0] - self.space.origin) / self.space.unit,
-            extent: Some(self.space.extent),
+    fn expressive_timing<'a>(&self, assets: &'a Assets) -> PlanTiming<'a> {
+        PlanTiming {
+            phases: ExpressiveTiming {
+                lexicon: &assets.lexicon,
+                config: &assets.expressivity,
+                strokes: &assets.strokes,
+                rest: (self.rest[0] - self.space.origin) / self.space.unit,
+                extent: Some(self.space.extent),
+            },
+            lexemes: assets.lexemes(),
         }
     }
 

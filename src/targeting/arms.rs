@@ -13,7 +13,7 @@ use crate::bml::{Expressivity, GestureSpec, HandMode, ScheduledBehaviour, Warnin
 use crate::body::Side;
 use crate::expressivity::key_position;
 use crate::expressivity::lexicon_timing::stroke_shares;
-use crate::lexicon::{resolve_gesture, GestureClass, GestureSpace, HandKey};
+use crate::lexicon::{GestureClass, GestureSpace, HandKey};
 
 /// Largest turn of a gesture toward its target, radians: past this the target is behind
 /// the speaker's shoulder and turning the whole gesture space would look wrong.
@@ -43,13 +43,7 @@ pub(super) fn gesture(
     spec: &GestureSpec,
     ctx: &Targeting,
 ) -> Result<(), Refusal> {
-    let lex =
-        resolve_gesture(ctx.lexicon, &spec.lexeme, b.reference.as_deref()).ok_or_else(|| {
-            Refusal::cannot(format!(
-                "gesture lexeme `{}` is not in lexicon `{}`",
-                spec.lexeme, ctx.lexicon.name
-            ))
-        })?;
+    let lex = ctx.lexemes.gesture(&spec.lexeme, b.reference.as_deref())?;
     let space = ctx.space;
     let toward = match spec.target.as_deref().map(|n| (n, ctx.targets.get(n))) {
         None => Toward::None,

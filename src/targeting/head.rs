@@ -5,10 +5,10 @@ use glam::{EulerRot, Quat, Vec3};
 
 use super::gaze::pitch_yaw;
 use super::{
-    rest_key, BodyPart, MotionPlan, PartKey, PartValue, Refusal, RestKey, Targeting, Tracked,
+    rest_key, BodyPart, Lexemes, MotionPlan, PartKey, PartValue, Refusal, RestKey, Targeting,
+    Tracked,
 };
 use crate::bml::{HeadSpec, ScheduledBehaviour};
-use crate::lexicon::Lexicon;
 
 /// `pattern` (tilt, torsion, roll radians) turned from the head's rest rotation `rest`.
 pub(super) fn on_top(rest: Vec3, pattern: Vec3) -> Vec3 {
@@ -32,14 +32,9 @@ pub(super) fn head(
     plan: &mut MotionPlan,
     b: &ScheduledBehaviour,
     spec: &HeadSpec,
-    lexicon: &Lexicon,
+    lexemes: &Lexemes,
 ) -> Result<(), Refusal> {
-    let lex = lexicon.head(&spec.lexeme).ok_or_else(|| {
-        Refusal::cannot(format!(
-            "head lexeme `{}` is not in lexicon `{}`",
-            spec.lexeme, lexicon.name
-        ))
-    })?;
+    let lex = lexemes.head(&spec.lexeme)?;
     let sync = |name: &str| b.sync(name).map(|t| t as f32);
     let (Some(start), Some(ready), Some(s0), Some(s1), Some(relax), Some(end)) = (
         sync("start"),

@@ -15,6 +15,7 @@ mod arms;
 mod gaze;
 mod head;
 mod landmarks;
+mod lexemes;
 mod pointing;
 mod posture;
 mod rest;
@@ -25,6 +26,7 @@ mod trajectory;
 
 pub use gaze::Influence;
 pub use landmarks::Landmarks;
+pub use lexemes::Lexemes;
 pub use rest::{RestKey, RestPosture};
 pub use sector_box::SectorBox;
 pub use tracking::Tracking;
@@ -35,7 +37,7 @@ use glam::Vec3;
 use crate::bml::{BehaviourKind, Expressivity, Id, ScheduledBehaviour, SourcePos, WarningType};
 use crate::body::Side;
 use crate::expressivity::{ExpressivityConfig, PathForm, StrokePaths};
-use crate::lexicon::{Fingers, GestureSpace, Lexicon, Palm, PostureLexicon, TorsoLexicon};
+use crate::lexicon::{Fingers, GestureSpace, Palm};
 use crate::scene::Targets;
 
 /// The modalities that gathering merges (paper Fig. 3).
@@ -328,12 +330,8 @@ impl MotionPlan {
 /// What targeting reads besides the behaviours.
 #[derive(Debug, Clone, Copy)]
 pub struct Targeting<'a> {
-    /// Gestures, hand shapes and head movements.
-    pub lexicon: &'a Lexicon,
-    /// Torso and shoulder movements.
-    pub torso: &'a TorsoLexicon,
-    /// Posture lexemes by part.
-    pub postures: &'a PostureLexicon,
+    /// What behaviours are made from.
+    pub lexemes: Lexemes<'a>,
     /// Which stroke follows which path form.
     pub strokes: &'a StrokePaths,
     /// Where the body's sector box sits.
@@ -350,7 +348,7 @@ pub struct Targeting<'a> {
 /// `rest` (the body's state when the first one starts). Each behaviour moves the body
 /// (its keys are in the tracks), only times others (speech and wait: their sync points
 /// place the behaviours tied to them), or gets a [`PlanWarning`] naming it: this match
-/// is the one place that decides.
+/// is the one place that decides, after [`Lexemes`] has said whether it can be created.
 pub fn plan(behaviours: &[ScheduledBehaviour], ctx: &Targeting, rest: &RestPosture) -> MotionPlan {
     let mut plan = MotionPlan {
         rest: rest.clone(),
@@ -359,33 +357,27 @@ pub fn plan(behaviours: &[ScheduledBehaviour], ctx: &Targeting, rest: &RestPostu
     let mut ordered: Vec<&ScheduledBehaviour> = behaviours.iter().collect();
     ordered.sort_by(|a, b| a.start().total_cmp(&b.start()));
     for b in ordered {
-        let element = b.kind.element_name();
-        let result = match &b.kind {
-            BehaviourKind::Gesture(g) => arms::gesture(&mut plan, b, g, ctx),
-            BehaviourKind::Pointing(p) => pointing::pointing(&mut plan, b, p, ctx),
-            BehaviourKind::Head(h) => head::head(&mut plan, b, h, ctx.lexicon),
-            BehaviourKind::HeadDirectionShift { target } => {
-                head::direction_shift(&mut plan, b, target.as_deref(), ctx)
-            }
-            BehaviourKind::Gaze(g) => gaze::gaze(&mut plan, b, g, ctx, false),
-            BehaviourKind::GazeShift(g) => gaze::gaze(&mut plan, b, g, ctx, true),
-            BehaviourKind::Posture(p) => posture::posture(&mut plan, b, p, ctx, false),
-            BehaviourKind::PostureShift(p) => posture::posture(&mut plan, b, p, ctx, true),
-            BehaviourKind::Torso(t) => torso::torso(&mut plan, b, &t.lexeme, ctx.torso),
-            BehaviourKind::Shoulder(t) => torso::shoulders(&mut plan, b, &t.lexeme, ctx.torso),
-            // Realised by the schedule: their sync points time the behaviours tied to them
-            // (the words of a speech, the pause of a wait).
-            BehaviourKind::Speech(_) | BehaviourKind::Wait => Ok(()),
-            BehaviourKind::FaceLexeme(_)
-            | BehaviourKind::FaceFacs { .. }
-            | BehaviourKind::FaceShift(_) => Err(Refusal::unsupported(
-                element,
-                "gestus animates the body; the face is left to the renderer",
-            )),
-            BehaviourKind::Locomotion { .. } => Err(Refusal::unsupported(
-                element,
-                "the body stands where the scene places it (no steps, as in the paper)",
-            )),
+        let lex = &ctx.lexemes;
+        let result = match lex.refusal(&b.kind, b.reference.as_deref()) {
+            Some(r) => Err(r),
+            None => match &b.kind {
+                BehaviourKind::Gesture(g) => arms::gesture(&mut plan, b, g, ctx),
+                BehaviourKind::Pointing(p) => pointing::pointing(&mut plan, b, p, ctx),
+                BehaviourKind::Head(h) => head::head(&mut plan, b, h, lex),
+                BehaviourKind::HeadDirectionShift { target } => {
+                    head::direction_shift(&mut plan, b, target.as_deref(), ctx)
+                }
+                BehaviourKind::Gaze(g) => gaze::gaze(&mut plan, b, g, ctx, false),
+                BehaviourKind::GazeShift(g) => gaze::gaze(&mut plan, b, g, ctx, true),
+                BehaviourKind::Posture(p) => posture::posture(&mut plan, b, p, ctx, false),
+                BehaviourKind::PostureShift(p) => posture::posture(&mut plan, b, p, ctx, true),
+                BehaviourKind::Torso(t) => torso::torso(&mut plan, b, &t.lexeme, lex),
+                BehaviourKind::Shoulder(t) => torso::shoulders(&mut plan, b, &t.lexeme, lex),
+                // Speech and wait are realised by the schedule: their sync points time the
+                // behaviours tied to them (the words of a speech, the pause of a wait).
+                // Face and locomotion are refused above.
+                _ => Ok(()),
+            },
         };
         if let Err(r) = result {
             plan.warn(b, r.ty, r.text);

@@ -13,6 +13,7 @@ use super::{
 };
 use crate::bml::{Expressivity, PostureSpec, ScheduledBehaviour, Stance, WarningType};
 use crate::body::Side;
+use crate::lexicon::{ArmPose, PostureLexicon};
 
 /// One part's value in a posture, with the openness its arm is solved with.
 struct Pose {
@@ -21,67 +22,128 @@ struct Pose {
     openness: Option<f32>,
 }
 
-/// The parts and values a `<pose part lexeme>` stands for.
-fn resolve(
-    part: &str,
-    lexeme: &str,
-    ctx: &Targeting,
-    rest: &super::RestPosture,
-) -> Result<Vec<Pose>, String> {
-    let lex = ctx.postures;
+/// What a `<pose part lexeme>` names in the posture lexicon.
+enum PoseLexeme<'a> {
+    /// An arms pose for these sides.
+    Arms(&'a ArmPose, &'static [Side]),
+    Head(Vec3),
+    Wholebody(Vec3),
+    /// A hip abduction for the left leg, the right, or both.
+    Legs {
+        spread: f32,
+        left: bool,
+        right: bool,
+    },
+}
+
+/// Looks a `<pose part lexeme>` up.
+fn lookup<'a>(part: &str, lexeme: &str, lex: &'a PostureLexicon) -> Result<PoseLexeme<'a>, String> {
     let missing = || format!("pose {part}={lexeme} is not in the posture lexicon");
     let part_upper = part.trim().to_ascii_uppercase();
-    let arm_sides: &[Side] = match part_upper.as_str() {
-        "ARMS" => &Side::BOTH,
-        "LEFT_ARM" => &[Side::Left],
-        "RIGHT_ARM" => &[Side::Right],
-        _ => &[],
+    let legs = |left, right| {
+        let spread = lex.legs(lexeme).ok_or_else(missing)?;
+        Ok(PoseLexeme::Legs {
+            spread,
+            left,
+            right,
+        })
     };
-    if !arm_sides.is_empty() {
-        let pose = lex.arms(lexeme).ok_or_else(missing)?;
-        let e = Expressivity::default();
-        return Ok(arm_sides
-            .iter()
-            .map(|&side| Pose {
-                part: BodyPart::arm(side),
-                value: PartValue::Arm(match pose.hand(side) {
-                    Some(h) => ArmTarget::Hand(hand_target(h, side, e, ctx.space)),
-                    None => ArmTarget::Rest,
-                }),
-                openness: Some(pose.openness),
-            })
-            .collect());
-    }
-    let one = |part, value| {
-        Ok(vec![Pose {
-            part,
-            value,
-            openness: None,
-        }])
+    let arms = |sides| {
+        Ok(PoseLexeme::Arms(
+            lex.arms(lexeme).ok_or_else(missing)?,
+            sides,
+        ))
     };
     match part_upper.as_str() {
-        "HEAD" => one(BodyPart::Head, PartValue::Head(lex.head(lexeme).ok_or_else(missing)?)),
-        "WHOLEBODY" => one(
-            BodyPart::Torso,
-            PartValue::Torso(lex.wholebody(lexeme).ok_or_else(missing)?),
-        ),
-        "LEGS" | "LEFT_LEG" | "RIGHT_LEG" => {
-            let spread = lex.legs(lexeme).ok_or_else(missing)?;
-            let PartValue::Legs(mut v) = rest.get(BodyPart::Legs).value else {
-                return Err(missing());
-            };
-            if part_upper != "RIGHT_LEG" {
-                v.x = spread;
-            }
-            if part_upper != "LEFT_LEG" {
-                v.y = spread;
-            }
-            one(BodyPart::Legs, PartValue::Legs(Vec3::new(v.x, v.y, 0.0)))
-        }
+        "ARMS" => arms(&Side::BOTH),
+        "LEFT_ARM" => arms(&[Side::Left]),
+        "RIGHT_ARM" => arms(&[Side::Right]),
+        "HEAD" => Ok(PoseLexeme::Head(lex.head(lexeme).ok_or_else(missing)?)),
+        "WHOLEBODY" => Ok(PoseLexeme::Wholebody(lex.wholebody(lexeme).ok_or_else(missing)?)),
+        "LEGS" => legs(true, true),
+        "LEFT_LEG" => legs(true, false),
+        "RIGHT_LEG" => legs(false, true),
         _ => Err(format!(
             "pose part '{part}' is none of ARMS, LEFT_ARM, RIGHT_ARM, HEAD, WHOLEBODY, LEGS, LEFT_LEG, RIGHT_LEG"
         )),
     }
+}
+
+/// The parts and values a pose stands for, from the rest posture `rest`.
+fn place(pose: PoseLexeme, ctx: &Targeting, rest: &super::RestPosture) -> Vec<Pose> {
+    let one = |part, value| {
+        vec![Pose {
+            part,
+            value,
+            openness: None,
+        }]
+    };
+    match pose {
+        PoseLexeme::Arms(arms, sides) => {
+            let e = Expressivity::default();
+            sides
+                .iter()
+                .map(|&side| Pose {
+                    part: BodyPart::arm(side),
+                    value: PartValue::Arm(match arms.hand(side) {
+                        Some(h) => ArmTarget::Hand(hand_target(h, side, e, ctx.space)),
+                        None => ArmTarget::Rest,
+                    }),
+                    openness: Some(arms.openness),
+                })
+                .collect()
+        }
+        PoseLexeme::Head(r) => one(BodyPart::Head, PartValue::Head(r)),
+        PoseLexeme::Wholebody(r) => one(BodyPart::Torso, PartValue::Torso(r)),
+        PoseLexeme::Legs {
+            spread,
+            left,
+            right,
+        } => {
+            let mut v = match rest.get(BodyPart::Legs).value {
+                PartValue::Legs(v) => v,
+                _ => Vec3::ZERO,
+            };
+            if left {
+                v.x = spread;
+            }
+            if right {
+                v.y = spread;
+            }
+            one(BodyPart::Legs, PartValue::Legs(Vec3::new(v.x, v.y, 0.0)))
+        }
+    }
+}
+
+/// What a stance other than STANDING gets: the body stands.
+fn stance_text(element: &str, stance: Stance) -> String {
+    format!(
+        "<{element}> stance {} is not realised: the body stands (no seat, no root motion); its poses play standing",
+        stance.as_str()
+    )
+}
+
+/// Why a posture cannot be created, if it cannot: it has no pose the lexicon knows
+/// (a bare STANDING stance is what the body does already).
+pub(super) fn refusal(element: &str, spec: &PostureSpec, lex: &PostureLexicon) -> Option<Refusal> {
+    if spec.poses.is_empty() {
+        return match spec.stance {
+            Some(Stance::Standing) => None,
+            Some(stance) => Some(Refusal::cannot(stance_text(element, stance))),
+            None => Some(Refusal::cannot(format!("<{element}> has no pose to take"))),
+        };
+    }
+    let missing: Vec<String> = spec
+        .poses
+        .iter()
+        .filter_map(|(part, lexeme)| lookup(part, lexeme, lex).err())
+        .collect();
+    (missing.len() == spec.poses.len()).then(|| {
+        Refusal::cannot(format!(
+            "<{element}> has no pose to take: {}",
+            missing.join("; ")
+        ))
+    })
 }
 
 /// A posture (`shift`: a postureShift).
@@ -93,29 +155,20 @@ pub(super) fn posture(
     shift: bool,
 ) -> Result<(), Refusal> {
     let element = b.kind.element_name();
+    // What [`refusal`] lets through: at least one known pose, or a bare STANDING stance.
     if let Some(stance) = spec.stance.filter(|s| *s != Stance::Standing) {
-        let text = format!(
-            "<{element}> stance {} is not realised: the body stands (no seat, no root motion); its poses play standing",
-            stance.as_str()
+        plan.warn(
+            b,
+            WarningType::CannotCreateBehavior,
+            stance_text(element, stance),
         );
-        if spec.poses.is_empty() {
-            return Err(Refusal::cannot(text));
-        }
-        plan.warn(b, WarningType::CannotCreateBehavior, text);
     }
     let mut poses = Vec::new();
     for (part, lexeme) in &spec.poses {
-        match resolve(part, lexeme, ctx, &plan.rest) {
-            Ok(p) => poses.extend(p),
+        match lookup(part, lexeme, ctx.lexemes.postures) {
+            Ok(p) => poses.extend(place(p, ctx, &plan.rest)),
             Err(text) => plan.warn(b, WarningType::CannotCreateBehavior, text),
         }
-    }
-    if poses.is_empty() {
-        // A bare STANDING stance is what the body does already.
-        return match spec.stance {
-            Some(Stance::Standing) if spec.poses.is_empty() => Ok(()),
-            _ => Err(Refusal::cannot(format!("<{element}> has no pose to take"))),
-        };
     }
     let start = b.start() as f32;
     for pose in poses {

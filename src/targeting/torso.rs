@@ -1,12 +1,11 @@
-//! Torso and shoulder movements: rotations from the [`TorsoLexicon`] keyed at their
+//! Torso and shoulder movements: rotations from the [`crate::lexicon::TorsoLexicon`] keyed at their
 //! behaviours' sync points, on top of the rest posture's torso.
 
 use glam::Vec3;
 
 use super::head::{on_top, rest_rotation};
-use super::{key, rest_key, BodyPart, MotionPlan, PartKey, PartValue, Refusal};
+use super::{key, rest_key, BodyPart, Lexemes, MotionPlan, PartKey, PartValue, Refusal};
 use crate::bml::ScheduledBehaviour;
-use crate::lexicon::TorsoLexicon;
 
 /// Keys of a pattern on `part` (from its rest `base`): first value at ready, the pattern
 /// over the stroke, last held to relax, the rest at end; spliced into the part's track.
@@ -44,13 +43,9 @@ pub(super) fn torso(
     plan: &mut MotionPlan,
     b: &ScheduledBehaviour,
     lexeme: &str,
-    lex: &TorsoLexicon,
+    lex: &Lexemes,
 ) -> Result<(), Refusal> {
-    let pattern = lex.torso.get(&lexeme.to_ascii_uppercase()).ok_or_else(|| {
-        Refusal::cannot(format!(
-            "torso lexeme `{lexeme}` is not in the torso lexicon"
-        ))
-    })?;
+    let pattern = lex.torso(lexeme)?;
     pattern_keys(plan, b, BodyPart::Torso, pattern, PartValue::Torso)
 }
 
@@ -58,16 +53,9 @@ pub(super) fn shoulders(
     plan: &mut MotionPlan,
     b: &ScheduledBehaviour,
     lexeme: &str,
-    lex: &TorsoLexicon,
+    lex: &Lexemes,
 ) -> Result<(), Refusal> {
-    let &(l, r) = lex
-        .shoulders
-        .get(&lexeme.to_ascii_uppercase())
-        .ok_or_else(|| {
-            Refusal::cannot(format!(
-                "shoulder lexeme `{lexeme}` is not in the torso lexicon"
-            ))
-        })?;
+    let (l, r) = lex.shoulders(lexeme)?;
     let pattern = [Vec3::new(l, r, 0.0)];
     pattern_keys(plan, b, BodyPart::Shoulders, &pattern, PartValue::Shoulders)
 }
