@@ -261,7 +261,9 @@ pub struct MotionPlan {
 /// See [`MotionPlan::holders`].
 #[derive(Debug, Clone, PartialEq)]
 struct Holder {
-    id: String,
+    /// Its block's id and its own (ids are inline strings: no allocation per key).
+    block: Id,
+    behaviour: Id,
     element: &'static str,
     /// What `until` is, for the warning: "stroke ends" or "target".
     phase: &'static str,
@@ -311,7 +313,6 @@ impl MotionPlan {
         mut keys: Vec<PartKey>,
         rest: &RestKey,
     ) {
-        let id = format!("{}:{}", b.block, b.id);
         let (from, _) = held_at(&self.tracks[part.index()], start, rest);
         // A behaviour of no length (a realizer's window ending at its start) is left as
         // it is: there is no time to delay into.
@@ -331,18 +332,20 @@ impl MotionPlan {
             );
         }
         if let Some(h) = &self.holders[part.index()] {
-            if h.id != id && start < h.until - TAKE_OVER_SLACK {
+            let other = (&h.block, &h.behaviour) != (&b.block, &b.id);
+            if other && start < h.until - TAKE_OVER_SLACK {
+                let by = format!("{}:{}", b.block, b.id);
                 self.warnings.push(PlanWarning {
-                    id: h.id.clone(),
+                    id: format!("{}:{}", h.block, h.behaviour),
                     ty: WarningType::ImpossibleToSchedule,
                     text: format!(
-                        "<{}> cut short {:.2} s before its {}: {id} takes the {part:?} from then on",
+                        "<{}> cut short {:.2} s before its {}: {by} takes the {part:?} from then on",
                         h.element,
                         h.until - start,
                         h.phase
                     ),
                     pos: h.pos,
-                    by: Some(id.clone()),
+                    by: Some(by),
                 });
             }
         }
@@ -352,7 +355,8 @@ impl MotionPlan {
             .unwrap_or(("target", b.end()));
         let until = b.interrupted_at.map_or(own, |t| t.min(own)) as f32;
         self.holders[part.index()] = Some(Holder {
-            id,
+            block: b.block.clone(),
+            behaviour: b.id.clone(),
             element: b.kind.element_name(),
             phase,
             pos: b.pos,
