@@ -486,3 +486,22 @@ fn a_gesture_cut_short_by_another_on_its_hand_is_warned_a_retraction_is_not() {
     let r = cut(&format!("{:.3}", relax + 0.01));
     assert!(warnings_on(&r, "g1").is_empty(), "{:#?}", r.feedback());
 }
+
+#[test]
+fn a_smartbody_gaze_without_an_end_holds_until_the_next() {
+    let r = run(&smartbody(
+        r#"<gaze id="gz" target="user" start="0"/><head id="h" lexeme="NOD" start="3"/>"#,
+    ));
+    assert!(
+        matches!(behaviour(&r, "gz").kind, BehaviourKind::GazeShift(_)),
+        "{:?}",
+        behaviour(&r, "gz").kind
+    );
+    assert!(warnings_on(&r, "gz").is_empty(), "{:#?}", r.feedback());
+    // One that says when it ends is a gaze that ends.
+    let r = run(&smartbody(
+        r#"<gaze id="gz" target="user" start="0" end="2"/>"#,
+    ));
+    assert!(matches!(behaviour(&r, "gz").kind, BehaviourKind::Gaze(_)));
+    assert_eq!(sync(&r, "gz", "end"), 2.0);
+}

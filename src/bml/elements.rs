@@ -335,6 +335,16 @@ impl Reader<'_, '_> {
             "headDirectionShift" => BehaviourKind::HeadDirectionShift {
                 target: attrs.take("target").map(|(v, _)| v.into()),
             },
+            // SmartBody's gaze controller stays on its target until the next gaze: one
+            // without a `ready`, `relax` or `end` is a gazeShift (kept as the rest gaze).
+            "gaze"
+                if self.cx.dialect == Dialect::SmartBody
+                    && ["ready", "relax", "end"]
+                        .iter()
+                        .all(|s| node.attribute(*s).is_none()) =>
+            {
+                BehaviourKind::GazeShift(self.gaze(attrs, node))
+            }
             "gaze" => BehaviourKind::Gaze(self.gaze(attrs, node)),
             "gazeShift" => BehaviourKind::GazeShift(self.gaze(attrs, node)),
             "posture" => BehaviourKind::Posture(self.posture(node)),
