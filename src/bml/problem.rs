@@ -305,12 +305,11 @@ pub(super) fn problem<'b>(
         let id = format!("{}:{}", block.id, c.id);
         let mut resolve = |t: &TimeRef, pos: SourcePos| {
             let resolved = index.resolve(&p.first, t, &mut notes);
-            for (ty, text) in notes.drain(..).chain(resolved.as_ref().err().cloned()) {
-                let text = if resolved.is_ok() {
-                    text
-                } else {
-                    format!("{text}; sync ignored")
-                };
+            let ignored = resolved
+                .as_ref()
+                .err()
+                .map(|(ty, text)| (*ty, format!("{text}; sync ignored")));
+            for (ty, text) in notes.drain(..).chain(ignored) {
                 warnings.push(Feedback::warning(ty, id.clone(), text, pos));
             }
             resolved.ok()

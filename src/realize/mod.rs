@@ -268,17 +268,7 @@ impl AssetTiming {
 
     /// The timing of the assets, borrowed.
     fn timing(&self) -> PlanTiming<'_> {
-        let a = &self.assets;
-        PlanTiming {
-            phases: ExpressiveTiming {
-                lexicon: &a.lexicon,
-                config: &a.expressivity,
-                strokes: &a.strokes,
-                rest: self.rest,
-                extent: self.extent,
-            },
-            lexemes: a.lexemes(),
-        }
+        PlanTiming::new(&self.assets, self.rest, self.extent)
     }
 }
 
@@ -287,6 +277,23 @@ impl AssetTiming {
 struct PlanTiming<'a> {
     phases: ExpressiveTiming<'a>,
     lexemes: Lexemes<'a>,
+}
+
+impl<'a> PlanTiming<'a> {
+    /// The timing of `assets` for a body whose wrist rests at `rest` (sector
+    /// coordinates) in a gesture space of `extent`.
+    fn new(assets: &'a Assets, rest: Vec3, extent: Option<Extent>) -> PlanTiming<'a> {
+        PlanTiming {
+            phases: ExpressiveTiming {
+                lexicon: &assets.lexicon,
+                config: &assets.expressivity,
+                strokes: &assets.strokes,
+                rest,
+                extent,
+            },
+            lexemes: assets.lexemes(),
+        }
+    }
 }
 
 impl TimingModel for PlanTiming<'_> {
@@ -461,16 +468,8 @@ impl Planner {
 
     /// The lexicon-aware timing [`Planner::plan`] schedules with.
     fn expressive_timing<'a>(&self, assets: &'a Assets) -> PlanTiming<'a> {
-        PlanTiming {
-            phases: ExpressiveTiming {
-                lexicon: &assets.lexicon,
-                config: &assets.expressivity,
-                strokes: &assets.strokes,
-                rest: (self.rest[0] - self.space.origin) / self.space.unit,
-                extent: Some(self.space.extent),
-            },
-            lexemes: assets.lexemes(),
-        }
+        let rest = (self.rest[0] - self.space.origin) / self.space.unit;
+        PlanTiming::new(assets, rest, Some(self.space.extent))
     }
 
     /// Targets, gathers and solves already scheduled behaviours (times relative to the
